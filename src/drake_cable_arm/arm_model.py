@@ -1,0 +1,91 @@
+"""The link model (2): a MultibodyPlant loaded from a URDF in ``models/``."""
+
+import os
+from importlib import resources
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+
+from ._validation import check_scalar
+
+DEFAULT_URDF = "cable_arm_2dof.urdf"
+PAYLOAD_FRAME = "tip"
+
+
+def default_urdf_path():
+    """The packaged planar 2-link arm of the model card."""
+    return str(resources.files("drake_cable_arm.models").joinpath(DEFAULT_URDF))
+
+
+def AddArmModel(plant_or_none=None, *, urdf="", payload_mass=0.0, gravity=9.81):
+    """Builds a continuous MultibodyPlant of the arm and finalizes it.
+
+    Gravity is ``gravity`` m/s^2 along -y (the arm moves in the vertical x-y plane). With
+    ``payload_mass`` > 0, a point mass is welded at the URDF frame ``tip`` (the experiment-two
+    payload variant: the same URDF, no copied model).
+
+    Args:
+        plant_or_none: an un-finalized continuous MultibodyPlant to load into, or None to
+            create one.
+        urdf: path of the URDF; empty for the packaged ``cable_arm_2dof.urdf``.
+        payload_mass: tip payload in kg, >= 0.
+        gravity: magnitude of gravity in m/s^2, >= 0.
+
+    Returns:
+        (plant, joints): the finalized plant and its actuated revolute joints, in the order of
+        the generalized velocities (which is the joint order of every port of this package).
+
+    Raises:
+        ValueError: the file does not exist, a joint other than a weld is not an actuated
+            revolute joint, there are none, or a number is out of range.
+    """
+    urdf = urdf or default_urdf_path()
+    if not os.path.isfile(urdf):
+        raise ValueError(f"urdf = {urdf!r}: no such file")
+    check_scalar("payload_mass", payload_mass, low=0.0, low_open=False)
+    check_scalar("gravity", gravity, low=0.0, low_open=False)
+    plant = plant_or_none if plant_or_none is not None else MultibodyPlant(0.0)
+    if plant.time_step() != 0.0:
+        raise ValueError(f"plant time_step = {plant.time_step()}: the link model must be "
+                         "continuous (time_step 0)")
+    try:
+        (instance,) = Parser(plant).AddModels(urdf)
+    except Exception as err:  # The parser's own message names the problem in the file.
+        raise ValueError(f"urdf = {urdf!r} could not be parsed: {err}") from None
+    if payload_mass > 0.0:
+        if not plant.HasFrameNamed(PAYLOAD_FRAME, instance):
+            raise ValueError(f"payload_mass = {payload_mass:g} needs a frame named "
+                             f"{PAYLOAD_FRAME!r} in {urdf!r}")
+        payload = plant.AddRigidBody(
+            "payload", instance,
+            SpatialInertia(mass=payload_mass, p_PScm_E=np.zeros(3),
+                           G_SP_E=UnitInertia(0.0, 0.0, 0.0)))
+        plant.WeldFrames(plant.GetFrameByName(PAYLOAD_FRAME, instance), payload.body_frame())
+    plant.mutable_gravity_field().set_gravity_vector([0.0, -gravity, 0.0])
+    plant.Finalize()
+    return plant, _actuated_revolute_joints(plant, urdf)
+
+
+def _actuated_revolute_joints(plant, urdf):
+    actuated = {plant.get_joint_actuator(i).joint().index()
+                for i in plant.GetJointActuatorIndices()}
+    joints = []
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() == 0:
+            continue  # weld
+        if joint.type_name() != "revolute" or index not in actuated:
+            raise ValueError(
+                f"urdf = {urdf!r}: joint {joint.name()!r} ({joint.type_name()}, "
+                f"{'actuated' if index in actuated else 'no transmission'}) is not allowed: "
+                "every moving joint must be a revolute joint driven by a cable (transmission)")
+        joints.append(joint)
+    if not joints:
+        raise ValueError(f"urdf = {urdf!r} has no actuated revolute joints")
+    if plant.num_positions() != len(joints) or plant.num_velocities() != len(joints):
+        raise ValueError(f"urdf = {urdf!r}: expected a fixed-base arm with one position "
+                         f"per joint, found {plant.num_positions()} positions")
+    joints.sort(key=lambda j: j.velocity_start())
+    return joints

@@ -1,0 +1,51 @@
+"""The cable drive of every joint as one LeafSystem evaluated in C++ (a SymbolicVectorSystem).
+
+It holds the motor-cable dynamics (1), (3) and the link-side torque of (2) with friction; the
+equations themselves are the functions of ``motor_cable``. (A stateless SymbolicVectorSystem
+for friction alone is refused by Drake in a continuous diagram, and one system instead of two
+also costs the integrator less per derivative evaluation.)
+"""
+
+import numpy as np
+from pydrake.symbolic import MakeVectorVariable, tanh
+from pydrake.systems.primitives import SymbolicVectorSystem
+
+from .motor_cable import cable_torque, link_torque, motor_acceleration
+from .params import FrictionParams, MotorCableParams
+
+
+def MakeCableDrive(motor: MotorCableParams, friction: FrictionParams, num_joints: int):
+    """Returns the cable-drive system of ``num_joints`` joints.
+
+    ::
+
+                                 ┌─────────────┐
+        [tau_m; q; v; tau_d] ───►│ cable_drive ├───► [theta; theta_dot; tau_s; tau_link]
+                                 └─────────────┘
+
+    Args:
+        motor: J, Dm, Ks, Ds per joint (validated here).
+        friction: Fv, Fc per joint and v_smooth (validated here).
+        num_joints: n.
+
+    Continuous state (2n): theta, theta_dot (motor angle and speed, joint side).
+    Input (4n): tau_m, then the link state [q; v] in MultibodyPlant's order, then tau_d.
+    Output (4n): theta, theta_dot, the cable torque tau_s of (3), and
+    tau_link = tau_s - Fr(q_d) - tau_d, the generalized force that drives the links in (2).
+    """
+    m = motor.validated(num_joints)
+    f = friction.validated(num_joints)
+    n = num_joints
+    theta, theta_dot = MakeVectorVariable(n, "theta"), MakeVectorVariable(n, "theta_dot")
+    tau_m, q, v, tau_d = (MakeVectorVariable(n, name) for name in ("tau_m", "q", "v", "tau_d"))
+    tau_s = cable_torque(theta, theta_dot, q, v, m.Ks, m.Ds)
+    system = SymbolicVectorSystem(
+        state=np.concatenate([theta, theta_dot]),
+        input=np.concatenate([tau_m, q, v, tau_d]),
+        dynamics=np.concatenate(
+            [theta_dot, motor_acceleration(theta_dot, tau_m, tau_s, m.J, m.Dm)]),
+        output=np.concatenate(
+            [theta, theta_dot, tau_s,
+             link_torque(tau_s, v, tau_d, f.Fv, f.Fc, f.v_smooth, tanh=tanh)]))
+    system.set_name("cable_drive")
+    return system

@@ -1,0 +1,76 @@
+"""Plant parameters of ../shared/MODEL.md (the model card), with their defaults in one place.
+
+The dataclasses are plain data so that a scenario YAML file can hold them
+(``pydrake.common.yaml.yaml_load_typed``); ``validated(num_joints)`` turns each into
+per-joint NumPy arrays after checking every value.
+"""
+
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+
+from ._validation import check_scalar, joint_vector
+
+
+@dataclass
+class MotorCableParams:
+    """Motor and cable of each joint, eqs. (1) and (3). Lists hold one value per joint."""
+
+    J: List[float] = field(default_factory=lambda: [0.5, 0.2])     # motor inertia, kg m^2
+    Dm: List[float] = field(default_factory=lambda: [0.1, 0.02])   # motor damping, N m s/rad
+    Ks: List[float] = field(default_factory=lambda: [2.0e4, 1.0e4])  # cable stiffness, N m/rad
+    Ds: List[float] = field(default_factory=lambda: [50.0, 40.0])  # cable damping, N m s/rad
+
+    def validated(self, num_joints):
+        """Returns a copy whose fields are float arrays of length ``num_joints``."""
+        return MotorCableParams(
+            J=joint_vector("motor.J", self.J, num_joints, low=0.0),
+            Dm=joint_vector("motor.Dm", self.Dm, num_joints, low=0.0, low_open=False),
+            Ks=joint_vector("motor.Ks", self.Ks, num_joints, low=0.0),
+            Ds=joint_vector("motor.Ds", self.Ds, num_joints, low=0.0, low_open=False))
+
+
+@dataclass
+class FrictionParams:
+    """Link-side joint friction Fr = Fv q_d + Fc tanh(q_d / v_smooth) (model card)."""
+
+    Fv: List[float] = field(default_factory=lambda: [0.5, 0.3])   # viscous, N m s/rad
+    Fc: List[float] = field(default_factory=lambda: [0.3, 0.2])   # Coulomb, N m
+    v_smooth: float = 0.01                                       # tanh width, rad/s
+
+    def validated(self, num_joints):
+        return FrictionParams(
+            Fv=joint_vector("friction.Fv", self.Fv, num_joints, low=0.0, low_open=False),
+            Fc=joint_vector("friction.Fc", self.Fc, num_joints, low=0.0, low_open=False),
+            v_smooth=check_scalar("friction.v_smooth", self.v_smooth, low=0.0))
+
+
+@dataclass
+class PlantConfig:
+    """Everything that defines one cable-driven arm.
+
+    ``urdf`` empty means the packaged ``models/cable_arm_2dof.urdf``. ``payload_mass`` (kg) is
+    a point mass welded at the URDF frame ``tip`` (experiment two: 0.5). The initial state
+    lists are per joint; empty means zero (the model card: at rest, cable unstretched).
+    """
+
+    urdf: str = ""
+    payload_mass: float = 0.0
+    gravity: float = 9.81
+    motor: MotorCableParams = field(default_factory=MotorCableParams)
+    friction: FrictionParams = field(default_factory=FrictionParams)
+    q0: List[float] = field(default_factory=list)
+    v0: List[float] = field(default_factory=list)
+    theta0: List[float] = field(default_factory=list)
+    theta_dot0: List[float] = field(default_factory=list)
+
+    def initial_state(self, num_joints):
+        """Returns (q0, v0, theta0, theta_dot0) as arrays, each checked for length."""
+        def vec(name):
+            value = getattr(self, name)
+            if len(value) == 0:
+                return np.zeros(num_joints)
+            return joint_vector(name, value, num_joints)
+        return tuple(vec(name) for name in ("q0", "v0", "theta0", "theta_dot0"))
+

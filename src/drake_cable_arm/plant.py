@@ -1,0 +1,118 @@
+"""The cable-driven arm as one Drake Diagram: link model (2), motor-cable (1), (3), friction."""
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, Multiplexer
+
+import numpy as np
+
+from .arm_model import AddArmModel
+from .cable_drive import MakeCableDrive
+from .params import PlantConfig
+
+
+class CableArmPlant(Diagram):
+    """The whole plant, every equation evaluated in C++ (no Python in the integrator loop).
+
+    ::
+
+                   ┌──────────────────────┐
+        tau_m ────►│                      ├──► q
+        tau_d ────►│    CableArmPlant     ├──► v
+                   │                      ├──► theta
+                   │                      ├──► theta_dot
+                   │                      ├──► tau_s
+                   │                      ├──► link_state  ([q; v])
+                   └──────────────────────┘
+
+    Inside: ``cable_drive`` (SymbolicVectorSystem: eqs. 1 and 3, and tau_s - Fr - tau_d)
+    drives the MultibodyPlant ``links`` through its ``applied_generalized_force`` input,
+    which URDF effort limits do not clamp.
+
+    Both inputs must be connected or fixed; ``AddCableArmPlant`` connects tau_d to zero when
+    no disturbance is given.
+
+    Args:
+        config: a PlantConfig (URDF, payload, gravity, motor, friction, initial state).
+
+    Attributes:
+        plant: the MultibodyPlant; joints: its actuated revolute joints; num_joints: n;
+        config: the config; motor, friction: the validated parameter sets;
+        cable_drive: the motor-cable LeafSystem.
+    """
+
+    def __init__(self, config: PlantConfig = None):
+        Diagram.__init__(self)
+        config = config if config is not None else PlantConfig()
+        builder = DiagramBuilder()
+        plant, joints = AddArmModel(
+            urdf=config.urdf, payload_mass=config.payload_mass, gravity=config.gravity)
+        n = len(joints)
+        self.config, self.joints, self.num_joints = config, joints, n
+        self.motor = config.motor.validated(n)
+        self.friction = config.friction.validated(n)
+        self._initial_state = config.initial_state(n)
+        q0, v0, _, _ = self._initial_state
+        plant.SetDefaultPositions(q0)
+        plant.set_name("links")
+        builder.AddSystem(plant)
+        self.plant = plant
+
+        drive = builder.AddSystem(MakeCableDrive(self.motor, self.friction, n))
+        drive_in = builder.AddNamedSystem("cable_drive_input", Multiplexer([n, 2 * n, n]))
+        drive_out = builder.AddNamedSystem("cable_drive_output", Demultiplexer([n] * 4))
+        link_out = builder.AddNamedSystem("link_state_split", Demultiplexer([n, n]))
+
+        state = plant.get_state_output_port()
+        builder.ExportInput(drive_in.get_input_port(0), "tau_m")
+        builder.Connect(state, drive_in.get_input_port(1))
+        builder.ExportInput(drive_in.get_input_port(2), "tau_d")
+        builder.Connect(drive_in.get_output_port(), drive.get_input_port())
+        builder.Connect(drive.get_output_port(), drive_out.get_input_port())
+        builder.Connect(drive_out.get_output_port(3),
+                        plant.get_applied_generalized_force_input_port())
+        builder.Connect(state, link_out.get_input_port())
+        builder.ExportOutput(link_out.get_output_port(0), "q")
+        builder.ExportOutput(link_out.get_output_port(1), "v")
+        builder.ExportOutput(drive_out.get_output_port(0), "theta")
+        builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
+        builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
+        builder.ExportOutput(state, "link_state")
+        builder.BuildInto(self)
+        self.set_name("cable_arm")
+        self.cable_drive = drive
+
+    def SetInitialState(self, root_context, q=None, v=None, theta=None, theta_dot=None):
+        """Writes the initial state into ``root_context`` (this diagram's or a parent's).
+
+        Arguments left None take the config's values (zero by default: at rest, cable
+        unstretched).
+        """
+        defaults = self._initial_state
+        values = [d if x is None else np.asarray(x, dtype=float)
+                  for x, d in zip((q, v, theta, theta_dot), defaults)]
+        for name, x in zip(("q", "v", "theta", "theta_dot"), values):
+            if x.shape != (self.num_joints,):
+                raise ValueError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
+        q, v, theta, theta_dot = values
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositions(plant_context, q)
+        self.plant.SetVelocities(plant_context, v)
+        motor_context = self.cable_drive.GetMyMutableContextFromRoot(root_context)
+        motor_context.SetContinuousState(np.concatenate([theta, theta_dot]))
+
+
+def AddCableArmPlant(builder, config: PlantConfig = None, disturbance=None):
+    """Adds a CableArmPlant to ``builder`` and returns it.
+
+    Args:
+        builder: a DiagramBuilder.
+        config: the PlantConfig (defaults: the model card).
+        disturbance: an output port of size n to drive tau_d, or None to connect zeros.
+    """
+    arm = builder.AddSystem(CableArmPlant(config))
+    if disturbance is None:
+        zero = builder.AddNamedSystem("zero_disturbance",
+                                      ConstantVectorSource(np.zeros(arm.num_joints)))
+        disturbance = zero.get_output_port()
+    builder.Connect(disturbance, arm.GetInputPort("tau_d"))
+    return arm
