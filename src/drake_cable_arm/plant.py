@@ -107,9 +107,12 @@ def AddCableArmPlant(builder, config: PlantConfig = None, disturbance=None):
     Args:
         builder: a DiagramBuilder.
         config: the PlantConfig (defaults: the model card).
-        disturbance: an output port of size n to drive tau_d, or None to connect zeros.
+        disturbance: what drives tau_d: an output port of size n, a function
+            ``f(builder, n) -> output port``, or None to connect zeros.
     """
     arm = builder.AddSystem(CableArmPlant(config))
+    if callable(disturbance):
+        disturbance = disturbance(builder, arm.num_joints)
     if disturbance is None:
         zero = builder.AddNamedSystem("zero_disturbance",
                                       ConstantVectorSource(np.zeros(arm.num_joints)))

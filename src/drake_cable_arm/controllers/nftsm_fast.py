@@ -1,0 +1,70 @@
+"""Controller 3: TDE + nonsingular fast terminal sliding mode with a fast-TSM reaching law,
+paper eqs. (34)-(35) (the controller of the paper's reference [42]).
+
+    s = e + c1 sig(e)^psi + c2 sig(e_d)^gamma                                   (35)*
+    u = q_r_dd + (c2 gamma)^-1 [(1 + c1 psi |e|^(psi - 1)) sig(e_d)^(2 - gamma)
+                                + K1 sig(s)^beta + K2 s]                        (34)
+    tau_m = Mbar u + H_hat
+
+* The paper prints sig(e)^gamma in (35); the law (34) needs the classic NFTSM with
+  sig(e_d)^gamma, 1 < gamma < 2, psi > gamma (model card). That correction is used here.
+"""
+
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+
+from .._validation import check_scalar, joint_vector
+from .functions import sig
+from .tde import ControlLaw
+
+
+@dataclass
+class NftsmFastGains:
+    """Gains of eqs. (34)-(35); defaults are the paper's simulation set."""
+
+    c1: List[float] = field(default_factory=lambda: [1.0])
+    c2: List[float] = field(default_factory=lambda: [1.0])
+    psi: List[float] = field(default_factory=lambda: [1.3])
+    gamma: List[float] = field(default_factory=lambda: [1.25])
+    K1: List[float] = field(default_factory=lambda: [4.0])
+    K2: List[float] = field(default_factory=lambda: [1.0])
+    beta: List[float] = field(default_factory=lambda: [0.5])
+    Mbar: List[float] = field(default_factory=lambda: [0.12])
+    L: float = 1e-3
+
+    def validated(self, num_joints):
+        def vec(name, **limits):
+            return joint_vector(f"nftsm_fast.{name}", getattr(self, name), num_joints,
+                                **limits)
+        gamma = vec("gamma", low=1.0, high=2.0)
+        psi = vec("psi", low=0.0)
+        for i, (p, gm) in enumerate(zip(psi, gamma)):
+            if not p > gm:
+                raise ValueError(f"nftsm_fast.psi[{i}] = {p:g} is outside the allowed range "
+                                 f"(gamma = {gm:g}, inf): eq. (35) needs psi > gamma")
+        return NftsmFastGains(
+            c1=vec("c1", low=0.0, low_open=False), c2=vec("c2", low=0.0), psi=psi,
+            gamma=gamma, K1=vec("K1", low=0.0, low_open=False),
+            K2=vec("K2", low=0.0, low_open=False), beta=vec("beta", low=0.0, high=1.0),
+            Mbar=vec("Mbar", low=0.0), L=check_scalar("nftsm_fast.L", self.L, low=0.0))
+
+
+PRESETS = {
+    "paper-simulation": NftsmFastGains(),
+    "paper-experiment": NftsmFastGains(c1=[1.7], c2=[0.5], psi=[1.8], gamma=[1.25], K1=[4.0],
+                                       K2=[1.0], beta=[0.5], Mbar=[0.011, 0.012], L=2e-3),
+}
+
+
+def nftsm_fast_law(g: NftsmFastGains, e, e_d, qr_dd, z, h):
+    """u of eq. (34) on the manifold (35) as corrected; no integral state (z is empty)."""
+    s = e + g.c1 * sig(e, g.psi) + g.c2 * sig(e_d, g.gamma)           # (35), corrected
+    u = qr_dd + ((1.0 + g.c1 * g.psi * np.abs(e) ** (g.psi - 1.0))    # (34)
+                 * sig(e_d, 2.0 - g.gamma)
+                 + g.K1 * sig(s, g.beta) + g.K2 * s) / (g.c2 * g.gamma)
+    return u, s, z
+
+
+LAW = ControlLaw("nftsm_fast", nftsm_fast_law, num_integrals=0)

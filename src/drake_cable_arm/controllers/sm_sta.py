@@ -1,0 +1,53 @@
+"""Controller 2: TDE + linear sliding mode + standard super-twisting, paper eqs. (9)-(11)
+(the controller of the paper's reference [45]).
+
+    s_bar = e_d + eta1 e                                                       (10)
+    tau_m = Mbar (q_r_dd + eta1 e_d + k1 sig(s_bar)^0.5 + k3 Int sgn(s_bar))
+            + tau_m(t - L) - Mbar q_dd(t - L)                                  (9)
+
+The paper uses the proposed controller's eta1, k1, k3, Mbar and L (section V-B).
+"""
+
+from dataclasses import dataclass, field
+from typing import List
+
+from .._validation import check_scalar, joint_vector
+from .functions import sgn, sig
+from .tde import ControlLaw
+
+
+@dataclass
+class SmStaGains:
+    """Gains of eqs. (9)-(11); defaults are the paper's simulation set."""
+
+    eta1: List[float] = field(default_factory=lambda: [1.0])
+    k1: List[float] = field(default_factory=lambda: [4.0])
+    k3: List[float] = field(default_factory=lambda: [1.0])
+    Mbar: List[float] = field(default_factory=lambda: [0.12])
+    L: float = 1e-3
+
+    def validated(self, num_joints):
+        def vec(name, **limits):
+            return joint_vector(f"sm_sta.{name}", getattr(self, name), num_joints, **limits)
+        return SmStaGains(
+            eta1=vec("eta1", low=0.0), k1=vec("k1", low=0.0, low_open=False),
+            k3=vec("k3", low=0.0, low_open=False), Mbar=vec("Mbar", low=0.0),
+            L=check_scalar("sm_sta.L", self.L, low=0.0))
+
+
+PRESETS = {
+    "paper-simulation": SmStaGains(),
+    "paper-experiment": SmStaGains(eta1=[3.0], k1=[1.2], k3=[0.15, 0.2],
+                                   Mbar=[0.011, 0.012], L=2e-3),
+}
+
+
+def sm_sta_law(g: SmStaGains, e, e_d, qr_dd, z, h):
+    """u of eq. (9); z = [Int sgn(s_bar)] (rectangle rule, current sample included)."""
+    s = e_d + g.eta1 * e                                               # (10)
+    int_sgn = z + h * sgn(s)
+    u = qr_dd + g.eta1 * e_d + g.k1 * sig(s, 0.5) + g.k3 * int_sgn     # (9), (11)
+    return u, s, int_sgn
+
+
+LAW = ControlLaw("sm_sta", sm_sta_law, num_integrals=1)

@@ -1,0 +1,162 @@
+"""Time-delay estimation (TDE), paper eqs. (7)-(8), and the discrete 1 kHz controller LeafSystem
+that all three controllers share.
+
+    H_hat(t) = tau_m(t - L) - Mbar qdd_hat(t - L)                              (7)
+    qdd_hat(t - L) = (q(t) - 2 q(t - L) + q(t - 2L)) / L^2  for t > T, else 0  (8)
+
+Sampled at t_k = k h with L = m h: H_hat_k = tau_m,k-m - Mbar (q_k - 2 q_k-m + q_k-2m) / L^2,
+and tau_m,j = 0 for j < 0. Each controller then is tau_m,k = Mbar u_k + H_hat_k with its own
+u_k from a pure law (see ``ControlLaw``).
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from .._validation import check_scalar
+
+
+def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
+    """Eq. (8): the delayed acceleration estimate qdd_hat_k-m (zero during warm-up)."""
+    if not warmed_up:
+        return np.zeros_like(q_k)
+    return (q_k - 2.0 * q_km + q_k2m) / (L * L)
+
+
+def tde_estimate(tau_km, qdd_km, Mbar):
+    """Eq. (7): H_hat_k = tau_m,k-m - Mbar qdd_hat_k-m."""
+    return tau_km - Mbar * qdd_km
+
+
+def delay_samples(L, period):
+    """m = L / h, which must be a positive integer (refused otherwise)."""
+    check_scalar("L", L, low=0.0)
+    m = round(L / period)
+    if m < 1 or not math.isclose(m * period, L, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"L = {L:g} s is not allowed: it must be a positive integer multiple "
+                         f"of the sample period {period:g} s (m h, m = 1, 2, ...)")
+    return m
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """One controller's law u_k, a pure function of numbers (so it runs in a real 1 kHz loop).
+
+    ``law(gains, e, e_d, qr_dd, z, h) -> (u, s, z_next)`` where gains are the controller's
+    validated gains, e = q_r - q and e_d = q_r_d - q_d at t_k, qr_dd the reference
+    acceleration, z the law's integral states (``num_integrals`` vectors of n, stacked), h the
+    sample period; it returns the TDE-free part u of tau_m = Mbar u + H_hat, the sliding
+    variable s, and the integrals for the next sample.
+    """
+
+    name: str
+    law: Callable
+    num_integrals: int
+
+
+class TdeController(LeafSystem):
+    """A discrete TDE controller, tau_m,k = Mbar u_k + H_hat_k, sampled every ``period``.
+
+    ::
+
+                       ┌───────────────┐
+            q ────────►│               ├──► tau_m   (held between samples)
+            v ────────►│ TdeController ├──► s       (sliding variable)
+    reference ────────►│               ├──► H_hat   (TDE estimate, eq. 7)
+                       └───────────────┘
+
+    ``reference`` is [q_r; q_r_d; q_r_dd] (3n), as Drake's TrajectorySource gives with
+    output_derivative_order=2. At t_k = k h (k = 0, 1, ...) one periodic discrete update
+    samples the inputs and computes tau_m,k, which its state output port holds on
+    [t_k, t_k+1). Every quantity the controller remembers is Drake discrete state, so a
+    context fully describes it:
+
+    ======== =========================================================================
+    group    contents
+    ======== =========================================================================
+    tau_m    tau_m,k (n)                     s       s_k (n)
+    H_hat    H_hat_k (n)                     tau_hist  tau_m,k-1 ... tau_m,k-m (m n)
+    q_hist   q_k-1 ... q_k-2m (2m n)         z       the law's integrals (rectangle rule)
+    k        the number of samples taken so far
+    ======== =========================================================================
+
+    Integrals use the rectangle rule with the current sample included: z_k = z_k-1 + h f(s_k),
+    and u_k uses z_k.
+
+    Args:
+        law: the ControlLaw.
+        gains: its validated gains (with per-joint ``Mbar`` and the delay ``L`` in seconds).
+        num_joints: n.
+        period: the sample period h in seconds (1 ms by default).
+        warmup: T of eq. (8) in seconds, >= 2 L; None for T = 2 L.
+        divergence_limit: |e| in rad above which the run is stopped with the time and joint.
+    """
+
+    def __init__(self, law: ControlLaw, gains, num_joints, period=1e-3, warmup=None,
+                 divergence_limit=2 * math.pi):
+        LeafSystem.__init__(self)
+        n = num_joints
+        self.law, self.gains, self.num_joints = law, gains, n
+        self.period = check_scalar("period", period, low=0.0)
+        self.m = delay_samples(gains.L, self.period)
+        L = self.m * self.period
+        T = 2.0 * L if warmup is None else check_scalar("warmup", warmup, low=2.0 * L,
+                                                        low_open=False)
+        self.warmup = T
+        # t_k > T  <=>  k > T / h; the tolerance keeps t_k = T on the warm-up side.
+        self._warmup_samples = T / self.period * (1.0 + 1e-12)
+        self.divergence_limit = check_scalar("divergence_limit", divergence_limit, low=0.0)
+        self._Mbar = np.asarray(gains.Mbar, dtype=float)
+        self._L = L
+
+        self.q_port = self.DeclareVectorInputPort("q", n)
+        self.v_port = self.DeclareVectorInputPort("v", n)
+        self.reference_port = self.DeclareVectorInputPort("reference", 3 * n)
+        groups = (("tau_m", n), ("s", n), ("H_hat", n), ("tau_hist", self.m * n),
+                  ("q_hist", 2 * self.m * n), ("z", law.num_integrals * n), ("k", 1))
+        self._group = {}
+        for name, size in groups:
+            self._group[name] = self.DeclareDiscreteState(BasicVector(np.zeros(size)))
+        for name in ("tau_m", "s", "H_hat"):
+            self.DeclareStateOutputPort(name, self._group[name])
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.set_name(law.name)
+
+    def group_index(self, name):
+        """The discrete-state group index of ``name`` (see the table above)."""
+        return self._group[name]
+
+    def _update(self, context, discrete_state):
+        n, m, g = self.num_joints, self.m, self._group
+        q = self.q_port.Eval(context)
+        v = self.v_port.Eval(context)
+        ref = self.reference_port.Eval(context)
+        qr, qr_d, qr_dd = ref[:n], ref[n:2 * n], ref[2 * n:]
+        k = context.get_discrete_state(g["k"]).GetAtIndex(0)
+        tau_hist = context.get_discrete_state(g["tau_hist"]).get_value().reshape(m, n)
+        q_hist = context.get_discrete_state(g["q_hist"]).get_value().reshape(2 * m, n)
+        z = context.get_discrete_state(g["z"]).get_value()
+
+        e, e_d = qr - q, qr_d - v
+        worst = int(np.argmax(np.abs(e)))
+        if not (np.all(np.isfinite(e)) and abs(e[worst]) <= self.divergence_limit):
+            return EventStatus.Failed(
+                self, f"simulation diverged at t = {context.get_time():.4f} s: joint "
+                f"{worst + 1} error {e[worst]:.4g} rad exceeds {self.divergence_limit:.4g} rad")
+        u, s, z_next = self.law.law(self.gains, e, e_d, qr_dd, z, self.period)
+        qdd = tde_acceleration(q, q_hist[m - 1], q_hist[2 * m - 1], self._L,
+                               k > self._warmup_samples)
+        H_hat = tde_estimate(tau_hist[m - 1], qdd, self._Mbar)
+        tau = self._Mbar * u + H_hat
+
+        discrete_state.set_value(g["tau_m"], tau)
+        discrete_state.set_value(g["s"], s)
+        discrete_state.set_value(g["H_hat"], H_hat)
+        discrete_state.set_value(g["tau_hist"], np.concatenate([tau, tau_hist[:-1].ravel()]))
+        discrete_state.set_value(g["q_hist"], np.concatenate([q, q_hist[:-1].ravel()]))
+        discrete_state.set_value(g["z"], z_next)
+        discrete_state.set_value(g["k"], [k + 1.0])
+        return EventStatus.Succeeded()
