@@ -6,7 +6,6 @@ per-joint NumPy arrays after checking every value.
 """
 
 from dataclasses import dataclass, field
-from typing import List
 
 import numpy as np
 
@@ -17,10 +16,10 @@ from ._validation import check_scalar, joint_vector
 class MotorCableParams:
     """Motor and cable of each joint, eqs. (1) and (3). Lists hold one value per joint."""
 
-    J: List[float] = field(default_factory=lambda: [0.5, 0.2])     # motor inertia, kg m^2
-    Dm: List[float] = field(default_factory=lambda: [0.1, 0.02])   # motor damping, N m s/rad
-    Ks: List[float] = field(default_factory=lambda: [2.0e4, 1.0e4])  # cable stiffness, N m/rad
-    Ds: List[float] = field(default_factory=lambda: [50.0, 40.0])  # cable damping, N m s/rad
+    J: list[float] = field(default_factory=lambda: [0.5, 0.2])     # motor inertia, kg m^2
+    Dm: list[float] = field(default_factory=lambda: [0.1, 0.02])   # motor damping, N m s/rad
+    Ks: list[float] = field(default_factory=lambda: [2.0e4, 1.0e4])  # cable stiffness, N m/rad
+    Ds: list[float] = field(default_factory=lambda: [50.0, 40.0])  # cable damping, N m s/rad
 
     def validated(self, num_joints):
         """Returns a copy whose fields are float arrays of length ``num_joints``."""
@@ -35,8 +34,8 @@ class MotorCableParams:
 class FrictionParams:
     """Link-side joint friction Fr = Fv q_d + Fc tanh(q_d / v_smooth) (model card)."""
 
-    Fv: List[float] = field(default_factory=lambda: [0.5, 0.3])   # viscous, N m s/rad
-    Fc: List[float] = field(default_factory=lambda: [0.3, 0.2])   # Coulomb, N m
+    Fv: list[float] = field(default_factory=lambda: [0.5, 0.3])   # viscous, N m s/rad
+    Fc: list[float] = field(default_factory=lambda: [0.3, 0.2])   # Coulomb, N m
     v_smooth: float = 0.01                                       # tanh width, rad/s
 
     def validated(self, num_joints):
@@ -60,10 +59,10 @@ class PlantConfig:
     gravity: float = 9.81
     motor: MotorCableParams = field(default_factory=MotorCableParams)
     friction: FrictionParams = field(default_factory=FrictionParams)
-    q0: List[float] = field(default_factory=list)
-    v0: List[float] = field(default_factory=list)
-    theta0: List[float] = field(default_factory=list)
-    theta_dot0: List[float] = field(default_factory=list)
+    q0: list[float] = field(default_factory=list)
+    v0: list[float] = field(default_factory=list)
+    theta0: list[float] = field(default_factory=list)
+    theta_dot0: list[float] = field(default_factory=list)
 
     def initial_state(self, num_joints):
         """Returns (q0, v0, theta0, theta_dot0) as arrays, each checked for length."""

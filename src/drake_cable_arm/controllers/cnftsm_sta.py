@@ -15,7 +15,6 @@ writes alpha_1i for alpha_i (model card); both are dropped here.
 """
 
 from dataclasses import dataclass, field
-from typing import List
 
 import numpy as np
 
@@ -29,15 +28,15 @@ class CnftsmStaGains:
     """Gains of eqs. (12)-(20); defaults are the paper's simulation set. Lists are per joint
     (one value means every joint)."""
 
-    eta1: List[float] = field(default_factory=lambda: [1.0])
-    eta2: List[float] = field(default_factory=lambda: [1.0])
-    alpha: List[float] = field(default_factory=lambda: [0.8])
-    mu: List[float] = field(default_factory=lambda: [0.1])
-    k1: List[float] = field(default_factory=lambda: [4.0])
-    k2: List[float] = field(default_factory=lambda: [0.1])
-    k3: List[float] = field(default_factory=lambda: [1.0])
-    k4: List[float] = field(default_factory=lambda: [2.0])
-    Mbar: List[float] = field(default_factory=lambda: [0.12])
+    eta1: list[float] = field(default_factory=lambda: [1.0])
+    eta2: list[float] = field(default_factory=lambda: [1.0])
+    alpha: list[float] = field(default_factory=lambda: [0.8])
+    mu: list[float] = field(default_factory=lambda: [0.1])
+    k1: list[float] = field(default_factory=lambda: [4.0])
+    k2: list[float] = field(default_factory=lambda: [0.1])
+    k3: list[float] = field(default_factory=lambda: [1.0])
+    k4: list[float] = field(default_factory=lambda: [2.0])
+    Mbar: list[float] = field(default_factory=lambda: [0.12])
     L: float = 1e-3
 
     def validated(self, num_joints):

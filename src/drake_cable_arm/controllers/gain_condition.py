@@ -9,7 +9,6 @@ The last bound exists only when 2 p1 > k1^3; otherwise that inequality fails and
 """
 
 from dataclasses import dataclass
-from typing import List
 
 import numpy as np
 
@@ -38,7 +37,7 @@ def p1(k1, k3, delta1):
     return k1 * (0.25 * k1 ** 2 - delta1) + 0.5 * k1 * (2.0 * k3 + 0.5 * k1 ** 2)
 
 
-def check_gain_condition(gains, delta1, delta2) -> List[Inequality]:
+def check_gain_condition(gains, delta1, delta2) -> list[Inequality]:
     """Every inequality of (21) per joint, with both of its sides.
 
     Args:

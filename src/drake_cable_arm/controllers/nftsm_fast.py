@@ -11,7 +11,6 @@ paper eqs. (34)-(35) (the controller of the paper's reference [42]).
 """
 
 from dataclasses import dataclass, field
-from typing import List
 
 import numpy as np
 
@@ -24,14 +23,14 @@ from .tde import ControlLaw
 class NftsmFastGains:
     """Gains of eqs. (34)-(35); defaults are the paper's simulation set."""
 
-    c1: List[float] = field(default_factory=lambda: [1.0])
-    c2: List[float] = field(default_factory=lambda: [1.0])
-    psi: List[float] = field(default_factory=lambda: [1.3])
-    gamma: List[float] = field(default_factory=lambda: [1.25])
-    K1: List[float] = field(default_factory=lambda: [4.0])
-    K2: List[float] = field(default_factory=lambda: [1.0])
-    beta: List[float] = field(default_factory=lambda: [0.5])
-    Mbar: List[float] = field(default_factory=lambda: [0.12])
+    c1: list[float] = field(default_factory=lambda: [1.0])
+    c2: list[float] = field(default_factory=lambda: [1.0])
+    psi: list[float] = field(default_factory=lambda: [1.3])
+    gamma: list[float] = field(default_factory=lambda: [1.25])
+    K1: list[float] = field(default_factory=lambda: [4.0])
+    K2: list[float] = field(default_factory=lambda: [1.0])
+    beta: list[float] = field(default_factory=lambda: [0.5])
+    Mbar: list[float] = field(default_factory=lambda: [0.12])
     L: float = 1e-3
 
     def validated(self, num_joints):

@@ -9,7 +9,6 @@ The paper uses the proposed controller's eta1, k1, k3, Mbar and L (section V-B).
 """
 
 from dataclasses import dataclass, field
-from typing import List
 
 from .._validation import check_scalar, joint_vector
 from .functions import sgn, sig
@@ -20,10 +19,10 @@ from .tde import ControlLaw
 class SmStaGains:
     """Gains of eqs. (9)-(11); defaults are the paper's simulation set."""
 
-    eta1: List[float] = field(default_factory=lambda: [1.0])
-    k1: List[float] = field(default_factory=lambda: [4.0])
-    k3: List[float] = field(default_factory=lambda: [1.0])
-    Mbar: List[float] = field(default_factory=lambda: [0.12])
+    eta1: list[float] = field(default_factory=lambda: [1.0])
+    k1: list[float] = field(default_factory=lambda: [4.0])
+    k3: list[float] = field(default_factory=lambda: [1.0])
+    Mbar: list[float] = field(default_factory=lambda: [0.12])
     L: float = 1e-3
 
     def validated(self, num_joints):

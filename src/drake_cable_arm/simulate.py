@@ -1,0 +1,138 @@
+"""Running one closed loop with Drake's Simulator, aligning its logs, and saving them.
+
+Log alignment: the VectorLogSinks publish every controller period h. A publish event at t_k
+sees the state *before* the discrete update at t_k, so the controller signals it records
+(tau_m, s, H_hat) are those computed at t_k-1, while q, theta and the reference are the values
+at t_k. ``aligned_logs`` shifts the controller signals back by one sample so that row k holds
+everything at t_k (the loop is run one period past the end to record the last row).
+"""
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from .closed_loop import BuildClosedLoop
+from .controllers import controller_spec
+from .scenario import Scenario, disturbance_factory, reference_factory
+
+SIGNALS = ("q_ref", "q", "tau_m", "s", "theta")  # the arrays of every saved run, N x n
+
+
+class SimulationDiverged(RuntimeError):
+    """The closed loop left the region where its results mean anything."""
+
+
+def aligned_logs(loop, context, num_samples):
+    """Arrays of ``num_samples`` rows at t_k = k h: t (N,), q_ref, q, theta, tau_m, s, H_hat."""
+    n = loop.arm.num_joints
+    logs = {name: sink.FindLog(context) for name, sink in loop.loggers.items()}
+    times = logs["q"].sample_times()
+    if times.size < num_samples + 1:
+        raise RuntimeError(f"expected {num_samples + 1} log samples, found {times.size}")
+    out = {"t": times[:num_samples].copy()}
+    out["q_ref"] = logs["reference"].data()[:n, :num_samples].T.copy()
+    out["q_ref_d"] = logs["reference"].data()[n:2 * n, :num_samples].T.copy()
+    for name in ("q", "theta"):
+        out[name] = logs[name].data()[:, :num_samples].T.copy()
+    for name in ("tau_m", "s", "H_hat"):
+        if name in logs:
+            out[name] = logs[name].data()[:, 1:num_samples + 1].T.copy()
+    return out
+
+
+def run_loop(loop, duration, simulator_config):
+    """Simulates ``loop`` over [0, duration] and returns (aligned logs, wall time in s).
+
+    Raises SimulationDiverged with the time and the joint when the controller sees an error
+    beyond its divergence limit or the integrator fails.
+    """
+    h = loop.period
+    num_samples = int(round(duration / h)) + 1  # t_0 ... t_N, t_N = duration
+    context = loop.CreateDefaultContext()
+    simulator = Simulator(loop.diagram, context)
+    ApplySimulatorConfig(simulator_config, simulator)
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(num_samples * h + 0.5 * h)
+    except RuntimeError as err:
+        message = str(err)
+        if "diverged" in message:
+            raise SimulationDiverged(message.splitlines()[-1].strip()) from None
+        q = loop.arm.GetOutputPort("q").Eval(loop.arm.GetMyContextFromRoot(context))
+        worst = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
+        raise SimulationDiverged(
+            f"simulation failed at t = {context.get_time():.4f} s (joint {worst + 1}, "
+            f"q = {q[worst]:.4g} rad): {message.splitlines()[0]}") from None
+    wall = time.perf_counter() - start
+    logs = aligned_logs(loop, context, num_samples)
+    for name, arr in logs.items():
+        if not np.all(np.isfinite(arr)):
+            row = int(np.argmax(~np.all(np.isfinite(np.atleast_2d(arr.T).T), axis=-1)))
+            raise SimulationDiverged(f"non-finite {name} at t = {row * h:.4f} s")
+    return logs, wall
+
+
+@dataclass
+class RunResult:
+    """One controller on one scenario: the aligned logs and how long it took."""
+
+    scenario: str
+    controller: str
+    logs: dict
+    wall_time: float
+    build_time: float
+
+    def save(self, out_dir):
+        """Writes ``<out_dir>/<scenario>/<controller>.npz`` and ``.csv`` atomically."""
+        folder = os.path.join(out_dir, self.scenario)
+        os.makedirs(folder, exist_ok=True)
+        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS}}
+        npz = os.path.join(folder, f"{self.controller}.npz")
+        atomic_write(npz, lambda f: np.savez(f, **arrays), binary=True)
+        n = arrays["q"].shape[1]
+        header = ["t"] + [f"{k}_{i + 1}" for k in SIGNALS for i in range(n)]
+        table = np.column_stack([arrays["t"]] + [arrays[k] for k in SIGNALS])
+        csv = os.path.join(folder, f"{self.controller}.csv")
+        atomic_write(csv, lambda f: np.savetxt(f, table, delimiter=",", header=",".join(header),
+                                               comments="", fmt="%.10g"))
+        return npz, csv
+
+
+def atomic_write(path, write, binary=False):
+    """Calls ``write(file)`` on a temporary file beside ``path``, then renames it into place, so
+    no partial file survives a crash."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
+    try:
+        with os.fdopen(fd, "wb" if binary else "w") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def build_scenario_loop(scenario: Scenario, controller, gains=None):
+    """The ClosedLoop of ``scenario`` with ``controller`` (gains: the scenario's preset)."""
+    controller_spec(controller)
+    return BuildClosedLoop(
+        controller, gains if gains is not None else scenario.gains,
+        reference=reference_factory(scenario.reference), plant_config=scenario.plant,
+        disturbance=disturbance_factory(scenario.disturbance), sensor=scenario.sensor,
+        period=scenario.period)
+
+
+def run_scenario(scenario: Scenario, controller, gains=None, duration=None) -> RunResult:
+    """Builds and runs one controller on one scenario."""
+    start = time.perf_counter()
+    loop = build_scenario_loop(scenario, controller, gains)
+    build = time.perf_counter() - start
+    logs, wall = run_loop(loop, scenario.duration if duration is None else duration,
+                          scenario.simulator)
+    return RunResult(scenario.name, controller, logs, wall, build)
