@@ -53,13 +53,35 @@ class Disturbance:
 
 @dataclass
 class MetricsConfig:
-    """Metric windows [start, end] in s, the convergence threshold, and the figure phases."""
+    """Metric windows [start, end] in s, the convergence rule, and the figure phases.
+
+    Convergence time: the first time from which |e| < convergence_threshold_deg holds for
+    convergence_hold_s seconds (None: to the end of the run).
+    """
 
     windows: list[list[float]] = field(default_factory=lambda: [[0.0, 15.0], [1.0, 15.0]])
     convergence_threshold_deg: float = 0.05
+    convergence_hold_s: Optional[float] = None
     initial_phase: list[float] = field(default_factory=lambda: [0.0, 1.0])
     peak_phase: list[float] = field(default_factory=lambda: [6.0, 8.0])
     steady_phase: list[float] = field(default_factory=lambda: [12.0, 15.0])
+
+
+FIGURE_KINDS = ("tracking", "errors", "inputs", "errors_initial", "errors_peak",
+                "errors_steady")
+
+
+@dataclass
+class FigureSpec:
+    """One figure: its kind (see FIGURE_KINDS) and the paper's figure number it reproduces
+    (0: none)."""
+
+    kind: str = "tracking"
+    number: int = 0
+
+
+def _paper_simulation_figures():
+    return [FigureSpec(kind, number) for number, kind in enumerate(FIGURE_KINDS, start=1)]
 
 
 @dataclass
@@ -78,7 +100,8 @@ class Scenario:
     period: float = 1e-3
     simulator: SimulatorConfig = field(default_factory=default_simulator_config)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
-    figure_prefix: str = "fig"   # figure file names: <prefix>_tracking.png, ...
+    figure_prefix: str = "sim"   # figure files: <prefix>_fig<number>_<kind>.png
+    figures: list[FigureSpec] = field(default_factory=_paper_simulation_figures)
     paper_table: Optional[str] = None  # "table2" / "table3": the paper's numbers to print
 
     def validate(self):
@@ -91,9 +114,16 @@ class Scenario:
                                  "start < end")
         check_scalar("metrics.convergence_threshold_deg",
                      self.metrics.convergence_threshold_deg, low=0.0)
+        if self.metrics.convergence_hold_s is not None:
+            check_scalar("metrics.convergence_hold_s", self.metrics.convergence_hold_s,
+                         low=0.0)
         check_scalar("simulator.max_step_size", self.simulator.max_step_size, low=0.0)
         check_scalar("simulator.accuracy", self.simulator.accuracy, low=0.0)
         check_scalar("disturbance.amplitude", self.disturbance.amplitude)
+        for i, fig in enumerate(self.figures):
+            if fig.kind not in FIGURE_KINDS:
+                raise ValueError(f"figures[{i}].kind = {fig.kind!r} is unknown: choose one of "
+                                 f"{', '.join(FIGURE_KINDS)}")
         check_scalar("disturbance.frequency_hz", self.disturbance.frequency_hz, low=0.0,
                       low_open=False)
         return self

@@ -15,9 +15,17 @@ sensor:
 gains: paper-experiment
 metrics:
   windows: [[20.0, 40.0]]
-  convergence_threshold_deg: 0.5
+  # The friction peaks keep the error oscillating by a few degrees, so "below to the end"
+  # would time those peaks: this times the initial transient instead.
+  convergence_threshold_deg: 2.0
+  convergence_hold_s: 2.0
   initial_phase: [0.0, 2.0]
   peak_phase: [24.0, 28.0]
   steady_phase: [30.0, 40.0]
 figure_prefix: exp1
+figures:
+  - {kind: tracking, number: 8}
+  - {kind: errors, number: 9}
+  - {kind: inputs, number: 10}
+  - {kind: errors_peak, number: 11}
 paper_table: table2

@@ -15,11 +15,18 @@ sensor:
 gains: paper-experiment
 metrics:
   windows: [[20.0, 40.0]]
-  convergence_threshold_deg: 0.5
+  # The friction peaks keep the error oscillating by a few degrees, so "below to the end"
+  # would time those peaks: this times the initial transient instead.
+  convergence_threshold_deg: 2.0
+  convergence_hold_s: 2.0
   initial_phase: [0.0, 2.0]
   peak_phase: [24.0, 28.0]
   steady_phase: [30.0, 40.0]
 figure_prefix: exp2
+figures:
+  - {kind: errors, number: 12}
+  - {kind: inputs, number: 13}
+  - {kind: errors_peak, number: 14}
 paper_table: table3
 plant:
   payload_mass: 0.5

@@ -1,0 +1,124 @@
+"""The paper's study from one call: every built-in scenario x every controller, then the metric
+tables (Markdown and CSV, with the paper's numbers beside ours) and the figures."""
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+import multiprocessing
+
+from .controllers import CONTROLLERS
+from .figures import plot_scenario
+from .metrics import (PAPER_SIMULATION_CLAIM, compute_metrics, metrics_rows, ordering_verdict,
+                      paper_table2_rows, payload_change_rows, rows_to_csv, rows_to_markdown)
+from .scenario import BUILTIN, load_scenario
+from .simulate import RunResult, atomic_write, run_scenario
+
+WHY_DIFFERENT = (
+    "The paper's Tables 2-3 are hardware measurements on the Polaris-I robot, whose link model, "
+    "friction, motor drives and noise are not published; ours emulate them on the model card's "
+    "arm (MODEL.md) with only encoder quantisation as sensor imperfection. The experiment gain "
+    "set (Mbar = 0.011-0.012) was tuned for that hardware, whose joint-side inertia behind the "
+    "1:33 reduction differs from the model card's arm, so absolute errors differ; compare the "
+    "ordering, not the values.")
+
+
+def _run(scenario_ref, controller, duration):
+    scenario = load_scenario(scenario_ref)
+    return run_scenario(scenario, controller, duration=duration)
+
+
+def run_all(scenarios, controllers, jobs=None, duration=None, log=print):
+    """Runs every (scenario, controller) pair, ``jobs`` processes at a time; returns
+    {scenario name: {controller: RunResult}} in the given order."""
+    tasks = [(s, c) for s in scenarios for c in controllers]
+    # The longest runs first, so the two workers finish together.
+    order = sorted(tasks, key=lambda sc: -load_scenario(sc[0]).duration)
+    results = {load_scenario(s).name: {} for s in scenarios}
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+    done = 0
+    start = time.perf_counter()
+
+    def report(result: RunResult):
+        nonlocal done
+        done += 1
+        results[result.scenario][result.controller] = result
+        log(f"[{done}/{len(tasks)}] {result.scenario} / {result.controller}: simulated in "
+            f"{result.wall_time:.2f} s (built in {result.build_time:.2f} s)", flush=True)
+
+    if jobs == 1:
+        for s, c in order:
+            report(_run(s, c, duration))
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            futures = [pool.submit(_run, s, c, duration) for s, c in order]
+            for future in as_completed(futures):
+                report(future.result())
+    log(f"{len(tasks)} runs in {time.perf_counter() - start:.1f} s wall on {jobs} processes",
+        flush=True)
+    return {name: {c: by_c[c] for c in controllers if c in by_c}
+            for name, by_c in results.items()}
+
+
+def write_tables(scenario, runs, out_dir, extra_sections=()):
+    """Writes <out>/<scenario>/metrics.md and .csv; returns the Markdown text."""
+    m = scenario.metrics
+    metrics = [compute_metrics(c, r.logs, m) for c, r in runs.items()]
+    rows = metrics_rows(scenario.name, metrics, m)
+    folder = os.path.join(out_dir, scenario.name)
+    os.makedirs(folder, exist_ok=True)
+    text = [f"## {scenario.name}: {scenario.description}", "",
+            "Errors in degrees, torques in N m (tau RMS and total variation over the run); "
+            f"convergence: the first time from which |e| < {m.convergence_threshold_deg:g} deg "
+            + ("to the end of the run." if m.convergence_hold_s is None
+               else f"for {m.convergence_hold_s:g} s."), "",
+            rows_to_markdown(rows), ""]
+    text += ["Ordering on our runs (RMSE over the last window):"]
+    text += [f"- {line}" for line in ordering_verdict(metrics)]
+    text += [""] + list(extra_sections)
+    md = "\n".join(text).rstrip() + "\n"
+    atomic_write(os.path.join(folder, "metrics.md"), lambda f: f.write(md))
+    atomic_write(os.path.join(folder, "metrics.csv"), lambda f: f.write(rows_to_csv(rows)))
+    return md, metrics
+
+
+def reproduce(out_dir="results", jobs=None, duration=None, figures=True, log=print):
+    """Runs the whole study into ``out_dir``; returns the text of ``out_dir``/tables.md."""
+    start = time.perf_counter()
+    controllers = list(CONTROLLERS)
+    all_runs = run_all(BUILTIN, controllers, jobs=jobs, duration=duration, log=log)
+    for by_controller in all_runs.values():
+        for result in by_controller.values():
+            result.save(out_dir)
+    sections, metrics_of = [], {}
+    for name in BUILTIN:
+        scenario = load_scenario(name)
+        extra = []
+        if scenario.name == "paper-simulation":
+            extra = [f"Paper (section V-B, qualitative): {PAPER_SIMULATION_CLAIM}.", ""]
+        md, metrics = write_tables(scenario, all_runs[scenario.name], out_dir, extra)
+        metrics_of[scenario.name] = metrics
+        sections.append(md)
+    if "paper-experiment-1" in metrics_of:
+        rows = paper_table2_rows(metrics_of["paper-experiment-1"])
+        sections.append("## Experiment one beside the paper's Table 2 (20-40 s, degrees)\n\n"
+                        + rows_to_markdown(rows) + "\n\n" + WHY_DIFFERENT + "\n")
+    if {"paper-experiment-1", "paper-experiment-2"} <= set(metrics_of):
+        rows = payload_change_rows(metrics_of["paper-experiment-1"],
+                                   metrics_of["paper-experiment-2"])
+        sections.append("## Experiment two vs one: change with the 0.5 kg payload (cf. the "
+                        "paper's Table 3, which reports the proposed controller)\n\n"
+                        + rows_to_markdown(rows) + "\n")
+    text = "\n".join(sections)
+    atomic_write(os.path.join(out_dir, "tables.md"), lambda f: f.write(text))
+    if figures:
+        fig_start = time.perf_counter()
+        paths = []
+        for name in BUILTIN:
+            scenario = load_scenario(name)
+            runs = {c: r.logs for c, r in all_runs[scenario.name].items()}
+            paths += plot_scenario(scenario, runs, os.path.join(out_dir, "figures"))
+        log(f"{len(paths)} figures in {os.path.join(out_dir, 'figures')} "
+            f"({time.perf_counter() - fig_start:.1f} s)", flush=True)
+    log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
+    return text
