@@ -16,8 +16,6 @@ writes alpha_1i for alpha_i (model card); both are dropped here.
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .._validation import check_scalar, joint_vector
 from .functions import sgn, sig
 from .tde import ControlLaw
@@ -61,30 +59,33 @@ PRESETS = {
 
 def rho(e, alpha, mu):
     """Eq. (13) with (15)-(16): sig(e)^alpha outside |e| < mu, a quadratic inside."""
-    l1 = (2.0 - alpha) * mu ** (alpha - 1.0)
-    l2 = (alpha - 1.0) * mu ** (alpha - 2.0)
-    abs_e = np.abs(e)
-    return np.where(abs_e >= mu, sig(e, alpha), l1 * e + l2 * sgn(e) * e * e)
+    if abs(e) >= mu:
+        return sig(e, alpha)
+    l1 = (2.0 - alpha) * mu ** (alpha - 1.0)                          # (15)
+    l2 = (alpha - 1.0) * mu ** (alpha - 2.0)                          # (16)
+    return l1 * e + l2 * sgn(e) * e * e
 
 
 def rho_dot(e, e_d, alpha, mu):
     """Eq. (17): the time derivative of rho(e) along e_d."""
+    if abs(e) >= mu:
+        return alpha * abs(e) ** (alpha - 1.0) * e_d
     l1 = (2.0 - alpha) * mu ** (alpha - 1.0)
     l2 = (alpha - 1.0) * mu ** (alpha - 2.0)
-    abs_e = np.abs(e)
-    outer = alpha * np.maximum(abs_e, mu) ** (alpha - 1.0)  # |e| >= mu on this branch
-    return np.where(abs_e >= mu, outer, l1 + 2.0 * l2 * abs_e) * e_d
+    return (l1 + 2.0 * l2 * abs(e)) * e_d
 
 
-def cnftsm_sta_law(g: CnftsmStaGains, e, e_d, qr_dd, z, h):
-    """u of eq. (19); z = [Int sgn(s); Int s] (rectangle rule, current sample included)."""
+def cnftsm_sta_law(g, e, e_d, qr_dd, z, h):
+    """u of eq. (19) for one joint (g: that joint's gains, floats).
+
+    z = (Int sgn(s), Int s), rectangle rule with the current sample included.
+    """
     s = e_d + g.eta1 * e + g.eta2 * rho(e, g.alpha, g.mu)              # (12)
-    n = e.size
-    int_sgn = z[:n] + h * sgn(s)
-    int_s = z[n:] + h * s
+    int_sgn = z[0] + h * sgn(s)
+    int_s = z[1] + h * s
     u = (qr_dd + g.eta1 * e_d + g.eta2 * rho_dot(e, e_d, g.alpha, g.mu)  # (19)
          + g.k1 * sig(s, 0.5) + g.k2 * s + g.k3 * int_sgn + g.k4 * int_s)
-    return u, s, np.concatenate([int_sgn, int_s])
+    return u, s, (int_sgn, int_s)
 
 
 LAW = ControlLaw("cnftsm_sta", cnftsm_sta_law, num_integrals=2)

@@ -12,8 +12,6 @@ paper eqs. (34)-(35) (the controller of the paper's reference [42]).
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .._validation import check_scalar, joint_vector
 from .functions import sig
 from .tde import ControlLaw
@@ -57,13 +55,13 @@ PRESETS = {
 }
 
 
-def nftsm_fast_law(g: NftsmFastGains, e, e_d, qr_dd, z, h):
-    """u of eq. (34) on the manifold (35) as corrected; no integral state (z is empty)."""
+def nftsm_fast_law(g, e, e_d, qr_dd, z, h):
+    """u of eq. (34) for one joint, on the manifold (35) as corrected; no integral state."""
     s = e + g.c1 * sig(e, g.psi) + g.c2 * sig(e_d, g.gamma)           # (35), corrected
-    u = qr_dd + ((1.0 + g.c1 * g.psi * np.abs(e) ** (g.psi - 1.0))    # (34)
+    u = qr_dd + ((1.0 + g.c1 * g.psi * abs(e) ** (g.psi - 1.0))       # (34)
                  * sig(e_d, 2.0 - g.gamma)
                  + g.K1 * sig(s, g.beta) + g.K2 * s) / (g.c2 * g.gamma)
-    return u, s, z
+    return u, s, ()
 
 
 LAW = ControlLaw("nftsm_fast", nftsm_fast_law, num_integrals=0)

@@ -41,12 +41,13 @@ PRESETS = {
 }
 
 
-def sm_sta_law(g: SmStaGains, e, e_d, qr_dd, z, h):
-    """u of eq. (9); z = [Int sgn(s_bar)] (rectangle rule, current sample included)."""
+def sm_sta_law(g, e, e_d, qr_dd, z, h):
+    """u of eq. (9) for one joint; z = (Int sgn(s_bar),), rectangle rule with the current
+    sample included."""
     s = e_d + g.eta1 * e                                               # (10)
-    int_sgn = z + h * sgn(s)
+    int_sgn = z[0] + h * sgn(s)
     u = qr_dd + g.eta1 * e_d + g.k1 * sig(s, 0.5) + g.k3 * int_sgn     # (9), (11)
-    return u, s, int_sgn
+    return u, s, (int_sgn,)
 
 
 LAW = ControlLaw("sm_sta", sm_sta_law, num_integrals=1)

@@ -9,6 +9,7 @@ and tau_m,j = 0 for j < 0. Each controller then is tau_m,k = Mbar u_k + H_hat_k 
 u_k from a pure law (see ``ControlLaw``).
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -20,15 +21,21 @@ from .._validation import check_scalar
 
 
 def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
-    """Eq. (8): the delayed acceleration estimate qdd_hat_k-m (zero during warm-up)."""
+    """Eq. (8) for one joint: the delayed acceleration estimate qdd_hat_k-m (0 in warm-up)."""
     if not warmed_up:
-        return np.zeros_like(q_k)
+        return 0.0
     return (q_k - 2.0 * q_km + q_k2m) / (L * L)
 
 
 def tde_estimate(tau_km, qdd_km, Mbar):
-    """Eq. (7): H_hat_k = tau_m,k-m - Mbar qdd_hat_k-m."""
+    """Eq. (7) for one joint: H_hat_k = tau_m,k-m - Mbar qdd_hat_k-m."""
     return tau_km - Mbar * qdd_km
+
+
+def joint_gains(gains, i):
+    """Joint i's gains: the same dataclass with every per-joint list replaced by its float."""
+    values = {f.name: getattr(gains, f.name) for f in dataclasses.fields(gains)}
+    return type(gains)(**{k: (float(v[i]) if np.ndim(v) else v) for k, v in values.items()})
 
 
 def delay_samples(L, period):
@@ -43,13 +50,14 @@ def delay_samples(L, period):
 
 @dataclass(frozen=True)
 class ControlLaw:
-    """One controller's law u_k, a pure function of numbers (so it runs in a real 1 kHz loop).
+    """One controller's law for one joint, a pure function of floats (so the same code runs
+    in a real 1 kHz loop).
 
-    ``law(gains, e, e_d, qr_dd, z, h) -> (u, s, z_next)`` where gains are the controller's
-    validated gains, e = q_r - q and e_d = q_r_d - q_d at t_k, qr_dd the reference
-    acceleration, z the law's integral states (``num_integrals`` vectors of n, stacked), h the
-    sample period; it returns the TDE-free part u of tau_m = Mbar u + H_hat, the sliding
-    variable s, and the integrals for the next sample.
+    ``law(g, e, e_d, qr_dd, z, h) -> (u, s, z_next)`` where g are the joint's gains (see
+    ``joint_gains``), e = q_r - q and e_d = q_r_d - q_d at t_k, qr_dd the reference
+    acceleration, z the tuple of the law's ``num_integrals`` integral states, h the sample
+    period; it returns the TDE-free part u of tau_m = Mbar u + H_hat, the sliding variable s,
+    and the integrals after this sample.
     """
 
     name: str
@@ -79,9 +87,11 @@ class TdeController(LeafSystem):
     ======== =========================================================================
     tau_m    tau_m,k (n)                     s       s_k (n)
     H_hat    H_hat_k (n)                     tau_hist  tau_m,k-1 ... tau_m,k-m (m n)
-    q_hist   q_k-1 ... q_k-2m (2m n)         z       the law's integrals (rectangle rule)
+    q_hist   q_k-1 ... q_k-2m (2m n)         z       the law's integrals, joint by joint
     k        the number of samples taken so far
     ======== =========================================================================
+
+    (History buffers hold the newest sample first, all joints of one sample together.)
 
     Integrals use the rectangle rule with the current sample included: z_k = z_k-1 + h f(s_k),
     and u_k uses z_k.
@@ -109,7 +119,8 @@ class TdeController(LeafSystem):
         # t_k > T  <=>  k > T / h; the tolerance keeps t_k = T on the warm-up side.
         self._warmup_samples = T / self.period * (1.0 + 1e-12)
         self.divergence_limit = check_scalar("divergence_limit", divergence_limit, low=0.0)
-        self._Mbar = np.asarray(gains.Mbar, dtype=float)
+        self._joint_gains = [joint_gains(gains, i) for i in range(n)]
+        self._Mbar = [jg.Mbar for jg in self._joint_gains]
         self._L = L
 
         self.q_port = self.DeclareVectorInputPort("q", n)
@@ -130,33 +141,36 @@ class TdeController(LeafSystem):
         return self._group[name]
 
     def _update(self, context, discrete_state):
-        n, m, g = self.num_joints, self.m, self._group
-        q = self.q_port.Eval(context)
-        v = self.v_port.Eval(context)
-        ref = self.reference_port.Eval(context)
-        qr, qr_d, qr_dd = ref[:n], ref[n:2 * n], ref[2 * n:]
+        n, m, nz, g = self.num_joints, self.m, self.law.num_integrals, self._group
+        q = self.q_port.Eval(context).tolist()
+        v = self.v_port.Eval(context).tolist()
+        ref = self.reference_port.Eval(context).tolist()
         k = context.get_discrete_state(g["k"]).GetAtIndex(0)
-        tau_hist = context.get_discrete_state(g["tau_hist"]).get_value().reshape(m, n)
-        q_hist = context.get_discrete_state(g["q_hist"]).get_value().reshape(2 * m, n)
-        z = context.get_discrete_state(g["z"]).get_value()
-
-        e, e_d = qr - q, qr_d - v
-        worst = int(np.argmax(np.abs(e)))
-        if not (np.all(np.isfinite(e)) and abs(e[worst]) <= self.divergence_limit):
-            return EventStatus.Failed(
-                self, f"simulation diverged at t = {context.get_time():.4f} s: joint "
-                f"{worst + 1} error {e[worst]:.4g} rad exceeds {self.divergence_limit:.4g} rad")
-        u, s, z_next = self.law.law(self.gains, e, e_d, qr_dd, z, self.period)
-        qdd = tde_acceleration(q, q_hist[m - 1], q_hist[2 * m - 1], self._L,
-                               k > self._warmup_samples)
-        H_hat = tde_estimate(tau_hist[m - 1], qdd, self._Mbar)
-        tau = self._Mbar * u + H_hat
+        tau_hist = context.get_discrete_state(g["tau_hist"]).get_value().tolist()
+        q_hist = context.get_discrete_state(g["q_hist"]).get_value().tolist()
+        z = context.get_discrete_state(g["z"]).get_value().tolist()
+        warmed_up = k > self._warmup_samples
+        law, h, L = self.law.law, self.period, self._L
+        tau, s, H_hat, z_next = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * (nz * n)
+        for i in range(n):
+            e, e_d = ref[i] - q[i], ref[n + i] - v[i]
+            if not abs(e) <= self.divergence_limit:  # also catches NaN
+                return EventStatus.Failed(
+                    self, f"simulation diverged at t = {context.get_time():.4f} s: joint "
+                    f"{i + 1} error {e:.4g} rad exceeds {self.divergence_limit:.4g} rad")
+            u, s[i], z_i = law(self._joint_gains[i], e, e_d, ref[2 * n + i],
+                               z[i * nz:(i + 1) * nz], h)
+            z_next[i * nz:(i + 1) * nz] = z_i
+            qdd = tde_acceleration(q[i], q_hist[(m - 1) * n + i], q_hist[(2 * m - 1) * n + i],
+                                   L, warmed_up)                             # (8)
+            H_hat[i] = tde_estimate(tau_hist[(m - 1) * n + i], qdd, self._Mbar[i])  # (7)
+            tau[i] = self._Mbar[i] * u + H_hat[i]
 
         discrete_state.set_value(g["tau_m"], tau)
         discrete_state.set_value(g["s"], s)
         discrete_state.set_value(g["H_hat"], H_hat)
-        discrete_state.set_value(g["tau_hist"], np.concatenate([tau, tau_hist[:-1].ravel()]))
-        discrete_state.set_value(g["q_hist"], np.concatenate([q, q_hist[:-1].ravel()]))
+        discrete_state.set_value(g["tau_hist"], tau + tau_hist[:-n])  # newest first
+        discrete_state.set_value(g["q_hist"], q + q_hist[:-n])
         discrete_state.set_value(g["z"], z_next)
         discrete_state.set_value(g["k"], [k + 1.0])
         return EventStatus.Succeeded()
