@@ -38,14 +38,17 @@ def MakeCableDrive(motor: MotorCableParams, friction: FrictionParams, num_joints
     n = num_joints
     theta, theta_dot = MakeVectorVariable(n, "theta"), MakeVectorVariable(n, "theta_dot")
     tau_m, q, v, tau_d = (MakeVectorVariable(n, name) for name in ("tau_m", "q", "v", "tau_d"))
-    tau_s = cable_torque(theta, theta_dot, q, v, m.Ks, m.Ds)
+    # Drake's symbolic arithmetic can leave the floating-point "invalid" flag raised, which
+    # NumPy then reports on the next object-array operation; nothing here is NaN.
+    with np.errstate(invalid="ignore"):
+        tau_s = cable_torque(theta, theta_dot, q, v, m.Ks, m.Ds)
+        dynamics = np.concatenate(
+            [theta_dot, motor_acceleration(theta_dot, tau_m, tau_s, m.J, m.Dm)])
+        output = np.concatenate(
+            [theta, theta_dot, tau_s,
+             link_torque(tau_s, v, tau_d, f.Fv, f.Fc, f.v_smooth, tanh=tanh)])
     system = SymbolicVectorSystem(
         state=np.concatenate([theta, theta_dot]),
-        input=np.concatenate([tau_m, q, v, tau_d]),
-        dynamics=np.concatenate(
-            [theta_dot, motor_acceleration(theta_dot, tau_m, tau_s, m.J, m.Dm)]),
-        output=np.concatenate(
-            [theta, theta_dot, tau_s,
-             link_torque(tau_s, v, tau_d, f.Fv, f.Fc, f.v_smooth, tanh=tanh)]))
+        input=np.concatenate([tau_m, q, v, tau_d]), dynamics=dynamics, output=output)
     system.set_name("cable_drive")
     return system

@@ -29,7 +29,9 @@ class CableArmPlant(Diagram):
     which URDF effort limits do not clamp.
 
     Both inputs must be connected or fixed; ``AddCableArmPlant`` connects tau_d to zero when
-    no disturbance is given.
+    no disturbance is given. A default context starts at rest with the cable unstretched
+    (all states zero, the model card's initial state); ``SetInitialState`` writes the
+    config's initial state (q0, v0, theta0, theta_dot0) into a context.
 
     Args:
         config: a PlantConfig (URDF, payload, gravity, motor, friction, initial state).
@@ -51,8 +53,6 @@ class CableArmPlant(Diagram):
         self.motor = config.motor.validated(n)
         self.friction = config.friction.validated(n)
         self._initial_state = config.initial_state(n)
-        q0, v0, _, _ = self._initial_state
-        plant.SetDefaultPositions(q0)
         plant.set_name("links")
         builder.AddSystem(plant)
         self.plant = plant
