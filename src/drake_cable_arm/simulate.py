@@ -17,13 +17,10 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from .closed_loop import BuildClosedLoop
 from .controllers import controller_spec
+from .errors import SimulationDiverged
 from .scenario import Scenario, disturbance_factory, reference_factory
 
 SIGNALS = ("q_ref", "q", "tau_m", "s", "theta")  # the arrays of every saved run, N x n
-
-
-class SimulationDiverged(RuntimeError):
-    """The closed loop left the region where its results mean anything."""
 
 
 def aligned_logs(loop, context, num_samples):
@@ -59,10 +56,10 @@ def run_loop(loop, duration, simulator_config):
     try:
         simulator.Initialize()
         simulator.AdvanceTo(num_samples * h + 0.5 * h)
+    except SimulationDiverged:
+        raise
     except RuntimeError as err:
         message = str(err)
-        if "diverged" in message:
-            raise SimulationDiverged(message.splitlines()[-1].strip()) from None
         q = loop.arm.GetOutputPort("q").Eval(loop.arm.GetMyContextFromRoot(context))
         worst = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
         raise SimulationDiverged(
@@ -71,9 +68,11 @@ def run_loop(loop, duration, simulator_config):
     wall = time.perf_counter() - start
     logs = aligned_logs(loop, context, num_samples)
     for name, arr in logs.items():
-        if not np.all(np.isfinite(arr)):
-            row = int(np.argmax(~np.all(np.isfinite(np.atleast_2d(arr.T).T), axis=-1)))
-            raise SimulationDiverged(f"non-finite {name} at t = {row * h:.4f} s")
+        finite = np.isfinite(arr.reshape(arr.shape[0], -1))
+        if not finite.all():
+            row, joint = np.argwhere(~finite)[0]
+            raise SimulationDiverged(f"non-finite {name} at t = {row * h:.4f} s "
+                                     f"(joint {joint + 1})")
     return logs, wall
 
 

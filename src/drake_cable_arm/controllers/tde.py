@@ -18,6 +18,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from .._validation import check_scalar
+from ..errors import SimulationDiverged
 
 
 def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
@@ -155,9 +156,9 @@ class TdeController(LeafSystem):
         for i in range(n):
             e, e_d = ref[i] - q[i], ref[n + i] - v[i]
             if not abs(e) <= self.divergence_limit:  # also catches NaN
-                return EventStatus.Failed(
-                    self, f"simulation diverged at t = {context.get_time():.4f} s: joint "
-                    f"{i + 1} error {e:.4g} rad exceeds {self.divergence_limit:.4g} rad")
+                raise SimulationDiverged(
+                    f"simulation diverged at t = {context.get_time():.4f} s: joint {i + 1} "
+                    f"error {e:.4g} rad exceeds {self.divergence_limit:.4g} rad")
             u, s[i], z_i = law(self._joint_gains[i], e, e_d, ref[2 * n + i],
                                z[i * nz:(i + 1) * nz], h)
             z_next[i * nz:(i + 1) * nz] = z_i
