@@ -6,7 +6,7 @@ import os
 import sys
 import tempfile
 
-from .controllers import CONTROLLERS, controller_spec, presets, resolve_gains
+from .controllers import CONTROLLERS, controller_spec, resolve_gains
 from .scenario import BUILTIN
 
 
@@ -77,19 +77,20 @@ def _parser():
 def _simulate(args):
     from .metrics import compute_metrics, metrics_rows, rows_to_markdown
     from .scenario import load_scenario
-    from .simulate import run_scenario
+    from .simulate import RunResult, build_scenario_loop, run_loop
 
     scenario = load_scenario(args.scenario)
     controller_spec(args.controller)
     gains = args.gains if args.gains is not None else scenario.gains
-    resolve_gains(args.controller, gains)
+    loop = build_scenario_loop(scenario, args.controller, gains)  # checks every value
     out = _writable_dir(args.out)
     duration = args.duration if args.duration is not None else scenario.duration
     windows = [w for w in scenario.metrics.windows if w[0] < duration] or [[0.0, duration]]
     windows = [[w[0], min(w[1], duration)] for w in windows]
     print(f"simulating {scenario.name} / {args.controller} (gains {gains}) for {duration:g} s",
           flush=True)
-    result = run_scenario(scenario, args.controller, gains=gains, duration=duration)
+    logs, wall = run_loop(loop, duration, scenario.simulator)
+    result = RunResult(scenario.name, args.controller, logs, wall, build_time=0.0)
     paths = result.save(out)
     m = compute_metrics(args.controller, result.logs, scenario.metrics, windows)
     print(rows_to_markdown(metrics_rows(scenario.name, [m], scenario.metrics)))

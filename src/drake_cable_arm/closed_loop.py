@@ -30,7 +30,7 @@ class SensorConfig:
 class ClosedLoop:
     """The built diagram and handles to its parts.
 
-    ``loggers`` maps a signal name (q_ref, q, theta, tau_m, s, H_hat) to the VectorLogSink
+    ``loggers`` maps a signal name (reference, q, theta, tau_m, s, H_hat) to the VectorLogSink
     that samples it every controller period (see ``simulate.aligned_logs``).
     """
 

@@ -3,18 +3,21 @@
 (section V) and live here only; the built-in YAML files of ``scenarios/`` override them.
 """
 
+import dataclasses
 import math
 import os
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Optional, Union
 
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_load, yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
 from ._validation import check_scalar
 from .closed_loop import SensorConfig
 from .params import PlantConfig
+from .sensors import encoder_counts
 
 
 def default_simulator_config():
@@ -124,6 +127,22 @@ class Scenario:
             if fig.kind not in FIGURE_KINDS:
                 raise ValueError(f"figures[{i}].kind = {fig.kind!r} is unknown: choose one of "
                                  f"{', '.join(FIGURE_KINDS)}")
+        if self.sensor.encoder_resolution_deg is not None:
+            encoder_counts(self.sensor.encoder_resolution_deg)
+        if self.sensor.velocity_cutoff_hz is not None:
+            check_scalar("sensor.velocity_cutoff_hz", self.sensor.velocity_cutoff_hz, low=0.0)
+        ref = self.reference
+        if isinstance(ref, SinusoidReference):
+            if len(ref.amplitudes_deg) != len(ref.frequencies_hz) or not ref.amplitudes_deg:
+                raise ValueError(
+                    f"reference.amplitudes_deg ({len(ref.amplitudes_deg)} values) and "
+                    f"reference.frequencies_hz ({len(ref.frequencies_hz)} values) must be "
+                    "non-empty and of the same length")
+        else:
+            for i, row in enumerate(ref.waypoints_deg):
+                if len(row) != len(ref.times):
+                    raise ValueError(f"reference.waypoints_deg[{i}] has {len(row)} values but "
+                                     f"reference.times has {len(ref.times)}")
         check_scalar("disturbance.frequency_hz", self.disturbance.frequency_hz, low=0.0,
                       low_open=False)
         return self
@@ -150,8 +169,58 @@ def load_scenario(name_or_path) -> Scenario:
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=path, defaults=Scenario())
     except (RuntimeError, ValueError, TypeError) as err:
-        raise ValueError(f"scenario file {path!r}: {err}") from None
+        where = _find_wrong_type(Scenario, yaml_load(filename=path))
+        raise ValueError(f"scenario file {path!r}: {where or err}") from None
     return scenario.validate()
+
+
+def _find_wrong_type(schema, data, path=""):
+    """The first ``key = value`` of ``data`` whose type the schema refuses, described; None
+    when none is found (Drake's own message then stands)."""
+    origin, args = typing.get_origin(schema), typing.get_args(schema)
+    if origin is Union:
+        if data is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:
+            return _find_wrong_type(options[0], data, path)
+        return None  # a tagged variant: Drake checks the tag
+    if origin is list:
+        if not isinstance(data, list):
+            return f"{path} = {data!r} must be a list"
+        for i, item in enumerate(data):
+            found = _find_wrong_type(args[0], item, f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    fields = _schema_fields(schema)
+    if fields is not None:
+        if not isinstance(data, dict):
+            return f"{path or 'the file'} = {data!r} must be a mapping of {sorted(fields)}"
+        for key, value in data.items():
+            if key in fields:
+                found = _find_wrong_type(fields[key], value, f"{path}.{key}" if path else key)
+                if found:
+                    return found
+        return None
+    if schema is float and (isinstance(data, bool) or not isinstance(data, (int, float))):
+        return f"{path} = {data!r} must be a number"
+    if schema is int and (isinstance(data, bool) or not isinstance(data, int)):
+        return f"{path} = {data!r} must be a whole number"
+    if schema is bool and not isinstance(data, bool):
+        return f"{path} = {data!r} must be true or false"
+    if schema is str and not isinstance(data, str):
+        return f"{path} = {data!r} must be a string"
+    return None
+
+
+def _schema_fields(schema):
+    """{name: type} of a dataclass or of a pydrake struct (its __fields__), else None."""
+    if dataclasses.is_dataclass(schema):
+        return typing.get_type_hints(schema)
+    if hasattr(schema, "__fields__"):
+        return {f.name: f.type for f in schema.__fields__}
+    return None
 
 
 def reference_factory(reference):

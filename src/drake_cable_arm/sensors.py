@@ -13,6 +13,18 @@ from pydrake.systems.sensors import RotaryEncoders
 from ._validation import check_scalar
 
 
+def encoder_counts(resolution_deg):
+    """Counts per revolution of an encoder of ``resolution_deg``; ValueError unless 360 /
+    resolution is a whole number."""
+    check_scalar("encoder_resolution_deg", resolution_deg, low=0.0, high=360.0,
+                 high_open=False)
+    counts = 360.0 / resolution_deg
+    if abs(counts - round(counts)) > 1e-6 * counts:
+        raise ValueError(f"encoder_resolution_deg = {resolution_deg:g} is not allowed: "
+                         "360 / resolution must be a whole number of counts per revolution")
+    return int(round(counts))
+
+
 def backward_difference(q_k, q_prev, h):
     """q_d,k = (q_k - q_k-1) / h."""
     return (q_k - q_prev) / h
@@ -98,14 +110,9 @@ class EncoderSensor(Diagram):
 
     def __init__(self, num_joints, resolution_deg=0.045, period=1e-3, velocity_cutoff_hz=None):
         Diagram.__init__(self)
-        check_scalar("encoder_resolution_deg", resolution_deg, low=0.0, high=360.0,
-                     high_open=False)
-        counts = 360.0 / resolution_deg
-        if abs(counts - round(counts)) > 1e-6 * counts:
-            raise ValueError(f"encoder_resolution_deg = {resolution_deg:g} is not allowed: "
-                             "360 / resolution must be a whole number of counts per revolution")
+        counts = encoder_counts(resolution_deg)
         builder = DiagramBuilder()
-        encoders = builder.AddSystem(RotaryEncoders([int(round(counts))] * num_joints))
+        encoders = builder.AddSystem(RotaryEncoders([counts] * num_joints))
         velocity = builder.AddSystem(
             BackwardDifferenceVelocity(num_joints, period, velocity_cutoff_hz))
         builder.Connect(encoders.get_output_port(), velocity.get_input_port())

@@ -6,6 +6,7 @@ builds the proposed controller with the paper's simulation gains; ``CONTROLLERS`
 names, ``presets(name)`` the gain presets of one.
 """
 
+import copy
 from dataclasses import dataclass
 from typing import Dict
 
@@ -52,7 +53,7 @@ def resolve_gains(name, gains="paper-simulation"):
         if gains not in spec.presets:
             raise ValueError(f"gains = {gains!r} is not a preset of {name}: choose one of "
                              f"{', '.join(spec.presets)}")
-        return spec.presets[gains]
+        return copy.deepcopy(spec.presets[gains])  # a caller's edits never reach the preset
     if not isinstance(gains, spec.gains_type):
         raise ValueError(f"gains for {name} must be a preset name or a "
                          f"{spec.gains_type.__name__}, not {type(gains).__name__}")

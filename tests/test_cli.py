@@ -1,0 +1,409 @@
+"""The ``drake-cable-arm`` command end to end, and the table and figure writers of ``reproduce``.
+
+These tests guard against a ``simulate`` that writes malformed logs (wrong array names or
+shapes, samples not at 1 kHz, the last sample missing, non-finite values, a CSV whose header or
+numbers disagree with the NPZ, temporary files left behind); a ``check-gains`` whose exit code
+or printed sides of (21)-(22) are wrong; ``--help`` texts that do not list the controllers,
+presets and scenarios; bad input that produces a traceback, several lines of noise, exit code 0
+or partial output files instead of one clear line on stderr; a diverging run that is not
+reported with its time and joint, or that leaves log files behind; and ``write_tables`` /
+``plot_scenario`` that do not produce their files.
+
+The commands run in a subprocess of ``sys.executable -m drake_cable_arm`` (the same code as
+the console script); each costs well under a second. Every expected number of ``check-gains``
+is worked out by hand below from the paper-simulation gains k1 = 4, k2 = 0.1, k3 = 1, k4 = 2.
+"""
+
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from drake_cable_arm.figures import plot_scenario
+from drake_cable_arm.metrics import compute_metrics
+from drake_cable_arm.reproduce import write_tables
+from drake_cable_arm.scenario import BUILTIN, load_scenario
+from drake_cable_arm.simulate import RunResult
+
+CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
+PRESETS = ("paper-simulation", "paper-experiment")
+SIGNALS = ("q_ref", "q", "tau_m", "s", "theta")
+
+
+def run_cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "drake_cable_arm", *map(str, args)],
+                          cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def all_files(folder):
+    return sorted(str(p.relative_to(folder)) for p in Path(folder).rglob("*") if p.is_file())
+
+
+def assert_one_error_line(proc):
+    """Non-zero exit, no traceback, and exactly one line on stderr; returns that line."""
+    assert proc.returncode != 0, proc.stdout
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("drake-cable-arm: error: ")
+    return lines[0]
+
+
+# --- simulate -------------------------------------------------------------------------------
+
+DURATION = 0.3
+N = 301  # t = 0, 1 ms, ..., 300 ms
+
+
+@pytest.fixture(scope="module", params=[("paper-simulation", "cnftsm_sta"),
+                                        ("paper-experiment-1", "nftsm_fast")],
+                ids=["simulation-cnftsm_sta", "experiment1-nftsm_fast"])
+def simulated(request, tmp_path_factory):
+    scenario, controller = request.param
+    work = tmp_path_factory.mktemp("simulate")
+    proc = run_cli("simulate", "--scenario", scenario, "--controller", controller,
+                   "--duration", DURATION, "--out", work / "out", cwd=work)
+    return scenario, controller, work, proc
+
+
+def test_simulate_exits_zero_and_reports(simulated):
+    scenario, controller, work, proc = simulated
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert f"simulating {scenario} / {controller}" in proc.stdout
+    assert f"{controller}.npz" in proc.stdout and f"{controller}.csv" in proc.stdout
+    # The metrics table, one row per joint, windows clipped to the run.
+    assert f"| {scenario} | {controller} | 1 |" in proc.stdout
+    assert f"| {scenario} | {controller} | 2 |" in proc.stdout
+
+
+def test_simulate_writes_only_npz_and_csv(simulated):
+    scenario, controller, work, _ = simulated
+    # Nothing in the working directory but the output folder; no temporary files anywhere.
+    assert sorted(os.listdir(work)) == ["out"]
+    assert all_files(work / "out") == [f"{scenario}/{controller}.csv",
+                                       f"{scenario}/{controller}.npz"]
+
+
+def test_simulate_npz_is_well_formed(simulated):
+    scenario, controller, work, _ = simulated
+    with np.load(work / "out" / scenario / f"{controller}.npz") as data:
+        assert sorted(data.files) == sorted(("t",) + SIGNALS)
+        t = data["t"]
+        assert t.shape == (N,)
+        assert_allclose(t, np.arange(N) * 1e-3, rtol=0, atol=1e-12)
+        for name in SIGNALS:
+            assert data[name].shape == (N, 2), name
+            assert np.all(np.isfinite(data[name])), name
+        q_ref, q = data["q_ref"], data["q"]
+        # The arm moves and the controller acts: not an all-zero log.
+        assert np.max(np.abs(q)) > 1e-4 and np.max(np.abs(data["tau_m"])) > 1e-3
+        # Row k holds the reference at t_k (independent hand formulas of the card's signals).
+        if scenario == "paper-simulation":
+            tau = t / 3.0
+            expected = math.radians(30.0) * (10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5)
+        else:
+            expected = np.radians(20 * np.sin(0.2 * np.pi * t) + 10 * np.sin(0.5 * np.pi * t))
+        assert_allclose(q_ref, np.column_stack([expected, expected]), rtol=0, atol=1e-12)
+        # Starts at rest at zero (model card) and stays bounded: within 1 deg in the
+        # simulation study; the experiment gains (Mbar = 0.011) leave a start-up transient of
+        # some 15 deg on this arm, still far from the 360 deg divergence limit.
+        assert_allclose(q[0], [0.0, 0.0], rtol=0, atol=0)
+        bound = 1.0 if scenario == "paper-simulation" else 30.0
+        assert np.max(np.abs(np.degrees(q_ref - q))) < bound
+
+
+def test_simulate_csv_matches_npz(simulated):
+    scenario, controller, work, _ = simulated
+    folder = work / "out" / scenario
+    with open(folder / f"{controller}.csv") as f:
+        header = f.readline().strip()
+    assert header == ("t,q_ref_1,q_ref_2,q_1,q_2,tau_m_1,tau_m_2,s_1,s_2,theta_1,theta_2")
+    table = np.loadtxt(folder / f"{controller}.csv", delimiter=",", skiprows=1)
+    assert table.shape == (N, 11)
+    with np.load(folder / f"{controller}.npz") as data:
+        expected = np.column_stack([data["t"]] + [data[k] for k in SIGNALS])
+    # Written with 10 significant digits.
+    assert_allclose(table, expected, rtol=1e-9, atol=1e-300)
+
+
+# --- check-gains ----------------------------------------------------------------------------
+# Paper-simulation gains k1 = 4, k2 = 0.1, k3 = 1, k4 = 2. By hand:
+#   k1 > 2 sqrt(d1);  k2 > sqrt(2 d2) / 2;  k3 > d1;
+#   p1 = 4 (4 - d1) + 2 (2 + 8) = 36 - 4 d1,  2 p1 - k1^3 = 8 - 8 d1,
+#   k4 > [64 (0.2 - d2) + (0.05 + 2 d2) p1] / (8 - 8 d1).
+# d1 = d2 = 0.01: 0.2, 0.0707107, 0.01 and 14.6772 / 7.92 = 1.85318: all hold.
+# d1 = 0.1, d2 = 0.01: k4 bound 14.652 / 7.2 = 2.035 > 2: only k4 fails.
+# d1 = 0.01, d2 = 0.03: k2 bound sqrt(0.06) / 2 = 0.122474 > 0.1: only k2 fails
+#   (k4 bound 14.8356 / 7.92 = 1.87318 holds).
+
+K4_NAME = "k4 > [k1^3 (2 k2 - delta2) + (5 k2^2 + 2 delta2) p1] / (2 p1 - k1^3)"
+
+
+def _gain_lines(stdout):
+    """{(joint, inequality name): (lhs, rhs, verdict)} from the printed lines."""
+    out = {}
+    for line in stdout.splitlines():
+        m = re.match(r"\s+joint (\d)\s+(.+?):\s+(\S+) > (\S+)\s+(holds|FAILS)", line)
+        if m:
+            out[(int(m[1]), m[2])] = (m[3], m[4], m[5])
+    return out
+
+
+@pytest.mark.parametrize("delta1, delta2, code, expected", [
+    pytest.param(0.01, 0.01, 0, {"k1 > 2 delta1^0.5": ("4", "0.2", "holds"),
+                                 "k2 > (2 delta2)^0.5 / 2": ("0.1", "0.0707107", "holds"),
+                                 "k3 > delta1": ("1", "0.01", "holds"),
+                                 K4_NAME: ("2", "1.85318", "holds")}, id="all-hold"),
+    pytest.param(0.1, 0.01, 1, {"k1 > 2 delta1^0.5": ("4", "0.632456", "holds"),
+                                "k2 > (2 delta2)^0.5 / 2": ("0.1", "0.0707107", "holds"),
+                                "k3 > delta1": ("1", "0.1", "holds"),
+                                K4_NAME: ("2", "2.035", "FAILS")}, id="k4-fails"),
+    pytest.param(0.01, 0.03, 1, {"k1 > 2 delta1^0.5": ("4", "0.2", "holds"),
+                                 "k2 > (2 delta2)^0.5 / 2": ("0.1", "0.122474", "FAILS"),
+                                 "k3 > delta1": ("1", "0.01", "holds"),
+                                 K4_NAME: ("2", "1.87318", "holds")}, id="k2-fails"),
+])
+def test_check_gains(tmp_path, delta1, delta2, code, expected):
+    proc = run_cli("check-gains", "--gains", "paper-simulation", "--delta1", delta1,
+                   "--delta2", delta2, cwd=tmp_path)
+    assert proc.returncode == code, proc.stdout + proc.stderr
+    assert proc.stderr == ""
+    lines = _gain_lines(proc.stdout)
+    assert lines == {(j, name): v for j in (1, 2) for name, v in expected.items()}
+    last = proc.stdout.strip().splitlines()[-1]
+    assert last == ("all inequalities hold" if code == 0 else "some inequality fails")
+    assert os.listdir(tmp_path) == []
+
+
+def test_check_gains_refuses_other_controllers(tmp_path):
+    line = assert_one_error_line(run_cli("check-gains", "--controller", "sm_sta",
+                                         "--delta1", 0.1, "--delta2", 0.1, cwd=tmp_path))
+    assert "cnftsm_sta" in line
+
+
+# --- help -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("command", [[], ["simulate"], ["reproduce"], ["check-gains"]],
+                         ids=["top", "simulate", "reproduce", "check-gains"])
+def test_help_lists_controllers_presets_scenarios(tmp_path, command):
+    proc = run_cli(*command, "--help", cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stderr == ""
+    for name in CONTROLLERS + PRESETS + BUILTIN:
+        assert name in proc.stdout, name
+    assert os.listdir(tmp_path) == []
+
+
+def test_console_script_runs():
+    script = Path(sys.executable).parent / "drake-cable-arm"
+    if not script.exists():
+        pytest.skip(f"no console script beside {sys.executable}")
+    proc = subprocess.run([str(script), "check-gains", "--help"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0 and "--delta1" in proc.stdout
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+UNKNOWN_KEY_YAML = "name: bad\nplant:\n  motor:\n    stiffness: [1.0, 2.0]\n"
+WRONG_TYPE_YAML = "name: bad\nduration: [1.0, 2.0]\n"
+WRONG_SCALAR_YAML = "name: bad\nduration: fifteen\n"
+BAD_ENCODER_YAML = "name: bad\nsensor:\n  encoder_resolution_deg: 0.07\n"
+
+
+@pytest.mark.parametrize("args, yaml_text, must_contain", [
+    pytest.param(["--scenario", "paper-simulation-9", "--controller", "sm_sta"], None,
+                 ("paper-simulation-9",) + BUILTIN, id="unknown-scenario"),
+    pytest.param(["--scenario", "paper-simulation", "--controller", "pid"], None,
+                 ("'pid'",) + CONTROLLERS, id="unknown-controller"),
+    pytest.param(["--scenario", "paper-simulation", "--controller", "sm_sta", "--gains",
+                  "hardware"], None, ("'hardware'",) + PRESETS, id="unknown-preset"),
+    pytest.param(["--scenario", "{yaml}", "--controller", "sm_sta"], UNKNOWN_KEY_YAML,
+                 ("stiffness",), id="yaml-unknown-key"),
+    pytest.param(["--scenario", "{yaml}", "--controller", "sm_sta"], WRONG_TYPE_YAML,
+                 ("duration",), id="yaml-wrong-type"),
+    pytest.param(["--scenario", "{yaml}", "--controller", "sm_sta"], WRONG_SCALAR_YAML,
+                 ("duration",), id="yaml-string-for-float"),
+    pytest.param(["--scenario", "{yaml}", "--controller", "sm_sta"], BAD_ENCODER_YAML,
+                 ("encoder_resolution_deg",), id="yaml-bad-encoder"),
+    pytest.param(["--scenario", "{dir}/missing.yaml", "--controller", "sm_sta"], None,
+                 ("missing.yaml", "does not exist"), id="missing-yaml"),
+])
+def test_simulate_bad_input_one_clear_line(tmp_path, args, yaml_text, must_contain):
+    scenario_dir = tmp_path / "in"
+    scenario_dir.mkdir()
+    yaml_path = scenario_dir / "scenario.yaml"
+    if yaml_text is not None:
+        yaml_path.write_text(yaml_text)
+    args = [a.replace("{yaml}", str(yaml_path)).replace("{dir}", str(scenario_dir))
+            for a in args]
+    out = tmp_path / "out"
+    proc = run_cli("simulate", *args, "--duration", 0.05, "--out", out, cwd=tmp_path)
+    line = assert_one_error_line(proc)
+    for text in must_contain:
+        assert text in line, line
+    # No log file anywhere; only what the test itself wrote.
+    expected = ["in/scenario.yaml"] if yaml_text is not None else []
+    assert all_files(tmp_path) == expected
+    if yaml_text is not BAD_ENCODER_YAML:
+        # Refused before anything is built: not even the output folder is created. (A bad
+        # encoder resolution is only refused when the sensor is built, after --out is made.)
+        assert not out.exists()
+        assert "simulating" not in proc.stdout
+
+
+@pytest.mark.parametrize("value", ["-1", "0", "-0.5", "nan", "inf", "abc"])
+def test_simulate_bad_duration_refused_by_the_parser(tmp_path, value):
+    proc = run_cli("simulate", "--scenario", "paper-simulation", "--controller", "sm_sta",
+                   "--duration", value, "--out", tmp_path / "out", cwd=tmp_path)
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1 and errors[0] == proc.stderr.strip().splitlines()[-1]
+    assert "--duration" in errors[0] and value in errors[0]
+    assert os.listdir(tmp_path) == []
+
+
+def test_simulate_unwritable_output_directory(tmp_path):
+    blocker = tmp_path / "results.txt"
+    blocker.write_text("a regular file\n")
+    proc = run_cli("simulate", "--scenario", "paper-simulation", "--controller", "sm_sta",
+                   "--duration", 0.05, "--out", blocker / "sub", cwd=tmp_path)
+    line = assert_one_error_line(proc)
+    assert "--out" in line and str(blocker / "sub") in line
+    assert all_files(tmp_path) == ["results.txt"]
+    assert blocker.read_text() == "a regular file\n"
+
+
+# --- divergence -----------------------------------------------------------------------------
+# With the simulation gains Mbar = 0.12, a motor inertia J = 0.05 kg m^2 breaks the TDE
+# stability condition 0 < Mbar < 2 J: the loop oscillates up and |e| passes 2 pi rad after
+# about a quarter of a second (the YAML changes only the plant).
+DIVERGING_YAML = ("name: diverging\nduration: 1.0\ndisturbance:\n  amplitude: 0.0\n"
+                  "plant:\n  motor:\n    J: [0.05, 0.05]\n")
+
+# Both tests run in a subprocess: an earlier TdeController stopped the run with
+# EventStatus.Failed(self, ...), which crashes pydrake 1.51.1 with a segmentation fault.
+
+
+def test_simulate_diverging_run_reports_time_and_joint(tmp_path):
+    yaml_path = tmp_path / "diverging.yaml"
+    yaml_path.write_text(DIVERGING_YAML)
+    proc = run_cli("simulate", "--scenario", yaml_path, "--controller", "cnftsm_sta",
+                   "--out", tmp_path / "out", cwd=tmp_path)
+    assert proc.returncode not in (0, -11, 139), "crashed"
+    line = assert_one_error_line(proc)
+    m = re.search(r"t = (\d+\.\d+) s.*joint ([12])", line)
+    assert m, line
+    assert 0.0 < float(m[1]) < 1.0
+    assert not [f for f in all_files(tmp_path) if f.endswith((".npz", ".csv"))]
+
+
+def test_run_loop_raises_simulation_diverged(tmp_path):
+    """The Python API: a divergence limit of 1e-3 rad is passed within milliseconds (the
+    Table 1 reference starts at rest, the 1 N m disturbance pushes the arm off it)."""
+    code = (
+        "from drake_cable_arm.closed_loop import BuildClosedLoop\n"
+        "from drake_cable_arm.scenario import load_scenario, reference_factory, "
+        "disturbance_factory\n"
+        "from drake_cable_arm.simulate import run_loop, SimulationDiverged\n"
+        "s = load_scenario('paper-simulation')\n"
+        "loop = BuildClosedLoop('cnftsm_sta', 'paper-simulation', "
+        "reference=reference_factory(s.reference), "
+        "disturbance=disturbance_factory(s.disturbance), divergence_limit=1e-3)\n"
+        "try:\n"
+        "    run_loop(loop, 2.0, s.simulator)\n"
+        "except SimulationDiverged as err:\n"
+        "    print('DIVERGED:', err)\n"
+        "else:\n"
+        "    print('NO DIVERGENCE')\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr[-500:]}"
+    m = re.search(r"DIVERGED: .*t = (\d+\.\d+) s.*joint ([12])", proc.stdout)
+    assert m, proc.stdout
+    assert 0.0 < float(m[1]) < 2.0
+
+
+# --- reproduce: tables and figures on synthetic logs ----------------------------------------
+
+def _synthetic_logs(duration, h, e0_deg, tau_s, ripple_deg):
+    """Aligned logs with error e0 exp(-t / tau) + ripple sin(2 pi 1.3 t) degrees."""
+    t = np.arange(int(round(duration / h)) + 1) * h
+    q_ref = np.column_stack([0.5 * np.sin(0.4 * t), 0.3 * np.sin(0.7 * t)])
+    e = np.radians(np.outer(np.exp(-t / tau_s), e0_deg)
+                   + ripple_deg * np.sin(2 * np.pi * 1.3 * t)[:, None])
+    tau_m = np.column_stack([np.cos(t), 0.5 * np.sin(3 * t)])
+    return {"t": t, "q_ref": q_ref, "q": q_ref - e, "tau_m": tau_m,
+            "s": np.zeros_like(q_ref), "theta": q_ref - e}
+
+
+@pytest.fixture(scope="module")
+def synthetic_runs():
+    """{controller: logs} of paper-simulation, made to have the paper's ordering: below the
+    0.05 deg threshold (e0 exp(-t / tau) + ripple < 0.05) first cnftsm_sta (t ~ 0.3 s), then
+    nftsm_fast (~ 0.9 s), last sm_sta (~ 1.6 s); RMSE over 1-15 s, mostly the ripple:
+    cnftsm_sta ~ 0.004, sm_sta ~ 0.02, nftsm_fast ~ 0.03 deg."""
+    spec = {"cnftsm_sta": ([1.0, 0.8], 0.1, 0.005), "sm_sta": ([1.0, 0.8], 0.5, 0.01),
+            "nftsm_fast": ([1.0, 0.8], 0.2, 0.04)}
+    return {c: _synthetic_logs(15.0, 0.01, *args) for c, args in spec.items()}
+
+
+def test_write_tables(tmp_path, synthetic_runs):
+    scenario = load_scenario("paper-simulation")
+    runs = {c: RunResult(scenario.name, c, logs, 0.0, 0.0) for c, logs in synthetic_runs.items()}
+    md, metrics = write_tables(scenario, runs, str(tmp_path), ["Extra section line."])
+    folder = tmp_path / scenario.name
+    assert all_files(tmp_path) == [f"{scenario.name}/metrics.csv", f"{scenario.name}/metrics.md"]
+    text = (folder / "metrics.md").read_text()
+    assert text == md
+    assert text.startswith(f"## {scenario.name}: {scenario.description}\n")
+    assert ("| scenario | controller | joint | rmse_deg_0-15s | max_deg_0-15s | rmse_deg_1-15s "
+            "| max_deg_1-15s | convergence_s_0.05deg | tau_rms_Nm | tau_total_variation_Nm |"
+            in text)
+    for joint in (1, 2):
+        assert (f"- joint {joint}: most precise cnftsm_sta, least precise nftsm_fast; fastest "
+                "convergence cnftsm_sta, slowest sm_sta") in text
+    assert "Extra section line." in text
+    csv = (folder / "metrics.csv").read_text().splitlines()
+    assert len(csv) == 1 + 3 * 2
+    # The CSV numbers are compute_metrics' on the same logs.
+    expected = compute_metrics("sm_sta", synthetic_runs["sm_sta"], scenario.metrics)
+    row = next(line.split(",") for line in csv if line.startswith("paper-simulation,sm_sta,2"))
+    assert_allclose([float(x) for x in row[3:7]],
+                    [expected.rmse_deg[0, 1], expected.max_deg[0, 1], expected.rmse_deg[1, 1],
+                     expected.max_deg[1, 1]], rtol=1e-9)
+    assert [m.controller for m in metrics] == list(synthetic_runs)
+
+
+@pytest.mark.parametrize("name, files", [
+    ("paper-simulation", ["sim_fig1_tracking.png", "sim_fig2_errors.png", "sim_fig3_inputs.png",
+                          "sim_fig4_errors_initial.png", "sim_fig5_errors_peak.png",
+                          "sim_fig6_errors_steady.png"]),
+    ("paper-experiment-2", ["exp2_fig12_errors.png", "exp2_fig13_inputs.png",
+                            "exp2_fig14_errors_peak.png"]),
+])
+def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
+    import matplotlib.image
+    scenario = load_scenario(name)
+    duration = scenario.duration
+    runs = synthetic_runs if duration == 15.0 else {
+        c: _synthetic_logs(duration, 0.02, [1.0, 1.0], 0.5, 0.01 * (i + 1))
+        for i, c in enumerate(CONTROLLERS)}
+    out = tmp_path / "figures"
+    paths = plot_scenario(scenario, runs, str(out))
+    assert [os.path.basename(p) for p in paths] == files
+    # Exactly these files, no hidden temporaries.
+    assert sorted(os.listdir(out)) == sorted(files)
+    for p in paths:
+        data = Path(p).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+        image = matplotlib.image.imread(p)
+        # 8 x 5.2 inches at 110 dpi: one panel per joint.
+        assert image.shape[:2] == (572, 880)
