@@ -67,27 +67,25 @@ class BackwardDifferenceVelocity(LeafSystem):
         self._q = self.DeclareVectorInputPort("q_meas", n)
         # [q_k-1 (n), y_k-1 (n), started (1)]
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(2 * n + 1)))
-        self.DeclareVectorOutputPort("v_est", n, self._calc,
+        self._v = self.DeclareVectorOutputPort("v_est", n, self._calc,
                                      prerequisites_of_calc={self.all_input_ports_ticket(),
                                                             self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         self._n = n
 
-    def _estimate(self, context):
+    def _calc(self, context, output):
         n = self._n
         x = context.get_discrete_state(self._state).get_value()
-        q = self._q.Eval(context)
         if x[2 * n] == 0.0:
-            return q, np.zeros(n)
-        raw = backward_difference(q, x[:n], self.period)
-        return q, self._a * x[n:2 * n] + (1.0 - self._a) * raw
-
-    def _calc(self, context, output):
-        output.SetFromVector(self._estimate(context)[1])
+            output.SetFromVector(np.zeros(n))
+            return
+        raw = backward_difference(self._q.Eval(context), x[:n], self.period)
+        output.SetFromVector(self._a * x[n:2 * n] + (1.0 - self._a) * raw)
 
     def _update(self, context, discrete_state):
-        q, y = self._estimate(context)
-        discrete_state.set_value(self._state, np.concatenate([q, y, [1.0]]))
+        # The output at t_k is cached from the controller's own sample of it.
+        discrete_state.set_value(self._state, np.concatenate(
+            [self._q.Eval(context), self._v.Eval(context), [1.0]]))
 
 
 class EncoderSensor(Diagram):
