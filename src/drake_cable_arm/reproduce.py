@@ -14,12 +14,17 @@ from .scenario import BUILTIN, load_scenario
 from .simulate import RunResult, atomic_write, run_scenario
 
 WHY_DIFFERENT = (
-    "The paper's Tables 2-3 are hardware measurements on the Polaris-I robot, whose link model, "
-    "friction, motor drives and noise are not published; ours emulate them on the model card's "
-    "arm (MODEL.md) with only encoder quantisation as sensor imperfection. The experiment gain "
-    "set (Mbar = 0.011-0.012) was tuned for that hardware, whose joint-side inertia behind the "
-    "1:33 reduction differs from the model card's arm, so absolute errors differ; compare the "
-    "ordering, not the values.")
+    "Why ours differ: the paper's Tables 2-3 are hardware measurements on the Polaris-I robot, "
+    "whose link model, friction, drives and noise are not published; ours emulate them on the "
+    "model card's arm (MODEL.md), with encoder quantisation as the only sensor imperfection and "
+    "the experiment gains (Mbar = 0.011-0.012) tuned for that hardware, not for this arm. The "
+    "largest single effect we measured is the velocity estimate: the backward difference of "
+    "0.045 deg encoders at 1 kHz moves in steps of 0.785 rad/s, and the model card takes it "
+    "unfiltered. With a 20 Hz first-order low-pass on it (sensor.velocity_cutoff_hz: 20 in a "
+    "scenario file; 30 s runs, window 20-30 s) the RMSE falls to 0.35/0.12 deg (proposed), "
+    "0.70/0.24 (Controller 2) and 0.16/0.07 (Controller 3): paper-sized errors, but Controller "
+    "3 then leads. Compare the ordering, not the values, and note that it depends on that "
+    "filter.\n")
 
 
 def _run(scenario_ref, controller, duration):
