@@ -15,10 +15,10 @@ writes alpha_1i for alpha_i (model card); both are dropped here.
 """
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
-from .._validation import check_scalar, joint_vector
 from .functions import sgn, sig
-from .tde import ControlLaw
+from .tde import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
 
 
 @dataclass
@@ -37,16 +37,13 @@ class CnftsmStaGains:
     Mbar: list[float] = field(default_factory=lambda: [0.12])
     L: float = 1e-3
 
+    LIMITS: ClassVar[dict] = dict(
+        eta1=POSITIVE, eta2=NON_NEGATIVE, alpha=dict(low=0.5, high=1.0), mu=POSITIVE,
+        k1=NON_NEGATIVE, k2=NON_NEGATIVE, k3=NON_NEGATIVE, k4=NON_NEGATIVE, Mbar=POSITIVE)
+
     def validated(self, num_joints):
         """Per-joint arrays, every value checked against the range the paper requires."""
-        def vec(name, **limits):
-            return joint_vector(f"cnftsm_sta.{name}", getattr(self, name), num_joints, **limits)
-        return CnftsmStaGains(
-            eta1=vec("eta1", low=0.0), eta2=vec("eta2", low=0.0, low_open=False),
-            alpha=vec("alpha", low=0.5, high=1.0), mu=vec("mu", low=0.0),
-            k1=vec("k1", low=0.0, low_open=False), k2=vec("k2", low=0.0, low_open=False),
-            k3=vec("k3", low=0.0, low_open=False), k4=vec("k4", low=0.0, low_open=False),
-            Mbar=vec("Mbar", low=0.0), L=check_scalar("cnftsm_sta.L", self.L, low=0.0))
+        return validated_gains(self, "cnftsm_sta", num_joints, self.LIMITS)
 
 
 PRESETS = {

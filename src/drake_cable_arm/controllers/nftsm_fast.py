@@ -11,10 +11,10 @@ paper eqs. (34)-(35) (the controller of the paper's reference [42]).
 """
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
-from .._validation import check_scalar, joint_vector
 from .functions import sig
-from .tde import ControlLaw
+from .tde import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
 
 
 @dataclass
@@ -31,21 +31,17 @@ class NftsmFastGains:
     Mbar: list[float] = field(default_factory=lambda: [0.12])
     L: float = 1e-3
 
+    LIMITS: ClassVar[dict] = dict(
+        c1=NON_NEGATIVE, c2=POSITIVE, psi=POSITIVE, gamma=dict(low=1.0, high=2.0),
+        K1=NON_NEGATIVE, K2=NON_NEGATIVE, beta=dict(low=0.0, high=1.0), Mbar=POSITIVE)
+
     def validated(self, num_joints):
-        def vec(name, **limits):
-            return joint_vector(f"nftsm_fast.{name}", getattr(self, name), num_joints,
-                                **limits)
-        gamma = vec("gamma", low=1.0, high=2.0)
-        psi = vec("psi", low=0.0)
-        for i, (p, gm) in enumerate(zip(psi, gamma)):
+        g = validated_gains(self, "nftsm_fast", num_joints, self.LIMITS)
+        for i, (p, gm) in enumerate(zip(g.psi, g.gamma)):
             if not p > gm:
                 raise ValueError(f"nftsm_fast.psi[{i}] = {p:g} is outside the allowed range "
                                  f"(gamma = {gm:g}, inf): eq. (35) needs psi > gamma")
-        return NftsmFastGains(
-            c1=vec("c1", low=0.0, low_open=False), c2=vec("c2", low=0.0), psi=psi,
-            gamma=gamma, K1=vec("K1", low=0.0, low_open=False),
-            K2=vec("K2", low=0.0, low_open=False), beta=vec("beta", low=0.0, high=1.0),
-            Mbar=vec("Mbar", low=0.0), L=check_scalar("nftsm_fast.L", self.L, low=0.0))
+        return g
 
 
 PRESETS = {

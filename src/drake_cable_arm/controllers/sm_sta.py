@@ -9,10 +9,10 @@ The paper uses the proposed controller's eta1, k1, k3, Mbar and L (section V-B).
 """
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
-from .._validation import check_scalar, joint_vector
 from .functions import sgn, sig
-from .tde import ControlLaw
+from .tde import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
 
 
 @dataclass
@@ -25,13 +25,11 @@ class SmStaGains:
     Mbar: list[float] = field(default_factory=lambda: [0.12])
     L: float = 1e-3
 
+    LIMITS: ClassVar[dict] = dict(eta1=POSITIVE, k1=NON_NEGATIVE, k3=NON_NEGATIVE,
+                                  Mbar=POSITIVE)
+
     def validated(self, num_joints):
-        def vec(name, **limits):
-            return joint_vector(f"sm_sta.{name}", getattr(self, name), num_joints, **limits)
-        return SmStaGains(
-            eta1=vec("eta1", low=0.0), k1=vec("k1", low=0.0, low_open=False),
-            k3=vec("k3", low=0.0, low_open=False), Mbar=vec("Mbar", low=0.0),
-            L=check_scalar("sm_sta.L", self.L, low=0.0))
+        return validated_gains(self, "sm_sta", num_joints, self.LIMITS)
 
 
 PRESETS = {

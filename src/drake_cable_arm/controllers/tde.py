@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from .._validation import check_scalar
+from .._validation import check_scalar, joint_vector
 from ..errors import SimulationDiverged
 
 
@@ -31,6 +31,25 @@ def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
 def tde_estimate(tau_km, qdd_km, Mbar):
     """Eq. (7) for one joint: H_hat_k = tau_m,k-m - Mbar qdd_hat_k-m."""
     return tau_km - Mbar * qdd_km
+
+
+POSITIVE = dict(low=0.0)
+NON_NEGATIVE = dict(low=0.0, low_open=False)
+
+
+def validated_gains(gains, prefix, num_joints, limits):
+    """A copy of the gain dataclass ``gains`` with every per-joint field a float array of
+    length ``num_joints``, each checked against ``limits[field]`` (keyword arguments of
+    ``joint_vector``), and the delay L > 0 in seconds. Errors name ``prefix.field``."""
+    values = {}
+    for f in dataclasses.fields(gains):
+        value = getattr(gains, f.name)
+        if f.name == "L":
+            values["L"] = check_scalar(f"{prefix}.L", value, low=0.0)
+        else:
+            values[f.name] = joint_vector(f"{prefix}.{f.name}", value, num_joints,
+                                          **limits[f.name])
+    return type(gains)(**values)
 
 
 def joint_gains(gains, i):
