@@ -52,9 +52,14 @@ class PlantConfig:
     ``urdf`` empty means the packaged ``models/cable_arm_2dof.urdf``. ``payload_mass`` (kg) is
     a point mass welded at the URDF frame ``tip`` (experiment two: 0.5). The initial state
     lists are per joint; empty means zero (the model card: at rest, cable unstretched).
+
+    ``link_model`` chooses how the link dynamics (2) are evaluated: ``multibody`` (the
+    MultibodyPlant loaded from the URDF, in the diagram) or ``closed_form`` (a planar 2R model
+    identified from that same MultibodyPlant and verified against it; faster, 2 joints only).
     """
 
     urdf: str = ""
+    link_model: str = "multibody"
     payload_mass: float = 0.0
     gravity: float = 9.81
     motor: MotorCableParams = field(default_factory=MotorCableParams)

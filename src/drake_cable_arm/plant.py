@@ -8,6 +8,9 @@ import numpy as np
 from .arm_model import AddArmModel
 from .cable_drive import MakeCableDrive
 from .params import PlantConfig
+from .planar_2r import MakeClosedFormArm, identify_planar_2r
+
+LINK_MODELS = ("multibody", "closed_form")
 
 
 class CableArmPlant(Diagram):
@@ -24,9 +27,12 @@ class CableArmPlant(Diagram):
                    │                      ├──► link_state  ([q; v])
                    └──────────────────────┘
 
-    Inside: ``cable_drive`` (SymbolicVectorSystem: eqs. 1 and 3, and tau_s - Fr - tau_d)
-    drives the MultibodyPlant ``links`` through its ``applied_generalized_force`` input,
-    which URDF effort limits do not clamp.
+    Inside, with ``config.link_model = "multibody"`` (the default): ``cable_drive``
+    (SymbolicVectorSystem: eqs. 1 and 3, and tau_s - Fr - tau_d) drives the MultibodyPlant
+    ``links`` through its ``applied_generalized_force`` input, which URDF effort limits do not
+    clamp. With ``"closed_form"``: one SymbolicVectorSystem holds the same equations with the
+    planar 2R link model identified from that MultibodyPlant (see planar_2r.py); same ports,
+    same state order [q, v, theta, theta_dot].
 
     Both inputs must be connected or fixed; ``AddCableArmPlant`` connects tau_d to zero when
     no disturbance is given. A default context starts at rest with the cable unstretched
@@ -37,15 +43,17 @@ class CableArmPlant(Diagram):
         config: a PlantConfig (URDF, payload, gravity, motor, friction, initial state).
 
     Attributes:
-        plant: the MultibodyPlant; joints: its actuated revolute joints; num_joints: n;
-        config: the config; motor, friction: the validated parameter sets;
-        cable_drive: the motor-cable LeafSystem.
+        plant: the MultibodyPlant (in the diagram only for "multibody"); joints: its actuated
+        revolute joints; num_joints: n; config: the config; motor, friction: the validated
+        parameter sets; cable_drive: the LeafSystem holding the motor-cable state.
     """
 
     def __init__(self, config: PlantConfig = None):
         Diagram.__init__(self)
         config = config if config is not None else PlantConfig()
-        builder = DiagramBuilder()
+        if config.link_model not in LINK_MODELS:
+            raise ValueError(f"link_model = {config.link_model!r} is unknown: choose one of "
+                             f"{', '.join(LINK_MODELS)}")
         plant, joints = AddArmModel(
             urdf=config.urdf, payload_mass=config.payload_mass, gravity=config.gravity)
         n = len(joints)
@@ -54,9 +62,18 @@ class CableArmPlant(Diagram):
         self.friction = config.friction.validated(n)
         self._initial_state = config.initial_state(n)
         plant.set_name("links")
-        builder.AddSystem(plant)
         self.plant = plant
+        builder = DiagramBuilder()
+        if config.link_model == "multibody":
+            self._build_multibody(builder)
+        else:
+            self._build_closed_form(builder)
+        builder.BuildInto(self)
+        self.set_name("cable_arm")
 
+    def _build_multibody(self, builder):
+        n, plant = self.num_joints, self.plant
+        builder.AddSystem(plant)
         drive = builder.AddSystem(MakeCableDrive(self.motor, self.friction, n))
         drive_in = builder.AddNamedSystem("cable_drive_input", Multiplexer([n, 2 * n, n]))
         drive_out = builder.AddNamedSystem("cable_drive_output", Demultiplexer([n] * 4))
@@ -77,9 +94,27 @@ class CableArmPlant(Diagram):
         builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
         builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
         builder.ExportOutput(state, "link_state")
-        builder.BuildInto(self)
-        self.set_name("cable_arm")
         self.cable_drive = drive
+        self._state_systems = [(plant, 0, 2 * n), (drive, 2 * n, 4 * n)]
+
+    def _build_closed_form(self, builder):
+        n = self.num_joints
+        self.link_parameters = identify_planar_2r(self.plant)
+        arm = builder.AddSystem(MakeClosedFormArm(self.link_parameters, self.motor,
+                                                  self.friction))
+        inputs = builder.AddNamedSystem("arm_input", Multiplexer([n, n]))
+        split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 5))
+        link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 3 * n]))
+        builder.ExportInput(inputs.get_input_port(0), "tau_m")
+        builder.ExportInput(inputs.get_input_port(1), "tau_d")
+        builder.Connect(inputs.get_output_port(), arm.get_input_port())
+        builder.Connect(arm.get_output_port(), split.get_input_port())
+        builder.Connect(arm.get_output_port(), link_state.get_input_port())
+        for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
+            builder.ExportOutput(split.get_output_port(i), name)
+        builder.ExportOutput(link_state.get_output_port(0), "link_state")
+        self.cable_drive = arm
+        self._state_systems = [(arm, 0, 4 * n)]
 
     def SetInitialState(self, root_context, q=None, v=None, theta=None, theta_dot=None):
         """Writes the initial state into ``root_context`` (this diagram's or a parent's).
@@ -93,12 +128,9 @@ class CableArmPlant(Diagram):
         for name, x in zip(("q", "v", "theta", "theta_dot"), values):
             if x.shape != (self.num_joints,):
                 raise ValueError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
-        q, v, theta, theta_dot = values
-        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositions(plant_context, q)
-        self.plant.SetVelocities(plant_context, v)
-        motor_context = self.cable_drive.GetMyMutableContextFromRoot(root_context)
-        motor_context.SetContinuousState(np.concatenate([theta, theta_dot]))
+        x = np.concatenate(values)  # [q, v, theta, theta_dot]
+        for system, start, stop in self._state_systems:
+            system.GetMyMutableContextFromRoot(root_context).SetContinuousState(x[start:stop])
 
 
 def AddCableArmPlant(builder, config: PlantConfig = None, disturbance=None):

@@ -97,7 +97,9 @@ class Scenario:
     reference: Union[QuinticReference, SinusoidReference] = field(
         default_factory=QuinticReference)
     disturbance: Disturbance = field(default_factory=Disturbance)
-    plant: PlantConfig = field(default_factory=PlantConfig)
+    # The study's arm is the planar 2R of the model card: its link model is identified from the
+    # URDF's MultibodyPlant and checked against it (planar_2r.py), and runs ~1.4x faster.
+    plant: PlantConfig = field(default_factory=lambda: PlantConfig(link_model="closed_form"))
     sensor: SensorConfig = field(default_factory=SensorConfig)
     gains: str = "paper-simulation"
     period: float = 1e-3
