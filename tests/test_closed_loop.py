@@ -128,7 +128,7 @@ def test_all_controllers_swap_behind_one_interface():
 def _full_state(loop, context):
     ctrl = loop.controller
     cc = ctrl.GetMyContextFromRoot(context)
-    discrete = np.concatenate([cc.get_discrete_state(ctrl.group_index(g)).get_value()
+    discrete = np.concatenate([ctrl.read_state(cc, g)
                                for g in ("tau_m", "s", "H_hat", "tau_hist", "q_hist", "z",
                                          "k")])
     return context.get_continuous_state_vector().CopyToVector(), discrete
@@ -165,11 +165,11 @@ def test_mid_run_context_fully_describes_the_controller(mid_run):
     cc = ctrl.GetMyContextFromRoot(context)
     # At t = 0.3 s (before the update at 0.3 s), 300 samples were taken and the buffers hold
     # tau_m,299 (m = 1: tau_hist is the held tau_m) and q_299, q_298.
-    assert cc.get_discrete_state(ctrl.group_index("k")).GetAtIndex(0) == 300
-    assert_array_equal(cc.get_discrete_state(ctrl.group_index("tau_hist")).get_value(),
-                       cc.get_discrete_state(ctrl.group_index("tau_m")).get_value())
-    assert np.all(cc.get_discrete_state(ctrl.group_index("q_hist")).get_value() != 0.0)
-    assert np.all(cc.get_discrete_state(ctrl.group_index("z")).get_value() != 0.0)
+    assert ctrl.read_state(cc, "k")[0] == 300
+    assert_array_equal(ctrl.read_state(cc, "tau_hist"),
+                       ctrl.read_state(cc, "tau_m"))
+    assert np.all(ctrl.read_state(cc, "q_hist") != 0.0)
+    assert np.all(ctrl.read_state(cc, "z") != 0.0)
 
     reference = context.Clone()
     _simulator(loop, reference).AdvanceTo(0.5)
@@ -212,7 +212,7 @@ def test_aligned_logs_put_everything_at_t_k():
     for k in range(N + 1):
         if k:
             simulator.AdvanceTo(k * _H)
-        assert ctrl_context.get_discrete_state(ctrl.group_index("k")).GetAtIndex(0) == k
+        assert ctrl.read_state(ctrl_context, "k")[0] == k
         q.append(loop.arm.GetOutputPort("q").Eval(arm_context).copy())
         v.append(loop.arm.GetOutputPort("v").Eval(arm_context).copy())
         held.append({name: ctrl.GetOutputPort(name).Eval(ctrl_context).copy()

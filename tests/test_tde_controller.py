@@ -122,7 +122,7 @@ def _fix_and_update(ctrl, ctx, k, q, v, ref):
 
 
 def _state(ctrl, ctx, name):
-    return ctx.get_discrete_state(ctrl.group_index(name)).get_value().copy()
+    return ctrl.read_state(ctx, name)
 
 
 @pytest.mark.parametrize("m", [1, 2])
@@ -132,15 +132,15 @@ def test_ports_and_state_groups(m):
     assert [ctrl.get_input_port(i).size() for i in range(3)] == [2, 2, 6]
     assert [ctrl.get_output_port(i).get_name() for i in range(3)] == ["tau_m", "s", "H_hat"]
     ctx = ctrl.CreateDefaultContext()
-    sizes = {name: ctx.get_discrete_state(ctrl.group_index(name)).size()
+    sizes = {name: ctrl.read_state(ctx, name).size
              for name in ("tau_m", "s", "H_hat", "tau_hist", "q_hist", "z", "k")}
     assert sizes == {"tau_m": 2, "s": 2, "H_hat": 2, "tau_hist": 2 * m, "q_hist": 4 * m,
                      "z": 4, "k": 1}
-    assert ctx.num_discrete_state_groups() == 7
+    assert ctx.num_discrete_state_groups() == 4  # outputs, and the memory
     assert ctrl.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == _H
     assert ctrl.GetUniquePeriodicDiscreteUpdateAttribute().offset_sec() == 0.0
     with pytest.raises(KeyError):
-        ctrl.group_index("no_such_group")
+        ctrl.read_state(ctx, "no_such_group")
 
 
 @pytest.mark.parametrize("name", ["sm_sta", "cnftsm_sta", "nftsm_fast"])
@@ -366,5 +366,5 @@ def test_gain_vector_of_wrong_length_refused(name, field):
 def test_experiment_preset_uses_L_2ms(name):
     ctrl = make_controller(name, "paper-experiment")
     ctx = ctrl.CreateDefaultContext()
-    assert ctx.get_discrete_state(ctrl.group_index("tau_hist")).size() == 4   # m = 2
-    assert ctx.get_discrete_state(ctrl.group_index("q_hist")).size() == 8
+    assert ctrl.read_state(ctx, "tau_hist").size == 4   # m = 2
+    assert ctrl.read_state(ctx, "q_hist").size == 8

@@ -100,10 +100,12 @@ class TdeController(LeafSystem):
     output_derivative_order=2. At t_k = k h (k = 0, 1, ...) one periodic discrete update
     samples the inputs and computes tau_m,k, which its state output port holds on
     [t_k, t_k+1). Every quantity the controller remembers is Drake discrete state, so a
-    context fully describes it:
+    context fully describes it. Four groups: ``tau_m``, ``s``, ``H_hat`` (n each, the
+    outputs) and the memory, [tau_hist | q_hist | z | k]; ``read_state(context, name)`` reads
+    any of these parts:
 
     ======== =========================================================================
-    group    contents
+    name     contents
     ======== =========================================================================
     tau_m    tau_m,k (n)                     s       s_k (n)
     H_hat    H_hat_k (n)                     tau_hist  tau_m,k-1 ... tau_m,k-m (m n)
@@ -146,29 +148,36 @@ class TdeController(LeafSystem):
         self.q_port = self.DeclareVectorInputPort("q", n)
         self.v_port = self.DeclareVectorInputPort("v", n)
         self.reference_port = self.DeclareVectorInputPort("reference", 3 * n)
-        groups = (("tau_m", n), ("s", n), ("H_hat", n), ("tau_hist", self.m * n),
-                  ("q_hist", 2 * self.m * n), ("z", law.num_integrals * n), ("k", 1))
-        self._group = {}
-        for name, size in groups:
-            self._group[name] = self.DeclareDiscreteState(BasicVector(np.zeros(size)))
+        # Outputs are whole groups (state output ports, no Python per evaluation); the
+        # controller's memory is one group, read and written once per sample.
+        self._group = {name: self.DeclareDiscreteState(BasicVector(np.zeros(n)))
+                       for name in ("tau_m", "s", "H_hat")}
+        mn, nz = self.m * n, law.num_integrals * n
+        self._memory_layout = {"tau_hist": slice(0, mn), "q_hist": slice(mn, 3 * mn),
+                               "z": slice(3 * mn, 3 * mn + nz),
+                               "k": slice(3 * mn + nz, 3 * mn + nz + 1)}
+        self._memory = self.DeclareDiscreteState(BasicVector(np.zeros(3 * mn + nz + 1)))
         for name in ("tau_m", "s", "H_hat"):
             self.DeclareStateOutputPort(name, self._group[name])
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         self.set_name(law.name)
 
-    def group_index(self, name):
-        """The discrete-state group index of ``name`` (see the table above)."""
-        return self._group[name]
+    def read_state(self, context, name):
+        """A copy of the named part of the discrete state (see the table above)."""
+        if name in self._group:
+            return context.get_discrete_state(self._group[name]).get_value().copy()
+        part = self._memory_layout[name]  # KeyError for an unknown name
+        return context.get_discrete_state(self._memory).get_value()[part].copy()
 
     def _update(self, context, discrete_state):
-        n, m, nz, g = self.num_joints, self.m, self.law.num_integrals, self._group
+        n, m, nz = self.num_joints, self.m, self.law.num_integrals
         q = self.q_port.Eval(context).tolist()
         v = self.v_port.Eval(context).tolist()
         ref = self.reference_port.Eval(context).tolist()
-        k = context.get_discrete_state(g["k"]).GetAtIndex(0)
-        tau_hist = context.get_discrete_state(g["tau_hist"]).get_value().tolist()
-        q_hist = context.get_discrete_state(g["q_hist"]).get_value().tolist()
-        z = context.get_discrete_state(g["z"]).get_value().tolist()
+        memory = context.get_discrete_state(self._memory).get_value().tolist()
+        mn = m * n
+        tau_hist, q_hist = memory[:mn], memory[mn:3 * mn]    # newest sample first
+        z, k = memory[3 * mn:3 * mn + nz * n], memory[-1]
         warmed_up = k > self._warmup_samples
         law, h, L = self.law.law, self.period, self._L
         tau, s, H_hat, z_next = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * (nz * n)
@@ -186,11 +195,10 @@ class TdeController(LeafSystem):
             H_hat[i] = tde_estimate(tau_hist[(m - 1) * n + i], qdd, self._Mbar[i])  # (7)
             tau[i] = self._Mbar[i] * u + H_hat[i]
 
+        g = self._group
         discrete_state.set_value(g["tau_m"], tau)
         discrete_state.set_value(g["s"], s)
         discrete_state.set_value(g["H_hat"], H_hat)
-        discrete_state.set_value(g["tau_hist"], tau + tau_hist[:-n])  # newest first
-        discrete_state.set_value(g["q_hist"], q + q_hist[:-n])
-        discrete_state.set_value(g["z"], z_next)
-        discrete_state.set_value(g["k"], [k + 1.0])
+        discrete_state.set_value(self._memory, tau + tau_hist[:-n] + q + q_hist[:-n]
+                                 + z_next + [k + 1.0])
         return EventStatus.Succeeded()
