@@ -3,7 +3,8 @@
 These tests guard against an EncoderSensor whose counts per revolution are not 360 / resolution
 (0.045 deg: 8000), whose quantisation is not the one Drake's RotaryEncoders applies, or whose
 q_meas and v_est are wired to the wrong signals; against a BackwardDifferenceVelocity that is
-not (q_k - q_k-1) / h after an update, not zero at k = 0, that lags by an extra sample, or whose
+not (q_k - q_k-1) / h after an update, not zero at k = 0 once started on the first angle
+(SetInitialAngle / EncoderSensor.SetInitialState), that lags by an extra sample, or whose
 low-pass filter is not y_k = a y_k-1 + (1 - a) x_k with a = exp(-2 pi f_c h); and against bad
 resolutions, periods or cut-offs accepted instead of refused.
 
@@ -93,6 +94,8 @@ def test_backward_difference_zero_at_first_sample_then_difference():
     qs = [np.array([0.3, -0.1]), np.array([0.3012, -0.1005]), np.array([0.3030, -0.0990]),
           np.array([0.3030, -0.0990])]
     q_port.FixValue(context, qs[0])
+    assert_allclose(v_port.Eval(context), qs[0] / h, rtol=1e-12)   # not started: q_-1 = 0
+    system.SetInitialAngle(context, qs[0])
     assert_allclose(v_port.Eval(context), [0.0, 0.0], rtol=0, atol=0)   # k = 0: q_-1 := q_0
     _step(system, context)
     # By hand: (q_1 - q_0) / h = [1.2, -0.5], (q_2 - q_1) / h = [1.8, 1.5], then 0.
@@ -126,6 +129,7 @@ def test_low_pass_three_steps_by_hand():
     q_port, v_port = system.get_input_port(), system.get_output_port()
     q0, q1, q2, q3 = ([0.0, 1.0], [0.002, 0.999], [0.005, 0.999], [0.006, 1.001])
     q_port.FixValue(context, q0)
+    system.SetInitialAngle(context, q0)
     assert_allclose(v_port.Eval(context), [0.0, 0.0], rtol=0, atol=0)
     _step(system, context)
     # Raw differences x_k = (q_k - q_k-1) / h: [2, -1], [3, 0], [1, 2].
@@ -149,6 +153,7 @@ def test_encoder_sensor_velocity_is_difference_of_quantised_angles():
     context = sensor.CreateDefaultContext()
     q_port, v_port = sensor.GetInputPort("q"), sensor.GetOutputPort("v_est")
     q_port.FixValue(context, np.radians([1.0, -1.0]))       # counts 22, -23
+    sensor.SetInitialState(context)
     assert_allclose(v_port.Eval(context), [0.0, 0.0], rtol=0, atol=0)
     _step(sensor, context)
     q_port.FixValue(context, np.radians([1.1, -1.1]))       # counts 24, -25

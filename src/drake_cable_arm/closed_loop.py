@@ -43,9 +43,12 @@ class ClosedLoop:
     period: float = 1e-3
 
     def CreateDefaultContext(self):
-        """A root context holding the plant's initial state (the PlantConfig's)."""
+        """A root context holding the plant's initial state (the PlantConfig's), with the
+        velocity estimate, if any, at rest on the first measured angle."""
         context = self.diagram.CreateDefaultContext()
         self.arm.SetInitialState(context)
+        if self.sensor is not None:
+            self.sensor.SetInitialState(context)
         return context
 
 

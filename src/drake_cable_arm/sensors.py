@@ -7,7 +7,8 @@ revolution) at 1 kHz and differentiates them numerically; it mentions low-pass f
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LinearSystem
 from pydrake.systems.sensors import RotaryEncoders
 
 from ._validation import check_scalar
@@ -35,7 +36,7 @@ def low_pass_coefficient(cutoff_hz, h):
     return math.exp(-2.0 * math.pi * cutoff_hz * h)
 
 
-class BackwardDifferenceVelocity(LeafSystem):
+class BackwardDifferenceVelocity(LinearSystem):
     """Velocity estimate from sampled angles, with an optional first-order low-pass.
 
     ::
@@ -44,10 +45,13 @@ class BackwardDifferenceVelocity(LeafSystem):
         q_meas ─►│ BackwardDifferenceVelocity ├─► v_est
                  └────────────────────────────┘
 
-    At t_k the output is (q_k - q_k-1) / h (filtered: a y_k-1 + (1 - a) of that), computed
-    from the input at t_k and the state, so a controller sampling at the same t_k sees the
-    current estimate without an extra sample of delay. A periodic update then stores q_k and
-    y_k. At k = 0 the estimate is zero (q_-1 := q_0).
+    At t_k the output is y_k = a y_k-1 + (1 - a) (q_k - q_k-1) / h (a = 0 without the
+    filter: the plain backward difference), computed from the input at t_k and the state
+    [q_k-1; y_k-1], so a controller sampling at the same t_k sees the current estimate without
+    an extra sample of delay; a periodic update then stores [q_k; y_k]. The equations are
+    linear, so this is a discrete Drake LinearSystem: no Python runs per sample.
+    ``SetInitialAngle(context, q_0)`` sets q_-1 := q_0 so that the estimate at k = 0 is zero
+    (ClosedLoop.CreateDefaultContext does it).
 
     Args:
         num_joints: n.
@@ -56,36 +60,25 @@ class BackwardDifferenceVelocity(LeafSystem):
     """
 
     def __init__(self, num_joints, period=1e-3, cutoff_hz=None):
-        LeafSystem.__init__(self)
         n = num_joints
-        self.period = check_scalar("period", period, low=0.0)
+        h = check_scalar("period", period, low=0.0)
         if cutoff_hz is None:
-            self._a = 0.0
+            a = 0.0
         else:
             check_scalar("velocity_cutoff_hz", cutoff_hz, low=0.0)
-            self._a = low_pass_coefficient(cutoff_hz, self.period)
-        self._q = self.DeclareVectorInputPort("q_meas", n)
-        # [q_k-1 (n), y_k-1 (n), started (1)]
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(2 * n + 1)))
-        self._v = self.DeclareVectorOutputPort("v_est", n, self._calc,
-                                     prerequisites_of_calc={self.all_input_ports_ticket(),
-                                                            self.xd_ticket()})
-        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
-        self._n = n
+            a = low_pass_coefficient(cutoff_hz, h)
+        I, Z = np.eye(n), np.zeros((n, n))
+        gain = (1.0 - a) / h
+        C = np.hstack([-gain * I, a * I])                 # y_k from [q_k-1; y_k-1] ...
+        D = gain * I                                      # ... and q_k
+        LinearSystem.__init__(self, A=np.vstack([np.hstack([Z, Z]), C]),
+                              B=np.vstack([I, D]), C=C, D=D, time_period=h)
+        self.period, self.num_joints = h, n
 
-    def _calc(self, context, output):
-        n = self._n
-        x = context.get_discrete_state(self._state).get_value()
-        if x[2 * n] == 0.0:
-            output.SetFromVector(np.zeros(n))
-            return
-        raw = backward_difference(self._q.Eval(context), x[:n], self.period)
-        output.SetFromVector(self._a * x[n:2 * n] + (1.0 - self._a) * raw)
-
-    def _update(self, context, discrete_state):
-        # The output at t_k is cached from the controller's own sample of it.
-        discrete_state.set_value(self._state, np.concatenate(
-            [self._q.Eval(context), self._v.Eval(context), [1.0]]))
+    def SetInitialAngle(self, context, q0):
+        """q_-1 := q0 (and y_-1 := 0) in this system's ``context``."""
+        context.SetDiscreteState(np.concatenate([np.asarray(q0, dtype=float),
+                                                 np.zeros(self.num_joints)]))
 
 
 class EncoderSensor(Diagram):
@@ -119,3 +112,10 @@ class EncoderSensor(Diagram):
         builder.ExportOutput(velocity.get_output_port(), "v_est")
         builder.BuildInto(self)
         self.set_name("encoders")
+        self.velocity = velocity
+
+    def SetInitialState(self, root_context):
+        """Starts the velocity estimate at rest on the current measured angle: q_-1 := q_0."""
+        q0 = self.GetOutputPort("q_meas").Eval(self.GetMyContextFromRoot(root_context))
+        self.velocity.SetInitialAngle(
+            self.velocity.GetMyMutableContextFromRoot(root_context), q0)
