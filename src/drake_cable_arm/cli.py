@@ -5,6 +5,7 @@ import math
 import os
 import sys
 import tempfile
+import time
 
 from .controllers import CONTROLLERS, controller_spec, resolve_gains
 from .scenario import BUILTIN
@@ -82,7 +83,9 @@ def _simulate(args):
     scenario = load_scenario(args.scenario)
     controller_spec(args.controller)
     gains = args.gains if args.gains is not None else scenario.gains
+    start = time.perf_counter()
     loop = build_scenario_loop(scenario, args.controller, gains)  # checks every value
+    build = time.perf_counter() - start
     out = _writable_dir(args.out)
     duration = args.duration if args.duration is not None else scenario.duration
     windows = [w for w in scenario.metrics.windows if w[0] < duration] or [[0.0, duration]]
@@ -90,11 +93,11 @@ def _simulate(args):
     print(f"simulating {scenario.name} / {args.controller} (gains {gains}) for {duration:g} s",
           flush=True)
     logs, wall = run_loop(loop, duration, scenario.simulator)
-    result = RunResult(scenario.name, args.controller, logs, wall, build_time=0.0)
+    result = RunResult(scenario.name, args.controller, logs, wall, build)
     paths = result.save(out)
     m = compute_metrics(args.controller, result.logs, scenario.metrics, windows)
     print(rows_to_markdown(metrics_rows(scenario.name, [m], scenario.metrics)))
-    print(f"simulated in {result.wall_time:.2f} s ({duration / result.wall_time:.1f}x real "
+    print(f"built in {build:.2f} s, simulated in {wall:.2f} s ({duration / wall:.1f}x real "
           f"time); saved {paths[0]} and {paths[1]}")
     return 0
 
