@@ -407,3 +407,25 @@ def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
         image = matplotlib.image.imread(p)
         # 8 x 5.2 inches at 110 dpi: one panel per joint.
         assert image.shape[:2] == (572, 880)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_reproduce_end_to_end_on_short_runs(tmp_path, jobs):
+    """The whole reproduce pipeline (workers, saved logs, tables, all 13 figures) on 0.2 s
+    runs, in this process (jobs = 1) and on two worker processes."""
+    from drake_cable_arm.reproduce import reproduce
+    lines = []
+    text = reproduce(str(tmp_path), jobs=jobs, duration=0.2,
+                     log=lambda *a, **k: lines.append(" ".join(map(str, a))))
+    assert any("9 runs in" in line for line in lines)
+    for name in BUILTIN:
+        for controller in ("cnftsm_sta", "sm_sta", "nftsm_fast"):
+            with np.load(tmp_path / name / f"{controller}.npz") as data:
+                assert data["t"].shape == (201,) and np.all(np.isfinite(data["q"]))
+        assert (tmp_path / name / "metrics.csv").is_file()
+    # Windows cut to the 0.2 s run: experiments fall back to [0, 0.2].
+    assert "rmse_deg_0-0.2s" in text and "Table 2" in text
+    figures = sorted(p.name for p in (tmp_path / "figures").iterdir())
+    assert len(figures) == 13 and all((tmp_path / "figures" / f).stat().st_size > 10_000
+                                      for f in figures)
+    assert not [p for p in tmp_path.rglob(".*")]  # no temporary file left behind

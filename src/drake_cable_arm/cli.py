@@ -76,7 +76,7 @@ def _parser():
 
 
 def _simulate(args):
-    from .metrics import compute_metrics, metrics_rows, rows_to_markdown
+    from .metrics import clip_windows, compute_metrics, metrics_rows, rows_to_markdown
     from .scenario import load_scenario
     from .simulate import RunResult, build_scenario_loop, run_loop
 
@@ -88,8 +88,7 @@ def _simulate(args):
     build = time.perf_counter() - start
     out = _writable_dir(args.out)
     duration = args.duration if args.duration is not None else scenario.duration
-    windows = [w for w in scenario.metrics.windows if w[0] < duration] or [[0.0, duration]]
-    windows = [[w[0], min(w[1], duration)] for w in windows]
+    windows = clip_windows(scenario.metrics.windows, duration)
     print(f"simulating {scenario.name} / {args.controller} (gains {gains}) for {duration:g} s",
           flush=True)
     logs, wall = run_loop(loop, duration, scenario.simulator)

@@ -30,6 +30,13 @@ def window_mask(t, start, end):
     return (t >= start - 1e-9) & (t <= end + 1e-9)
 
 
+def clip_windows(windows, duration):
+    """The windows cut to a run of ``duration`` s; those that start after it ends are dropped,
+    and [0, duration] stands in when none is left (a shortened run, e.g. --duration)."""
+    kept = [[w[0], min(w[1], duration)] for w in windows if w[0] < duration]
+    return kept or [[0.0, duration]]
+
+
 def rmse(x, axis=0):
     return np.sqrt(np.mean(np.square(x), axis=axis))
 

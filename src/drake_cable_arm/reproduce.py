@@ -3,15 +3,16 @@ tables (Markdown and CSV, with the paper's numbers beside ours) and the figures.
 
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 import multiprocessing
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 
 from .controllers import CONTROLLERS
 from .figures import plot_scenario
-from .metrics import (PAPER_SIMULATION_CLAIM, compute_metrics, metrics_rows, ordering_verdict,
-                      paper_table2_rows, payload_change_rows, rows_to_csv, rows_to_markdown)
+from .metrics import (PAPER_SIMULATION_CLAIM, clip_windows, compute_metrics, metrics_rows,
+                      ordering_verdict, paper_table2_rows, payload_change_rows, rows_to_csv,
+                      rows_to_markdown)
 from .scenario import BUILTIN, load_scenario
-from .simulate import RunResult, atomic_write, run_scenario
+from .simulate import atomic_write, run_scenario
 
 WHY_DIFFERENT = (
     "Why ours differ: the paper's Tables 2-3 are hardware measurements on the Polaris-I robot, "
@@ -27,40 +28,55 @@ WHY_DIFFERENT = (
     "filter.\n")
 
 
-def _run(scenario_ref, controller, duration):
-    scenario = load_scenario(scenario_ref)
-    return run_scenario(scenario, controller, duration=duration)
+def _run(scenario_ref, controller, duration, out_dir):
+    """One run in a worker: simulate, save its logs, return the RunResult."""
+    result = run_scenario(load_scenario(scenario_ref), controller, duration=duration)
+    if out_dir is not None:
+        result.save(out_dir)
+    return result
 
 
-def run_all(scenarios, controllers, jobs=None, duration=None, log=print):
-    """Runs every (scenario, controller) pair, ``jobs`` processes at a time; returns
-    {scenario name: {controller: RunResult}} in the given order."""
+def _plot(scenario_ref, runs, folder):
+    return plot_scenario(load_scenario(scenario_ref), runs, folder)
+
+
+class _Serial:
+    """The executor interface, run in this process (jobs = 1)."""
+
+    def submit(self, fn, *args):
+        future = Future()
+        future.set_result(fn(*args))
+        return future
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def executor(jobs):
+    """``jobs`` worker processes (spawned: pydrake is not fork-safe), or this process."""
+    if jobs == 1:
+        return _Serial()
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+
+
+def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print):
+    """Runs every (scenario, controller) pair on ``pool``, saving each log into ``out_dir``
+    (if given); returns {scenario name: {controller: RunResult}} in the given order."""
     tasks = [(s, c) for s in scenarios for c in controllers]
-    # The longest runs first, so the two workers finish together.
+    # The longest runs first, so that the workers finish together.
     order = sorted(tasks, key=lambda sc: -load_scenario(sc[0]).duration)
     results = {load_scenario(s).name: {} for s in scenarios}
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
-    done = 0
     start = time.perf_counter()
-
-    def report(result: RunResult):
-        nonlocal done
-        done += 1
+    futures = [pool.submit(_run, s, c, duration, out_dir) for s, c in order]
+    for done, future in enumerate(as_completed(futures), start=1):
+        result = future.result()
         results[result.scenario][result.controller] = result
         log(f"[{done}/{len(tasks)}] {result.scenario} / {result.controller}: simulated in "
             f"{result.wall_time:.2f} s (built in {result.build_time:.2f} s)", flush=True)
-
-    if jobs == 1:
-        for s, c in order:
-            report(_run(s, c, duration))
-    else:
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            futures = [pool.submit(_run, s, c, duration) for s, c in order]
-            for future in as_completed(futures):
-                report(future.result())
-    log(f"{len(tasks)} runs in {time.perf_counter() - start:.1f} s wall on {jobs} processes",
-        flush=True)
+    log(f"{len(tasks)} runs in {time.perf_counter() - start:.1f} s wall", flush=True)
     return {name: {c: by_c[c] for c in controllers if c in by_c}
             for name, by_c in results.items()}
 
@@ -68,7 +84,8 @@ def run_all(scenarios, controllers, jobs=None, duration=None, log=print):
 def write_tables(scenario, runs, out_dir, extra_sections=()):
     """Writes <out>/<scenario>/metrics.md and .csv; returns the Markdown text."""
     m = scenario.metrics
-    metrics = [compute_metrics(c, r.logs, m) for c, r in runs.items()]
+    metrics = [compute_metrics(c, r.logs, m, clip_windows(m.windows, r.logs["t"][-1]))
+               for c, r in runs.items()]
     rows = metrics_rows(scenario.name, metrics, m)
     folder = os.path.join(out_dir, scenario.name)
     os.makedirs(folder, exist_ok=True)
@@ -88,13 +105,35 @@ def write_tables(scenario, runs, out_dir, extra_sections=()):
 
 
 def reproduce(out_dir="results", jobs=None, duration=None, figures=True, log=print):
-    """Runs the whole study into ``out_dir``; returns the text of ``out_dir``/tables.md."""
+    """Runs the whole study into ``out_dir`` on ``jobs`` processes (default: one per CPU);
+    returns the text of ``out_dir``/tables.md."""
     start = time.perf_counter()
     controllers = list(CONTROLLERS)
-    all_runs = run_all(BUILTIN, controllers, jobs=jobs, duration=duration, log=log)
-    for by_controller in all_runs.values():
-        for result in by_controller.values():
-            result.save(out_dir)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(BUILTIN) * len(controllers)))
+    log(f"reproduce: {len(BUILTIN)} scenarios x {len(controllers)} controllers on {jobs} "
+        f"process{'es' if jobs > 1 else ''}", flush=True)
+    with executor(jobs) as pool:
+        all_runs = run_all(pool, BUILTIN, controllers, duration=duration, out_dir=out_dir,
+                           log=log)
+        plots = []
+        if figures:
+            fig_start = time.perf_counter()
+            folder = os.path.join(out_dir, "figures")
+            os.makedirs(folder, exist_ok=True)
+            plots = [pool.submit(_plot, name, {c: r.logs for c, r in
+                                               all_runs[load_scenario(name).name].items()},
+                                 folder) for name in BUILTIN]
+        text = _tables(all_runs, out_dir)
+        if figures:
+            paths = [p for future in plots for p in future.result()]
+            log(f"{len(paths)} figures in {folder} ({time.perf_counter() - fig_start:.1f} s)",
+                flush=True)
+    log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
+    return text
+
+
+def _tables(all_runs, out_dir):
+    """Every table of the study, written into ``out_dir``; returns tables.md's text."""
     sections, metrics_of = [], {}
     for name in BUILTIN:
         scenario = load_scenario(name)
@@ -116,14 +155,4 @@ def reproduce(out_dir="results", jobs=None, duration=None, figures=True, log=pri
                         + rows_to_markdown(rows) + "\n")
     text = "\n".join(sections)
     atomic_write(os.path.join(out_dir, "tables.md"), lambda f: f.write(text))
-    if figures:
-        fig_start = time.perf_counter()
-        paths = []
-        for name in BUILTIN:
-            scenario = load_scenario(name)
-            runs = {c: r.logs for c, r in all_runs[scenario.name].items()}
-            paths += plot_scenario(scenario, runs, os.path.join(out_dir, "figures"))
-        log(f"{len(paths)} figures in {os.path.join(out_dir, 'figures')} "
-            f"({time.perf_counter() - fig_start:.1f} s)", flush=True)
-    log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text
