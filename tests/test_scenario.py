@@ -260,3 +260,17 @@ def test_loaded_reference_builds_with_degrees_converted(tmp_path):
     root.SetTime(2.0)
     y = np.array(source.get_output_port(0).Eval(source.GetMyContextFromRoot(root)))
     assert_allclose(y, [math.pi / 2, math.pi / 2, 0, 0, 0, 0], rtol=0, atol=1e-14)
+
+
+def test_example_lowpass_scenario_is_experiment_one_with_the_filter():
+    """examples/experiment-1-lowpass.yaml differs from paper-experiment-1 only by its name,
+    figures and the 20 Hz velocity low-pass."""
+    import dataclasses
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "examples" / "experiment-1-lowpass.yaml"
+    example, builtin = load_scenario(str(path)), load_scenario("paper-experiment-1")
+    assert example.sensor.velocity_cutoff_hz == 20.0
+    assert example.sensor.encoder_resolution_deg == builtin.sensor.encoder_resolution_deg
+    for f in ("duration", "reference", "disturbance", "plant", "gains", "period", "metrics"):
+        assert getattr(example, f) == getattr(builtin, f), f
+    assert dataclasses.asdict(example.plant) == dataclasses.asdict(builtin.plant)

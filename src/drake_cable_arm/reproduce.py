@@ -21,9 +21,9 @@ WHY_DIFFERENT = (
     "the experiment gains (Mbar = 0.011-0.012) tuned for that hardware, not for this arm. The "
     "largest single effect we measured is the velocity estimate: the backward difference of "
     "0.045 deg encoders at 1 kHz moves in steps of 0.785 rad/s, and the model card takes it "
-    "unfiltered. With a 20 Hz first-order low-pass on it (sensor.velocity_cutoff_hz: 20 in a "
-    "scenario file; 30 s runs, window 20-30 s) the RMSE falls to 0.35/0.12 deg (proposed), "
-    "0.70/0.24 (Controller 2) and 0.16/0.07 (Controller 3): paper-sized errors, but Controller "
+    "unfiltered. With a 20 Hz first-order low-pass on it (examples/experiment-1-lowpass.yaml, "
+    "sensor.velocity_cutoff_hz: 20) the RMSE over 20-40 s falls to 0.39/0.13 deg (proposed), "
+    "0.84/0.26 (Controller 2) and 0.18/0.07 (Controller 3): paper-sized errors, but Controller "
     "3 then leads. Compare the ordering, not the values, and note that it depends on that "
     "filter.\n")
 
