@@ -645,7 +645,12 @@ def bench_accuracy(s: Settings, tight, default_logs, default_row, workdir):
 def bench_growth(s: Settings, traced):
     rows = []
     for d in s.growth:
-        r = run_child(PROPOSED, d, sim_config_dict(load().simulator))
+        # Short runs twice (best CPU time), so that one noisy moment on a shared machine does
+        # not read as non-linear growth; the longest once (it averages the noise itself).
+        tries = [run_child(PROPOSED, d, sim_config_dict(load().simulator))
+                 for _ in range(2 if d < max(s.growth) else 1)]
+        good = [r for r in tries if "error" not in r and "diverged" not in r]
+        r = min(good, key=lambda r: r["cpu_s"]) if good else tries[0]
         row = {"duration": d}
         if "error" in r or "diverged" in r:
             row["failed"] = r.get("error") or r.get("diverged")
@@ -680,16 +685,17 @@ def bench_reproduce(s: Settings):
     finally:
         shutil.rmtree(out_dir, ignore_errors=True)
     result = {"available": True, "wall_s": wall, "returncode": proc.returncode}
-    # Its own progress lines, when it prints them: "9 runs in 35.3 s wall on 2 processes",
-    # "13 figures in DIR (4.8 s)".
-    for key, pattern in (("simulations_s", r"(\d+) runs in ([\d.]+) s wall on (\d+) process"),
+    # Its own progress lines: "reproduce: 3 scenarios x 3 controllers on 2 processes",
+    # "9 runs in 16.1 s wall", "13 figures in DIR (3.0 s)".
+    for key, pattern in (("simulations_s", r"(\d+) runs in ([\d.]+) s wall"),
                          ("figures_s", r"(\d+) figures in .*\(([\d.]+) s\)")):
         match = re.search(pattern, proc.stdout or "")
         if match:
             result[key] = float(match.group(2))
             result[key.replace("_s", "_count")] = int(match.group(1))
-            if key == "simulations_s":
-                result["processes"] = int(match.group(3))
+    match = re.search(r"controllers on (\d+) process", proc.stdout or "")
+    if match:
+        result["processes"] = int(match.group(1))
     if proc.returncode != 0:
         result["stderr_tail"] = (proc.stderr or "").strip().splitlines()[-3:]
     return result
@@ -887,7 +893,7 @@ def print_report(res):
           f"wall (exit {rep['returncode']})")
         if "simulations_s" in rep:
             p(f"   of which {rep['simulations_count']} simulations {rep['simulations_s']:.1f} s "
-              f"on {rep['processes']} processes"
+              f"on {rep.get('processes', '?')} processes"
               + (f", {rep['figures_count']} figures {rep['figures_s']:.1f} s"
                  if "figures_s" in rep else ""))
         for line in rep.get("stderr_tail", []):
