@@ -2,10 +2,7 @@
 
 import argparse
 import math
-import os
 import sys
-import tempfile
-import time
 
 from .controllers import CONTROLLERS, controller_spec, resolve_gains
 from .scenario import BUILTIN
@@ -17,17 +14,6 @@ def _catalogue():
         lines.append(f"  {name:<11} {spec.title}; presets: {', '.join(spec.presets)}")
     lines.append(f"scenarios: {', '.join(BUILTIN)}, or a YAML file of your own")
     return "\n".join(lines)
-
-
-def _writable_dir(path):
-    """Creates ``path`` if needed and proves it can be written, before any simulation."""
-    try:
-        os.makedirs(path, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-"):
-            pass
-    except OSError as err:
-        raise ValueError(f"--out {path!r} cannot be written: {err.strerror or err}") from None
-    return path
 
 
 def _positive(text):
@@ -78,26 +64,23 @@ def _parser():
 def _simulate(args):
     from .metrics import clip_windows, compute_metrics, metrics_rows, rows_to_markdown
     from .scenario import load_scenario
-    from .simulate import RunResult, build_scenario_loop, run_loop
+    from .simulate import run_scenario
 
     scenario = load_scenario(args.scenario)
     controller_spec(args.controller)
     gains = args.gains if args.gains is not None else scenario.gains
-    start = time.perf_counter()
-    loop = build_scenario_loop(scenario, args.controller, gains)  # checks every value
-    build = time.perf_counter() - start
-    out = _writable_dir(args.out)
+    resolve_gains(args.controller, gains)
     duration = args.duration if args.duration is not None else scenario.duration
-    windows = clip_windows(scenario.metrics.windows, duration)
     print(f"simulating {scenario.name} / {args.controller} (gains {gains}) for {duration:g} s",
           flush=True)
-    logs, wall = run_loop(loop, duration, scenario.simulator)
-    result = RunResult(scenario.name, args.controller, logs, wall, build)
-    paths = result.save(out)
-    m = compute_metrics(args.controller, result.logs, scenario.metrics, windows)
+    result = run_scenario(scenario, args.controller, gains, duration, out_dir=args.out,
+                          out_field="--out")
+    m = compute_metrics(args.controller, result.logs, scenario.metrics,
+                        clip_windows(scenario.metrics.windows, duration))
     print(rows_to_markdown(metrics_rows(scenario.name, [m], scenario.metrics)))
-    print(f"built in {build:.2f} s, simulated in {wall:.2f} s ({duration / wall:.1f}x real "
-          f"time); saved {paths[0]} and {paths[1]}")
+    print(f"built in {result.build_time:.2f} s, simulated in {result.wall_time:.2f} s "
+          f"({duration / result.wall_time:.1f}x real time); saved {result.paths[0]} and "
+          f"{result.paths[1]}")
     return 0
 
 
@@ -124,13 +107,13 @@ def _check_gains(args):
 
 def main(argv=None):
     args = _parser().parse_args(argv)
-    from .simulate import SimulationDiverged
+    from .simulate import SimulationDiverged, writable_dir
     try:
         if args.command == "reproduce":
             from .reproduce import reproduce
             if args.jobs is not None and args.jobs < 1:
                 raise ValueError(f"--jobs {args.jobs} is not allowed: must be >= 1")
-            text = reproduce(_writable_dir(args.out), jobs=args.jobs,
+            text = reproduce(writable_dir(args.out, "--out"), jobs=args.jobs,
                              figures=not args.no_figures)
             print()
             print(text)

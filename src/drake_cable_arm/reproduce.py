@@ -30,10 +30,8 @@ WHY_DIFFERENT = (
 
 def _run(scenario_ref, controller, duration, out_dir):
     """One run in a worker: simulate, save its logs, return the RunResult."""
-    result = run_scenario(load_scenario(scenario_ref), controller, duration=duration)
-    if out_dir is not None:
-        result.save(out_dir)
-    return result
+    return run_scenario(load_scenario(scenario_ref), controller, duration=duration,
+                        out_dir=out_dir)
 
 
 def _plot(scenario_ref, runs, folder):
@@ -64,11 +62,14 @@ def executor(jobs):
 
 def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print):
     """Runs every (scenario, controller) pair on ``pool``, saving each log into ``out_dir``
-    (if given); returns {scenario name: {controller: RunResult}} in the given order."""
+    (if given); returns {scenario name: {controller: RunResult}} in the given order.
+
+    ``scenarios`` maps what a worker loads (a built-in name or a YAML path) to the Scenario.
+    """
     tasks = [(s, c) for s in scenarios for c in controllers]
     # The longest runs first, so that the workers finish together.
-    order = sorted(tasks, key=lambda sc: -load_scenario(sc[0]).duration)
-    results = {load_scenario(s).name: {} for s in scenarios}
+    order = sorted(tasks, key=lambda sc: -scenarios[sc[0]].duration)
+    results = {scenario.name: {} for scenario in scenarios.values()}
     start = time.perf_counter()
     futures = [pool.submit(_run, s, c, duration, out_dir) for s, c in order]
     for done, future in enumerate(as_completed(futures), start=1):
@@ -112,8 +113,9 @@ def reproduce(out_dir="results", jobs=None, duration=None, figures=True, log=pri
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(BUILTIN) * len(controllers)))
     log(f"reproduce: {len(BUILTIN)} scenarios x {len(controllers)} controllers on {jobs} "
         f"process{'es' if jobs > 1 else ''}", flush=True)
+    scenarios = {name: load_scenario(name) for name in BUILTIN}
     with executor(jobs) as pool:
-        all_runs = run_all(pool, BUILTIN, controllers, duration=duration, out_dir=out_dir,
+        all_runs = run_all(pool, scenarios, controllers, duration=duration, out_dir=out_dir,
                            log=log)
         plots = []
         if figures:
@@ -121,9 +123,9 @@ def reproduce(out_dir="results", jobs=None, duration=None, figures=True, log=pri
             folder = os.path.join(out_dir, "figures")
             os.makedirs(folder, exist_ok=True)
             plots = [pool.submit(_plot, name, {c: r.logs for c, r in
-                                               all_runs[load_scenario(name).name].items()},
-                                 folder) for name in BUILTIN]
-        text = _tables(all_runs, out_dir)
+                                               all_runs[scenario.name].items()}, folder)
+                     for name, scenario in scenarios.items()]
+        text = _tables(scenarios.values(), all_runs, out_dir)
         if figures:
             paths = [p for future in plots for p in future.result()]
             log(f"{len(paths)} figures in {folder} ({time.perf_counter() - fig_start:.1f} s)",
@@ -132,11 +134,10 @@ def reproduce(out_dir="results", jobs=None, duration=None, figures=True, log=pri
     return text
 
 
-def _tables(all_runs, out_dir):
+def _tables(scenarios, all_runs, out_dir):
     """Every table of the study, written into ``out_dir``; returns tables.md's text."""
     sections, metrics_of = [], {}
-    for name in BUILTIN:
-        scenario = load_scenario(name)
+    for scenario in scenarios:
         extra = []
         if scenario.name == "paper-simulation":
             extra = [f"Paper (section V-B, qualitative): {PAPER_SIMULATION_CLAIM}.", ""]

@@ -85,6 +85,7 @@ class RunResult:
     logs: dict
     wall_time: float
     build_time: float
+    paths: tuple = ()  # the saved .npz and .csv, once saved
 
     def save(self, out_dir):
         """Writes ``<out_dir>/<scenario>/<controller>.npz`` and ``.csv`` atomically."""
@@ -134,11 +135,34 @@ def build_scenario_loop(scenario: Scenario, controller, gains=None):
         period=scenario.period)
 
 
-def run_scenario(scenario: Scenario, controller, gains=None, duration=None) -> RunResult:
-    """Builds and runs one controller on one scenario."""
+def writable_dir(path, field="out_dir"):
+    """Creates ``path`` if needed and proves it can be written (ValueError naming ``field``
+    otherwise)."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-"):
+            pass
+    except OSError as err:
+        raise ValueError(f"{field} {path!r} cannot be written: {err.strerror or err}") from None
+    return path
+
+
+def run_scenario(scenario: Scenario, controller, gains=None, duration=None,
+                 out_dir=None, out_field="out_dir") -> RunResult:
+    """Builds and runs one controller on one scenario.
+
+    With ``out_dir``, the folder is checked after the diagram is built (which checks every
+    value) and before anything is simulated, and the logs are saved there after the run
+    (``RunResult.paths``); ``out_field`` is the name an error gives the folder.
+    """
     start = time.perf_counter()
     loop = build_scenario_loop(scenario, controller, gains)
     build = time.perf_counter() - start
+    if out_dir is not None:
+        writable_dir(out_dir, out_field)
     logs, wall = run_loop(loop, scenario.duration if duration is None else duration,
                           scenario.simulator)
-    return RunResult(scenario.name, controller, logs, wall, build)
+    result = RunResult(scenario.name, controller, logs, wall, build)
+    if out_dir is not None:
+        result.paths = result.save(out_dir)
+    return result
