@@ -14,6 +14,19 @@ from .motor_cable import cable_torque, link_torque, motor_acceleration
 from .params import FrictionParams, MotorCableParams
 
 
+def drive_expressions(theta, theta_dot, q, v, tau_m, tau_d, motor, friction):
+    """Symbolic (tau_s, theta_dd, tau_link) of eqs. (3), (1) and the link side of (2), from
+    validated parameters; shared by MakeCableDrive and planar_2r.MakeClosedFormArm."""
+    # Drake's symbolic arithmetic can leave the floating-point "invalid" flag raised, which
+    # NumPy then reports on the next object-array operation; nothing here is NaN.
+    with np.errstate(invalid="ignore"):
+        tau_s = cable_torque(theta, theta_dot, q, v, motor.Ks, motor.Ds)
+        theta_dd = motor_acceleration(theta_dot, tau_m, tau_s, motor.J, motor.Dm)
+        tau_link = link_torque(tau_s, v, tau_d, friction.Fv, friction.Fc, friction.v_smooth,
+                               tanh=tanh)
+    return tau_s, theta_dd, tau_link
+
+
 def MakeCableDrive(motor: MotorCableParams, friction: FrictionParams, num_joints: int):
     """Returns the cable-drive system of ``num_joints`` joints.
 
@@ -38,17 +51,11 @@ def MakeCableDrive(motor: MotorCableParams, friction: FrictionParams, num_joints
     n = num_joints
     theta, theta_dot = MakeVectorVariable(n, "theta"), MakeVectorVariable(n, "theta_dot")
     tau_m, q, v, tau_d = (MakeVectorVariable(n, name) for name in ("tau_m", "q", "v", "tau_d"))
-    # Drake's symbolic arithmetic can leave the floating-point "invalid" flag raised, which
-    # NumPy then reports on the next object-array operation; nothing here is NaN.
-    with np.errstate(invalid="ignore"):
-        tau_s = cable_torque(theta, theta_dot, q, v, m.Ks, m.Ds)
-        dynamics = np.concatenate(
-            [theta_dot, motor_acceleration(theta_dot, tau_m, tau_s, m.J, m.Dm)])
-        output = np.concatenate(
-            [theta, theta_dot, tau_s,
-             link_torque(tau_s, v, tau_d, f.Fv, f.Fc, f.v_smooth, tanh=tanh)])
+    tau_s, theta_dd, tau_link = drive_expressions(theta, theta_dot, q, v, tau_m, tau_d, m, f)
     system = SymbolicVectorSystem(
         state=np.concatenate([theta, theta_dot]),
-        input=np.concatenate([tau_m, q, v, tau_d]), dynamics=dynamics, output=output)
+        input=np.concatenate([tau_m, q, v, tau_d]),
+        dynamics=np.concatenate([theta_dot, theta_dd]),
+        output=np.concatenate([theta, theta_dot, tau_s, tau_link]))
     system.set_name("cable_drive")
     return system

@@ -19,10 +19,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.symbolic import MakeVectorVariable, cos, sin, tanh
+from pydrake.symbolic import MakeVectorVariable, cos, sin
 from pydrake.systems.primitives import SymbolicVectorSystem
 
-from .motor_cable import cable_torque, link_torque, motor_acceleration
+from .cable_drive import drive_expressions
 
 
 @dataclass(frozen=True)
@@ -113,16 +113,13 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
     n = 2
     q, v, theta, theta_dot = (MakeVectorVariable(n, s) for s in ("q", "v", "theta", "theta_dot"))
     tau_m, tau_d = MakeVectorVariable(n, "tau_m"), MakeVectorVariable(n, "tau_d")
-    with np.errstate(invalid="ignore"):  # see cable_drive.py
-        tau_s = cable_torque(theta, theta_dot, q, v, motor.Ks, motor.Ds)
-        tau = link_torque(tau_s, v, tau_d, friction.Fv, friction.Fc, friction.v_smooth,
-                          tanh=tanh)
-        dynamics = np.concatenate([
-            v, model.acceleration(q, v, tau, cos=cos, sin=sin), theta_dot,
-            motor_acceleration(theta_dot, tau_m, tau_s, motor.J, motor.Dm)])
-        output = np.concatenate([q, v, theta, theta_dot, tau_s])
+    tau_s, theta_dd, tau_link = drive_expressions(theta, theta_dot, q, v, tau_m, tau_d, motor,
+                                                  friction)
+    with np.errstate(invalid="ignore"):  # see cable_drive.drive_expressions
+        q_dd = model.acceleration(q, v, tau_link, cos=cos, sin=sin)
     system = SymbolicVectorSystem(
         state=np.concatenate([q, v, theta, theta_dot]), input=np.concatenate([tau_m, tau_d]),
-        dynamics=dynamics, output=output)
+        dynamics=np.concatenate([v, q_dd, theta_dot, theta_dd]),
+        output=np.concatenate([q, v, theta, theta_dot, tau_s]))
     system.set_name("closed_form_arm")
     return system
