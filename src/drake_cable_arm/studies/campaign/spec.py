@@ -11,6 +11,7 @@ varied (a ``pydrake.common.schema`` distribution per dotted path) and gridded.
       plant.motor.Ks: !UniformVector {min: [1.4e4, 7.0e3], max: [2.6e4, 1.3e4]}
     grid:
       sensor.velocity_cutoff_hz: [null, 20.0, 50.0]
+    paired_metrics: [rmse_deg_w0_sum]   # optional: the metrics paired.csv tests (default all)
 
 ``vary`` is loaded with ``yaml_load_typed`` into a ``typing.Union`` of the concrete schema
 classes (a field typed ``schema.Distribution`` does not load in pydrake 1.51); ``set`` and
@@ -22,6 +23,7 @@ import copy
 import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Union
@@ -88,6 +90,7 @@ class Campaign:
     grid: dict = field(default_factory=dict)
     name: str = ""
     description: str = ""
+    paired_metrics: list = field(default_factory=list)  # summary only: not in the hash
 
     @property
     def grid_points(self):
@@ -121,7 +124,19 @@ class Campaign:
         return hashlib.sha256(self.canonical().encode()).hexdigest()[:16]
 
 
-_KEYS = ("name", "description", "scenario", "set", "controllers", "samples", "seed", "vary", "grid")
+_KEYS = (
+    "name",
+    "description",
+    "scenario",
+    "set",
+    "controllers",
+    "samples",
+    "seed",
+    "vary",
+    "grid",
+    "paired_metrics",
+)
+_METRIC = re.compile(r"^(rmse|max)_deg_w(\d+)_(j[1-9]\d*|sum)$")
 
 
 def builtin_path(name):
@@ -198,11 +213,32 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
         # Each value must fit the field: coerce it now, so the file is refused before a run.
         c.grid[p] = [_coerced(scenario, p, v, f"grid.{p}[{i}]") for i, v in enumerate(values)]
     c.vary = _vary(raw_vary, path)
+    c.paired_metrics = _paired_metrics(raw.get("paired_metrics"), len(scenario.metrics.windows))
     for p, dist in c.vary.items():
         if p in c.grid:
             raise ValueError(f"vary.{p} is also in grid: a path is varied or gridded, not both")
         _check_size(scenario, p, dist)
     return c
+
+
+def _paired_metrics(value, windows):
+    """The metric names of ``paired_metrics`` (each ``rmse_deg_w{w}_j{j}``,
+    ``rmse_deg_w{w}_sum`` or the same of ``max_deg``, w below the number of windows)."""
+    if value is None:
+        return []
+    if not isinstance(value, list) or not value:
+        raise ValueError(
+            f"paired_metrics = {value!r} must be a non-empty list of metric names such as "
+            "rmse_deg_w0_sum"
+        )
+    for i, name in enumerate(value):
+        match = _METRIC.match(name) if isinstance(name, str) else None
+        if match is None or int(match.group(2)) >= windows:
+            raise ValueError(
+                f"paired_metrics[{i}] = {name!r} is not a metric: use rmse_deg_w{{w}}_j{{j}}, "
+                f"rmse_deg_w{{w}}_sum or the same with max_deg, w in [0, {windows - 1}]"
+            )
+    return list(value)
 
 
 def explicit_gains(scenario_gains, controllers):

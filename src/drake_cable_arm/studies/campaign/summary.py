@@ -1,50 +1,80 @@
-"""A campaign's summary: per controller (and grid point) the median, 5th and 95th percentile
-and worst of each error metric over the runs that did not diverge, and the divergence rate,
-as ``summary.md`` and ``summary.csv``; with a grid, which controller wins where.
+"""A campaign's summary, with its uncertainty.
+
+- ``summary.csv``: per grid point, controller and error metric (each ``rmse_deg_w{w}_j{j}`` /
+  ``max_deg_w{w}_j{j}`` and their sums over the joints, ``..._sum``): ``n`` (runs that did not
+  diverge), median and mean each with a seeded 95 % bootstrap interval, p5, p95, worst (over
+  the runs that did not diverge) and the number of diverged runs
+  (``reporting.statistics.describe``).
+- ``paired.csv``: every pair of controllers on the same samples (common random numbers), per
+  grid point and metric of ``paired_metrics`` (default: every summary metric): the median of a
+  - b with its bootstrap interval, the two-sided Wilcoxon signed-rank p-value
+  (``scipy.stats.wilcoxon(a, b)``), its Holm adjustment over every row of the file and the
+  verdict (``reporting.statistics.paired_comparisons``); a diverged run ranks worst.
+- ``summary.md``: the tables, and a winner only where the tests name one ("no significant
+  difference" elsewhere); with a grid, the winner of each grid point.
 """
 
 import math
 import os
 
-import numpy as np
-
 from ...files import atomic_write
+from ...reporting.statistics import (
+    ALPHA,
+    describe,
+    fmt_interval,
+    fmt_p,
+    paired_comparisons,
+    stream_seed,
+)
 from ...reporting.tables import rows_to_csv, rows_to_markdown
 
-STATS = ("median", "p5", "p95", "worst")
+WINNER_METRIC = "rmse_deg_w0_sum"
 
 
 def error_metrics(rows):
-    """The error metric columns (RMSE and maximum error per window and joint), in order."""
+    """The error metrics of ``rows``: per window, each joint's RMSE then their sum, each
+    joint's maximum error then their sum (``rmse_deg_w0_j1, ..., rmse_deg_w0_sum, ...``)."""
     keys = list(rows[0]) if rows else []
-    return [k for k in keys if k.startswith(("rmse_deg_w", "max_deg_w"))]
+    out = []
+    for kind in ("rmse_deg_w", "max_deg_w"):
+        per_window = {}
+        for k in keys:
+            if k.startswith(kind) and "_j" in k:
+                per_window.setdefault(k[len(kind) :].split("_j")[0], []).append(k)
+        for w in sorted(per_window, key=int):
+            out += per_window[w] + [f"{kind}{w}_sum"]
+    return sorted(out, key=lambda m: (int(m.split("_w")[1].split("_")[0]), m.startswith("max")))
+
+
+def with_sums(rows):
+    """``rows`` with ``..._sum`` columns: each metric summed over the joints (NaN where any
+    joint's value is missing, as in a diverged run)."""
+    metrics = error_metrics(rows)
+    sums = [m for m in metrics if m.endswith("_sum")]
+    out = []
+    for r in rows:
+        extra = {}
+        for s in sums:
+            parts = [r.get(k) for k in metrics if k.startswith(s[: -len("sum")] + "j")]
+            ok = all(v is not None and math.isfinite(v) for v in parts)
+            extra[s] = float(sum(parts)) if ok else math.nan
+        out.append({**r, **extra})
+    return out
 
 
 def grid_key(campaign, row):
     return tuple(row.get(p) for p in campaign.grid)
 
 
-def stats(values):
-    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    if x.size == 0:
-        return dict.fromkeys(STATS, math.nan)
-    return {
-        "median": float(np.median(x)),
-        "p5": float(np.percentile(x, 5)),
-        "p95": float(np.percentile(x, 95)),
-        "worst": float(np.max(x)),
-    }
-
-
 def summary_rows(campaign, rows):
-    """Long rows: grid values, controller, metric, runs, diverged, divergence_rate, STATS."""
+    """Long rows: grid values, controller, metric, runs, then ``statistics.DESCRIBE_COLUMNS``."""
+    rows = with_sums(rows)
     out = []
     metrics = error_metrics(rows)
     groups = {}
     for row in rows:
         groups.setdefault((grid_key(campaign, row), row["controller"]), []).append(row)
-    points = sorted({k[0] for k in groups}, key=_sortable)
-    for point in points:
+    for point in sorted({k[0] for k in groups}, key=_sortable):
         for c in campaign.controllers:
             runs = groups.get((point, c), [])
             if not runs:
@@ -52,15 +82,37 @@ def summary_rows(campaign, rows):
             ok = [r for r in runs if not r["diverged"]]
             for m in metrics:
                 entry = dict(zip(campaign.grid, point))
-                entry.update(
-                    controller=c,
-                    metric=m,
-                    runs=len(runs),
-                    diverged=len(runs) - len(ok),
-                    divergence_rate=(len(runs) - len(ok)) / len(runs),
-                )
-                entry.update(stats([r[m] for r in ok]))
+                entry.update(controller=c, metric=m, runs=len(runs))
+                seed = stream_seed(campaign.seed, *point, c, m)
+                entry.update(describe([r[m] for r in ok], seed, diverged=len(runs) - len(ok)))
                 out.append(entry)
+    return out
+
+
+def paired_table(campaign, rows):
+    """paired.csv's rows (see the module docstring)."""
+    rows = with_sums(rows)
+    metrics = list(getattr(campaign, "paired_metrics", None) or error_metrics(rows))
+    return paired_comparisons(
+        rows, metrics, campaign.seed, controllers=list(campaign.controllers), group=campaign.grid
+    )
+
+
+def significant_winners(campaign, paired, metric=WINNER_METRIC):
+    """{grid point: controller or None}: the controller whose verdict is lower than every other
+    controller's on ``metric`` at that point (Holm-adjusted, p < 0.05); None where no
+    controller beats all the others significantly."""
+    by = {}
+    for r in paired:
+        if r["metric"] == metric:
+            by.setdefault(tuple(r.get(p) for p in campaign.grid), []).append(r)
+    out = {}
+    for point, pairs in by.items():
+        out[point] = None
+        for c in campaign.controllers:
+            mine = [p for p in pairs if c in (p["a"], p["b"])]
+            if mine and all(p["verdict"] == c for p in mine):
+                out[point] = c
     return out
 
 
@@ -76,7 +128,16 @@ def _fmt(x):
     return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
 
 
-def markdown(campaign, rows, long_rows):
+def _cell(e):
+    if e["n"] == 0:
+        return "all diverged"
+    return (
+        f"{fmt_interval(e['median'], e['median_ci_low'], e['median_ci_high'])} "
+        f"(p5-p95 {_fmt(e['p5'])}-{_fmt(e['p95'])}, worst {_fmt(e['worst'])})"
+    )
+
+
+def markdown(campaign, rows, long_rows, paired):
     """summary.md's text."""
     lines = [f"# Campaign {campaign.name}", ""]
     if campaign.description:
@@ -87,11 +148,18 @@ def markdown(campaign, rows, long_rows):
         + (f" at each of {len(campaign.grid_points)} grid points" if campaign.grid else "")
         + f", seed {campaign.seed}; varied: "
         + (", ".join(campaign.vary) or "nothing")
-        + ". Errors in degrees: median "
-        "[5th, 95th percentile] and worst over the runs that did not diverge.",
+        + ". Errors in degrees: median [95 % bootstrap interval of the median] (5th-95th "
+        "percentile, worst) over the runs that did not diverge; `..._sum` is the sum over the "
+        "joints. Every statistic of every metric is in summary.csv.",
         "",
     ]
-    metrics = error_metrics(rows)
+    if campaign.samples == 1:
+        lines += [
+            "One sample per controller: no interval and no test can be computed; rerun "
+            "with `samples` >= 6 for a paired test to be able to decide.",
+            "",
+        ]
+    shown = [m for m in error_metrics(with_sums(rows)) if m.startswith("rmse_deg_w0")]
     by = {}
     for e in long_rows:
         by.setdefault(tuple(e.get(p) for p in campaign.grid), []).append(e)
@@ -107,68 +175,107 @@ def markdown(campaign, rows, long_rows):
             if not mine:
                 continue
             first = next(iter(mine.values()))
-            row = {
-                "controller": c,
-                "runs": first["runs"],
-                "diverged": f"{100 * first['divergence_rate']:.0f} %",
-            }
-            for m in metrics:
-                e = mine[m]
-                row[m] = (
-                    f"{_fmt(e['median'])} [{_fmt(e['p5'])}, {_fmt(e['p95'])}] "
-                    f"worst {_fmt(e['worst'])}"
-                )
+            row = {"controller": c, "runs": first["runs"], "diverged": first["diverged"]}
+            for m in shown:
+                row[m] = _cell(mine[m])
             table.append(row)
         lines += [rows_to_markdown(table), ""]
+    lines += paired_markdown(campaign, paired)
     if campaign.grid:
-        lines += winners_markdown(campaign, long_rows)
+        lines += winners_markdown(campaign, long_rows, paired)
     return "\n".join(lines)
 
 
-def winners(campaign, long_rows, metric_prefix="rmse_deg_w0_"):
-    """{grid point: (winner, {controller: median of the metric summed over joints})}; a
-    controller that diverged in any run at a point cannot win there."""
-    out = {}
-    for e in long_rows:
-        if not e["metric"].startswith(metric_prefix):
-            continue
-        point = tuple(e.get(p) for p in campaign.grid)
-        entry = out.setdefault(point, {})
-        score = e["median"] if e["divergence_rate"] == 0 else math.inf
-        entry[e["controller"]] = entry.get(e["controller"], 0.0) + score
-    return {
-        p: (min(s, key=s.get) if min(s.values()) < math.inf else None, s) for p, s in out.items()
-    }
-
-
-def winners_markdown(campaign, long_rows):
-    found = winners(campaign, long_rows)
-    lines = [
-        "## Where each controller wins",
+def paired_markdown(campaign, paired):
+    """Paired tests of the summed metrics (without a grid; with one see the winners)."""
+    if campaign.grid:
+        return []
+    shown = [r for r in paired if r["metric"].endswith("_sum")]
+    lines = power_note(paired) + [
+        "## Paired comparisons",
         "",
-        "Lowest median RMSE (window 0, summed over the joints) at each grid point; a "
-        "controller with a diverged run at a point cannot win it.",
+        f"Controller a against b on the same samples: median of a - b [95 % bootstrap "
+        f"interval], two-sided Wilcoxon signed-rank p (scipy), Holm-adjusted over the "
+        f"{len(paired)} rows of paired.csv; a verdict needs p_holm < {ALPHA:g}. A diverged "
+        "run ranks worst. Per joint: paired.csv.",
         "",
     ]
     table = []
-    for point, (best, scores) in sorted(found.items(), key=lambda kv: _sortable(kv[0])):
+    for r in shown:
+        table.append(
+            {
+                "metric": r["metric"],
+                "a - b": f"{r['a']} - {r['b']}",
+                "n": r["n"],
+                "median a - b": fmt_interval(r["median_diff"], r["ci_low"], r["ci_high"]),
+                "p": fmt_p(r["p_value"]),
+                "p Holm": fmt_p(r["p_holm"]),
+                "verdict": (
+                    f"{r['verdict']} lower" if r["verdict"] != "none" else "no significant difference"
+                ),
+            }
+        )
+    return lines + [rows_to_markdown(table), ""] if table else []
+
+
+def power_note(paired):
+    """A line saying when the sample count is too small for any verdict: the smallest two-sided
+    p an exact signed-rank test of n pairs can give is 2 / 2^n, and Holm multiplies the
+    smallest p of the file by its number of rows."""
+    if not paired:
+        return []
+    n = min(r["n"] for r in paired)
+    smallest = 2.0 / 2.0**n
+    if n > 50 or smallest * len(paired) < ALPHA:
+        return []
+    return [
+        f"Too few samples to decide: with n = {n} pairs the smallest p a signed-rank test can "
+        f"give is {smallest:.2g}, and Holm over the {len(paired)} rows of paired.csv needs p < "
+        f"{ALPHA / len(paired):.2g}; no verdict is possible at this sample count.",
+        "",
+    ]
+
+
+def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC):
+    found = significant_winners(campaign, paired, metric)
+    medians = {}
+    for e in long_rows:
+        if e["metric"] == metric:
+            point = tuple(e.get(p) for p in campaign.grid)
+            score = e["median"] if e["diverged"] == 0 else math.inf
+            medians.setdefault(point, {})[e["controller"]] = score
+    lines = [
+        "## Where each controller wins",
+        "",
+        *power_note(paired),
+        f"Median RMSE (window 0, summed over the joints) per controller; the winner is the "
+        f"controller lower than each other one in the paired test (Holm-adjusted p < {ALPHA:g} "
+        "over every row of paired.csv); elsewhere no significant difference. A controller with "
+        "a diverged run at a point shows inf there.",
+        "",
+    ]
+    table = []
+    for point in sorted(medians, key=_sortable):
         row = {p: _value(v) for p, v in zip(campaign.grid, point)}
         for c in campaign.controllers:
-            row[c] = _fmt(scores.get(c, math.nan))
-        row["winner"] = best or "none"
+            row[c] = _fmt(medians[point].get(c, math.nan))
+        row["winner"] = found.get(point) or "no significant difference"
         table.append(row)
     return lines + [rows_to_markdown(table), ""]
 
 
 def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dpi=300):
-    """Writes summary.md, summary.csv (and the figures, as ``figure_format`` at ``dpi``);
-    returns the paths."""
+    """Writes summary.md, summary.csv, paired.csv (and the figures, as ``figure_format`` at
+    ``dpi``); returns the paths."""
     long_rows = summary_rows(campaign, rows)
+    paired = paired_table(campaign, rows)
     md = os.path.join(out_dir, "summary.md")
     csv = os.path.join(out_dir, "summary.csv")
-    atomic_write(md, lambda f: f.write(markdown(campaign, rows, long_rows) + "\n"))
+    pcsv = os.path.join(out_dir, "paired.csv")
+    atomic_write(md, lambda f: f.write(markdown(campaign, rows, long_rows, paired) + "\n"))
     atomic_write(csv, lambda f: f.write(rows_to_csv(long_rows)))
-    paths = [md, csv]
+    atomic_write(pcsv, lambda f: f.write(rows_to_csv(paired)))
+    paths = [md, csv, pcsv]
     if figures:
         from ...reporting.campaign_figures import plot_campaign
 
