@@ -88,9 +88,7 @@ def describe(values, seed, diverged=0):
         return out
     out["median"], out["mean"] = float(np.median(x)), float(np.mean(x))
     out["median_ci_low"], out["median_ci_high"] = bootstrap_ci(x, np.median, seed)
-    out["mean_ci_low"], out["mean_ci_high"] = bootstrap_ci(
-        x, np.mean, stream_seed(seed, "mean")
-    )
+    out["mean_ci_low"], out["mean_ci_high"] = bootstrap_ci(x, np.mean, stream_seed(seed, "mean"))
     out["p5"], out["p95"] = (float(v) for v in np.percentile(x, [5, 95]))
     out["worst"] = float(np.max(x))
     return out

@@ -211,7 +211,9 @@ def paired_markdown(campaign, paired):
                 "p": fmt_p(r["p_value"]),
                 "p Holm": fmt_p(r["p_holm"]),
                 "verdict": (
-                    f"{r['verdict']} lower" if r["verdict"] != "none" else "no significant difference"
+                    f"{r['verdict']} lower"
+                    if r["verdict"] != "none"
+                    else "no significant difference"
                 ),
             }
         )

@@ -3,10 +3,12 @@
 Each generation asks ``popsize`` candidates; one outside [0, 1]^n (a field's search range),
 refused by its gains dataclass (a field's limits) or failing the gain condition is never
 simulated: it is redrawn, up to ``max_tries`` times, and else kept with REFUSED_COST, told to
-CMA-ES without a run. pycma draws its samples from a generator of its own (``random``, pickled
-with it) and anything else from NumPy's global one, whose state is kept with the optimiser
-(``rng``) and swapped in only while asking and telling, so a tune is the same bits whether it ran
-through or was resumed, and whatever else uses NumPy meanwhile.
+CMA-ES without a run. pycma draws its samples from a generator of its own (``random``, seeded
+from the tune's seed) and anything else from NumPy's global one, whose state is kept with the
+optimiser (``rng``) and swapped in only while asking and telling. The optimiser is therefore a
+function of (seed, the objectives told): a resumed tune rebuilds it by asking again and telling
+the stored objectives (``replay``), nothing of it is ever saved or unpickled, and it is the same
+bits whether it ran through or was resumed, whatever else uses NumPy meanwhile.
 """
 
 from dataclasses import dataclass
@@ -69,6 +71,29 @@ class Optimizer:
         finally:
             np.random.set_state(saved)
         return out
+
+    @property
+    def sigma(self):
+        """The overall step size (normalised coordinates)."""
+        return float(self.es.sigma)
+
+    def stop_reasons(self):
+        """pycma's termination criteria met now, as {name: value} (empty: go on)."""
+        return {str(k): v for k, v in self.es.stop().items()}
+
+    def replay(self, make, max_tries, xs, objectives, where):
+        """Asks again and tells the stored ``objectives``: the asked points must be ``xs``,
+        bit for bit (ValueError naming ``where`` otherwise); returns the Candidates."""
+        candidates = self.ask(make, max_tries)
+        asked = np.array([c.x for c in candidates])
+        stored = np.asarray(xs, dtype=float)
+        if asked.shape != stored.shape or not np.array_equal(asked, stored):
+            raise ValueError(
+                f"{where} does not replay: its candidates are not the ones the SPEC's seed "
+                "draws (the folder was changed, or written by another version): empty it"
+            )
+        self.tell(candidates, objectives)
+        return candidates
 
     def tell(self, candidates, objectives):
         saved = np.random.get_state()

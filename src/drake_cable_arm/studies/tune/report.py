@@ -16,6 +16,7 @@ from pydrake.common.yaml import yaml_dump  # noqa: E402
 
 from ...controllers import controller_spec  # noqa: E402
 from ...files import atomic_write  # noqa: E402
+from .convergence import plot_convergence, write_convergence  # noqa: E402
 from .objective import metric_summary  # noqa: E402
 from .run import comparison_summary  # noqa: E402
 
@@ -86,6 +87,7 @@ def write_summary(result, path, wall_time=None):
         "tuned": {"objective": result.best_objective, **metric_summary(best_runs)},
     }
     evaluated = sum(1 for r in result.rows if r["sample"] >= 0)
+    generations = sum(len(r.generations) for r in result.records)
     refused = sum(1 for r in result.rows if r["sample"] < 0)
     what = (
         f"{spec.robust.samples} samples of `robust.vary` (seed {spec.seed}), mean + "
@@ -98,10 +100,12 @@ def write_summary(result, path, wall_time=None):
         "",
         f"SPEC {spec.source or '(built in)'}, hash {spec.digest()[:12]}. CMA-ES over "
         f"{problem.space.dimension} normalised coordinates ({', '.join(problem.space.names())}),"
-        f" popsize {problem.popsize}, {problem.generations} generations, seed {spec.seed}: "
-        f"{evaluated} simulations of a budget of {spec.budget}, {refused} candidates refused "
-        "without running (gain condition or limits)."
+        f" popsize {problem.popsize}, seed {spec.seed}: {generations} generations, "
+        f"{evaluated} simulations (a ceiling of {spec.budget} per CMA-ES run), {refused} "
+        "candidates refused without running (gain condition or limits)."
         + (f" Wall time {wall_time:.0f} s." if wall_time else ""),
+        "",
+        *stopped_lines(result),
         "",
         f"Objective: {spec.objective.rmse:g} x sum of joint RMSE (deg, metrics window "
         f"{problem.scenario.metrics.windows[0]}) + {spec.objective.tau_total_variation:g} x sum"
@@ -147,6 +151,35 @@ def write_summary(result, path, wall_time=None):
     text = "\n".join(lines) + "\n"
     atomic_write(path, lambda f: f.write(text))
     return text
+
+
+def stopped_lines(result):
+    """``stopped: <reason>`` of each CMA-ES run, and how far the restarts' bests agree."""
+    records = result.records
+    if len(records) <= 1:
+        return [f"stopped: {records[0].stopped}" if records else "stopped: nothing ran"]
+    lines = [
+        f"{len(records)} CMA-ES runs (restart_mode {result.problem.spec.restart_mode}):",
+        "",
+        "| run | popsize | seed | generations | best objective | stopped |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in records:
+        lines.append(
+            f"| {r.restart} | {r.popsize} | {r.seed} | {len(r.generations)} | {_fmt(r.best)} | "
+            f"stopped: {r.stopped} |"
+        )
+    bests = [r.best for r in records if math.isfinite(r.best)]
+    xs = [np.clip(r.best_x, 0, 1) for r in records if r.best_x is not None]
+    if len(bests) > 1:
+        spread = max(bests) - min(bests)
+        lines += [
+            "",
+            f"The runs' bests agree within {_fmt(spread)} ({100 * spread / min(bests):.2g} % of "
+            "the lowest); their normalised coordinates differ by at most "
+            f"{float(np.max(np.ptp(np.array(xs), axis=0))):.3g} (of a [0, 1] range).",
+        ]
+    return lines
 
 
 def _gain(v):
@@ -214,6 +247,13 @@ def write_outputs(result, out_dir):
     folder = os.path.join(out_dir, "figures")
     os.makedirs(folder, exist_ok=True)
     plot_objective(result, os.path.join(folder, "objective.png"))
+    write_convergence(result.records, os.path.join(out_dir, "convergence.csv"))
+    plot_convergence(
+        result.records,
+        result.start_objective,
+        f"{result.problem.spec.controller}: convergence",
+        os.path.join(folder, "convergence.png"),
+    )
     plot_errors(result, os.path.join(folder, "errors.png"))
     return write_summary(result, os.path.join(out_dir, "summary.md"), result.wall_time)
 

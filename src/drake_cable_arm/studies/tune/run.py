@@ -2,9 +2,10 @@
 generation (each generation's runs in parallel), keep the best, then compare start and best on
 held-out samples and on the unmodified scenario.
 
-Budget: ``budget`` simulations, the start's included; a candidate costs one run per robust
-sample (one run when ``robust.samples`` is 0), a refused candidate none. The tune runs
-(budget - runs per candidate) // (popsize x runs per candidate) whole generations.
+Budget: a ceiling of ``budget`` simulations per CMA-ES run, the start's included; a candidate
+costs one run per robust sample (one run when ``robust.samples`` is 0), a refused candidate
+none. A run stops on convergence (``convergence``: pycma's criteria, the plateau rule) or at
+(budget - runs per candidate) // (popsize x runs per candidate) generations (``search``).
 """
 
 import math
@@ -24,8 +25,9 @@ from ...scenario import load_scenario
 from ..campaign import Runner, make_sample, scenario_text
 from ..campaign.spec import campaign_from_data
 from .condition import GainFilter
-from .objective import REFUSED_COST, candidate_objective, metric_summary
+from .objective import candidate_objective, metric_summary
 from .optimizer import Candidate, Optimizer
+from .search import ceiling_generations, search
 from .space import SearchSpace
 from .state import TuneState, claim
 
@@ -178,6 +180,7 @@ class TuneResult:
     comparison: list = field(default_factory=list)  # rows of start/tuned re-evaluated
     traces: dict = field(default_factory=dict)  # {"start"|"tuned": (t, e_deg)}
     wall_time: float = 0.0
+    records: list = field(default_factory=list)  # convergence.RunRecord of each CMA-ES run
 
 
 def _gain_columns(mapping):
@@ -191,8 +194,9 @@ def _gain_columns(mapping):
     return out
 
 
-def _rows(generation, index, candidate, runs, objective, feasible):
+def _rows(generation, index, candidate, runs, objective, feasible, restart):
     base = {
+        "restart": restart,
         "generation": generation,
         "candidate": index,
         "objective": objective,
@@ -222,54 +226,36 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
     problem = problem or prepare(spec)
     claim(out_dir, spec.digest(), f"tune {spec.controller}")
     state = TuneState(out_dir)
-    optimizer, generation = state.load()
-    total = problem.generations + 1
+    stored = state.stored()
+    total = ceiling_generations(problem) + 1
     log(
         f"tune {spec.controller}: {problem.space.dimension} coordinates, popsize "
-        f"{problem.popsize}, {problem.generations} generations x {problem.popsize} candidates "
-        f"x {spec.runs_per_candidate} runs (+ the start), budget {spec.budget}"
-        + (f"; resuming at generation {generation}" if generation else ""),
+        f"{problem.popsize}, at most {problem.generations} generations x {problem.popsize} "
+        f"candidates x {spec.runs_per_candidate} runs (+ the start), budget {spec.budget}"
+        + (f", {spec.restarts} {spec.restart_mode} restarts" if spec.restarts else "")
+        + (f"; resuming at generation {stored}" if stored else ""),
         flush=True,
     )
     with Runner(workers, scheduler) as runner:
-        if generation == 0:
+        if stored == 0:
             x0 = problem.space.position(problem.start)
-            optimizer = Optimizer(x0, spec.sigma0, problem.popsize, spec.seed)
             start = Candidate(x0, problem.start, "")
             runs = runner.map(problem.tasks(problem.start))
             value = problem.objective(runs)
             ok = problem.refusal(problem.start) == ""
-            state.save(optimizer, 0, _uniform(_rows(0, 0, start, runs, value, ok)))
+            state.save(0, _uniform(_rows(0, 0, start, runs, value, ok, 0)))
             log(
                 f"[1/{total}] start: objective {value:.6g}"
                 + ("" if ok else f" ({problem.refusal(problem.start)}: not eligible as best)"),
                 flush=True,
             )
-            generation = 1
-        columns = list(state.rows(1)[0])  # the start's run: every column a row can have
-        while generation < total:
-            t0 = time.perf_counter()
-            candidates = optimizer.ask(problem.candidate, spec.max_tries)
-            running = [c for c in candidates if not c.refused]
-            tasks = [t for c in running for t in problem.tasks(c.mapping)]
-            results = iter(runner.map(tasks))
-            rows, values = [], []
-            for k, c in enumerate(candidates):
-                runs = [] if c.refused else [next(results) for _ in problem.samples]
-                value = REFUSED_COST if c.refused else problem.objective(runs)
-                values.append(value)
-                rows += _rows(generation, k + 1, c, runs, value, not c.refused)
-            optimizer.tell(candidates, values)
-            state.save(optimizer, generation, _uniform(rows, columns))
-            log(
-                f"[{generation + 1}/{total}] generation {generation}: best {min(values):.6g}, "
-                f"{len(tasks)} runs, {len(candidates) - len(running)} refused, "
-                f"{time.perf_counter() - t0:.1f} s",
-                flush=True,
-            )
-            generation += 1
-        rows = state.rows(total)
+        columns = list(state.generation_rows(0)[0])  # the start's run: every column a row has
+        records, reached = search(
+            problem, state, runner, log, max(stored, 1), total, _rows, columns
+        )
+        rows = state.rows(reached)
         result = _result(problem, rows)
+        result.records = records
         result.comparison, result.traces = compare(problem, result, runner, out_dir, log)
     result.wall_time = time.perf_counter() - wall
     return result

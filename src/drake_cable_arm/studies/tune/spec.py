@@ -10,7 +10,10 @@
     objective: {rmse: 1.0, tau_total_variation: 1.0e-5}   # window 0, summed over joints
     robust: {samples: 4, worst_weight: 0.5, vary: {plant.payload_mass: !Uniform {min: 0, max: 1}}}
     gain_condition: {delta1: 0.01, delta2: 0.01}          # cnftsm_sta only: (21)-(22) hold
-    budget: 200                                           # simulations, the start's included
+    budget: 200                # a ceiling of simulations per CMA-ES run, the start's included
+    stop: {plateau_generations: 5, plateau_tolerance: 0.01}  # and pycma's own criteria
+    restarts: 0                # further CMA-ES runs from the start gains ...
+    restart_mode: ipop         # ... each with twice the population (ipop) or a new seed (seeds)
     seed: 1
     held_out: {samples: 16, seed: 1001}  # optional: start and best re-evaluated afterwards
     compare_unmodified: false            # true: also on the scenario as named, nothing set
@@ -53,7 +56,11 @@ TOP_KEYS = (
     "max_tries",
     "held_out",
     "compare_unmodified",
+    "stop",
+    "restarts",
+    "restart_mode",
 )
+RESTART_MODES = ("ipop", "seeds")
 STUDY_KEYS = tuple(k for k in TOP_KEYS if k != "controller") + ("controllers",)
 
 
@@ -94,6 +101,16 @@ class HeldOut:
 
 
 @dataclass
+class Stop:
+    """The plateau rule: stop when the best objective of the run improved by less than
+    ``plateau_tolerance`` (a fraction of it) over the last ``plateau_generations`` generations
+    (0: no plateau rule; pycma's own criteria and the budget still stop)."""
+
+    plateau_generations: int = 5
+    plateau_tolerance: float = 0.01
+
+
+@dataclass
 class TuneSpec:
     """One controller's tune, as read from a tune file (see the module docstring)."""
 
@@ -112,6 +129,9 @@ class TuneSpec:
     max_tries: int = 100
     held_out: Optional[HeldOut] = None
     compare_unmodified: bool = False
+    stop: Stop = field(default_factory=Stop)
+    restarts: int = 0
+    restart_mode: str = "ipop"
     source: str = ""  # the file it came from (errors name it)
     raw: dict = field(default_factory=dict, repr=False)  # the file's values, for the hash
 
@@ -236,6 +256,11 @@ def _tune(path, base_dir, data, prefix):
         compare_unmodified=_boolean(
             where("compare_unmodified"), data.get("compare_unmodified", False)
         ),
+        stop=_typed(where("stop"), Stop, data.get("stop")),
+        restarts=_integer(where("restarts"), data.get("restarts", 0), low=0),
+        restart_mode=_choice(
+            where("restart_mode"), data.get("restart_mode", "ipop"), RESTART_MODES
+        ),
         source=path,
         raw={**data, "scenario": scenario, "start": start, "controller": data["controller"]},
     )
@@ -244,6 +269,14 @@ def _tune(path, base_dir, data, prefix):
 
 
 def _check_values(spec, where):
+    _integer(where("stop.plateau_generations"), spec.stop.plateau_generations, low=0)
+    _number(
+        where("stop.plateau_tolerance"),
+        spec.stop.plateau_tolerance,
+        low=0.0,
+        high=1.0,
+        low_open=False,
+    )
     _number(where("objective.rmse"), spec.objective.rmse, low=0.0, low_open=False)
     _number(
         where("objective.tau_total_variation"),
@@ -311,6 +344,12 @@ def _typed(where, schema_type, data):
 def _string(where, value):
     if not isinstance(value, str) or not value:
         raise ValueError(f"{where} = {value!r} must be a non-empty string")
+    return value
+
+
+def _choice(where, value, allowed):
+    if value not in allowed:
+        raise ValueError(f"{where} = {value!r} is not allowed: use {' or '.join(allowed)}")
     return value
 
 

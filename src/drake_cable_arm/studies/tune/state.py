@@ -1,16 +1,18 @@
 """A tune on disk, so that a re-run continues it: ``DIR/tune.json`` (the SPEC's hash: another
-SPEC into DIR is refused), ``DIR/state.pkl`` (the optimiser and the generation reached, pickled
-after each generation) and ``DIR/evaluations.parquet/`` (a Parquet dataset folder, one part per
-generation: every run's row, written before the state that counts it).
+SPEC into DIR is refused) and ``DIR/evaluations.parquet/`` (a Parquet dataset folder, one part
+per generation: every run's row, with the candidate's normalised coordinates and objective).
 
-Every file is written to a temporary name and renamed, so a kill leaves the last whole
-generation; a part written after the last saved state is rewritten, with the same bits, by the
-re-run.
+The parts are the whole state: the optimiser is a function of the seed and of the objectives
+told (``optimizer.Optimizer.replay``), so a resumed tune rebuilds it by asking again and telling
+the stored objectives, checking that it asks the stored points. Nothing is pickled or unpickled:
+a file planted in DIR (a ``state.pkl`` of an older version included) is never executed.
+
+Every part is written to a temporary name and renamed, so a kill leaves whole generations; the
+generations stored are the parts 0, 1, ... present without a gap.
 """
 
 import json
 import os
-import pickle
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -26,11 +28,14 @@ def claim(out_dir, digest, what, field="--out"):
     writable_dir(out_dir, field)
     marker = os.path.join(out_dir, "tune.json")
     if os.path.exists(marker):
-        with open(marker) as f:
-            stored = json.load(f).get("digest")
+        try:
+            with open(marker) as f:
+                stored = json.load(f).get("digest")
+        except (OSError, ValueError, AttributeError):
+            stored = None
         if stored != digest:
             raise ValueError(
-                f"{field} {out_dir} holds another tune (SPEC hash {stored[:12]}, "
+                f"{field} {out_dir} holds another tune (SPEC hash {str(stored)[:12]}, "
                 f"this SPEC {digest[:12]}): give another folder or empty it"
             )
         return
@@ -42,35 +47,42 @@ def claim(out_dir, digest, what, field="--out"):
 
 
 class TuneState:
-    """The optimiser, the generation reached (0: nothing yet; 1: the start evaluated; g + 1:
-    generation g told) and the tune's rows."""
+    """The generations of one tune stored in ``out_dir`` (0: the start; g: generation g)."""
 
     def __init__(self, out_dir):
         self.out_dir = out_dir
-        self.path = os.path.join(out_dir, "state.pkl")
         self.parts = os.path.join(out_dir, EVALUATIONS)
 
-    def load(self):
-        """(optimizer, generation) saved last, or (None, 0)."""
-        if not os.path.exists(self.path):
-            return None, 0
-        with open(self.path, "rb") as f:
-            saved = pickle.load(f)
-        return saved["optimizer"], saved["generation"]
+    def part(self, generation):
+        return os.path.join(self.parts, f"part-{generation:05d}.parquet")
 
-    def save(self, optimizer, generation, rows):
-        """Writes the generation's rows, then the state that counts them."""
+    def stored(self):
+        """How many generations are stored (parts 0 .. stored - 1, no gap)."""
+        g = 0
+        while os.path.isfile(self.part(g)):
+            g += 1
+        return g
+
+    def save(self, generation, rows):
+        """Writes the generation's rows as its part (atomically)."""
         os.makedirs(self.parts, exist_ok=True)
-        part = os.path.join(self.parts, f"part-{generation:05d}.parquet")
         table = pa.Table.from_pylist(rows)
-        atomic_write(part, lambda f: pq.write_table(table, f), binary=True)
-        blob = pickle.dumps({"optimizer": optimizer, "generation": generation + 1})
-        atomic_write(self.path, lambda f: f.write(blob), binary=True)
+        atomic_write(self.part(generation), lambda f: pq.write_table(table, f), binary=True)
+
+    def generation_rows(self, generation):
+        return pq.read_table(self.part(generation)).to_pylist()
 
     def rows(self, generations):
         """Every row of generations [0, generations), in order."""
         out = []
         for g in range(generations):
-            part = os.path.join(self.parts, f"part-{g:05d}.parquet")
-            out += pq.read_table(part).to_pylist()
+            out += self.generation_rows(g)
         return out
+
+    def drop_after(self, generations):
+        """Removes parts from ``generations`` on (a run that stopped earlier than a stored one
+        went: never the case for the same SPEC; kept for a part past a gap)."""
+        for name in sorted(os.listdir(self.parts)) if os.path.isdir(self.parts) else []:
+            if name.startswith("part-") and name.endswith(".parquet"):
+                if int(name[5:10]) >= generations:
+                    os.unlink(os.path.join(self.parts, name))
