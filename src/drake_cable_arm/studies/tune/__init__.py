@@ -22,8 +22,9 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
     and its table in ``out_dir/comparison.md``. ``budget`` replaces every tune's budget (a
     different SPEC for the stored hash). Returns the TuneResults."""
-    from .report import write_outputs, write_study
+    from .report import write_outputs
     from .run import prepare, tune
+    from .study import write_study
 
     start = time.perf_counter()
     spec = load_tune_file(spec_ref)

@@ -1,10 +1,16 @@
-# The fair comparison: each controller tuned by CMA-ES with the same budget, objective and
-# samples on emulated experiment one, then compared with its paper gains on held-out samples
-# (another seed) and on the unmodified 40 s scenario.
+# The fair comparison: each controller tuned by CMA-ES with the same ceiling, stop rule,
+# objective and samples on emulated experiment one, until its run converges (pycma's criteria or
+# the plateau rule: the best improved by less than 1 % over 4 generations) or reaches the
+# ceiling; then its paper gains and its tuned gains are compared, all six on the same 32
+# held-out samples (another seed: common random numbers) with paired tests, and on the
+# unmodified 40 s scenario.
 #
 # Shortened to 12 s with the metrics over 4-12 s (past the initial transient, two reversals of
 # the 0.25 Hz component and one of the 0.1 Hz one, where friction shapes the error); the
-# unmodified 40 s scenario checks that the ordering found there holds.
+# unmodified 40 s scenario checks that the ordering found there holds. To keep the whole study
+# near 15 minutes of wall time on an idle 2-core machine (docs/tuning.md), a candidate is run on
+# 3 tuning samples (not 4) with 6 candidates per generation: the held-out samples, not the
+# tuning objective, carry the comparison.
 scenario: paper-experiment-1
 set:
   duration: 12.0
@@ -12,7 +18,7 @@ set:
 start: paper-experiment
 objective: {rmse: 1.0, tau_total_variation: 1.0e-5}
 robust:
-  samples: 4
+  samples: 3
   worst_weight: 0.5
   vary:                           # the arm is not exactly the model card's
     plant.payload_mass: !Uniform {min: 0.0, max: 1.0}
@@ -20,10 +26,11 @@ robust:
     plant.motor.Ks: !UniformVector {min: [1.4e4, 7.0e3], max: [2.6e4, 1.3e4]}
     plant.friction.Fv: !UniformVector {min: [0.35, 0.21], max: [0.65, 0.39]}
     plant.friction.Fc: !UniformVector {min: [0.21, 0.14], max: [0.39, 0.26]}
-held_out: {samples: 16, seed: 1001}
+held_out: {samples: 32, seed: 1001}
 compare_unmodified: true        # and the 40 s scenario as built in
-popsize: 8
-budget: 132                       # 4 start runs + 4 generations x 8 candidates x 4 samples
+popsize: 6
+budget: 363                       # a ceiling: 3 start runs + 20 generations x 6 x 3 samples
+stop: {plateau_generations: 4, plateau_tolerance: 0.01}
 seed: 1
 controllers:
   cnftsm_sta:

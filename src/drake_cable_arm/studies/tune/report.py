@@ -2,7 +2,7 @@
 gain fields, read by ``--gains`` and ``check-gains``), ``summary.md`` (start against tuned:
 objective, each metric, the gain condition's margins), ``figures/objective.png`` (objective per
 generation) and ``figures/errors.png`` (tuned against start error traces); a study adds
-``comparison.md`` over its tunes."""
+``comparison.md`` over its tunes (``study``)."""
 
 import math
 import os
@@ -256,60 +256,3 @@ def write_outputs(result, out_dir):
     )
     plot_errors(result, os.path.join(folder, "errors.png"))
     return write_summary(result, os.path.join(out_dir, "summary.md"), result.wall_time)
-
-
-def comparison_table(results):
-    """Markdown: per controller, its start (paper) gains against its tuned gains, on the
-    held-out samples and on the unmodified scenario."""
-    first = results[0].problem
-    n = first.num_joints
-    head = ["controller", "gains", "objective held-out"]
-    head += [f"RMSE j{j} held-out (deg)" for j in range(1, n + 1)]
-    head += ["tau TV held-out (N m)", "objective unmodified"]
-    head += [f"RMSE j{j} unmodified (deg)" for j in range(1, n + 1)]
-    head += ["tau TV unmodified (N m)"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for result in results:
-        compared = comparison_summary(result.problem, result.comparison)
-        for gains, label in (("start", result.problem.spec.start), ("tuned", "tuned")):
-            h, u = compared.get((gains, "held_out"), {}), compared.get((gains, "unmodified"), {})
-            cells = [result.problem.spec.controller, label, _fmt(h.get("objective", math.nan))]
-            cells += [_fmt(h.get(f"rmse_deg_w0_j{j}", math.nan)) for j in range(1, n + 1)]
-            cells += [
-                _fmt(sum(h.get(f"tau_tv_j{j}", math.nan) for j in range(1, n + 1))),
-                _fmt(u.get("objective", math.nan)),
-            ]
-            cells += [_fmt(u.get(f"rmse_deg_w0_j{j}", math.nan)) for j in range(1, n + 1)]
-            cells += [_fmt(sum(u.get(f"tau_tv_j{j}", math.nan) for j in range(1, n + 1)))]
-            lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def write_study(study, results, out_dir, wall_time):
-    """DIR/comparison.md of a study: the table, the budget, and each controller's gains."""
-    spec = results[0].problem.spec
-    lines = [
-        f"# Study {study.name}",
-        "",
-        f"Each controller tuned by CMA-ES with the same budget ({spec.budget} simulations)"
-        f" and objective ({spec.objective.rmse:g} x sum RMSE + "
-        f"{spec.objective.tau_total_variation:g} x sum tau TV, mean + "
-        f"{spec.robust.worst_weight:g} x worst over {spec.robust.samples} samples); "
-        f"held-out: {spec.held_out.samples if spec.held_out else 0} samples of another "
-        f"seed; unmodified: {results[0].problem.unmodified.name}. Wall time "
-        f"{wall_time:.0f} s.",
-        "",
-        comparison_table(results),
-        "",
-        "## Tuned gains",
-        "",
-    ]
-    for result in results:
-        lines += [
-            f"- {result.problem.spec.controller}: `"
-            + ", ".join(f"{k}: {_gain(v)}" for k, v in result.best.items())
-            + "`"
-        ]
-    text = "\n".join(lines) + "\n"
-    atomic_write(os.path.join(out_dir, "comparison.md"), lambda f: f.write(text))
-    return text
