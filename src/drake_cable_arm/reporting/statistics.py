@@ -97,7 +97,8 @@ def describe(values, seed, diverged=0):
 def signed_rank_p(a, b):
     """Two-sided p-value of ``scipy.stats.wilcoxon(a, b)`` with its defaults; 1.0 when every
     difference is zero (nothing to rank: no evidence of a difference)."""
-    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    with np.errstate(invalid="ignore"):
+        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     d = np.where(np.isnan(d), 0.0, d)  # both diverged (inf - inf): a tie
     if d.size == 0:
         return math.nan
