@@ -33,7 +33,7 @@ def bench_breakdown(s: Settings):
     )
     builder = DiagramBuilder()
     arm = AddCableArmPlant(builder, scenario.plant, None)
-    builder.ExportInput(arm.GetInputPort("tau_m"), "tau_m")
+    builder.ExportInput(arm.GetInputPort("actuation"), "tau_m")
     plant_only = builder.Build()
 
     def plant_context():

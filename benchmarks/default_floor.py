@@ -105,16 +105,15 @@ def make_python_pd(n, period):
 
         def __init__(self):
             LeafSystem.__init__(self)
-            self._q = self.DeclareVectorInputPort("q", n)
-            self._v = self.DeclareVectorInputPort("v", n)
-            self._r = self.DeclareVectorInputPort("reference", 3 * n)
+            self._x = self.DeclareVectorInputPort("estimated_state", 2 * n)
+            self._r = self.DeclareVectorInputPort("desired_state", 2 * n)
             self._tau = self.DeclareDiscreteState(n)
-            self.DeclareStateOutputPort("tau_m", self._tau)
+            self.DeclareStateOutputPort("control", self._tau)
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
         def _update(self, context, discrete_state):
-            q, v, r = self._q.Eval(context), self._v.Eval(context), self._r.Eval(context)
-            discrete_state.set_value(self._tau, 400.0 * (r[:n] - q) + 40.0 * (r[n : 2 * n] - v))
+            e = self._r.Eval(context) - self._x.Eval(context)
+            discrete_state.set_value(self._tau, 400.0 * e[:n] + 40.0 * e[n:])
 
     return PythonPD()
 
@@ -141,16 +140,17 @@ def build_floor(scenario, kind="pid", log=True):
         split = builder.AddSystem(Demultiplexer([2 * n, n]))
         builder.Connect(ref.get_output_port(0), split.get_input_port())
         builder.Connect(split.get_output_port(0), pid.get_input_port_desired_state())
-        builder.Connect(arm.GetOutputPort("link_state"), pid.get_input_port_estimated_state())
+        builder.Connect(arm.GetOutputPort("state"), pid.get_input_port_estimated_state())
         builder.Connect(pid.get_output_port_control(), zoh.get_input_port())
         tau = zoh.get_output_port()
     else:
         pd = builder.AddSystem(make_python_pd(n, h))
-        builder.Connect(arm.GetOutputPort("q"), pd.GetInputPort("q"))
-        builder.Connect(arm.GetOutputPort("v"), pd.GetInputPort("v"))
-        builder.Connect(ref.get_output_port(0), pd.GetInputPort("reference"))
-        tau = pd.GetOutputPort("tau_m")
-    builder.Connect(tau, arm.GetInputPort("tau_m"))
+        split = builder.AddSystem(Demultiplexer([2 * n, n]))
+        builder.Connect(ref.get_output_port(0), split.get_input_port())
+        builder.Connect(arm.GetOutputPort("state"), pd.GetInputPort("estimated_state"))
+        builder.Connect(split.get_output_port(0), pd.GetInputPort("desired_state"))
+        tau = pd.GetOutputPort("control")
+    builder.Connect(tau, arm.GetInputPort("actuation"))
     if log:
         for port in (
             ref.get_output_port(0),

@@ -133,8 +133,8 @@ def test_all_controllers_swap_behind_one_interface():
     loops = {name: _build(name, log=True) for name in CONTROLLERS}
     interfaces = {name: _ports(loop.controller) for name, loop in loops.items()}
     assert interfaces["cnftsm_sta"] == (
-        [("q", 2), ("v", 2), ("reference", 6)],
-        [("tau_m", 2), ("s", 2), ("H_hat", 2)],
+        [("estimated_state", 4), ("desired_state", 4), ("desired_acceleration", 2)],
+        [("control", 2), ("s", 2), ("H_hat", 2), ("tau_m", 2)],
     )
     for name, loop in loops.items():
         assert interfaces[name] == interfaces["cnftsm_sta"]

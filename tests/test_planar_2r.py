@@ -57,7 +57,7 @@ def test_closed_form_plant_equals_multibody_plant(config):
     closed = CableArmPlant(replace(config, link_model="closed_form"))
     contexts = [arm.CreateDefaultContext() for arm in (multibody, closed)]
     rng = np.random.default_rng(7)
-    names = ("q", "v", "theta", "theta_dot", "tau_s", "link_state")
+    names = ("q", "v", "theta", "theta_dot", "tau_s", "state")
     for k in range(25):
         x = rng.uniform(-2.0, 2.0, 8)
         if k % 2:
@@ -65,7 +65,7 @@ def test_closed_form_plant_equals_multibody_plant(config):
         tau_m, tau_d = rng.uniform(-20, 20, 2), rng.uniform(-2, 2, 2)
         for arm, context in zip((multibody, closed), contexts, strict=True):
             arm.SetInitialState(context, *np.split(x, 4))
-            arm.GetInputPort("tau_m").FixValue(context, tau_m)
+            arm.GetInputPort("actuation").FixValue(context, tau_m)
             arm.GetInputPort("tau_d").FixValue(context, tau_d)
         expected = multibody.EvalTimeDerivatives(contexts[0]).CopyToVector()
         assert np.max(np.abs(expected[2:4])) > 1.0  # the links really accelerate

@@ -165,7 +165,7 @@ _PLANT_CASES = {
 
 def _fixed_context(arm, tau_m, tau_d, context=None):
     context = context if context is not None else arm.CreateDefaultContext()
-    arm.GetInputPort("tau_m").FixValue(context, tau_m)
+    arm.GetInputPort("actuation").FixValue(context, tau_m)
     arm.GetInputPort("tau_d").FixValue(context, tau_d)
     return context
 
@@ -175,7 +175,7 @@ def test_plant_derivatives_and_outputs_match_coupled_system(case):
     p = _PLANT_CASES[case]
     arm = CableArmPlant(_config(p))
     assert arm.num_joints == 2
-    assert arm.GetInputPort("tau_m").size() == 2 and arm.GetInputPort("tau_d").size() == 2
+    assert arm.GetInputPort("actuation").size() == 2 and arm.GetInputPort("tau_d").size() == 2
     rng = np.random.default_rng(sum(map(ord, case)))
     context = arm.CreateDefaultContext()
     for _ in range(10):
@@ -197,7 +197,7 @@ def test_plant_derivatives_and_outputs_match_coupled_system(case):
             ("theta", theta),
             ("theta_dot", theta_dot),
             ("tau_s", tau_s),
-            ("link_state", np.concatenate([q, v])),
+            ("state", np.concatenate([q, v])),
         ]:
             assert_allclose(
                 arm.GetOutputPort(name).Eval(context), value, rtol=1e-12, atol=1e-9, err_msg=name

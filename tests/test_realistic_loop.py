@@ -106,16 +106,16 @@ def test_noise_in_closed_loop_is_seeded_and_off_by_default():
 
 
 class _StepTorque(LeafSystem):
-    """A controller port interface (q, v, reference in; tau_m out) commanding
+    """A controller port interface (estimated_state, desired_state in; control out) commanding
     tau_m,k = [1, -2] from sample k0 on (and 0 before)."""
 
     def __init__(self, k0):
         LeafSystem.__init__(self)
-        for name, size in (("q", 2), ("v", 2), ("reference", 6)):
+        for name, size in (("estimated_state", 4), ("desired_state", 4)):
             self.DeclareVectorInputPort(name, size)
         tau = self.DeclareDiscreteState(2)
         self.k = self.DeclareDiscreteState(1)
-        self.DeclareStateOutputPort("tau_m", tau)
+        self.DeclareStateOutputPort("control", tau)
         self.DeclarePeriodicDiscreteUpdateEvent(_H, 0.0, self._update)
         self.k0 = k0
 

@@ -138,9 +138,10 @@ class _Expected:
 
 def _fix_and_update(ctrl, ctx, k, q, v, ref):
     ctx.SetTime(k * _H)
-    ctrl.GetInputPort("q").FixValue(ctx, q)
-    ctrl.GetInputPort("v").FixValue(ctx, v)
-    ctrl.GetInputPort("reference").FixValue(ctx, ref)
+    n = len(q)
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, v]))
+    ctrl.GetInputPort("desired_state").FixValue(ctx, np.asarray(ref)[: 2 * n])
+    ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.asarray(ref)[2 * n :])
     ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx))
 
 
@@ -151,9 +152,11 @@ def _state(ctrl, ctx, name):
 @pytest.mark.parametrize("m", [1, 2])
 def test_ports_and_state_groups(m):
     ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", m * _H))
-    assert [ctrl.get_input_port(i).get_name() for i in range(3)] == ["q", "v", "reference"]
-    assert [ctrl.get_input_port(i).size() for i in range(3)] == [2, 2, 6]
-    assert [ctrl.get_output_port(i).get_name() for i in range(3)] == ["tau_m", "s", "H_hat"]
+    names = ["estimated_state", "desired_state", "desired_acceleration"]
+    assert [ctrl.get_input_port(i).get_name() for i in range(3)] == names
+    assert [ctrl.get_input_port(i).size() for i in range(3)] == [4, 4, 2]
+    outputs = [ctrl.get_output_port(i).get_name() for i in range(4)]
+    assert outputs == ["control", "s", "H_hat", "tau_m"]
     ctx = ctrl.CreateDefaultContext()
     sizes = {
         name: ctrl.read_state(ctx, name).size
@@ -273,8 +276,7 @@ def test_outputs_are_held_between_samples():
     held = {p: ctrl.GetOutputPort(p).Eval(ctx).copy() for p in ("tau_m", "s", "H_hat")}
     # New inputs and a later time, but no discrete update: the outputs must not move.
     ctx.SetTime(3.7e-3)
-    ctrl.GetInputPort("q").FixValue(ctx, [0.5, -0.5])
-    ctrl.GetInputPort("v").FixValue(ctx, [1.0, 2.0])
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, [0.5, -0.5, 1.0, 2.0])
     for p, value in held.items():
         assert_array_equal(ctrl.GetOutputPort(p).Eval(ctx), value)
     assert np.all(held["tau_m"] != 0.0)

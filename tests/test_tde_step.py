@@ -34,9 +34,10 @@ def _run_leaf(ctrl, steps, applied):
     for k in range(steps):
         q, v, ref, a = _inputs(k)
         ctx.SetTime(k * _H)
-        ctrl.GetInputPort("q").FixValue(ctx, q)
-        ctrl.GetInputPort("v").FixValue(ctx, v)
-        ctrl.GetInputPort("reference").FixValue(ctx, ref)
+        n = len(q)
+        ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, v]))
+        ctrl.GetInputPort("desired_state").FixValue(ctx, np.asarray(ref)[: 2 * n])
+        ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.asarray(ref)[2 * n :])
         if applied:
             ctrl.GetInputPort("tau_applied").FixValue(ctx, a)
         ctx.SetDiscreteState(ctrl.EvalUniquePeriodicDiscreteUpdate(ctx))

@@ -137,7 +137,7 @@ def test_free_run_without_damping_conserves_energy():
         simulator,
     )
     context = simulator.get_mutable_context()
-    arm.GetInputPort("tau_m").FixValue(context, np.zeros(3))
+    arm.GetInputPort("actuation").FixValue(context, np.zeros(3))
     arm.GetInputPort("tau_d").FixValue(context, np.zeros(3))
     q0 = np.array([0.3, 0.6, -0.9])
     arm.SetInitialState(
@@ -249,7 +249,10 @@ def test_gain_lists_broadcast_and_a_two_joint_list_is_refused_on_three_joints():
     from drake_cable_arm.controllers import make_controller
 
     ctrl = make_controller("cnftsm_sta", "paper-simulation", num_joints=3)  # one value each
-    assert ctrl.GetOutputPort("tau_m").size() == 3 and ctrl.GetInputPort("q").size() == 3
+    assert (
+        ctrl.GetOutputPort("control").size() == 3
+        and ctrl.GetInputPort("estimated_state").size() == 6
+    )
     with pytest.raises(
         ValueError,
         match=r"cnftsm_sta\.mu has 2 values .* but the arm has 3 "

@@ -27,6 +27,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 from pydrake.systems.lcm import (
     LcmInterfaceSystem,
     LcmPublisherSystem,
@@ -337,10 +338,15 @@ class DiagramControllerNode:
             )
         )
         builder.Connect(sub.get_output_port(), decoder.GetInputPort("status"))
-        builder.Connect(decoder.GetOutputPort("q"), ctrl.GetInputPort("q"))
-        builder.Connect(decoder.GetOutputPort("v"), ctrl.GetInputPort("v"))
-        builder.Connect(ref.get_output_port(0), ctrl.GetInputPort("reference"))
-        builder.Connect(ctrl.GetOutputPort("tau_m"), encoder.GetInputPort("tau_m"))
+        state = builder.AddSystem(Multiplexer([num_joints, num_joints]))
+        builder.Connect(decoder.GetOutputPort("q"), state.get_input_port(0))
+        builder.Connect(decoder.GetOutputPort("v"), state.get_input_port(1))
+        builder.Connect(state.get_output_port(), ctrl.GetInputPort("estimated_state"))
+        desired = builder.AddSystem(Demultiplexer([2 * num_joints, num_joints]))
+        builder.Connect(ref.get_output_port(0), desired.get_input_port())
+        builder.Connect(desired.get_output_port(0), ctrl.GetInputPort("desired_state"))
+        builder.Connect(desired.get_output_port(1), ctrl.GetInputPort("desired_acceleration"))
+        builder.Connect(ctrl.GetOutputPort("control"), encoder.GetInputPort("tau_m"))
         builder.Connect(ctrl.GetOutputPort("s"), encoder.GetInputPort("s"))
         builder.Connect(decoder.GetOutputPort("utime"), encoder.GetInputPort("utime"))
         builder.Connect(encoder.GetOutputPort("command"), pub.get_input_port())

@@ -59,7 +59,7 @@ def BuildRobotDiagram(scenario: Scenario):
     builder = DiagramBuilder()
     arm = AddCableArmPlant(builder, scenario.plant, disturbance_factory(scenario.disturbance))
     n = arm.num_joints
-    builder.ExportInput(arm.GetInputPort("tau_m"), "tau_m")
+    builder.ExportInput(arm.GetInputPort("actuation"), "tau_m")
     sensor = AddSensor(builder, scenario.sensor, n, scenario.period)
     if sensor is not None:
         builder.Connect(arm.GetOutputPort("q"), sensor.GetInputPort("q"))

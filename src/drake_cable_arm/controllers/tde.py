@@ -242,21 +242,23 @@ class TdeController(LeafSystem):
 
     ::
 
-                         ┌───────────────┐
-              q ────────►│               ├──► tau_m   (held between samples)
-              v ────────►│               ├──► s       (sliding variable)
-      reference ────────►│ TdeController ├──► H_hat   (TDE estimate, eq. 7)
-    tau_applied ┄┄┄┄┄┄┄┄►│               │
-                         └───────────────┘
+                              ┌───────────────┐
+           estimated_state ──►│               ├──► control (tau_m, held between samples)
+             desired_state ──►│               ├──► s       (sliding variable)
+      desired_acceleration ──►│ TdeController ├──► H_hat   (TDE estimate, eq. 7)
+               tau_applied ┄┄►│               ├──► tau_m   (the same as control)
+                              └───────────────┘
 
-    ``reference`` is [q_r; q_r_d; q_r_dd] (3n), as Drake's TrajectorySource gives with
-    output_derivative_order=2. ``tau_applied`` (n, only with ``tau_applied_input=True``) is
-    the torque the motors applied for each command, after their limit: eq. (7) then uses it
-    instead of the commanded history (the closed loop feeds it the clamped command: the
-    loop delay stays unknown to the controller, as on a real computer). q, v and reference
-    are the port interface every controller of the closed loop has; tau_applied is this
-    controller's own, and ``loop.closed_loop.BuildClosedLoop`` connects it when the
-    controller declares it.
+    The ports are named as Drake's own controllers name theirs (PidController,
+    InverseDynamicsController), so either swaps in for a TDE controller by port names alone:
+    ``estimated_state`` is the measured [q; v] (2n), ``desired_state`` the reference
+    [q_r; q_r_d] (2n), ``desired_acceleration`` q_r_dd (n), and ``control`` the motor torque
+    tau_m (n). A TrajectorySource with output_derivative_order=1 gives a desired_state.
+    ``tau_applied`` (n, only with ``tau_applied_input=True``) is the torque the motors applied
+    for each command, after their limit: eq. (7) then uses it instead of the commanded history
+    (the closed loop feeds it the clamped command: the loop delay stays unknown to the
+    controller, as on a real computer); ``loop.closed_loop.BuildClosedLoop`` connects it when
+    the controller declares it.
 
     At t_k = k h (k = 0, 1, ...) one periodic discrete update samples the inputs and computes
     tau_m,k with ``tde_step`` (the same pure function a real-time loop calls), and its state
@@ -310,9 +312,9 @@ class TdeController(LeafSystem):
         self.period, self.m, self.warmup = self.params.period, self.params.m, self.params.warmup
         self.divergence_limit = self.params.divergence_limit
 
-        self.q_port = self.DeclareVectorInputPort("q", n)
-        self.v_port = self.DeclareVectorInputPort("v", n)
-        self.reference_port = self.DeclareVectorInputPort("reference", 3 * n)
+        self.estimated_state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self.desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)
+        self.desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", n)
         self.tau_applied_port = (
             self.DeclareVectorInputPort("tau_applied", n) if tau_applied_input else None
         )
@@ -324,7 +326,8 @@ class TdeController(LeafSystem):
         }
         self._memory_layout = self.params.layout
         self._memory = self.DeclareDiscreteState(BasicVector(self.params.initial_memory()))
-        for name in ("tau_m", "s", "H_hat"):
+        self.DeclareStateOutputPort("control", self._group["tau_m"])
+        for name in ("s", "H_hat", "tau_m"):
             self.DeclareStateOutputPort(name, self._group[name])
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         self.set_name(law.name)
@@ -337,13 +340,16 @@ class TdeController(LeafSystem):
         return context.get_discrete_state(self._memory).get_value()[part].copy()
 
     def _update(self, context, discrete_state):
-        applied = self.tau_applied_port
+        applied, n = self.tau_applied_port, self.num_joints
+        x = self.estimated_state_port.Eval(context).tolist()
+        ref = self.desired_state_port.Eval(context).tolist()
+        ref += self.desired_acceleration_port.Eval(context).tolist()
         tau, s, H_hat, memory = tde_step(
             self.params,
             context.get_discrete_state(self._memory).get_value().tolist(),
-            self.q_port.Eval(context).tolist(),
-            self.v_port.Eval(context).tolist(),
-            self.reference_port.Eval(context).tolist(),
+            x[:n],
+            x[n:],
+            ref,
             None if applied is None else applied.Eval(context).tolist(),
             context.get_time(),
         )

@@ -7,18 +7,18 @@ Swapping the controller is one argument::
 
 ::
 
-    reference ─► controller ─tau_m─► [actuation: torque limit ─┬─ delay] ─tau_applied─► plant
-                   ▲   ▲  ▲                                      │
-                   │   │  └──── tau_applied (TDE, eq. 7) ◄───────┘ tau_limited
-                   │   └─ v ─ [sensor: noise, encoders, velocity] ◄─ q ─ plant
-                   └───── q ─┘
+    reference ─desired_state, desired_acceleration─► controller ─control─►
+        [actuation: torque limit ─┬─ delay] ─tau_applied─► plant (actuation)
+                                  └─ tau_limited ─► controller tau_applied (TDE, eq. 7)
+    plant q ─► [sensor: noise, encoders, velocity] ─[q_meas; v_est]─► controller estimated_state
+    (without a sensor the plant's state [q; v] is the estimated_state)
 """
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pydrake.systems.framework import DiagramBuilder, OutputPort, System
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer
 
 from .._validation import check_scalar
 from ..controllers import CONTROLLERS, controller_spec, make_controller
@@ -81,7 +81,8 @@ def BuildClosedLoop(
 
     Args:
         controller: a controller name (see ``controllers.CONTROLLERS``) or a built system with
-            the controller port interface (inputs q, v, reference; output tau_m).
+            Drake's controller ports (inputs estimated_state, desired_state, optionally
+            desired_acceleration; output control), e.g. a Drake PidController.
         gains: preset name or gains object, when ``controller`` is a name.
         reference: ``f(builder, n) -> system`` adding a source whose output port 0 is
             [q_r; q_r_d; q_r_dd] (3n).
@@ -113,18 +114,7 @@ def BuildClosedLoop(
             controller_kwargs = dict(controller_kwargs, tau_applied_input=True)
         ctrl = builder.AddSystem(make_controller(controller, gains, n, period, **controller_kwargs))
     else:
-        for port in ("q", "v", "reference"):
-            if not controller.HasInputPort(port):
-                raise TypeError(
-                    f"controller {controller.get_name()!r} has no input port "
-                    f"{port!r}: it needs inputs q, v, reference and output tau_m"
-                )
-        if not controller.HasOutputPort("tau_m"):
-            raise TypeError(
-                f"controller {controller.get_name()!r} has no output port "
-                "'tau_m': it needs inputs q, v, reference and output tau_m"
-            )
-        ctrl = builder.AddSystem(controller)
+        ctrl = builder.AddSystem(_check_controller_ports(controller))
     ref = reference(builder, n)
     if not isinstance(ref, System):
         raise TypeError(
@@ -132,26 +122,32 @@ def BuildClosedLoop(
             "and return a System (its output port 0 is [q_r; q_r_d; q_r_dd])"
             + (", not an output port" if isinstance(ref, OutputPort) else "")
         )
+    desired = builder.AddNamedSystem("desired_split", Demultiplexer([2 * n, n]))
+    builder.Connect(ref.get_output_port(0), desired.get_input_port())
+    builder.Connect(desired.get_output_port(0), ctrl.GetInputPort("desired_state"))
+    if ctrl.HasInputPort("desired_acceleration"):
+        builder.Connect(desired.get_output_port(1), ctrl.GetInputPort("desired_acceleration"))
 
     sensor_system = AddSensor(builder, sensor, n, period)
+    measured = arm.GetOutputPort("state")
     if sensor_system is not None:
         builder.Connect(arm.GetOutputPort("q"), sensor_system.GetInputPort("q"))
-        builder.Connect(sensor_system.GetOutputPort("q_meas"), ctrl.GetInputPort("q"))
-    else:
-        builder.Connect(arm.GetOutputPort("q"), ctrl.GetInputPort("q"))
-    if sensor_system is not None and sensor_system.HasOutputPort("v_est"):
-        builder.Connect(sensor_system.GetOutputPort("v_est"), ctrl.GetInputPort("v"))
-    else:
-        builder.Connect(arm.GetOutputPort("v"), ctrl.GetInputPort("v"))
-    builder.Connect(ref.get_output_port(0), ctrl.GetInputPort("reference"))
+        mux = builder.AddNamedSystem("estimated_state_mux", Multiplexer([n, n]))
+        builder.Connect(sensor_system.GetOutputPort("q_meas"), mux.get_input_port(0))
+        if sensor_system.HasOutputPort("v_est"):
+            builder.Connect(sensor_system.GetOutputPort("v_est"), mux.get_input_port(1))
+        else:
+            builder.Connect(arm.GetOutputPort("v"), mux.get_input_port(1))
+        measured = mux.get_output_port()
+    builder.Connect(measured, ctrl.GetInputPort("estimated_state"))
 
     actuation = AddActuation(builder, n, period, tau_max, delay_samples)
-    applied = limited = ctrl.GetOutputPort("tau_m")
+    applied = limited = ctrl.GetOutputPort(_control_port_name(ctrl))
     if actuation is not None:
         builder.Connect(applied, actuation.GetInputPort("tau_m"))
         applied = actuation.GetOutputPort("tau_applied")
         limited = actuation.GetOutputPort("tau_limited")
-    builder.Connect(applied, arm.GetInputPort("tau_m"))
+    builder.Connect(applied, arm.GetInputPort("actuation"))
     if ctrl.HasInputPort("tau_applied"):
         builder.Connect(limited, ctrl.GetInputPort("tau_applied"))
 
@@ -162,7 +158,8 @@ def BuildClosedLoop(
             "q": arm.GetOutputPort("q"),
             "theta": arm.GetOutputPort("theta"),
         }
-        for name in ("tau_m", "s", "H_hat"):
+        ports["tau_m"] = ctrl.GetOutputPort(_control_port_name(ctrl))
+        for name in ("s", "H_hat"):
             if ctrl.HasOutputPort(name):
                 ports[name] = ctrl.GetOutputPort(name)
         if actuation is not None:
@@ -173,6 +170,32 @@ def BuildClosedLoop(
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return ClosedLoop(diagram, arm, ctrl, ref, sensor_system, loggers, period, actuation)
+
+
+# The output a controller's motor torque comes from: ``control`` (a TDE controller, Drake's
+# PidController), else ``actuation`` (Drake's InverseDynamicsController).
+CONTROL_OUTPUTS = ("control", "actuation")
+
+
+def _control_port_name(controller: System) -> str:
+    return next(name for name in CONTROL_OUTPUTS if controller.HasOutputPort(name))
+
+
+def _check_controller_ports(controller: System) -> System:
+    """``controller`` if it has Drake's controller ports (inputs estimated_state and
+    desired_state, optionally desired_acceleration; output control or actuation), else a
+    TypeError naming what is missing."""
+    need = "inputs estimated_state [q; v], desired_state [q_r; v_r] (desired_acceleration optional) and output control"
+    for port in ("estimated_state", "desired_state"):
+        if not controller.HasInputPort(port):
+            raise TypeError(
+                f"controller {controller.get_name()!r} has no input port {port!r}: it needs {need}"
+            )
+    if not any(controller.HasOutputPort(name) for name in CONTROL_OUTPUTS):
+        raise TypeError(
+            f"controller {controller.get_name()!r} has no output port 'control': it needs {need}"
+        )
+    return controller
 
 
 def _check_arguments(controller, reference, plant_config, disturbance, sensor, period):

@@ -16,13 +16,17 @@ class CableArmPlant(Diagram):
     ::
 
                    ┌──────────────────────┐
-        tau_m ────►│                      ├──► q
-        tau_d ────►│    CableArmPlant     ├──► v
+    actuation ────►│                      ├──► state      ([q; v], as MultibodyPlant's)
+        tau_d ────►│    CableArmPlant     ├──► q
+                   │                      ├──► v
                    │                      ├──► theta
                    │                      ├──► theta_dot
                    │                      ├──► tau_s
-                   │                      ├──► link_state  ([q; v])
                    └──────────────────────┘
+
+    ``actuation`` is the motor torque tau_m (n, N m), named as Drake's MultibodyPlant names
+    its actuation input, and ``state`` is the link state [q; v] (2n) that Drake's controllers
+    (PidController, InverseDynamicsController) read as ``estimated_state``.
 
     Inside, with ``config.link_model = "multibody"``: ``cable_drive``
     (SymbolicVectorSystem: eqs. 1 and 3, and tau_s - Fr - tau_d) drives the MultibodyPlant
@@ -80,7 +84,7 @@ class CableArmPlant(Diagram):
         link_out = builder.AddNamedSystem("link_state_split", Demultiplexer([n, n]))
 
         state = plant.get_state_output_port()
-        builder.ExportInput(drive_in.get_input_port(0), "tau_m")
+        builder.ExportInput(drive_in.get_input_port(0), "actuation")
         builder.Connect(state, drive_in.get_input_port(1))
         builder.ExportInput(drive_in.get_input_port(2), "tau_d")
         builder.Connect(drive_in.get_output_port(), drive.get_input_port())
@@ -89,12 +93,12 @@ class CableArmPlant(Diagram):
             drive_out.get_output_port(3), plant.get_applied_generalized_force_input_port()
         )
         builder.Connect(state, link_out.get_input_port())
+        builder.ExportOutput(state, "state")
         builder.ExportOutput(link_out.get_output_port(0), "q")
         builder.ExportOutput(link_out.get_output_port(1), "v")
         builder.ExportOutput(drive_out.get_output_port(0), "theta")
         builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
         builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
-        builder.ExportOutput(state, "link_state")
         self.cable_drive = drive
         self._state_systems = [(plant, 0, 2 * n), (drive, 2 * n, 4 * n)]
 
@@ -104,14 +108,14 @@ class CableArmPlant(Diagram):
         inputs = builder.AddNamedSystem("arm_input", Multiplexer([n, n]))
         split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 5))
         link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 3 * n]))
-        builder.ExportInput(inputs.get_input_port(0), "tau_m")
+        builder.ExportInput(inputs.get_input_port(0), "actuation")
         builder.ExportInput(inputs.get_input_port(1), "tau_d")
         builder.Connect(inputs.get_output_port(), arm.get_input_port())
         builder.Connect(arm.get_output_port(), split.get_input_port())
         builder.Connect(arm.get_output_port(), link_state.get_input_port())
+        builder.ExportOutput(link_state.get_output_port(0), "state")
         for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
             builder.ExportOutput(split.get_output_port(i), name)
-        builder.ExportOutput(link_state.get_output_port(0), "link_state")
         self.cable_drive = arm
         self._state_systems = [(arm, 0, 4 * n)]
 
