@@ -27,13 +27,13 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Demultiplexer, Multiplexer
 from pydrake.systems.lcm import (
     LcmInterfaceSystem,
     LcmPublisherSystem,
     LcmSubscriberSystem,
     SerializerInterface,
 )
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from ..controllers.tde import tde_step
 from ..errors import SimulationDiverged

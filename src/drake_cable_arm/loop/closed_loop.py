@@ -185,7 +185,10 @@ def _check_controller_ports(controller: System) -> System:
     """``controller`` if it has Drake's controller ports (inputs estimated_state and
     desired_state, optionally desired_acceleration; output control or actuation), else a
     TypeError naming what is missing."""
-    need = "inputs estimated_state [q; v], desired_state [q_r; v_r] (desired_acceleration optional) and output control"
+    need = (
+        "inputs estimated_state [q; v], desired_state [q_r; v_r] (desired_acceleration "
+        "optional) and output control"
+    )
     for port in ("estimated_state", "desired_state"):
         if not controller.HasInputPort(port):
             raise TypeError(
