@@ -14,12 +14,13 @@ def bench_breakdown(s: Settings):
     Python discrete update."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_cable_arm.loop.closed_loop import BuildClosedLoop, build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import BuildClosedLoop, MakeClosedLoop
     from drake_cable_arm.plant.cable_arm import AddCableArmPlant
+    from drake_cable_arm.scenario import resolve_run
     from drake_cable_arm.scenario.sources import disturbance_factory, reference_factory
 
     scenario = load(s.duration)
-    full = build_scenario_loop(scenario, PROPOSED)
+    full = MakeClosedLoop(resolve_run(scenario, PROPOSED))
     # The same closed loop as build_scenario_loop builds, without its VectorLogSinks.
     nolog = BuildClosedLoop(
         PROPOSED,

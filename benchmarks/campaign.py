@@ -113,6 +113,7 @@ def main(argv=None):
     from drake_cable_arm.files import atomic_write
     from drake_cable_arm.loop.simulate import run_scenario
     from drake_cable_arm.reporting.metrics import clip_windows, compute_metrics
+    from drake_cable_arm.scenario import resolve_run
     from drake_cable_arm.studies.campaign import load_campaign, plan, run_campaign
     from drake_cable_arm.studies.campaign.run import _local_pool
 
@@ -126,13 +127,13 @@ def main(argv=None):
         campaign = load_campaign(spec)
 
         # Warm up imports and caches once, outside every timing.
-        run_scenario(plan(campaign)[0].scenario, "cnftsm_sta")
+        run_scenario(resolve_run(plan(campaign)[0].scenario, "cnftsm_sta"))
 
         start = clocks()
         for sample in plan(campaign):
             s = sample.scenario
             for controller in campaign.controllers:
-                r = run_scenario(s, controller)
+                r = run_scenario(resolve_run(s, controller))
                 compute_metrics(
                     controller, r.logs, s.metrics, clip_windows(s.metrics.windows, s.duration)
                 )

@@ -180,13 +180,14 @@ def advance(diagram, context, duration, config, period):
 def child_main(spec):
     """Runs one scenario loop and prints one JSON line (wall, build, memory, q to an .npz)."""
     from drake_cable_arm.errors import SimulationDiverged
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
     from drake_cable_arm.loop.simulate import run_loop
+    from drake_cable_arm.scenario import resolve_run
 
     scenario = load(spec["duration"], make_sim_config(spec["simulator"]))
     out = {"duration": scenario.duration, "simulator": spec["simulator"]}
     start = time.perf_counter()
-    loop = build_scenario_loop(scenario, spec["controller"])
+    loop = MakeClosedLoop(resolve_run(scenario, spec["controller"]))
     out["build_s"] = time.perf_counter() - start
     run_loop(loop, 0.01, scenario.simulator)  # lazy initialisation out of the measurement
     out["peak_reset"] = reset_peak_rss()

@@ -17,13 +17,14 @@ def bench_default_and_floor(s: Settings):
     """Sections 1 and 2, interleaved (each repeat runs every diagram once) so that a change of
     the machine's load hits all of them alike; best of ``s.repeats`` per diagram."""
     from drake_cable_arm.controllers import CONTROLLERS
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
     from drake_cable_arm.loop.simulate import run_loop
+    from drake_cable_arm.scenario import resolve_run
 
     controller_names = tuple(CONTROLLERS)
     scenario = load(s.duration)
     # Warm-up: first build and run in a process pay for lazy initialisation.
-    run_loop(build_scenario_loop(scenario, PROPOSED), 0.05, scenario.simulator)
+    run_loop(MakeClosedLoop(resolve_run(scenario, PROPOSED)), 0.05, scenario.simulator)
     # The same two diagrams with the MultibodyPlant in the loop (PlantConfig.link_model
     # "multibody") instead of the scenarios' identified closed-form link model.
     multibody = dataclasses.replace(
@@ -48,7 +49,7 @@ def bench_default_and_floor(s: Settings):
                     diagram, context, scenario.duration, scenario.simulator, scenario.period
                 )
             else:
-                loop = build_scenario_loop(case, name_only)
+                loop = MakeClosedLoop(resolve_run(case, name_only))
                 build = time.perf_counter() - start
                 cpu = time.process_time()
                 logs_of[name], wall = run_loop(loop, scenario.duration, scenario.simulator)

@@ -21,7 +21,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from drake_cable_arm.controllers import CONTROLLERS
 from drake_cable_arm.loop.integrator_check import WARN_DEG, check_integrator
-from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario import load_scenario, resolve_run
 
 
 def check(scenario_ref, controllers, duration=None, simulator=None, log=print):
@@ -31,7 +31,9 @@ def check(scenario_ref, controllers, duration=None, simulator=None, log=print):
         scenario.simulator = simulator
     rows = []
     for controller in controllers:
-        result = check_integrator(scenario, controller, duration=duration or scenario.duration)
+        result = check_integrator(
+            resolve_run(scenario, controller), duration=duration or scenario.duration
+        )
         rows.append({"controller": controller, **dataclasses.asdict(result)})
         log(
             f"{controller:<11} {result.max_dev_deg:.2e} deg (joint {result.joint}, "

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from drake_cable_arm.controllers import ControlLaw, ControllerSpec
-from drake_cable_arm.controllers.tde import POSITIVE, validated_gains
+from drake_cable_arm.controllers.law import POSITIVE, validated_gains
 
 
 @dataclass

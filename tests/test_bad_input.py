@@ -15,6 +15,7 @@ import pytest
 from drake_cable_arm.cli import main
 from drake_cable_arm.files import TMP_PREFIX, write_together
 from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario.run_spec import resolve_run
 
 SIMULATE = ["simulate", "--controller", "sm_sta", "--duration", "0.05"]
 
@@ -451,9 +452,9 @@ def test_bad_argument_through_a_process(tmp_path):
 
 @pytest.fixture(scope="module")
 def loop():
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
 
-    return build_scenario_loop(load_scenario("paper-simulation"), "sm_sta")
+    return MakeClosedLoop(resolve_run(load_scenario("paper-simulation"), "sm_sta"))
 
 
 @pytest.mark.parametrize("duration", [-1.0, 0, 0.0, math.nan, math.inf, 1e308, "1", None])

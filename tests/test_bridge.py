@@ -140,7 +140,9 @@ def test_direct_node_answers_each_status_as_the_simulated_controller_does():
     counted and ignored."""
     scenario = load_scenario("paper-simulation")
     lcm = DrakeLcm("memq://")
-    node = DirectControllerNode(scenario, make_controller("cnftsm_sta", "paper-simulation"), lcm, 2)
+    node = DirectControllerNode(
+        scenario, make_controller("cnftsm_sta", "paper-simulation", num_joints=2), lcm, 2
+    )
     commands = []
     lcm.Subscribe(COMMAND_CHANNEL, lambda data: commands.append(decode_command(data, 2)))
     rng = np.random.default_rng(3)
@@ -158,7 +160,7 @@ def test_direct_node_answers_each_status_as_the_simulated_controller_does():
     assert [c.utime for c in commands] == [k * 1000 for k in range(8)]
     assert node.record.latency.rejected == 2 and node.record.latency.stale == 1
 
-    ctrl = make_controller("cnftsm_sta", "paper-simulation")
+    ctrl = make_controller("cnftsm_sta", "paper-simulation", num_joints=2)
     context = ctrl.CreateDefaultContext()
     simulator = Simulator(ctrl, context)
     simulator.Initialize()
@@ -189,7 +191,7 @@ def test_diagram_node_answers_the_status_it_sampled():
     for design in ("direct", "diagram"):
         lcm = DrakeLcm("memq://")
         node = (DirectControllerNode if design == "direct" else DiagramControllerNode)(
-            scenario, make_controller("cnftsm_sta", "paper-simulation"), lcm, 2
+            scenario, make_controller("cnftsm_sta", "paper-simulation", num_joints=2), lcm, 2
         )
         commands = []
         lcm.Subscribe(COMMAND_CHANNEL, lambda data, c=commands: c.append(decode_command(data, 2)))

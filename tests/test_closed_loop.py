@@ -144,7 +144,8 @@ def test_all_controllers_swap_behind_one_interface():
         assert _ports(loop.diagram) == _ports(loops["cnftsm_sta"].diagram)
     # A controller built outside the loop is accepted in place of a name.
     built = BuildClosedLoop(
-        make_controller("sm_sta"), reference=sources.reference_factory(scenario.QuinticReference())
+        make_controller("sm_sta", num_joints=2),
+        reference=sources.reference_factory(scenario.QuinticReference()),
     )
     assert built.controller.get_name() == "sm_sta"
 

@@ -10,6 +10,7 @@ from numpy.testing import assert_allclose
 
 from drake_cable_arm.controllers import CONTROLLERS, gains_to_mapping, load_gains, make_controller
 from drake_cable_arm.controllers.cnftsm_sta import PRESETS, CnftsmStaGains
+from drake_cable_arm.scenario.run_spec import resolve_run
 
 
 def write(path, text):
@@ -113,7 +114,7 @@ def test_missing_file_and_wrong_type(tmp_path):
 
 
 def test_scenario_gains_per_controller(tmp_path):
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
     from drake_cable_arm.scenario import load_scenario
 
     f = write(
@@ -122,12 +123,14 @@ def test_scenario_gains_per_controller(tmp_path):
         "k4: [6.0]}\n  sm_sta: paper-experiment\n",
     )
     scenario = load_scenario(str(f))
-    loop = build_scenario_loop(scenario, "cnftsm_sta")
+    loop = MakeClosedLoop(resolve_run(scenario, "cnftsm_sta"))
     assert_allclose(loop.controller.gains.k4, [6.0, 6.0])
     assert_allclose(loop.controller.gains.Mbar, [0.011, 0.012])
-    assert_allclose(build_scenario_loop(scenario, "sm_sta").controller.gains.eta1, [3.0, 3.0])
+    assert_allclose(
+        MakeClosedLoop(resolve_run(scenario, "sm_sta")).controller.gains.eta1, [3.0, 3.0]
+    )
     # Not listed: the gains dataclass's defaults (the paper's simulation set).
-    assert_allclose(build_scenario_loop(scenario, "nftsm_fast").controller.gains.L, 1e-3)
+    assert_allclose(MakeClosedLoop(resolve_run(scenario, "nftsm_fast")).controller.gains.L, 1e-3)
 
 
 @pytest.mark.parametrize(
@@ -163,24 +166,22 @@ def test_scenario_gains_wrong_type_named_by_path(tmp_path, text, message):
     ],
 )
 def test_scenario_gains_bad_values_named_by_path(tmp_path, text, message):
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
     from drake_cable_arm.scenario import load_scenario
 
     scenario = load_scenario(str(write(tmp_path / "s.yaml", "name: s\n" + text)))
     with pytest.raises(ValueError, match=message):
-        build_scenario_loop(scenario, "cnftsm_sta")
+        MakeClosedLoop(resolve_run(scenario, "cnftsm_sta"))
 
 
 def test_saved_run_records_its_gains(tmp_path):
-    from drake_cable_arm.loop.simulate import run_scenario, saved_gains
+    from drake_cable_arm.loop.records import saved_gains
+    from drake_cable_arm.loop.simulate import run_scenario
     from drake_cable_arm.scenario import load_scenario
 
     gains_file = write(tmp_path / "g.yaml", "preset: paper-experiment\nk1: [1.5, 2.5]\n")
     result = run_scenario(
-        load_scenario("paper-simulation"),
-        "cnftsm_sta",
-        str(gains_file),
-        duration=0.05,
+        resolve_run(load_scenario("paper-simulation"), "cnftsm_sta", str(gains_file), 0.05),
         out_dir=str(tmp_path / "out"),
     )
     npz = tmp_path / "out" / "paper-simulation" / "cnftsm_sta.npz"
@@ -284,7 +285,7 @@ def test_simulate_refuses_a_study_folder(tmp_path, capsys):
 
 
 def test_scenario_gains_file_resolves_from_the_scenario_folder(tmp_path, monkeypatch):
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
     from drake_cable_arm.scenario import load_scenario
 
     (tmp_path / "study" / "gains").mkdir(parents=True)
@@ -294,16 +295,17 @@ def test_scenario_gains_file_resolves_from_the_scenario_folder(tmp_path, monkeyp
     monkeypatch.chdir(tmp_path)  # not the scenario's folder
     for name in ("s", "t"):
         scenario = load_scenario(f"study/{name}.yaml")
-        assert_allclose(build_scenario_loop(scenario, "cnftsm_sta").controller.gains.k1, [2.5, 2.5])
+        assert_allclose(
+            MakeClosedLoop(resolve_run(scenario, "cnftsm_sta")).controller.gains.k1, [2.5, 2.5]
+        )
 
 
 def test_run_key_follows_the_gains_values_not_the_file_name(tmp_path):
-    from drake_cable_arm.loop.simulate import run_key
     from drake_cable_arm.scenario import load_scenario
 
     scenario = load_scenario("paper-simulation")
     f = write(tmp_path / "g.yaml", "k1: [4.0]\n")  # = the defaults
-    same = run_key(scenario, "cnftsm_sta", None, 1.0)
-    assert run_key(scenario, "cnftsm_sta", str(f), 1.0) == same
+    same = resolve_run(scenario, "cnftsm_sta", None, 1.0).key
+    assert resolve_run(scenario, "cnftsm_sta", str(f), 1.0).key == same
     write(f, "k1: [5.0]\n")
-    assert run_key(scenario, "cnftsm_sta", str(f), 1.0) != same
+    assert resolve_run(scenario, "cnftsm_sta", str(f), 1.0).key != same

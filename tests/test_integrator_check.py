@@ -6,10 +6,11 @@ import pytest
 
 from drake_cable_arm.cli import main
 from drake_cable_arm.errors import IntegratorFailed, SimulationDiverged
-from drake_cable_arm.loop.closed_loop import build_scenario_loop
+from drake_cable_arm.loop.closed_loop import MakeClosedLoop
 from drake_cable_arm.loop.integrator_check import WARN_DEG, check_integrator
 from drake_cable_arm.loop.simulate import run_loop
 from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario.run_spec import resolve_run
 
 
 def _scenario(scheme, step):
@@ -24,7 +25,7 @@ def test_a_blown_up_plant_state_is_the_integrators_failure():
     the integrator, its settings and the fix."""
     s = _scenario("runge_kutta3", 1e-3)
     with pytest.raises(IntegratorFailed) as info:
-        run_loop(build_scenario_loop(s, "cnftsm_sta"), 0.05, s.simulator)
+        run_loop(MakeClosedLoop(resolve_run(s, "cnftsm_sta")), 0.05, s.simulator)
     message = str(info.value)
     assert message.startswith("the integrator failed at t = 0.00")
     assert "runge_kutta3, fixed step 0.001 s" in message
@@ -62,7 +63,9 @@ def test_the_cli_reports_it_on_one_line(tmp_path, capsys):
 
 def test_check_passes_the_default_setting():
     """The default RK2 at 0.25 ms: measured 9.3e-5 deg over the first second."""
-    check = check_integrator(load_scenario("paper-simulation"), "cnftsm_sta", duration=0.3)
+    check = check_integrator(
+        resolve_run(load_scenario("paper-simulation"), "cnftsm_sta"), duration=0.3
+    )
     assert check.trusted and 0 < check.max_dev_deg < 2e-4
     assert "warning" not in check.report()
 

@@ -23,7 +23,8 @@ from drake_cable_arm.controllers import (
 )
 from drake_cable_arm.controllers.registry import canonical_reference, find_spec
 from drake_cable_arm.loop.closed_loop import BuildClosedLoop
-from drake_cable_arm.loop.simulate import run_loop, saved_gains
+from drake_cable_arm.loop.records import saved_gains
+from drake_cable_arm.loop.simulate import run_loop
 from drake_cable_arm.scenario import load_scenario
 from drake_cable_arm.scenario.sources import disturbance_factory, reference_factory
 

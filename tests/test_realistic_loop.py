@@ -22,6 +22,7 @@ from drake_cable_arm.loop.closed_loop import BuildClosedLoop
 from drake_cable_arm.loop.simulate import run_loop
 from drake_cable_arm.plant.params import PlantConfig
 from drake_cable_arm.scenario import schema, sources
+from drake_cable_arm.scenario.run_spec import resolve_run
 from drake_cable_arm.scenario.sensors import AngleNoise, EncoderSensor
 
 _H = 1e-3
@@ -296,7 +297,7 @@ def test_the_realistic_example_loads_with_the_papers_limit():
 
 
 def test_scenario_fields_reach_the_systems():
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
 
     s = schema.Scenario(
         sensor=schema.SensorConfig(noise_std_deg=[0.02]),
@@ -305,13 +306,13 @@ def test_scenario_fields_reach_the_systems():
         seed=9,
     )
     s.plant.tau_max = [30.0]
-    loop = build_scenario_loop(s.validate(), "cnftsm_sta")
+    loop = MakeClosedLoop(resolve_run(s.validate(), "cnftsm_sta"))
     assert isinstance(loop.sensor, AngleNoise)  # noise without encoders: v stays true
     assert loop.controller.params.qdd_cutoff_hz == 20.0
     assert loop.actuation.delay_samples == 2
     assert_array_equal(loop.actuation.tau_max, [30.0, 30.0])
     a = run_loop(loop, 0.1, s.simulator, s.seed)[0]
-    b = run_loop(build_scenario_loop(s, "cnftsm_sta"), 0.1, s.simulator, s.seed)[0]
+    b = run_loop(MakeClosedLoop(resolve_run(s, "cnftsm_sta")), 0.1, s.simulator, s.seed)[0]
     assert_array_equal(a["q"], b["q"])
 
 

@@ -14,7 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from conftest import all_files, run_subprocess
-from drake_cable_arm.loop.simulate import RunResult
+from drake_cable_arm.loop.records import RunResult
 from drake_cable_arm.reporting.figures import plot_scenario
 from drake_cable_arm.reporting.metrics import compute_metrics
 from drake_cable_arm.reporting.report import write_tables

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from drake_cable_arm.cli import main
-from drake_cable_arm.loop.simulate import SIGNALS, run_scenario
-from drake_cable_arm.scenario import PAPER_SCENARIOS, load_scenario
+from drake_cable_arm.loop.records import SIGNALS
+from drake_cable_arm.loop.simulate import run_scenario
+from drake_cable_arm.scenario import PAPER_SCENARIOS, load_scenario, resolve_run
 
 CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
 DURATION = "2"
@@ -95,7 +96,9 @@ def test_signal_stops_reproduce_and_a_rerun_completes_it(tmp_path, capsys, signu
     # Bit for bit what one uninterrupted run gives, for a run saved before the signal and one
     # made by the re-run alike.
     for scenario in ("paper-experiment-1", "paper-simulation"):
-        fresh = run_scenario(load_scenario(scenario), "sm_sta", duration=float(DURATION)).logs
+        fresh = run_scenario(
+            resolve_run(load_scenario(scenario), "sm_sta", duration=float(DURATION))
+        ).logs
         with np.load(out / scenario / "sm_sta.npz") as data:
             for key in ("t",) + SIGNALS:
                 assert np.array_equal(data[key], fresh[key]), (scenario, key)

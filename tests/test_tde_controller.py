@@ -151,7 +151,7 @@ def _state(ctrl, ctx, name):
 
 @pytest.mark.parametrize("m", [1, 2])
 def test_ports_and_state_groups(m):
-    ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", m * _H))
+    ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", m * _H), num_joints=2)
     names = ["estimated_state", "desired_state", "desired_acceleration"]
     assert [ctrl.get_input_port(i).get_name() for i in range(3)] == names
     assert [ctrl.get_input_port(i).size() for i in range(3)] == [4, 4, 2]
@@ -181,7 +181,7 @@ def test_ports_and_state_groups(m):
 @pytest.mark.parametrize("name", ["sm_sta", "cnftsm_sta", "nftsm_fast"])
 @pytest.mark.parametrize("m", [1, 2])
 def test_samples_match_eqs_7_8_and_the_law(name, m):
-    ctrl = make_controller(name, _gains(name, m * _H))
+    ctrl = make_controller(name, _gains(name, m * _H), num_joints=2)
     ctx = ctrl.CreateDefaultContext()
     expected = _Expected(name, m)
     num_integrals = CONTROLLERS[name].law.num_integrals
@@ -229,7 +229,7 @@ def test_samples_match_eqs_7_8_and_the_law(name, m):
 
 def test_one_sample_by_hand_after_warmup():
     # sm_sta, m = 1 (L = 1 ms), joint 1, sample k = 3 (> T / h = 2), written out in numbers.
-    ctrl = make_controller("sm_sta", _gains("sm_sta", 1e-3))
+    ctrl = make_controller("sm_sta", _gains("sm_sta", 1e-3), num_joints=2)
     ctx = ctrl.CreateDefaultContext()
     q1 = [0.01, 0.012, 0.015, 0.0195]  # q_0 .. q_3 of joint 1
     for k, qk in enumerate(q1):
@@ -251,7 +251,7 @@ def test_one_sample_by_hand_after_warmup():
 
 @pytest.mark.parametrize("warmup, warmup_samples", [(2e-3, 2), (5e-3, 5)])
 def test_custom_warmup(warmup, warmup_samples):
-    ctrl = make_controller("sm_sta", _gains("sm_sta", 1e-3), warmup=warmup)
+    ctrl = make_controller("sm_sta", _gains("sm_sta", 1e-3), warmup=warmup, num_joints=2)
     assert ctrl.warmup == warmup
     ctx = ctrl.CreateDefaultContext()
     expected = _Expected("sm_sta", 1, warmup_samples)
@@ -269,7 +269,7 @@ def test_custom_warmup(warmup, warmup_samples):
 
 
 def test_outputs_are_held_between_samples():
-    ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", 1e-3))
+    ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", 1e-3), num_joints=2)
     ctx = ctrl.CreateDefaultContext()
     for k in range(4):
         _fix_and_update(ctrl, ctx, k, *_inputs(k))
@@ -285,12 +285,12 @@ def test_outputs_are_held_between_samples():
 def test_context_clone_continues_identically():
     # Everything the controller remembers is in the context: a clone taken mid-sequence
     # and a fresh controller object loaded with that state produce the same samples.
-    ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", 2e-3))
+    ctrl = make_controller("cnftsm_sta", _gains("cnftsm_sta", 2e-3), num_joints=2)
     ctx = ctrl.CreateDefaultContext()
     for k in range(6):
         _fix_and_update(ctrl, ctx, k, *_inputs(k))
     clone = ctx.Clone()
-    other = make_controller("cnftsm_sta", _gains("cnftsm_sta", 2e-3))
+    other = make_controller("cnftsm_sta", _gains("cnftsm_sta", 2e-3), num_joints=2)
     other_ctx = other.CreateDefaultContext()
     other_ctx.SetTime(ctx.get_time())
     other_ctx.get_mutable_discrete_state().SetFrom(ctx.get_discrete_state())
@@ -311,7 +311,7 @@ def test_context_clone_continues_identically():
     ],
 )
 def test_divergence_is_reported_with_time_and_joint(q, pattern):
-    ctrl = make_controller("sm_sta")
+    ctrl = make_controller("sm_sta", num_joints=2)
     ctx = ctrl.CreateDefaultContext()
     with pytest.raises(SimulationDiverged, match=pattern):
         _fix_and_update(ctrl, ctx, 3, np.array(q), np.zeros(2), np.zeros(6))
@@ -342,14 +342,14 @@ def test_delay_samples():
 )
 def test_delay_not_a_multiple_of_the_period_refused(name, L, pattern):
     with pytest.raises(ValueError, match=pattern):
-        make_controller(name, _gains(name, L))
+        make_controller(name, _gains(name, L), num_joints=2)
 
 
 def test_delay_against_another_period():
     # L = 2 ms is m = 1 at h = 2 ms, and refused at h = 1.5 ms.
-    assert make_controller("sm_sta", _gains("sm_sta", 2e-3), period=2e-3).m == 1
+    assert make_controller("sm_sta", _gains("sm_sta", 2e-3), period=2e-3, num_joints=2).m == 1
     with pytest.raises(ValueError, match=r"L = 0\.002 s is not allowed.*0\.0015 s"):
-        make_controller("sm_sta", _gains("sm_sta", 2e-3), period=1.5e-3)
+        make_controller("sm_sta", _gains("sm_sta", 2e-3), period=1.5e-3, num_joints=2)
 
 
 @pytest.mark.parametrize(
@@ -362,7 +362,7 @@ def test_delay_against_another_period():
 )
 def test_warmup_shorter_than_2L_refused(L, warmup, pattern):
     with pytest.raises(ValueError, match=pattern):
-        make_controller("cnftsm_sta", _gains("cnftsm_sta", L), warmup=warmup)
+        make_controller("cnftsm_sta", _gains("cnftsm_sta", L), warmup=warmup, num_joints=2)
 
 
 @pytest.mark.parametrize(
@@ -374,7 +374,7 @@ def test_warmup_shorter_than_2L_refused(L, warmup, pattern):
 )
 def test_bad_period_refused(period, pattern):
     with pytest.raises(ValueError, match=pattern):
-        make_controller("sm_sta", period=period)
+        make_controller("sm_sta", period=period, num_joints=2)
 
 
 def test_unknown_controller_refused_listing_valid_names():
@@ -383,7 +383,7 @@ def test_unknown_controller_refused_listing_valid_names():
         match=r"controller = 'pid' is unknown: choose one of "
         r"cnftsm_sta, sm_sta, nftsm_fast",
     ):
-        make_controller("pid")
+        make_controller("pid", num_joints=2)
     with pytest.raises(ValueError, match=r"controller = 'pid' is unknown"):
         presets("pid")
 
@@ -396,7 +396,7 @@ def test_unknown_preset_refused_listing_valid_ones(name):
         match=rf"gains = 'paper-sim' is not a preset of {name}: "
         r"choose one of paper-simulation, paper-experiment",
     ):
-        make_controller(name, "paper-sim")
+        make_controller(name, "paper-sim", num_joints=2)
 
 
 def test_gains_of_another_controller_refused():
@@ -432,7 +432,7 @@ def test_gain_vector_of_wrong_length_refused(name, field):
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_experiment_preset_uses_L_2ms(name):
-    ctrl = make_controller(name, "paper-experiment")
+    ctrl = make_controller(name, "paper-experiment", num_joints=2)
     ctx = ctrl.CreateDefaultContext()
     assert ctrl.read_state(ctx, "tau_hist").size == 4  # m = 2
     assert ctrl.read_state(ctx, "q_hist").size == 8

@@ -26,7 +26,7 @@ from drake_cable_arm.loop.simulate import run_scenario
 from drake_cable_arm.plant.arm_model import AddArmModel
 from drake_cable_arm.plant.cable_arm import CableArmPlant
 from drake_cable_arm.plant.params import FrictionParams, MotorCableParams, PlantConfig
-from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario import load_scenario, resolve_run
 
 URDF = os.path.join(os.path.dirname(__file__), os.pardir, "models", "cable_arm_3dof.urdf")
 G = 9.81
@@ -236,7 +236,7 @@ MEASURED_MAX_ERROR_DEG = {
 def test_three_joint_demo_closed_loop_stays_on_its_reference(controller):
     assert controller in CONTROLLERS
     scenario = load_scenario("three-joint-demo")
-    result = run_scenario(scenario, controller, duration=1.0)
+    result = run_scenario(resolve_run(scenario, controller, duration=1.0))
     e = np.degrees(np.abs(result.logs["q_ref"] - result.logs["q"]))
     assert result.logs["q"].shape[1] == 3
     assert np.all(e.max(axis=0) < 1.5 * np.array(MEASURED_MAX_ERROR_DEG[controller]))

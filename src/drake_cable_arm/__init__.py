@@ -18,3 +18,32 @@ try:
     __version__ = version("drake-cable-arm")
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0+unknown"
+
+# The public names, imported from here; each is loaded when first asked for, so that
+# ``import drake_cable_arm`` stays light.
+_PUBLIC = {
+    "load_scenario": "scenario",
+    "resolve_run": "scenario",
+    "RunSpec": "scenario",
+    "Scenario": "scenario",
+    "AddCableArmPlant": "plant.cable_arm",
+    "CableArmPlant": "plant.cable_arm",
+    "PlantConfig": "plant.params",
+    "make_controller": "controllers",
+    "ControllerSpec": "controllers",
+    "ControlLaw": "controllers",
+    "MakeClosedLoop": "loop.closed_loop",
+    "BuildClosedLoop": "loop.closed_loop",
+    "run_scenario": "loop.simulate",
+    "ConfigError": "errors",
+    "SimulationDiverged": "errors",
+}
+__all__ = sorted(_PUBLIC) + ["__version__"]
+
+
+def __getattr__(name):
+    if name in _PUBLIC:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_PUBLIC[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

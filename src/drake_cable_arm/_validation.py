@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 
+from .errors import ConfigError
+
 
 def joint_vector(name, value, num_joints, *, low=None, high=None, low_open=True, high_open=True):
     """Returns ``value`` as a float array of length ``num_joints``.
@@ -16,7 +18,7 @@ def joint_vector(name, value, num_joints, *, low=None, high=None, low_open=True,
     if arr.size == 1 and num_joints != 1:
         arr = np.full(num_joints, arr[0])
     if arr.size != num_joints:
-        raise ValueError(
+        raise ConfigError(
             f"{name} has {arr.size} values {arr.tolist()} but the arm has {num_joints} "
             f"joints: give one value per joint or a single scalar"
         )
@@ -30,13 +32,13 @@ def check_scalar(name, value, *, low=None, high=None, low_open=True, high_open=T
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r} is not a number") from None
+        raise ConfigError(f"{name} = {value!r} is not a number") from None
     if not math.isfinite(x):
-        raise ValueError(f"{name} = {x} is not finite")
+        raise ConfigError(f"{name} = {x} is not finite")
     ok_low = low is None or (x > low if low_open else x >= low)
     ok_high = high is None or (x < high if high_open else x <= high)
     if not (ok_low and ok_high):
-        raise ValueError(
+        raise ConfigError(
             f"{name} = {x:g} is outside the allowed range "
             f"{describe_range(low, high, low_open, high_open)}"
         )

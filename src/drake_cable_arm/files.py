@@ -12,7 +12,7 @@ import signal
 import tempfile
 import threading
 
-from .errors import OutputError
+from .errors import ConfigError, OutputError
 
 TMP_PREFIX = ".tmp-"
 
@@ -116,7 +116,7 @@ def writable_dir(path, field="out_dir"):
     otherwise)."""
     path = os.fspath(path)
     if os.path.exists(path) and not os.path.isdir(path):
-        raise ValueError(
+        raise ConfigError(
             f"{field} {path!r} is a file, not a folder: give a folder (it is created if missing)"
         )
     try:
@@ -124,11 +124,11 @@ def writable_dir(path, field="out_dir"):
         with tempfile.NamedTemporaryFile(dir=path, prefix=f"{TMP_PREFIX}{os.getpid()}-write-"):
             pass
     except FileExistsError:
-        raise ValueError(
+        raise ConfigError(
             f"{field} {path!r} cannot be created: a part of it is a file, not a folder"
         ) from None
     except OSError as err:
-        raise ValueError(f"{field} {path!r} cannot be written: {err.strerror or err}") from None
+        raise ConfigError(f"{field} {path!r} cannot be written: {err.strerror or err}") from None
     return path
 
 
@@ -140,7 +140,7 @@ def check_outputs(folder, names, field="out_dir"):
     paths = [os.path.join(folder, name) for name in names]
     for path in paths:
         if os.path.isdir(path):
-            raise ValueError(
+            raise ConfigError(
                 f"{field}: {path!r} is a folder, so the run could not be saved "
                 "there: remove it or choose another --out"
             )
@@ -154,8 +154,8 @@ def builtin_or_file(ref, builtin, builtin_path, what):
         return builtin_path(ref)
     if str(ref).endswith((".yaml", ".yml")):
         if not os.path.isfile(str(ref)):
-            raise ValueError(f"{what} file {str(ref)!r} does not exist")
+            raise ConfigError(f"{what} file {str(ref)!r} does not exist")
         return str(ref)
-    raise ValueError(
+    raise ConfigError(
         f"{what} = {ref!r} is unknown: choose one of {', '.join(builtin)} or give a .yaml file"
     )

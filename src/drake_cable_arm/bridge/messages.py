@@ -38,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 
+from ..errors import ConfigError
+
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 STATUS_CHANNEL = "CABLE_ARM_STATUS"
 COMMAND_CHANNEL = "CABLE_ARM_COMMAND"
@@ -58,30 +60,30 @@ def check_lcm_url(url, field="--lcm"):
     """
     match = _URL.match(str(url))
     if match is None:
-        raise ValueError(f"{field} = {url!r} is not allowed: give {URL_FORM}")
+        raise ConfigError(f"{field} = {url!r} is not allowed: give {URL_FORM}")
     try:
         group = ipaddress.IPv4Address(match["group"])
     except ValueError:
         group = None
     if group is None or not group.is_multicast:
-        raise ValueError(
+        raise ConfigError(
             f"{field} = {url!r}: group {match['group']!r} is not an IPv4 "
             "multicast address (224.0.0.0 to 239.255.255.255)"
         )
     port = match["port"]
     if not port.isdigit() or not 1 <= int(port) <= 65535:
-        raise ValueError(
+        raise ConfigError(
             f"{field} = {url!r}: port {port!r} is outside the allowed range [1, 65535]"
         )
     for option in filter(None, (match["options"] or "").split("&")):
         key, _, value = option.partition("=")
         if key not in _OPTIONS:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} = {url!r}: option {key!r} is unknown: choose one of {', '.join(_OPTIONS)}"
             )
         low, high = _OPTIONS[key]
         if not value.isdigit() or not low <= int(value) <= high:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} = {url!r}: {key} = {value!r} is outside the allowed range [{low}, {high}]"
             )
     return str(url)
@@ -95,7 +97,7 @@ def open_lcm(url=DEFAULT_LCM_URL, field="--lcm"):
     try:
         return DrakeLcm(url)
     except RuntimeError as err:
-        raise ValueError(
+        raise ConfigError(
             f"{field} = {url!r} cannot be opened: {str(err).splitlines()[0]}"
         ) from None
 

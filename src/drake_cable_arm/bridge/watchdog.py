@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_scalar
+from ..errors import ConfigError
 
 SAFE_BEHAVIOURS = ("zero", "damping")
 
@@ -35,7 +36,7 @@ class WatchdogConfig:
     def validate(self, period):
         check_scalar("watchdog timeout", self.timeout, low=period, low_open=False)
         if self.behaviour not in SAFE_BEHAVIOURS:
-            raise ValueError(
+            raise ConfigError(
                 f"watchdog behaviour = {self.behaviour!r} is unknown: choose one "
                 f"of {', '.join(SAFE_BEHAVIOURS)}"
             )

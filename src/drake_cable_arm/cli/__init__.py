@@ -10,14 +10,15 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..controllers import registered
-from ..errors import OutputError, SimulationDiverged
+from ..errors import ConfigError, OutputError, SimulationDiverged
 from ..scenario import BUILTIN
-from . import campaign, check_gains, controller, hardware_sim, reproduce, simulate
+from . import campaign, check_gains, controller, hardware_sim, reproduce, simulate, validate
 from . import tune as tune_command
 
 COMMANDS = {
     "reproduce": reproduce,
     "simulate": simulate,
+    "validate": validate,
     "check-gains": check_gains,
     "campaign": campaign,
     "controller": controller,
@@ -73,8 +74,9 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line ``argv`` (default: sys.argv[1:]); returns the exit code: 0 done,
-    1 a check failed, 2 bad input or a failed run (one line on stderr), 130 / 143 interrupted
-    by SIGINT / SIGTERM (one line saying what was finished)."""
+    1 a check failed, 2 bad input (a ConfigError) or a failed run (one line on stderr), 130 /
+    143 interrupted by SIGINT / SIGTERM (one line saying what was finished). Any other
+    exception is a bug: it propagates with its traceback (exit 1 from the console script)."""
     from ..studies.execution import Interrupted, interrupt_signals
 
     try:
@@ -95,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 file=sys.stderr,
             )
             return err.exit_code
-        if isinstance(err, (ValueError, SimulationDiverged, OutputError)):
+        if isinstance(err, (ConfigError, SimulationDiverged, OutputError)):
             print(f"drake-cable-arm: error: {' '.join(str(err).split())}", file=sys.stderr)
             return 2
         if isinstance(err, KeyboardInterrupt):

@@ -1,5 +1,6 @@
 """``drake-cable-arm campaign``: a Monte Carlo or grid study over a scenario, resumable."""
 
+from ..errors import ConfigError
 from .arguments import add_figure_options
 
 
@@ -32,7 +33,7 @@ def run(args) -> int:
     from ..studies.campaign import load_campaign, run_campaign
 
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers {args.workers} is not allowed: must be >= 1")
+        raise ConfigError(f"--workers {args.workers} is not allowed: must be >= 1")
     campaign = load_campaign(args.spec)
     run_campaign(
         campaign,

@@ -3,6 +3,7 @@
 import math
 
 from ..controllers import controller_spec, load_gains
+from ..errors import ConfigError
 from .arguments import positive
 
 
@@ -37,7 +38,7 @@ def run(args) -> int:
 
     spec = controller_spec(args.controller)
     if args.controller != "cnftsm_sta":
-        raise ValueError(
+        raise ConfigError(
             f"--controller {args.controller}: the gain condition (21)-(22) is "
             "derived for the proposed controller cnftsm_sta only"
         )
@@ -46,7 +47,7 @@ def run(args) -> int:
     gains = load_gains(args.controller, args.gains, where="--gains")
     n = args.joints if args.joints is not None else max(joint_count(gains), 2)
     if n < 1:
-        raise ValueError(f"--joints {n} is not allowed: must be >= 1")
+        raise ConfigError(f"--joints {n} is not allowed: must be >= 1")
     gains = validate(args.controller, gains, n)
     rows = check_gain_condition(gains, args.delta1, args.delta2)
     print(

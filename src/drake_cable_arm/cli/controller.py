@@ -46,28 +46,17 @@ def run(args) -> int:
     from ..bridge.latency import format_summary
     from ..bridge.messages import check_lcm_url, open_lcm
     from ..bridge.runtime import StopFlag, save_log
-    from ..controllers import make_controller
-    from ..controllers.gains import (
-        describe_source,
-        scenario_gains,
-        scenario_gains_source,
-    )
+    from ..controllers import TdeController, controller_spec
     from ..files import writable_dir
-    from ..plant.cable_arm import CableArmPlant
-    from ..scenario import load_scenario
+    from ..scenario import load_scenario, resolve_run
 
     check_lcm_url(args.lcm)
-    scenario = load_scenario(args.scenario)
-    gains = (
-        args.gains if args.gains is not None else scenario_gains(scenario.gains, args.controller)
-    )
-    label = describe_source(
-        args.gains
-        if args.gains is not None
-        else scenario_gains_source(scenario.gains, args.controller)
-    )
-    n = CableArmPlant(scenario.plant).num_joints
-    controller = make_controller(args.controller, gains, n, scenario.period)
+    run = resolve_run(load_scenario(args.scenario), args.controller, args.gains)
+    for note in run.notes:
+        print(f"note: {note}", flush=True)
+    scenario, n, label = run.scenario, run.num_joints, run.gains_source
+    spec = controller_spec(args.controller)
+    controller = TdeController(spec.law, run.gains, n, period=scenario.period)
     writable_dir(args.out, "--out")
     lcm = open_lcm(args.lcm)
     node_type = DirectControllerNode if args.design == "direct" else DiagramControllerNode

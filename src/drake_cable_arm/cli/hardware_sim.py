@@ -1,6 +1,7 @@
 """``drake-cable-arm hardware-sim``: the scenario's arm as a real-time LCM driver (status out at
 every sample, torque commands in, a watchdog); its log is saved when it ends."""
 
+from ..errors import ConfigError
 from .arguments import positive
 
 
@@ -71,7 +72,7 @@ def run(args) -> int:
     watchdog = WatchdogConfig(args.watchdog_ms * 1e-3, args.safe, args.damping)
     watchdog.validate(scenario.period)
     if not args.wait_ms >= 0:
-        raise ValueError(f"--wait-ms = {args.wait_ms:g} is outside the allowed range [0, inf)")
+        raise ConfigError(f"--wait-ms = {args.wait_ms:g} is outside the allowed range [0, inf)")
     check_lcm_url(args.lcm)
     writable_dir(args.out, "--out")
     lcm = open_lcm(args.lcm)

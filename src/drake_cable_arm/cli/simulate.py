@@ -3,6 +3,7 @@ metrics saved under ``<out>/<scenario>/``."""
 
 import os
 
+from ..errors import ConfigError
 from .arguments import duration as duration_type
 
 DEFAULT_OUT = "runs"  # not reproduce's "results": a single run never lands inside a study
@@ -49,7 +50,7 @@ def check_not_a_study(out, scenario):
     logs would leave its metrics.md and figures describing other data."""
     folder = os.path.join(out, scenario)
     if os.path.isfile(os.path.join(folder, "metrics.md")):
-        raise ValueError(
+        raise ConfigError(
             f"--out {out}: {folder} holds a reproduce study (metrics.md, figures) "
             "that this run's log would no longer match: choose another --out, or "
             "re-run the study with reproduce --scenario ... --controllers ..."
@@ -57,35 +58,25 @@ def check_not_a_study(out, scenario):
 
 
 def run(args) -> int:
-    from ..controllers import controller_name, load_gains
-    from ..controllers.gains import describe_source, scenario_gains_source
     from ..files import writable_dir
     from ..loop.simulate import run_scenario
     from ..reporting.report import write_run_tables
     from ..reporting.tables import metrics_rows, rows_to_markdown
-    from ..scenario import load_scenario
+    from ..scenario import load_scenario, resolve_run
 
-    scenario = load_scenario(args.scenario)
-    name = controller_name(args.controller)
-    source = (
-        args.gains
-        if args.gains is not None
-        else scenario_gains_source(scenario.gains, args.controller)
-    )
-    if args.gains is not None:
-        load_gains(args.controller, args.gains, where="--gains")
+    run_spec = resolve_run(load_scenario(args.scenario), args.controller, args.gains, args.duration)
+    scenario, name, duration = run_spec.scenario, run_spec.name, run_spec.duration
     check_not_a_study(args.out, scenario.name)
     writable_dir(args.out, "--out")
-    duration = args.duration if args.duration is not None else scenario.duration
     print(
-        f"simulating {scenario.name} / {name} (gains {describe_source(source)}) for {duration:g} s",
+        f"simulating {scenario.name} / {name} (gains {run_spec.gains_source}) for {duration:g} s",
         flush=True,
     )
-    result = run_scenario(
-        scenario, args.controller, args.gains, duration, out_dir=args.out, out_field="--out"
-    )
+    for note in run_spec.notes:
+        print(f"note: {note}", flush=True)
+    result = run_scenario(run_spec, out_dir=args.out, out_field="--out")
     _, metrics = write_run_tables(scenario, result, args.out)
-    print(rows_to_markdown(metrics_rows(scenario.name, metrics, scenario.metrics)))
+    print(rows_to_markdown(metrics_rows(scenario.name, metrics, run_spec.metrics)))
     table = os.path.join(args.out, scenario.name, f"{name}.metrics.md")
     print(
         f"built in {result.build_time:.2f} s, simulated in {result.wall_time:.2f} s "
@@ -95,10 +86,7 @@ def run(args) -> int:
     if args.check_integrator is not None:
         from ..loop.integrator_check import check_integrator
 
-        scenario.duration = duration
-        check = check_integrator(
-            scenario, args.controller, args.gains, args.check_integrator, result.logs
-        )
+        check = check_integrator(run_spec, args.check_integrator, result.logs)
         print(check.report())
         return 0 if check.trusted else 1
     return 0

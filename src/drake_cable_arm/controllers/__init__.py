@@ -1,7 +1,7 @@
 """The controllers behind one port interface, built by name or reference.
 
-    make_controller("cnftsm_sta", gains="paper-simulation")
-    make_controller("examples/tde_pd.py:TDE_PD", gains="my_gains.yaml")
+    make_controller("cnftsm_sta", gains="paper-simulation", arm=arm)
+    make_controller("sm_sta", gains="paper-experiment", num_joints=3)
 
 builds a controller with the given gains (a preset, a gains file, a mapping or a gains object).
 ``CONTROLLERS`` lists the built-ins; ``registry`` resolves plug-ins (``package.module:NAME``,
@@ -10,6 +10,7 @@ data into gains objects and back.
 """
 
 from .gains import gains_to_mapping, load_gains, resolve_gains
+from .law import ControlLaw
 from .registry import (
     BUILTIN,
     ENTRY_POINT_GROUP,
@@ -21,7 +22,6 @@ from .registry import (
     registered,
 )
 from .spec import ControllerSpec
-from .tde import ControlLaw, TdeController
 
 CONTROLLERS = BUILTIN  # the built-in controllers, {name: ControllerSpec}
 
@@ -44,16 +44,55 @@ __all__ = [
 ]
 
 
+def __getattr__(name):
+    # TdeController (a pydrake LeafSystem) is imported when first asked for, so that the plug-in
+    # API (ControllerSpec, ControlLaw, the gain checks) imports without pydrake.systems.
+    if name == "TdeController":
+        from .tde import TdeController
+
+        return TdeController
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def make_controller(
     name: str,
     gains="paper-simulation",
-    num_joints: int = 2,
+    num_joints: int | None = None,
     period: float = 1e-3,
     warmup: float | None = None,
+    *,
+    arm=None,
     **kwargs,
-) -> TdeController:
-    """Builds the TdeController of the reference ``name`` with ``gains`` (see ``load_gains``)."""
+) -> "TdeController":  # noqa: F821 - imported lazily
+    """Builds the TdeController of the reference ``name`` with ``gains`` (see ``load_gains``).
+
+    Args:
+        name: a controller name or plug-in reference.
+        gains: a preset name, a gains file, a mapping of gain fields or a gains object.
+        num_joints: n; or give ``arm``.
+        period: the sample period h, s.
+        warmup: T of eq. (8), s (None: 2 L).
+        arm: the arm it controls (anything with ``num_joints``, e.g. a CableArmPlant), which
+            gives n when ``num_joints`` is None.
+        kwargs: passed to TdeController (divergence_limit, qdd_cutoff_hz, tau_applied_input).
+
+    Raises:
+        TypeError: neither num_joints nor arm given (the joint count is never guessed), or
+            they disagree.
+    """
     from .gains import validate
+
+    if arm is not None:
+        if num_joints is not None and num_joints != arm.num_joints:
+            raise TypeError(
+                f"make_controller: num_joints = {num_joints} but the arm has {arm.num_joints}"
+            )
+        num_joints = arm.num_joints
+    if num_joints is None:
+        raise TypeError(
+            "make_controller needs num_joints or arm: it does not guess the joint count"
+        )
+    from .tde import TdeController
 
     spec = controller_spec(name)
     validated = validate(name, load_gains(name, gains), num_joints)

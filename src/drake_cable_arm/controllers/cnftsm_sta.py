@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from .functions import sgn, sig
-from .tde import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
+from .law import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
 
 
 @dataclass

@@ -19,8 +19,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ..errors import ConfigError
+from .law import validated_gains
 from .registry import controller_name, controller_spec
-from .tde import validated_gains
 
 PRESET_KEY = "preset"
 GAINS_FILE_SUFFIXES = (".yaml", ".yml")
@@ -58,11 +59,11 @@ def joint_count(gains):
 
 def _number(where, value):
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ValueError(f"{where} = {value!r} must be a number")
+        raise ConfigError(f"{where} = {value!r} must be a number")
     try:
         return float(value)  # YAML 1.1 reads 2e-3 as a string
     except ValueError:
-        raise ValueError(f"{where} = {value!r} must be a number") from None
+        raise ConfigError(f"{where} = {value!r} must be a number") from None
 
 
 def _key(where, key):
@@ -81,7 +82,7 @@ def _from_mapping(controller, mapping, where):
         try:
             base = spec.gains_type()
         except TypeError as err:
-            raise ValueError(
+            raise ConfigError(
                 f"{where or 'gains'}: {name}'s gains have no defaults ({err}): "
                 f"name a '{PRESET_KEY}' or give every field"
             ) from None
@@ -90,14 +91,14 @@ def _from_mapping(controller, mapping, where):
     changes = {}
     for key, value in values.items():
         if key not in fields:
-            raise ValueError(
+            raise ConfigError(
                 f"{_key(where, key)} is not a gain of {name}: its gains are "
                 f"{', '.join(fields)} (and '{PRESET_KEY}')"
             )
         if fields[key]:
             items = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
             if len(items) == 0:
-                raise ValueError(f"{_key(where, key)} = [] must hold one value or one per joint")
+                raise ConfigError(f"{_key(where, key)} = [] must hold one value or one per joint")
             changes[key] = [_number(f"{_key(where, key)}[{i}]", v) for i, v in enumerate(items)]
         else:
             changes[key] = _number(_key(where, key), value)
@@ -109,7 +110,7 @@ def _from_mapping(controller, mapping, where):
     }
     if len(set(lengths.values())) > 1:
         (a, na), (b, nb) = sorted(lengths.items(), key=lambda kv: kv[1])[:: len(lengths) - 1]
-        raise ValueError(
+        raise ConfigError(
             f"{_key(where, b)} has {nb} values but {_key(where, a)} has {na}: "
             "give one value per joint (every list the same length) or one value"
         )
@@ -119,13 +120,13 @@ def _from_mapping(controller, mapping, where):
         message = str(err)
         if message.startswith(f"{name}."):  # validated_gains names fields name.field
             message = message[len(name) + 1 :]
-        raise ValueError(_key(where, message)) from None
+        raise ConfigError(_key(where, message)) from None
     return gains
 
 
 def _preset(spec, name, preset, where):
     if not isinstance(preset, str) or preset not in spec.presets:
-        raise ValueError(
+        raise ConfigError(
             f"{where} = {preset!r} is not a preset of {name}: choose one of "
             f"{', '.join(spec.presets)}"
         )
@@ -136,17 +137,17 @@ def _read_file(path, where):
     from pydrake.common.yaml import yaml_load
 
     if not os.path.isfile(path):
-        raise ValueError(f"{where} {path!r} does not exist")
+        raise ConfigError(f"{where} {path!r} does not exist")
     try:
         data = yaml_load(filename=path)
     except Exception as err:  # noqa: BLE001 - a YAML syntax error is one line
-        raise ValueError(
+        raise ConfigError(
             f"{where} {path!r} is not valid YAML: {str(err).splitlines()[0]}"
         ) from None
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
-        raise ValueError(
+        raise ConfigError(
             f"{where} {path!r} must hold a mapping of gain fields, not {type(data).__name__}"
         )
     return data
@@ -178,14 +179,14 @@ def load_gains(controller, source=None, *, where="gains"):
         try:
             return _from_mapping(controller, data, "")
         except ValueError as err:
-            raise ValueError(f"gains file {path!r}: {err}") from None
+            raise ConfigError(f"gains file {path!r}: {err}") from None
     if source is None:
         return _from_mapping(controller, {}, where)
     if isinstance(source, str):
         return _preset(spec, name, source, where)  # presets are checked by the tests
     if isinstance(source, Mapping):
         return _from_mapping(controller, source, where)
-    raise ValueError(
+    raise ConfigError(
         f"{where} for {name} must be a preset name, a .yaml gains file, a "
         f"mapping of gain fields or a {spec.gains_type.__name__}, not "
         f"{type(source).__name__}"

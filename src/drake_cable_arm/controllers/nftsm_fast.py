@@ -13,8 +13,9 @@ paper eqs. (34)-(35) (the controller of the paper's reference [42]).
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+from ..errors import ConfigError
 from .functions import sig
-from .tde import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
+from .law import NON_NEGATIVE, POSITIVE, ControlLaw, validated_gains
 
 
 @dataclass
@@ -46,7 +47,7 @@ class NftsmFastGains:
         g = validated_gains(self, "nftsm_fast", num_joints, self.LIMITS)
         for i, (p, gm) in enumerate(zip(g.psi, g.gamma, strict=True)):
             if not p > gm:
-                raise ValueError(
+                raise ConfigError(
                     f"nftsm_fast.psi[{i}] = {p:g} is outside the allowed range "
                     f"(gamma = {gm:g}, inf): eq. (35) needs psi > gamma"
                 )

@@ -17,6 +17,7 @@ import os
 import re
 import sys
 
+from ..errors import ConfigError
 from . import cnftsm_sta, nftsm_fast, sm_sta
 from .spec import ControllerSpec
 
@@ -67,7 +68,7 @@ def _as_spec(obj, ref):
         return obj
     missing = [a for a in ("law", "gains_type", "presets", "title") if not hasattr(obj, a)]
     if missing:
-        raise ValueError(
+        raise ConfigError(
             f"controller = {ref!r} is a {type(obj).__name__}, not a ControllerSpec "
             f"(it has no {', '.join(missing)})"
         )
@@ -84,7 +85,7 @@ def _as_spec(obj, ref):
 def _file_module(path, ref):
     path = os.path.abspath(path)
     if not os.path.isfile(path):
-        raise ValueError(f"controller = {ref!r}: file {path!r} does not exist")
+        raise ConfigError(f"controller = {ref!r}: file {path!r} does not exist")
     stem = re.sub(r"\W", "_", os.path.splitext(os.path.basename(path))[0])
     name = f"_drake_cable_arm_plugin_{stem}_{hashlib.sha1(path.encode()).hexdigest()[:10]}"
     if name in sys.modules:
@@ -112,16 +113,18 @@ def _load(ref):
             try:
                 module = importlib.import_module(where)
             except ImportError as err:
-                raise ValueError(f"controller = {ref!r}: cannot import {where!r} ({err})") from None
+                raise ConfigError(
+                    f"controller = {ref!r}: cannot import {where!r} ({err})"
+                ) from None
         if not hasattr(module, attr):
-            raise ValueError(f"controller = {ref!r}: {where} has no {attr!r}")
+            raise ConfigError(f"controller = {ref!r}: {where} has no {attr!r}")
         spec = _as_spec(getattr(module, attr), ref)
         key = spec.key
     else:
         eps = _entry_points()
         if ref not in eps:
             names = list(BUILTIN) + [n for n in sorted(eps) if n not in BUILTIN]
-            raise ValueError(
+            raise ConfigError(
                 f"controller = {ref!r} is unknown: choose one of {', '.join(names)} (or {FORMS})"
             )
         try:
@@ -129,18 +132,18 @@ def _load(ref):
         except ValueError:
             raise
         except Exception as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
-            raise ValueError(
+            raise ConfigError(
                 f"controller = {ref!r}: the installed plug-in "
                 f"{eps[ref].value!r} fails to load: {err}"
             ) from None
         key = ref
     if not _NAME.match(key):
-        raise ValueError(
+        raise ConfigError(
             f"controller = {ref!r}: its name {key!r} must be a plain file name "
             "(letters, digits, '_', '-', '.')"
         )
     if key in BUILTIN and spec is not BUILTIN[key]:
-        raise ValueError(
+        raise ConfigError(
             f"controller = {ref!r}: its name {key!r} is a built-in controller's; "
             "give the ControllerSpec another name"
         )
@@ -170,7 +173,7 @@ def find_spec(name):
 
 def _checked(ref):
     if not isinstance(ref, str):
-        raise ValueError(f"controller = {ref!r} must be a name or reference string ({FORMS})")
+        raise ConfigError(f"controller = {ref!r} must be a name or reference string ({FORMS})")
     return _resolve(ref)
 
 

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from .tde import ControlLaw
+from .law import ControlLaw
 
 
 @dataclass(frozen=True)

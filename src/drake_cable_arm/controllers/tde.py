@@ -9,16 +9,15 @@ and tau_m,j = 0 for j < 0. Each controller then is tau_m,k = Mbar u_k + H_hat_k 
 u_k from a pure law (see ``ControlLaw``).
 """
 
-import dataclasses
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from .._validation import check_scalar, joint_vector
-from ..errors import SimulationDiverged
+from .._validation import check_scalar
+from ..errors import ConfigError, SimulationDiverged
+from .law import ControlLaw, joint_gains
 
 
 def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
@@ -33,57 +32,16 @@ def tde_estimate(tau_km, qdd_km, Mbar):
     return tau_km - Mbar * qdd_km
 
 
-POSITIVE = dict(low=0.0)
-NON_NEGATIVE = dict(low=0.0, low_open=False)
-
-
-def validated_gains(gains, prefix, num_joints, limits):
-    """A copy of the gain dataclass ``gains`` with every per-joint field a float array of
-    length ``num_joints``, each checked against ``limits[field]`` (keyword arguments of
-    ``joint_vector``), and the delay L > 0 in seconds. Errors name ``prefix.field``."""
-    values = {}
-    for f in dataclasses.fields(gains):
-        value = getattr(gains, f.name)
-        if f.name == "L":
-            values["L"] = check_scalar(f"{prefix}.L", value, low=0.0)
-        else:
-            values[f.name] = joint_vector(f"{prefix}.{f.name}", value, num_joints, **limits[f.name])
-    return type(gains)(**values)
-
-
-def joint_gains(gains, i):
-    """Joint i's gains: the same dataclass with every per-joint list replaced by its float."""
-    values = {f.name: getattr(gains, f.name) for f in dataclasses.fields(gains)}
-    return type(gains)(**{k: (float(v[i]) if np.ndim(v) else v) for k, v in values.items()})
-
-
 def delay_samples(L, period):
     """m = L / h, which must be a positive integer (refused otherwise)."""
     check_scalar("L", L, low=0.0)
     m = round(L / period)
     if m < 1 or not math.isclose(m * period, L, rel_tol=1e-9, abs_tol=1e-12):
-        raise ValueError(
+        raise ConfigError(
             f"L = {L:g} s is not allowed: it must be a positive integer multiple "
             f"of the sample period {period:g} s (m h, m = 1, 2, ...)"
         )
     return m
-
-
-@dataclass(frozen=True)
-class ControlLaw:
-    """One controller's law for one joint, a pure function of floats (so the same code runs
-    in a real 1 kHz loop).
-
-    ``law(g, e, e_d, qr_dd, z, h) -> (u, s, z_next)`` where g are the joint's gains (see
-    ``joint_gains``), e = q_r - q and e_d = q_r_d - q_d at t_k, qr_dd the reference
-    acceleration, z the tuple of the law's ``num_integrals`` integral states, h the sample
-    period; it returns the TDE-free part u of tau_m = Mbar u + H_hat, the sliding variable s,
-    and the integrals after this sample.
-    """
-
-    name: str
-    law: Callable
-    num_integrals: int
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import DiscreteTimeDelay, PassThrough, Saturation
 
 from .._validation import check_scalar, joint_vector
+from ..errors import ConfigError
 
 
 class Actuation(Diagram):
@@ -54,7 +55,7 @@ class Actuation(Diagram):
         )
         builder = DiagramBuilder()
         if self.delay_samples == 0 and self.tau_max is None:
-            raise ValueError("Actuation needs a delay or a torque limit (neither was given)")
+            raise ConfigError("Actuation needs a delay or a torque limit (neither was given)")
         if self.tau_max is not None:
             limit = builder.AddNamedSystem("torque_limit", Saturation(-self.tau_max, self.tau_max))
             builder.ExportInput(limit.get_input_port(0), "tau_m")
@@ -82,7 +83,7 @@ def check_delay_samples(delay_samples) -> int:
         or not isinstance(delay_samples, (int, np.integer))
         or delay_samples < 0
     ):
-        raise ValueError(
+        raise ConfigError(
             f"delay_samples = {delay_samples!r} is not allowed: it must be a "
             "whole number of samples >= 0"
         )

@@ -21,11 +21,11 @@ from pydrake.systems.framework import DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer
 
 from .._validation import check_scalar
-from ..controllers import CONTROLLERS, controller_spec, make_controller
-from ..controllers.gains import scenario_gains
+from ..controllers import CONTROLLERS, make_controller
 from ..plant.cable_arm import AddCableArmPlant
 from ..plant.params import PlantConfig
-from ..scenario.schema import Scenario, SensorConfig
+from ..scenario.run_spec import RunSpec
+from ..scenario.schema import SensorConfig
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory, reference_factory
 from .actuation import AddActuation
@@ -230,19 +230,36 @@ def _check_arguments(controller, reference, plant_config, disturbance, sensor, p
     check_scalar("period", period, low=0.0)
 
 
-def build_scenario_loop(scenario: Scenario, controller: str, gains=None) -> ClosedLoop:
-    """The ClosedLoop of ``scenario`` with ``controller`` (a name or plug-in reference): its
-    reference, disturbance, plant, sensor and period (gains: the scenario's for that controller
-    unless given; see ``controllers.load_gains``)."""
-    controller_spec(controller)
+def MakeClosedLoop(run: RunSpec, log: bool = True) -> ClosedLoop:
+    """The ClosedLoop of a resolved run (``scenario.resolve_run``), as Drake's
+    ``MakeHardwareStation(scenario)`` builds a station: its plant, reference, disturbance,
+    sensor, period, loop delay and torque limit, and its controller with the run's validated
+    gains (or with none of these re-read from a raw scenario).
+
+    Args:
+        run: the RunSpec.
+        log: add VectorLogSinks at the controller rate.
+    """
+    if not isinstance(run, RunSpec):
+        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
+    from ..controllers import TdeController, controller_spec
+
+    scenario = run.scenario
+    controller = TdeController(
+        controller_spec(run.controller).law,
+        run.gains,
+        run.num_joints,
+        period=scenario.period,
+        qdd_cutoff_hz=scenario.tde_qdd_cutoff_hz,
+        tau_applied_input=len(scenario.plant.tau_max) > 0,
+    )
     return BuildClosedLoop(
         controller,
-        gains if gains is not None else scenario_gains(scenario.gains, controller),
         reference=reference_factory(scenario.reference),
         plant_config=scenario.plant,
         disturbance=disturbance_factory(scenario.disturbance),
         sensor=scenario.sensor,
         period=scenario.period,
         delay_samples=scenario.delay_samples,
-        qdd_cutoff_hz=scenario.tde_qdd_cutoff_hz,
+        log=log,
     )

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 
-from .closed_loop import build_scenario_loop
+from ..scenario.run_spec import RunSpec
+from .closed_loop import MakeClosedLoop
 from .simulate import describe_simulator, run_loop
 
 TIGHT_SIMULATOR = SimulatorConfig(
@@ -62,17 +63,20 @@ class IntegratorCheck:
 
 
 def check_integrator(
-    scenario, controller, gains=None, duration: float = 2.0, logs: dict | None = None
+    run: RunSpec, duration: float = 2.0, logs: dict | None = None
 ) -> IntegratorCheck:
-    """Compares q of ``scenario`` with ``controller`` over [0, duration] (cut to the
-    scenario's duration) under the scenario's simulator settings against TIGHT_SIMULATOR.
+    """Compares q of the resolved ``run`` over [0, duration] (cut to the run's duration)
+    under its simulator settings against TIGHT_SIMULATOR.
 
     Args:
-        logs: aligned logs of a run with the scenario's settings already made (at least
+        run: the RunSpec (``scenario.resolve_run``).
+        duration: the stretch compared, s.
+        logs: aligned logs of the run with its own settings already made (at least
             ``duration`` long), to be reused instead of running it again.
     """
-    duration = min(duration, scenario.duration)
-    loop = build_scenario_loop(scenario, controller, gains)
+    scenario = run.scenario
+    duration = min(duration, run.duration)
+    loop = MakeClosedLoop(run)
     rows = int(round(duration / scenario.period)) + 1
     if logs is None or logs["q"].shape[0] < rows:
         logs, _ = run_loop(loop, duration, scenario.simulator, scenario.seed)

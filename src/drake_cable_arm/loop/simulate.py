@@ -1,4 +1,5 @@
-"""Running one closed loop with Drake's Simulator, aligning its logs, and saving them.
+"""Running one closed loop with Drake's Simulator and aligning its logs (``loop.records``
+saves and loads them).
 
 Log alignment: the VectorLogSinks publish every controller period h. A publish event at t_k
 sees the state *before* the discrete update at t_k, so the controller signals it records
@@ -14,30 +15,19 @@ IntegratorFailed, naming the simulator settings and what to change, rather than 
 controller that diverged.
 """
 
-import dataclasses
-import hashlib
-import io
-import json
-import math
-import numbers
 import os
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Context
 
-from ..controllers import controller_name, gains_to_mapping
-from ..controllers.gains import describe_source, scenario_gains_source
 from ..errors import IntegratorFailed, SimulationDiverged
-from ..files import check_outputs, write_together
-from ..scenario.schema import MAX_DURATION, MetricsConfig, Scenario
-from .closed_loop import ClosedLoop, build_scenario_loop
+from ..files import check_outputs
+from ..scenario.run_spec import RunSpec, check_duration
+from .closed_loop import ClosedLoop, MakeClosedLoop
+from .records import RunResult, load_saved_run, output_names
 
-# The arrays of every saved run, N x n.
-SIGNALS = ("q_ref", "q", "tau_m", "s", "H_hat", "theta", "tau_applied")
 # Plant states beyond these are no motion a controller produced (the controller stops a run
 # at |e| > 2 pi, checked every sample): the integrator has failed.
 ANGLE_BOUND = 1e4  # rad, q and theta
@@ -160,172 +150,42 @@ def run_loop(
     return logs, wall
 
 
-def check_duration(name, duration, period):
-    """Raises ValueError naming ``name`` unless ``duration`` is a finite number of seconds in
-    [period, MAX_DURATION]; returns it as a float."""
-    if isinstance(duration, bool) or not isinstance(duration, numbers.Real):
-        raise ValueError(f"{name} = {duration!r} is not a number")
-    x = float(duration)
-    if not math.isfinite(x) or not period <= x <= MAX_DURATION:
-        raise ValueError(
-            f"{name} = {x:g} s is outside the allowed range [{period:g}, "
-            f"{MAX_DURATION:g}] s (at least one controller period, at most "
-            f"{MAX_DURATION / 3600:g} h of simulated time)"
-        )
-    return x
-
-
-def run_key(scenario: Scenario, controller: str, gains, duration: float) -> str:
-    """A digest of everything that decides a run's logs (the scenario's plant, sensor,
-    reference, disturbance, period and simulator, the controller, its gains and the duration);
-    saved in the .npz so that a re-run can tell a finished run from a stale one. The gains
-    enter as their values (a gains file's content, not its name)."""
-    from ..controllers.gains import load_gains, scenario_gains
-
-    resolved = (
-        scenario_gains(scenario.gains, controller)
-        if gains is None
-        else load_gains(controller, gains)
-    )
-    gains = json.dumps(gains_to_mapping(resolved))
-    what = dataclasses.replace(
-        scenario,
-        name="",
-        description="",
-        metrics=MetricsConfig(),
-        figure_prefix="",
-        figures=[],
-        paper_table=None,
-        duration=float(duration),
-        gains=gains,
-    )
-    text = f"{yaml_dump_typed(what)}\ncontroller: {controller}\n"
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def output_names(controller):
-    """The files of one run in its scenario's folder, in the order they are committed."""
-    return (f"{controller}.csv", f"{controller}.npz")
-
-
-def load_saved_run(out_dir, scenario_name, controller, key):
-    """The RunResult (``skipped``) of a run saved in ``out_dir`` with the same ``run_key``,
-    else None."""
-    csv, npz = (os.path.join(out_dir, scenario_name, n) for n in output_names(controller))
-    if not (os.path.isfile(csv) and os.path.isfile(npz)):
-        return None
-    try:
-        with np.load(npz) as data:
-            if "run_key" not in data.files or str(data["run_key"]) != key:
-                return None
-            logs = {name: data[name] for name in ("t",) + SIGNALS}
-            gains, source = json.loads(str(data["gains"])), str(data["gains_source"])
-    except (OSError, ValueError, KeyError):
-        return None
-    return RunResult(
-        scenario_name, controller, logs, 0.0, 0.0, (npz, csv), gains, source, key, True
-    )
-
-
-@dataclass
-class RunResult:
-    """One controller on one scenario: the aligned logs and how long it took."""
-
-    scenario: str
-    controller: str
-    logs: dict
-    wall_time: float
-    build_time: float
-    paths: tuple = ()  # the saved .npz and .csv, once saved
-    # The gains the run used (validated, per joint) as {field: list | float}, and where they
-    # came from (a preset name, a file, "defaults", ...).
-    gains: dict = field(default_factory=dict)
-    gains_source: str = ""
-    key: str = ""  # run_key, saved in the .npz
-    skipped: bool = False  # True: found already saved by an earlier run, not simulated
-
-    def save(self, out_dir, field="out_dir"):
-        """Writes ``<out_dir>/<scenario>/<controller>.npz`` and ``.csv`` as a unit (both or
-        neither; the .npz, which holds ``run_key``, last); returns their paths. The npz also
-        holds ``gains`` (JSON of the gains mapping, see ``saved_gains``) and
-        ``gains_source``."""
-        folder = os.path.join(out_dir, self.scenario)
-        csv, npz = check_outputs(folder, output_names(self.controller), field)
-        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS}}
-        recorded = {
-            "gains": np.array(json.dumps(self.gains)),
-            "gains_source": np.array(self.gains_source),
-            "run_key": np.array(self.key),
-        }
-        n = arrays["q"].shape[1]
-        header = ["t"] + [f"{k}_{i + 1}" for k in SIGNALS for i in range(n)]
-        table = np.column_stack([arrays["t"]] + [arrays[k] for k in SIGNALS])
-        buffer = io.BytesIO()  # np.savez seeks, so it writes to memory first
-        np.savez(buffer, **arrays, **recorded)
-        write_together(
-            [
-                (
-                    csv,
-                    lambda f: np.savetxt(
-                        f, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
-                    ),
-                    False,
-                ),
-                (npz, lambda f: f.write(buffer.getbuffer()), True),
-            ]
-        )
-        return npz, csv
-
-
 def run_scenario(
-    scenario: Scenario,
-    controller: str,
-    gains=None,
-    duration: float | None = None,
+    run: RunSpec,
     out_dir: str | None = None,
     out_field: str = "out_dir",
     skip_saved: bool = False,
 ) -> RunResult:
-    """Builds and runs one controller on one scenario.
+    """Builds and runs one resolved run (``scenario.resolve_run``).
 
-    With ``out_dir``, the output files are checked after the diagram is built (which checks
-    every value) and before anything is simulated, and the logs are saved there as a unit
-    after the run (``RunResult.paths``); ``out_field`` is the name an error gives the folder.
-    With ``skip_saved`` as well, a run already saved there with the same ``run_key`` is
-    loaded instead of simulated (``RunResult.skipped``).
+    With ``out_dir``, the output files are checked before anything is simulated, and the logs
+    are saved there as a unit after the run (``RunResult.paths``); ``out_field`` is the name an
+    error gives the folder. With ``skip_saved`` as well, a run already saved there with the
+    same key is loaded instead of simulated (``RunResult.skipped``).
     """
-    duration = scenario.duration if duration is None else duration
-    check_duration("duration", duration, scenario.period)
-    key = run_key(scenario, controller, gains, duration)
-    name = controller_name(controller)
+    if not isinstance(run, RunSpec):
+        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
+    name = run.scenario.name
     if out_dir is not None and skip_saved:
-        saved = load_saved_run(out_dir, scenario.name, name, key)
+        saved = load_saved_run(out_dir, name, run.name, run.key)
         if saved is not None:
             return saved
     start = time.perf_counter()
-    loop = build_scenario_loop(scenario, controller, gains)
+    loop = MakeClosedLoop(run)
     build = time.perf_counter() - start
     if out_dir is not None:
-        check_outputs(os.path.join(out_dir, scenario.name), output_names(name), out_field)
-    logs, wall = run_loop(loop, duration, scenario.simulator, scenario.seed)
+        check_outputs(os.path.join(out_dir, name), output_names(run.name), out_field)
+    logs, wall = run_loop(loop, run.duration, run.scenario.simulator, run.seed)
     result = RunResult(
-        scenario.name,
         name,
+        run.name,
         logs,
         wall,
         build,
-        gains=gains_to_mapping(loop.controller.gains),
-        gains_source=describe_source(
-            gains if gains is not None else scenario_gains_source(scenario.gains, controller)
-        ),
-        key=key,
+        gains=run.gains_mapping(),
+        gains_source=run.gains_source,
+        key=run.key,
     )
     if out_dir is not None:
         result.paths = result.save(out_dir, out_field)
     return result
-
-
-def saved_gains(npz_path):
-    """The gains mapping a saved run recorded ({field: list | float}; ``load_gains`` reads it)."""
-    with np.load(npz_path) as data:
-        return json.loads(str(data["gains"]))

@@ -9,6 +9,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
 from .._validation import check_scalar
+from ..errors import ConfigError
 
 DEFAULT_URDF = "cable_arm_2dof.urdf"
 PAYLOAD_FRAME = "tip"
@@ -43,22 +44,22 @@ def AddArmModel(plant_or_none=None, *, urdf="", payload_mass=0.0, gravity=9.81):
     """
     urdf = urdf or default_urdf_path()
     if not os.path.isfile(urdf):
-        raise ValueError(f"urdf = {urdf!r}: no such file")
+        raise ConfigError(f"urdf = {urdf!r}: no such file")
     check_scalar("payload_mass", payload_mass, low=0.0, low_open=False)
     check_scalar("gravity", gravity, low=0.0, low_open=False)
     plant = plant_or_none if plant_or_none is not None else MultibodyPlant(0.0)
     if plant.time_step() != 0.0:
-        raise ValueError(
+        raise ConfigError(
             f"plant time_step = {plant.time_step()}: the link model must be "
             "continuous (time_step 0)"
         )
     try:
         (instance,) = Parser(plant).AddModels(urdf)
     except Exception as err:  # The parser's own message names the problem in the file.
-        raise ValueError(f"urdf = {urdf!r} could not be parsed: {err}") from None
+        raise ConfigError(f"urdf = {urdf!r} could not be parsed: {err}") from None
     if payload_mass > 0.0:
         if not plant.HasFrameNamed(PAYLOAD_FRAME, instance):
-            raise ValueError(
+            raise ConfigError(
                 f"payload_mass = {payload_mass:g} needs a frame named {PAYLOAD_FRAME!r} in {urdf!r}"
             )
         payload = plant.AddRigidBody(
@@ -84,18 +85,37 @@ def _actuated_revolute_joints(plant, urdf):
         if joint.num_velocities() == 0:
             continue  # weld
         if joint.type_name() != "revolute" or index not in actuated:
-            raise ValueError(
+            raise ConfigError(
                 f"urdf = {urdf!r}: joint {joint.name()!r} ({joint.type_name()}, "
                 f"{'actuated' if index in actuated else 'no transmission'}) is not allowed: "
                 "every moving joint must be a revolute joint driven by a cable (transmission)"
             )
         joints.append(joint)
     if not joints:
-        raise ValueError(f"urdf = {urdf!r} has no actuated revolute joints")
+        raise ConfigError(f"urdf = {urdf!r} has no actuated revolute joints")
     if plant.num_positions() != len(joints) or plant.num_velocities() != len(joints):
-        raise ValueError(
+        raise ConfigError(
             f"urdf = {urdf!r}: expected a fixed-base arm with one position "
             f"per joint, found {plant.num_positions()} positions"
         )
     joints.sort(key=lambda j: j.velocity_start())
     return joints
+
+
+_JOINT_COUNTS: dict = {}
+
+
+def count_joints(urdf: str = "") -> int:
+    """The number of actuated revolute joints of the arm in ``urdf`` (empty: the packaged
+    2-joint arm), read from the file by the same checks as ``AddArmModel``; remembered per
+    file content, so asking again for an unchanged file parses nothing."""
+    urdf = urdf or default_urdf_path()
+    try:
+        stat = os.stat(urdf)
+    except OSError:
+        raise ConfigError(f"urdf = {urdf!r}: no such file") from None
+    key = (os.path.realpath(urdf), stat.st_size, stat.st_mtime_ns)
+    if key not in _JOINT_COUNTS:
+        _, joints = AddArmModel(urdf=urdf)
+        _JOINT_COUNTS[key] = len(joints)
+    return _JOINT_COUNTS[key]

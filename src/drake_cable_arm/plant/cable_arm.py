@@ -4,6 +4,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, Multiplexer
 
+from ..errors import ConfigError
 from .arm_model import AddArmModel
 from .cable_drive import MakeCableDrive
 from .params import PlantConfig
@@ -132,7 +133,7 @@ class CableArmPlant(Diagram):
         ]
         for name, x in zip(("q", "v", "theta", "theta_dot"), values, strict=True):
             if x.shape != (self.num_joints,):
-                raise ValueError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
+                raise ConfigError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
         x = np.concatenate(values)  # [q, v, theta, theta_dot]
         for system, start, stop in self._state_systems:
             system.GetMyMutableContextFromRoot(root_context).SetContinuousState(x[start:stop])

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validation import check_scalar, joint_vector
+from ..errors import ConfigError
 
 LINK_MODELS = ("auto", "multibody", "closed_form")
 
@@ -116,7 +117,7 @@ class PlantConfig:
         payload_mass``, ``plant.motor.Ks[0]``); list lengths are checked against the arm's
         joints when it is built."""
         if self.link_model not in LINK_MODELS:
-            raise ValueError(
+            raise ConfigError(
                 f"{where}.link_model = {self.link_model!r} is unknown: choose "
                 f"one of {', '.join(LINK_MODELS)}"
             )

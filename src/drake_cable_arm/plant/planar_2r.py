@@ -22,6 +22,7 @@ import numpy as np
 from pydrake.symbolic import MakeVectorVariable, cos, sin
 from pydrake.systems.primitives import SymbolicVectorSystem
 
+from ..errors import ConfigError
 from .cable_drive import drive_expressions
 
 
@@ -65,7 +66,7 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
     Raises ValueError when the plant is not a planar 2R arm of the form above.
     """
     if plant.num_positions() != 2 or plant.num_velocities() != 2:
-        raise ValueError(
+        raise ConfigError(
             f"link_model = 'closed_form' needs a 2-joint arm, this one has "
             f"{plant.num_positions()} positions"
         )
@@ -96,7 +97,7 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
         ):
             scale = max(1.0, float(np.max(np.abs(theirs))))
             if not np.allclose(ours, theirs, rtol=rtol, atol=rtol * scale):
-                raise ValueError(
+                raise ConfigError(
                     f"link_model = 'closed_form' does not fit this URDF: {name} differs from "
                     f"the MultibodyPlant's at q = {q.round(3).tolist()} (it needs two revolute "
                     "joints about +z with gravity in the plane); use link_model: multibody"

@@ -11,6 +11,8 @@ from contextlib import contextmanager
 
 import matplotlib
 
+from ..errors import ConfigError
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
@@ -112,9 +114,9 @@ def controller_styles(names, registry=None):
 def check_format(fmt, dpi):
     """ValueError unless ``fmt`` is one of FORMATS and ``dpi`` a number in [50, 1200]."""
     if fmt not in FORMATS:
-        raise ValueError(f"figure format = {fmt!r} is unknown: choose one of {', '.join(FORMATS)}")
+        raise ConfigError(f"figure format = {fmt!r} is unknown: choose one of {', '.join(FORMATS)}")
     if not isinstance(dpi, (int, float)) or not 50 <= dpi <= 1200:
-        raise ValueError(f"dpi = {dpi!r} is outside the allowed range [50, 1200]")
+        raise ConfigError(f"dpi = {dpi!r} is outside the allowed range [50, 1200]")
 
 
 def save(fig, path, fmt="png", dpi=DEFAULT_DPI):

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..scenario.schema import StepReference
 
 
@@ -114,7 +115,7 @@ def compute_metrics(controller, logs, config, windows=None, reference=None):
     for start, end in windows:
         mask = window_mask(t, start, end)
         if not mask.any():
-            raise ValueError(
+            raise ConfigError(
                 f"metrics window [{start}, {end}] s holds no sample of the run "
                 f"[{t[0]:g}, {t[-1]:g}] s"
             )

@@ -5,6 +5,15 @@ reference and disturbance sources it describes, and the encoder sensor model.
 """
 
 from .loading import BUILTIN, PAPER_SCENARIOS, load_scenario
+from .run_spec import RunSpec, resolve_run
 from .schema import Scenario, SensorConfig
 
-__all__ = ["BUILTIN", "PAPER_SCENARIOS", "Scenario", "SensorConfig", "load_scenario"]
+__all__ = [
+    "BUILTIN",
+    "PAPER_SCENARIOS",
+    "RunSpec",
+    "Scenario",
+    "SensorConfig",
+    "load_scenario",
+    "resolve_run",
+]

@@ -27,12 +27,25 @@ from typing import Union
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from ..errors import ConfigError
 from .schema import Scenario
 
 # The paper's study (what ``reproduce`` runs by default), then the other built-in scenarios.
 PAPER_SCENARIOS = ("paper-simulation", "paper-experiment-1", "paper-experiment-2")
 BUILTIN = PAPER_SCENARIOS + ("three-joint-demo",)
 SUFFIXES = (".yaml", ".yml")
+# Keys whose change makes a scenario another study than its base (the arm, the reference, the
+# disturbance, the sensor, the gains or the loop): it inherits no paper_table.
+CHANGES_THE_STUDY = {
+    "plant",
+    "reference",
+    "disturbance",
+    "sensor",
+    "gains",
+    "period",
+    "delay_samples",
+    "tde_qdd_cutoff_hz",
+}
 MAX_BASE_DEPTH = 16
 
 
@@ -44,13 +57,19 @@ def load_scenario(name_or_path) -> Scenario:
     """A built-in scenario by name, or a YAML file (``base:`` chains, unknown keys, wrong types
     and duplicate keys refused); ValueError in one line naming the file and the key."""
     ref = os.fspath(name_or_path)
-    scenario = _load(ref, chain=())
+    scenario = load_unchecked(ref)
     try:
         return scenario.validate()
     except ValueError as err:
         if ref in BUILTIN:
             raise
-        raise ValueError(f"scenario file {ref!r}: {err}") from None
+        raise ConfigError(f"scenario file {ref!r}: {err}") from None
+
+
+def load_unchecked(name_or_path) -> Scenario:
+    """``load_scenario`` without the range checks of ``Scenario.validate`` (the file's syntax,
+    keys, types and ``base:`` chain are checked): for reporting every error of a file."""
+    return _load(os.fspath(name_or_path), chain=())
 
 
 def _resolve(ref, relative_to=None):
@@ -59,7 +78,7 @@ def _resolve(ref, relative_to=None):
         return builtin_path(ref), True
     if not isinstance(ref, str) or not ref.lower().endswith(SUFFIXES):
         where = f"base = {ref!r} in {relative_to!r}" if relative_to else f"scenario = {ref!r}"
-        raise ValueError(
+        raise ConfigError(
             f"{where} is unknown: choose one of {', '.join(BUILTIN)} or give a .yaml file"
         )
     path = ref
@@ -68,8 +87,8 @@ def _resolve(ref, relative_to=None):
     if not os.path.isfile(path):
         what = "is a folder" if os.path.isdir(path) else "does not exist"
         if relative_to is not None:
-            raise ValueError(f"base = {ref!r} in {relative_to!r}: file {path!r} {what}")
-        raise ValueError(f"scenario file {path!r} {what}")
+            raise ConfigError(f"base = {ref!r} in {relative_to!r}: file {path!r} {what}")
+        raise ConfigError(f"scenario file {path!r} {what}")
     return path, False
 
 
@@ -78,15 +97,16 @@ def _load(ref, chain, relative_to=None):
     key = os.path.realpath(path)
     if key in chain:
         names = " -> ".join(os.path.basename(p) for p in (*chain, key))
-        raise ValueError(f"scenario file {path!r}: base: forms a cycle ({names})")
+        raise ConfigError(f"scenario file {path!r}: base: forms a cycle ({names})")
     if len(chain) >= MAX_BASE_DEPTH:
-        raise ValueError(f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files")
+        raise ConfigError(f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files")
     text = _read_text(path)
     data, base_lines = _parse(text, path)
+    base_ref = None
     if "base" in data:
         base_ref = data.pop("base")
         if not isinstance(base_ref, str):
-            raise ValueError(
+            raise ConfigError(
                 f"scenario file {path!r}: base = {base_ref!r} must be a built-in "
                 "scenario name or a .yaml file"
             )
@@ -97,9 +117,17 @@ def _load(ref, chain, relative_to=None):
         text = "".join(lines)
     else:
         defaults = Scenario()
-    where = _find_wrong_type(Scenario, data)
+    scalars = []
+    where = _find_wrong_type(Scenario, data, scalars=scalars)
     if where:
-        raise ValueError(f"scenario file {path!r}: {where}")
+        raise ConfigError(f"scenario file {path!r}: {where}")
+    if scalars:  # a number where a list of numbers goes: one value, for every joint
+        for keys in scalars:
+            owner = data
+            for key in keys[:-1]:
+                owner = owner[key]
+            owner[keys[-1]] = [owner[keys[-1]]]
+        text = yaml.dump(data, Dumper=_TaggedDumper, sort_keys=False)
     try:
         scenario = (
             yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
@@ -107,12 +135,22 @@ def _load(ref, chain, relative_to=None):
             else copy.deepcopy(defaults)
         )
     except Exception as err:  # noqa: BLE001 - Drake's message, in one line
-        raise ValueError(f"scenario file {path!r}: {_one_line(err)}") from None
+        raise ConfigError(f"scenario file {path!r}: {_one_line(err)}") from None
     if not is_builtin:  # never a base's name (or figure files): they name the outputs
         if "name" not in data:
             scenario.name = _stem(path)
         if "figure_prefix" not in data:
             scenario.figure_prefix = scenario.name
+        changed = sorted(CHANGES_THE_STUDY & set(data))
+        if base_ref is not None and changed:
+            # No longer the paper's scenario: no paper table or figure numbers unless set here.
+            if "paper_table" not in data:
+                scenario.paper_table = None
+            if "description" not in data:
+                scenario.description = (
+                    f"{scenario.description.split(';')[0]}; based on {base_ref}, with its "
+                    f"{', '.join(changed)} changed"
+                )
     plant = data.get("plant") or {}
     urdf = plant.get("urdf") if isinstance(plant, dict) else None
     if isinstance(urdf, str) and urdf and not os.path.isabs(urdf) and "://" not in urdf:
@@ -137,16 +175,16 @@ def _read_text(path):
         with open(path, "rb") as f:
             raw = f.read()
     except OSError as err:
-        raise ValueError(f"scenario file {path!r} cannot be read: {err.strerror}") from None
+        raise ConfigError(f"scenario file {path!r} cannot be read: {err.strerror}") from None
     if b"\0" in raw:
-        raise ValueError(
+        raise ConfigError(
             f"scenario file {path!r} is not a YAML text file (it holds NUL bytes: binary data?)"
         )
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
         line = raw[: err.start].count(b"\n") + 1
-        raise ValueError(
+        raise ConfigError(
             f"scenario file {path!r} is not UTF-8 text: byte 0x{raw[err.start]:02x}"
             f" on line {line} cannot be decoded"
         ) from None
@@ -208,6 +246,15 @@ def _construct_tagged(loader, tag_suffix, node):
 
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+class _TaggedDumper(yaml.SafeDumper):
+    """Writes parsed data back as YAML, tagged mappings with their tags."""
+
+
+_TaggedDumper.add_representer(
+    _Tagged, lambda dumper, data: dumper.represent_mapping(f"!{data.tag}", dict(data))
+)
 _StrictLoader.add_multi_constructor("!", _construct_tagged)
 
 
@@ -223,13 +270,13 @@ def _parse(text, path):
         if "\t" in problem or "'\\t'" in problem:
             problem = "a tab character: indent with spaces"
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
-        raise ValueError(f"scenario file {path!r}: {where}: {problem}") from None
+        raise ConfigError(f"scenario file {path!r}: {where}: {problem}") from None
     except yaml.YAMLError as err:
-        raise ValueError(f"scenario file {path!r}: {_one_line(err)}") from None
+        raise ConfigError(f"scenario file {path!r}: {_one_line(err)}") from None
     if data is None:
         return {}, []
     if not isinstance(data, dict):
-        raise ValueError(
+        raise ConfigError(
             f"scenario file {path!r}: the file holds {type(data).__name__} "
             f"{_short(data)}, not a mapping of scenario keys"
         )
@@ -244,7 +291,7 @@ def _parse(text, path):
                 if root.flow_style or any(
                     _other_key_on(root, line, key_node) for line in base_lines
                 ):
-                    raise ValueError(
+                    raise ConfigError(
                         f"scenario file {path!r}: line {first + 1}: put base: on a line of its own"
                     )
     return data, base_lines
@@ -288,16 +335,18 @@ def _resolve_gains_files(scenario, path):
         scenario.gains = resolved(scenario.gains)
 
 
-def _find_wrong_type(schema, data, path=""):
+def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
     """The first ``key = value`` of ``data`` whose type the schema refuses, described; None
-    when none is found (Drake's own message then stands)."""
+    when none is found (Drake's own message then stands). A number where the schema has a
+    list of numbers is accepted, its keys appended to ``scalars`` (when given) so that the
+    caller makes it a one-value list."""
     origin, args = typing.get_origin(schema), typing.get_args(schema)
     if origin is Union:
         if data is None and type(None) in args:
             return None
         options = [a for a in args if a is not type(None)]
         if len(options) == 1:
-            return _find_wrong_type(options[0], data, path)
+            return _find_wrong_type(options[0], data, path, scalars, keys)
         if not any(_schema_fields(a) is not None for a in options):
             return _find_untagged_union(options, data, path)
         if not all(_schema_fields(a) is not None for a in options):
@@ -315,9 +364,13 @@ def _find_wrong_type(schema, data, path=""):
                     f"{path}: tag !{tag} is unknown: choose one of "
                     f"{', '.join('!' + n for n in names)}"
                 )
-            return _find_wrong_type(names[tag], data, path)
-        return _find_wrong_type(options[0], data, path)
+            return _find_wrong_type(names[tag], data, path, scalars, keys)
+        return _find_wrong_type(options[0], data, path, scalars, keys)
     if origin is list:
+        is_number = isinstance(data, (int, float)) and not isinstance(data, bool)
+        if is_number and args[0] is float and scalars is not None and keys:
+            scalars.append(keys)
+            return None
         if not isinstance(data, list):
             return f"{path} = {_short(data)} must be a list"
         for i, item in enumerate(data):
@@ -336,7 +389,9 @@ def _find_wrong_type(schema, data, path=""):
             if not isinstance(key, str):
                 return f"{path or 'the file'}: key {key!r} must be a name"
             if key in fields:
-                found = _find_wrong_type(fields[key], value, f"{path}.{key}" if path else key)
+                found = _find_wrong_type(
+                    fields[key], value, f"{path}.{key}" if path else key, scalars, (*keys, key)
+                )
                 if found:
                     return found
             else:

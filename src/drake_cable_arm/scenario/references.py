@@ -26,6 +26,7 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial, StackedTrajectory
 
 from .._validation import check_scalar, joint_vector
+from ..errors import ConfigError
 
 
 def quintic_through_waypoints(times, waypoints):
@@ -42,16 +43,16 @@ def quintic_through_waypoints(times, waypoints):
     times = np.asarray(times, dtype=float)
     waypoints = np.atleast_2d(np.asarray(waypoints, dtype=float))
     if times.ndim != 1 or times.size < 2:
-        raise ValueError(f"times = {times.tolist()} must hold at least two break times")
+        raise ConfigError(f"times = {times.tolist()} must hold at least two break times")
     if not np.all(np.diff(times) > 0):
-        raise ValueError(f"times = {times.tolist()} must be strictly increasing")
+        raise ConfigError(f"times = {times.tolist()} must be strictly increasing")
     if waypoints.shape[1] != times.size:
-        raise ValueError(
+        raise ConfigError(
             f"waypoints has {waypoints.shape[1]} columns but times has "
             f"{times.size} entries: one waypoint per break time"
         )
     if not np.all(np.isfinite(waypoints)):
-        raise ValueError("waypoints must be finite")
+        raise ConfigError("waypoints must be finite")
     segments = []
     for j in range(times.size - 1):
         T = times[j + 1] - times[j]
@@ -109,7 +110,7 @@ class SumOfSines(Diagram):
         a = np.atleast_1d(np.asarray(amplitudes, dtype=float))
         w = np.atleast_1d(np.asarray(frequencies, dtype=float))
         if a.size != w.size or a.size == 0:
-            raise ValueError(
+            raise ConfigError(
                 f"amplitudes ({a.size}) and frequencies ({w.size}) must have the "
                 "same non-zero length"
             )

@@ -14,6 +14,7 @@ from typing import Optional, Union
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from .._validation import check_scalar
+from ..errors import ConfigError
 from ..plant.params import PlantConfig
 
 # The longest run allowed, s: 2.8 h of simulated time, ~13 min of wall time and ~1.4 GB of
@@ -42,11 +43,11 @@ def default_simulator_config():
     )
 
 
-def encoder_counts(resolution_deg: float) -> int:
-    """Counts per revolution of an encoder of ``resolution_deg``; ValueError unless 360 /
+def encoder_counts(resolution_deg: float, where="sensor.encoder_resolution_deg") -> int:
+    """Counts per revolution of an encoder of ``resolution_deg``; ConfigError unless 360 /
     resolution is a whole number."""
     check_scalar(
-        "sensor.encoder_resolution_deg",
+        where,
         resolution_deg,
         low=MIN_ENCODER_RESOLUTION_DEG,
         high=360.0,
@@ -55,8 +56,8 @@ def encoder_counts(resolution_deg: float) -> int:
     )
     counts = 360.0 / resolution_deg
     if abs(counts - round(counts)) > 1e-6 * counts:
-        raise ValueError(
-            f"sensor.encoder_resolution_deg = {resolution_deg:g} is not allowed: "
+        raise ConfigError(
+            f"{where} = {resolution_deg:g} is not allowed: "
             "360 / resolution must be a whole number of counts per revolution"
         )
     return int(round(counts))
@@ -74,6 +75,22 @@ class SensorConfig:
     # from the scenario's ``seed``.
     noise_std_deg: list[float] = field(default_factory=list)
 
+    def check(self, where="sensor"):
+        """ConfigError naming ``<where>.<field>`` for a value out of range."""
+        if self.encoder_resolution_deg is not None:
+            encoder_counts(self.encoder_resolution_deg, f"{where}.encoder_resolution_deg")
+        if self.velocity_cutoff_hz is not None:
+            check_scalar(f"{where}.velocity_cutoff_hz", self.velocity_cutoff_hz, low=0.0)
+            if self.encoder_resolution_deg is None:
+                raise ConfigError(
+                    f"{where}.velocity_cutoff_hz = {self.velocity_cutoff_hz:g} needs "
+                    f"{where}.encoder_resolution_deg: the low-pass filters the encoder's "
+                    "velocity estimate, and without encoders the controller reads v exactly"
+                )
+        _check_list(
+            f"{where}.noise_std_deg", self.noise_std_deg, low=0.0, low_open=False, empty=True
+        )
+
 
 @dataclass
 class QuinticReference:
@@ -84,6 +101,23 @@ class QuinticReference:
         default_factory=lambda: [[0.0, 30.0, -30.0, 30.0, 0.0], [0.0, 30.0, -30.0, 30.0, 0.0]]
     )
 
+    def check(self, where="reference"):
+        _check_list(f"{where}.times", self.times)
+        if len(self.times) < 2 or not all(a < b for a, b in zip(self.times, self.times[1:])):
+            raise ConfigError(
+                f"{where}.times = {self.times} must hold at least two "
+                "strictly increasing break times"
+            )
+        if not self.waypoints_deg:
+            raise ConfigError(f"{where}.waypoints_deg = [] must hold one row per joint")
+        for i, row in enumerate(self.waypoints_deg):
+            _check_list(f"{where}.waypoints_deg[{i}]", row)
+            if len(row) != len(self.times):
+                raise ConfigError(
+                    f"{where}.waypoints_deg[{i}] has {len(row)} values but "
+                    f"{where}.times has {len(self.times)}"
+                )
+
 
 @dataclass
 class SinusoidReference:
@@ -91,6 +125,16 @@ class SinusoidReference:
 
     amplitudes_deg: list[float] = field(default_factory=lambda: [20.0, 10.0])
     frequencies_hz: list[float] = field(default_factory=lambda: [0.1, 0.25])
+
+    def check(self, where="reference"):
+        if len(self.amplitudes_deg) != len(self.frequencies_hz) or not self.amplitudes_deg:
+            raise ConfigError(
+                f"{where}.amplitudes_deg ({len(self.amplitudes_deg)} values) and "
+                f"{where}.frequencies_hz ({len(self.frequencies_hz)} values) must be "
+                "non-empty and of the same length"
+            )
+        _check_list(f"{where}.amplitudes_deg", self.amplitudes_deg)
+        _check_list(f"{where}.frequencies_hz", self.frequencies_hz, low=0.0, low_open=False)
 
 
 @dataclass
@@ -101,6 +145,11 @@ class JointSinusoidReference:
     amplitudes_deg: list[float] = field(default_factory=lambda: [20.0, 10.0])
     frequencies_hz: list[float] = field(default_factory=lambda: [0.1, 0.25])
     phases_deg: list[float] = field(default_factory=lambda: [0.0])
+
+    def check(self, where="reference"):
+        _check_list(f"{where}.amplitudes_deg", self.amplitudes_deg)
+        _check_list(f"{where}.frequencies_hz", self.frequencies_hz, low=0.0, low_open=False)
+        _check_list(f"{where}.phases_deg", self.phases_deg)
 
 
 @dataclass
@@ -114,6 +163,12 @@ class StepReference:
     start_s: list[float] = field(default_factory=lambda: [0.5])
     rise_time_s: float = 0.5
 
+    def check(self, where="reference"):
+        _check_list(f"{where}.initial_deg", self.initial_deg)
+        _check_list(f"{where}.final_deg", self.final_deg)
+        _check_list(f"{where}.start_s", self.start_s, low=0.0, low_open=False)
+        check_scalar(f"{where}.rise_time_s", self.rise_time_s, low=0.0)
+
 
 @dataclass
 class ChirpReference:
@@ -124,6 +179,12 @@ class ChirpReference:
     start_hz: float = 0.1
     end_hz: float = 2.0
     sweep_s: float = 10.0
+
+    def check(self, where="reference"):
+        _check_list(f"{where}.amplitudes_deg", self.amplitudes_deg)
+        check_scalar(f"{where}.start_hz", self.start_hz, low=0.0, low_open=False)
+        check_scalar(f"{where}.end_hz", self.end_hz, low=0.0, low_open=False)
+        check_scalar(f"{where}.sweep_s", self.sweep_s, low=0.0)
 
 
 REFERENCES = Union[
@@ -137,6 +198,10 @@ class Disturbance:
 
     amplitude: float = 1.0
     frequency_hz: float = 0.5
+
+    def check(self, where="disturbance"):
+        check_scalar(f"{where}.amplitude", self.amplitude)
+        check_scalar(f"{where}.frequency_hz", self.frequency_hz, low=0.0, low_open=False)
 
 
 @dataclass
@@ -159,6 +224,28 @@ class MetricsConfig:
     peak_phase: list[float] = field(default_factory=lambda: [6.0, 8.0])
     steady_phase: list[float] = field(default_factory=lambda: [12.0, 15.0])
 
+    def check(self, where="metrics"):
+        if not self.windows:
+            raise ConfigError(f"{where}.windows = [] must hold at least one [start, end]")
+        for i, w in enumerate(self.windows):
+            if len(w) != 2 or not all(map(math.isfinite, w)) or not w[0] < w[1]:
+                raise ConfigError(
+                    f"{where}.windows[{i}] = {w} must be [start, end] with start < end"
+                )
+        for phase in ("initial_phase", "peak_phase", "steady_phase"):
+            w = getattr(self, phase)
+            if len(w) != 2 or not all(map(math.isfinite, w)) or not w[0] < w[1]:
+                raise ConfigError(
+                    f"{where}.{phase} = {w} must be [start, end] with start < end, both finite"
+                )
+        check_scalar(f"{where}.convergence_threshold_deg", self.convergence_threshold_deg, low=0.0)
+        if self.convergence_hold_s is not None:
+            check_scalar(f"{where}.convergence_hold_s", self.convergence_hold_s, low=0.0)
+        check_scalar(
+            f"{where}.convergence_start_s", self.convergence_start_s, low=0.0, low_open=False
+        )
+        check_scalar(f"{where}.settling_band_pct", self.settling_band_pct, low=0.0, high=100.0)
+
 
 PAPER_FIGURE_KINDS = (
     "tracking",
@@ -178,6 +265,14 @@ class FigureSpec:
 
     kind: str = "tracking"
     number: int = 0
+
+    def check(self, where="figures[0]"):
+        if self.kind not in FIGURE_KINDS:
+            raise ConfigError(
+                f"{where}.kind = {self.kind!r} is unknown: choose one of {', '.join(FIGURE_KINDS)}"
+            )
+        if self.number < 0:
+            raise ConfigError(f"{where}.number = {self.number} must be >= 0")
 
 
 def _paper_simulation_figures():
@@ -232,134 +327,85 @@ class Scenario:
     delay_samples: int = 0
     tde_qdd_cutoff_hz: Optional[float] = None
 
+    def checks(self):
+        """The independent checks of this scenario, as (what, check) pairs: each check raises
+        a ConfigError naming the first field out of range in its part by its YAML path."""
+        return (
+            [
+                ("name", lambda: check_name(self.name)),
+                ("timing", self._check_timing),
+                ("simulator", lambda: check_simulator(self.simulator)),
+                ("plant", lambda: self.plant.check("plant")),
+                (
+                    "plant.tau_max",
+                    lambda: _check_list("plant.tau_max", self.plant.tau_max, low=0.0, empty=True),
+                ),
+                ("reference", lambda: self.reference.check("reference")),
+                ("disturbance", lambda: self.disturbance.check("disturbance")),
+                ("sensor", lambda: self.sensor.check("sensor")),
+                ("metrics", lambda: self.metrics.check("metrics")),
+            ]
+            + [
+                (f"figures[{i}]", lambda i=i, fig=fig: fig.check(f"figures[{i}]"))
+                for i, fig in enumerate(self.figures)
+            ]
+            + [("loop", self._check_loop)]
+        )
+
+    def errors(self) -> list:
+        """Every ConfigError of this scenario, one per part (see ``checks``)."""
+        found = []
+        for _, check in self.checks():
+            try:
+                check()
+            except ConfigError as err:
+                found.append(err)
+        return found
+
     def validate(self):
-        """Raises ValueError naming the first field that is out of range, by its YAML path."""
-        check_name(self.name)
+        """Returns self, or raises the first ConfigError of ``errors()``."""
+        for _, check in self.checks():
+            check()
+        return self
+
+    def _check_timing(self):
         check_scalar("period", self.period, low=0.0)
         check_scalar("duration", self.duration, low=0.0, high=MAX_DURATION, high_open=False)
         if self.duration < self.period:
-            raise ValueError(
+            raise ConfigError(
                 f"duration = {self.duration:g} s is shorter than one controller "
                 f"period (period = {self.period:g} s)"
             )
         if self.duration / self.period > MAX_SAMPLES:
-            raise ValueError(
+            raise ConfigError(
                 f"duration / period = {self.duration / self.period:.3g} samples "
                 f"is too many: at most {MAX_SAMPLES:.0e} (the logs hold every "
-                "sample in memory)"
+                "sample in memory)",
+                path="duration",
             )
-        check_simulator(self.simulator)
-        self.plant.check("plant")
-        for i, w in enumerate(self.metrics.windows):
-            if len(w) != 2 or not all(map(math.isfinite, w)) or not w[0] < w[1]:
-                raise ValueError(
-                    f"metrics.windows[{i}] = {w} must be [start, end] with start < end"
-                )
-        for phase in ("initial_phase", "peak_phase", "steady_phase"):
-            w = getattr(self.metrics, phase)
-            if len(w) != 2 or not all(map(math.isfinite, w)) or not w[0] < w[1]:
-                raise ValueError(
-                    f"metrics.{phase} = {w} must be [start, end] with start < end, both finite"
-                )
-        for i, fig in enumerate(self.figures):
-            if fig.number < 0:
-                raise ValueError(f"figures[{i}].number = {fig.number} must be >= 0")
-        check_scalar(
-            "metrics.convergence_threshold_deg", self.metrics.convergence_threshold_deg, low=0.0
-        )
-        if self.metrics.convergence_hold_s is not None:
-            check_scalar("metrics.convergence_hold_s", self.metrics.convergence_hold_s, low=0.0)
-        check_scalar("disturbance.amplitude", self.disturbance.amplitude)
-        for i, fig in enumerate(self.figures):
-            if fig.kind not in FIGURE_KINDS:
-                raise ValueError(
-                    f"figures[{i}].kind = {fig.kind!r} is unknown: choose one of "
-                    f"{', '.join(FIGURE_KINDS)}"
-                )
-        if self.sensor.encoder_resolution_deg is not None:
-            encoder_counts(self.sensor.encoder_resolution_deg)
-        if self.sensor.velocity_cutoff_hz is not None:
-            check_scalar("sensor.velocity_cutoff_hz", self.sensor.velocity_cutoff_hz, low=0.0)
-            if self.sensor.encoder_resolution_deg is None:
-                raise ValueError(
-                    f"sensor.velocity_cutoff_hz = {self.sensor.velocity_cutoff_hz:g} needs "
-                    "sensor.encoder_resolution_deg: the low-pass filters the encoder's "
-                    "velocity estimate, and without encoders the controller reads v exactly"
-                )
-        ref = self.reference
-        if isinstance(ref, SinusoidReference):
-            if len(ref.amplitudes_deg) != len(ref.frequencies_hz) or not ref.amplitudes_deg:
-                raise ValueError(
-                    f"reference.amplitudes_deg ({len(ref.amplitudes_deg)} values) and "
-                    f"reference.frequencies_hz ({len(ref.frequencies_hz)} values) must be "
-                    "non-empty and of the same length"
-                )
-            _check_list("reference.amplitudes_deg", ref.amplitudes_deg)
-            _check_list("reference.frequencies_hz", ref.frequencies_hz, low=0.0, low_open=False)
-        elif isinstance(ref, QuinticReference):
-            _check_list("reference.times", ref.times)
-            if len(ref.times) < 2 or not all(a < b for a, b in zip(ref.times, ref.times[1:])):
-                raise ValueError(
-                    f"reference.times = {ref.times} must hold at least two "
-                    "strictly increasing break times"
-                )
-            for i, row in enumerate(ref.waypoints_deg):
-                _check_list(f"reference.waypoints_deg[{i}]", row)
-            for i, row in enumerate(ref.waypoints_deg):
-                if len(row) != len(ref.times):
-                    raise ValueError(
-                        f"reference.waypoints_deg[{i}] has {len(row)} values but "
-                        f"reference.times has {len(ref.times)}"
-                    )
+
+    def _check_loop(self):
         if self.paper_table not in PAPER_TABLES:
-            raise ValueError(
+            raise ConfigError(
                 f"paper_table = {self.paper_table!r} is unknown: choose one of "
                 f"{', '.join(str(t) for t in PAPER_TABLES)}"
             )
-        check_scalar(
-            "disturbance.frequency_hz", self.disturbance.frequency_hz, low=0.0, low_open=False
-        )
-        _check_list(
-            "sensor.noise_std_deg", self.sensor.noise_std_deg, low=0.0, low_open=False, empty=True
-        )
-        _check_list("plant.tau_max", self.plant.tau_max, low=0.0, empty=True)
         if self.delay_samples < 0:
-            raise ValueError(
+            raise ConfigError(
                 f"delay_samples = {self.delay_samples} is outside the allowed "
                 "range [0, inf): a whole number of samples"
             )
         if not 0 <= self.seed < 2**32:
-            raise ValueError(f"seed = {self.seed} is outside the allowed range [0, 2^32)")
+            raise ConfigError(f"seed = {self.seed} is outside the allowed range [0, 2^32)")
         if self.tde_qdd_cutoff_hz is not None:
             check_scalar("tde_qdd_cutoff_hz", self.tde_qdd_cutoff_hz, low=0.0)
-        check_scalar(
-            "metrics.convergence_start_s", self.metrics.convergence_start_s, low=0.0, low_open=False
-        )
-        check_scalar(
-            "metrics.settling_band_pct", self.metrics.settling_band_pct, low=0.0, high=100.0
-        )
-        if isinstance(ref, JointSinusoidReference):
-            _check_list("reference.amplitudes_deg", ref.amplitudes_deg)
-            _check_list("reference.frequencies_hz", ref.frequencies_hz, low=0.0, low_open=False)
-            _check_list("reference.phases_deg", ref.phases_deg)
-        elif isinstance(ref, StepReference):
-            _check_list("reference.initial_deg", ref.initial_deg)
-            _check_list("reference.final_deg", ref.final_deg)
-            _check_list("reference.start_s", ref.start_s, low=0.0, low_open=False)
-            check_scalar("reference.rise_time_s", ref.rise_time_s, low=0.0)
-        elif isinstance(ref, ChirpReference):
-            _check_list("reference.amplitudes_deg", ref.amplitudes_deg)
-            check_scalar("reference.start_hz", ref.start_hz, low=0.0, low_open=False)
-            check_scalar("reference.end_hz", ref.end_hz, low=0.0, low_open=False)
-            check_scalar("reference.sweep_s", ref.sweep_s, low=0.0)
-        return self
 
 
 def _check_list(name, values, empty=False, **limits):
     """Every entry of a per-joint list in range (keyword arguments of check_scalar); ValueError
     naming ``name[i]``, or ``name`` when it is empty and ``empty`` is False."""
     if not values and not empty:
-        raise ValueError(f"{name} = [] must hold one value per joint or one for every joint")
+        raise ConfigError(f"{name} = [] must hold one value per joint or one for every joint")
     for i, x in enumerate(values):
         check_scalar(f"{name}[{i}]", x, **limits)
 
@@ -368,7 +414,7 @@ def check_name(name):
     """A scenario's name names its output folder: a plain file name (letters, digits, ``-``,
     ``_``, ``.``, not starting with ``.`` or ``-``, at most 64 characters), never a path."""
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise ValueError(
+        raise ConfigError(
             f"name = {name!r} is not allowed: it names the output folder, so it "
             "must be 1-64 letters, digits, '-', '_' or '.', not starting with "
             "'.' or '-' (no '/')"
@@ -380,12 +426,12 @@ def check_simulator(config: SimulatorConfig, where="simulator"):
     """Refuses what Drake's Simulator would fail on late, or inside C++."""
     schemes = GetIntegrationSchemes()
     if config.integration_scheme not in schemes:
-        raise ValueError(
+        raise ConfigError(
             f"{where}.integration_scheme = {config.integration_scheme!r} is "
             f"unknown: choose one of {', '.join(schemes)}"
         )
     if config.integration_scheme == "runge_kutta5" and not config.use_error_control:
-        raise ValueError(
+        raise ConfigError(
             f"{where}.integration_scheme = 'runge_kutta5' needs "
             f"{where}.use_error_control: true (Drake's fixed-step RK5 crashes)"
         )
@@ -395,7 +441,7 @@ def check_simulator(config: SimulatorConfig, where="simulator"):
         f"{where}.target_realtime_rate", config.target_realtime_rate, low=0.0, low_open=False
     )
     if config.start_time != 0.0:
-        raise ValueError(
+        raise ConfigError(
             f"{where}.start_time = {config.start_time!r} is not supported: runs "
             "start at t = 0 (leave it out, or set 0)"
         )

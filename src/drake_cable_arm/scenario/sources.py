@@ -5,6 +5,7 @@ import math
 
 from pydrake.systems.primitives import Sine
 
+from ..errors import ConfigError
 from .references import (
     AddChirpReference,
     AddJointSinusoidReference,
@@ -30,7 +31,7 @@ def reference_factory(reference):
             if len(rows) == 1:
                 rows = rows * n
             if len(rows) != n:
-                raise ValueError(
+                raise ConfigError(
                     f"reference.waypoints_deg has {len(rows)} rows but the arm has {n} joints"
                 )
             return AddQuinticReference(

@@ -34,6 +34,8 @@ import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+from ..errors import ConfigError
+
 GRACE_S = 1.0  # how long an ended worker may take to clean up before SIGKILL
 
 
@@ -156,7 +158,7 @@ class TaskPool:
 
     def __init__(self, jobs: int = 1):
         if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
-            raise ValueError(f"jobs = {jobs!r} is not allowed: must be a whole number >= 1")
+            raise ConfigError(f"jobs = {jobs!r} is not allowed: must be a whole number >= 1")
         self.jobs = jobs
         self._executor = None
 

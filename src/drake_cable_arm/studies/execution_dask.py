@@ -12,6 +12,7 @@ exception is raised here; the cluster itself (the user's) keeps running.
 
 import contextlib
 
+from ..errors import ConfigError
 from .execution import Caught, Interrupted, interrupt_signals
 
 
@@ -34,7 +35,7 @@ class DaskPool:
             try:
                 self.client = Client(self.address, timeout=self.timeout)
             except (OSError, TimeoutError, ValueError) as err:
-                raise ValueError(
+                raise ConfigError(
                     f"--scheduler {self.address}: cannot connect to a Dask "
                     f"scheduler ({str(err).splitlines()[0]})"
                 ) from None

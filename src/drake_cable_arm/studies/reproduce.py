@@ -13,48 +13,44 @@ import time
 from collections.abc import Sequence
 
 from ..controllers import canonical_reference, controller_name, controller_spec, registered
-from ..controllers.gains import scenario_gains
+from ..errors import ConfigError
 from ..files import check_outputs, writable_dir
-from ..loop.simulate import check_duration, output_names, run_scenario
+from ..loop.records import output_names
+from ..loop.simulate import run_scenario
 from ..reporting.figure_style import DEFAULT_DPI, check_format
 from ..reporting.figures import plot_scenario
 from ..reporting.report import write_run_tables, write_study_tables
 from ..scenario import PAPER_SCENARIOS, load_scenario
+from ..scenario.run_spec import RunSpec, resolve_run
 from .execution import Interrupted, TaskPool
 
 
-def _run(scenario_ref, controller, duration, out_dir):
+def _run(run: RunSpec, out_dir):
     """One run in a worker: simulate (unless already saved for the same inputs), save its
     logs, return the RunResult."""
-    return run_scenario(
-        load_scenario(scenario_ref),
-        controller,
-        duration=duration,
-        out_dir=out_dir,
-        out_field="--out",
-        skip_saved=out_dir is not None,
-    )
+    return run_scenario(run, out_dir=out_dir, out_field="--out", skip_saved=out_dir is not None)
 
 
-def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
+def _plot(scenario, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
     for ref in controllers:  # the worker finds plug-ins by their references, not by names
         controller_spec(ref)
-    return plot_scenario(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
+    return plot_scenario(scenario, runs, folder, fmt=fmt, dpi=dpi)
 
 
-def plan_study(scenarios, controllers):
+def plan_study(scenarios, controllers, duration=None):
     """Checks a study before anything runs and returns ({scenario ref: Scenario}, [controller
-    references], made absolute where they name files).
+    references], made absolute where they name files, {(scenario ref, controller reference):
+    RunSpec}): every run resolved once, here.
 
-    Refused (ValueError): an unknown scenario or controller, two scenarios of one name or two
-    controllers filed under one name (their outputs would collide), and gains a scenario gives
-    a controller that are not valid for it.
+    Refused (ConfigError): an unknown scenario or controller, two scenarios of one name or two
+    controllers filed under one name (their outputs would collide), gains a scenario gives a
+    controller that are not valid for it, a duration out of range.
     """
     loaded = {ref: load_scenario(ref) for ref in scenarios}
     by_name = {}
     for ref, scenario in loaded.items():
         if scenario.name in by_name:
-            raise ValueError(
+            raise ConfigError(
                 f"--scenario {by_name[scenario.name]} and {ref} are both named "
                 f"{scenario.name!r}: their outputs would collide"
             )
@@ -64,33 +60,33 @@ def plan_study(scenarios, controllers):
     for given, ref in zip(controllers, refs):
         name = controller_name(ref)
         if name in names:
-            raise ValueError(
+            raise ConfigError(
                 f"--controllers {names[name]} and {given} are both filed as "
                 f"{name!r}: their outputs would collide"
             )
         names[name] = given
+    runs = {}
     for ref, scenario in loaded.items():
         for c in refs:
             try:
-                scenario_gains(scenario.gains, c)
-            except ValueError as err:
-                raise ValueError(f"scenario {ref}: {err}") from None
-    return loaded, refs
+                runs[ref, c] = resolve_run(scenario, c, duration=duration)
+            except ConfigError as err:
+                raise ConfigError(f"scenario {ref}: {err}", path=err.path) from None
+    return loaded, refs, runs
 
 
-def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print):
-    """Runs every (scenario, controller) pair on ``pool`` (a TaskPool), saving each log into
+def run_all(pool, runs, out_dir=None, log=print):
+    """Runs every RunSpec of ``runs`` on ``pool`` (a TaskPool), saving each log into
     ``out_dir`` (if given; a run already saved there for the same inputs is loaded, not run
     again); returns {scenario name: {controller name: RunResult}} in the given order.
 
-    ``scenarios`` maps what a worker loads (a built-in name or a YAML path) to the Scenario.
     On SIGINT/SIGTERM raises ``Interrupted`` whose ``report`` says which runs were saved and
     which were not.
     """
-    tasks = [(s, c) for s in scenarios for c in controllers]
+    tasks = list(runs)
     # The longest runs first, so that the workers finish together.
-    order = sorted(tasks, key=lambda sc: -scenarios[sc[0]].duration)
-    results = {scenario.name: {} for scenario in scenarios.values()}
+    order = sorted(tasks, key=lambda run: -run.duration)
+    results = {run.scenario.name: {} for run in tasks}
     start = time.perf_counter()
     counter = iter(range(1, len(order) + 1))
 
@@ -107,9 +103,9 @@ def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print
         )
 
     try:
-        pool.map(_run, [(s, c, duration, out_dir) for s, c in order], on_result=progress)
+        pool.map(_run, [(run, out_dir) for run in order], on_result=progress)
     except Interrupted as err:
-        label = [f"{scenarios[s].name}/{controller_name(c)}" for s, c in order]
+        label = [f"{run.scenario.name}/{run.name}" for run in order]
         done, missing = [label[i] for i in err.finished], [label[i] for i in err.unfinished]
         err.report = (
             f"{len(done)} of {len(order)} runs finished"
@@ -125,7 +121,7 @@ def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print
         f"{f' ({skipped} already saved, loaded)' if skipped else ''}",
         flush=True,
     )
-    names = [controller_name(c) for c in controllers]
+    names = list(dict.fromkeys(run.name for run in tasks))
     return {name: {c: by_c[c] for c in names if c in by_c} for name, by_c in results.items()}
 
 
@@ -153,12 +149,12 @@ def reproduce(
     """
     start = time.perf_counter()
     check_format(figure_format, dpi)
-    scenarios, controllers = plan_study(
-        scenarios, list(registered()) if controllers is None else list(controllers)
+    scenarios, controllers, runs = plan_study(
+        scenarios, list(registered()) if controllers is None else list(controllers), duration
     )
-    if duration is not None:
-        for s in scenarios.values():
-            check_duration("duration", duration, s.period)
+    for run in runs.values():
+        for note in run.notes:
+            log(f"note: {run.scenario.name} / {run.name}: {note}", flush=True)
     if out_dir is not None:
         writable_dir(out_dir, "--out")
         for s in scenarios.values():
@@ -175,9 +171,7 @@ def reproduce(
         flush=True,
     )
     with TaskPool(jobs) as pool:
-        all_runs = run_all(
-            pool, scenarios, controllers, duration=duration, out_dir=out_dir, log=log
-        )
+        all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log)
         for scenario in scenarios.values():
             for result in all_runs[scenario.name].values():
                 write_run_tables(scenario, result, out_dir)
@@ -190,14 +184,14 @@ def reproduce(
                     _plot,
                     [
                         (
-                            ref,
+                            scenario,
                             {c: r.logs for c, r in all_runs[scenario.name].items()},
                             folder,
                             controllers,
                             figure_format,
                             dpi,
                         )
-                        for ref, scenario in scenarios.items()
+                        for scenario in scenarios.values()
                     ],
                 )
             except Interrupted as err:

@@ -17,18 +17,20 @@ from typing import Union
 
 import numpy as np
 
+from ...errors import ConfigError
+
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 
 def parse_path(path, where="path"):
     """The steps of ``path``: field names (str) and list indices (int)."""
     if not isinstance(path, str) or not path:
-        raise ValueError(f"{where}: {path!r} is not a dotted path such as plant.motor.Ks[0]")
+        raise ConfigError(f"{where}: {path!r} is not a dotted path such as plant.motor.Ks[0]")
     steps = []
     for part in path.split("."):
         found = _STEP.match(part)
         if not found:
-            raise ValueError(
+            raise ConfigError(
                 f"{where}.{path}: {part!r} is not a field name with optional [index] suffixes"
             )
         steps.append(found.group(1))
@@ -52,19 +54,19 @@ def _walk(obj, steps, path, where):
         so_far = _join(steps[: depth + 1])
         if isinstance(step, int):
             if not isinstance(obj, list):
-                raise ValueError(
+                raise ConfigError(
                     f"{where}.{path}: {_join(steps[:depth])} is not a list, "
                     f"so [{step}] does not apply"
                 )
             if step >= len(obj):
-                raise ValueError(
+                raise ConfigError(
                     f"{where}.{path}: index [{step}] is outside "
                     f"{_join(steps[:depth])}, which has {len(obj)} values"
                 )
             hint = _item_type(hint)
         elif isinstance(obj, dict):
             if step not in obj:
-                raise ValueError(
+                raise ConfigError(
                     f"{where}.{path}: {so_far} is not a key (use "
                     f"{', '.join(map(str, obj)) or 'none: it is empty'})"
                 )
@@ -73,12 +75,12 @@ def _walk(obj, steps, path, where):
             names = _fields(obj)
             if names is None or step not in names:
                 known = f" (use {', '.join(names)})" if names else ""
-                raise ValueError(f"{where}.{path}: {so_far} is not a scenario field{known}")
+                raise ConfigError(f"{where}.{path}: {so_far} is not a scenario field{known}")
             hint = names[step]
         if depth == len(steps) - 1:
             return obj, step, hint
         obj = obj[step] if isinstance(step, int) or isinstance(obj, dict) else getattr(obj, step)
-    raise ValueError(f"{where}: empty path")
+    raise ConfigError(f"{where}: empty path")
 
 
 def _join(steps):
@@ -157,7 +159,7 @@ def coerce(value, hint, current, name):
         elif any(dataclasses.is_dataclass(a) for a in options):
             if type(value) in options:
                 return value
-            raise ValueError(
+            raise ConfigError(
                 f"{name}: a variant field is set whole in the scenario file, "
                 "not by a campaign path; set one of its fields instead"
             )
@@ -167,28 +169,28 @@ def coerce(value, hint, current, name):
     if value is None:
         if optional:
             return None
-        raise ValueError(f"{name} = null is not allowed: the field needs a value")
+        raise ConfigError(f"{name} = null is not allowed: the field needs a value")
     if hint is None:
         hint = type(current) if current is not None else None
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{name} = {value!r} must be a number")
+            raise ConfigError(f"{name} = {value!r} must be a number")
         if not math.isfinite(value):
-            raise ValueError(f"{name} = {value} is not finite")
+            raise ConfigError(f"{name} = {value} is not finite")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not (
             isinstance(value, int) or (isinstance(value, float) and value.is_integer())
         ):
-            raise ValueError(f"{name} = {value!r} must be a whole number")
+            raise ConfigError(f"{name} = {value!r} must be a whole number")
         return int(value)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ValueError(f"{name} = {value!r} must be true or false")
+            raise ConfigError(f"{name} = {value!r} must be true or false")
         return value
     if hint is str:
         if not isinstance(value, str):
-            raise ValueError(f"{name} = {value!r} must be a string")
+            raise ConfigError(f"{name} = {value!r} must be a string")
         return value
     if typing.get_origin(hint) is list or hint is list:
         if not isinstance(value, (list, tuple)):
@@ -196,12 +198,12 @@ def coerce(value, hint, current, name):
                 value = [value]  # a one-value (every joint) list takes a scalar
             else:
                 size = len(current) if isinstance(current, list) else "n"
-                raise ValueError(
+                raise ConfigError(
                     f"{name} = {value!r} must be a list of {size} values (or "
                     f"index it as {name.split('.', 1)[-1]}[i])"
                 )
         if isinstance(current, list) and len(current) > 1 and len(value) != len(current):
-            raise ValueError(
+            raise ConfigError(
                 f"{name} has {len(value)} values {list(value)} but the field has "
                 f"{len(current)}: give {len(current)}"
             )
@@ -218,7 +220,7 @@ def coerce(value, hint, current, name):
     if dataclasses.is_dataclass(hint) and isinstance(value, hint):
         return value
     if _fields(current) is not None:
-        raise ValueError(
+        raise ConfigError(
             f"{name} is a group of fields: set its fields one by one "
             f"({', '.join(_fields(current))})"
         )

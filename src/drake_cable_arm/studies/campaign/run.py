@@ -5,7 +5,9 @@ import os
 import sys
 import time
 
+from ...errors import ConfigError
 from ...files import atomic_write
+from ...plant.arm_model import count_joints
 from .sampling import columns, make_sample
 from .storage import RunStore, schema_of
 from .tasks import evaluate, metric_columns, scenario_text
@@ -29,7 +31,7 @@ class Runner:
         if workers is not None and (
             isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
         ):
-            raise ValueError(f"--workers {workers!r} is not allowed: must be a whole number >= 1")
+            raise ConfigError(f"--workers {workers!r} is not allowed: must be a whole number >= 1")
         self.workers = workers or os.cpu_count() or 1
         self.scheduler = scheduler
         self._pool = None
@@ -94,8 +96,8 @@ def run_campaign(
     store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name)
     resumed = store.open()
     template = columns(samples[0].values) if samples else {}
-    n = max(len(campaign.scenario.plant.motor.J), 2)
-    windows = len(campaign.scenario.metrics.windows)
+    n = max([count_joints(s.scenario.plant.urdf) for s in samples] or [1])
+    windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
     probe = [
         {
             "sample": 0,

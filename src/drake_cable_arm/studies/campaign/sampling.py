@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common import RandomGenerator
 
-from ..._validation import check_scalar
+from ...errors import ConfigError
 from . import paths
 
 
@@ -65,7 +65,7 @@ def make_sample(campaign, index, num_joints=None):
         scenario = paths.with_values(campaign.scenario, values, "vary")
         check_scenario(scenario, num_joints, campaign.controllers)
     except ValueError as err:
-        raise ValueError(
+        raise ConfigError(
             f"sample {index} (draw {i}{f', grid point {g}' if campaign.grid else ''}): {err}"
         ) from None
     return Sample(index, i, g, values, scenario)
@@ -75,22 +75,20 @@ def check_scenario(scenario, num_joints=None, controllers=()):
     """Every range the scenario's own loading, the plant's construction and the gains of
     ``controllers`` check, named by its YAML path (``plant.motor.J[0]``,
     ``gains.cnftsm_sta.k4[0]``), without building anything."""
-    from ...controllers.gains import scenario_gains
+    import copy
+
+    from ...plant.arm_model import count_joints
+    from ...scenario.run_spec import broadcast_per_joint, resolve_run
 
     scenario.validate()
-    plant = scenario.plant
-    n = num_joints or max(len(plant.motor.J), len(plant.motor.Ks), 1)
-    try:
-        plant.motor.validated(n)
-        plant.friction.validated(n)
-        plant.initial_state(n)
-    except ValueError as err:
-        message = str(err)
-        raise ValueError(message if message.startswith("plant.") else f"plant.{message}") from None
-    check_scalar("plant.payload_mass", plant.payload_mass, low=0.0, low_open=False)
-    check_scalar("plant.gravity", plant.gravity)
+    n = count_joints(scenario.plant.urdf)
+    if num_joints is not None and num_joints != n:
+        raise ConfigError(
+            f"plant.urdf = {scenario.plant.urdf!r} has {n} joints, not {num_joints}", "plant.urdf"
+        )
+    broadcast_per_joint(copy.deepcopy(scenario), n)
     for controller in controllers:
-        scenario_gains(scenario.gains, controller)
+        resolve_run(scenario, controller)
     return scenario
 
 

@@ -31,6 +31,7 @@ from pydrake.common import schema
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from ...controllers import CONTROLLERS, controller_spec
+from ...errors import ConfigError
 from ...scenario import load_scenario
 from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
 from ...scenario.schema import Scenario
@@ -135,26 +136,26 @@ def load_campaign(name_or_path) -> Campaign:
     elif str(name_or_path).endswith((".yaml", ".yml")):
         path = str(name_or_path)
         if not os.path.isfile(path):
-            raise ValueError(f"campaign file {path!r} does not exist")
+            raise ConfigError(f"campaign file {path!r} does not exist")
     else:
-        raise ValueError(
+        raise ConfigError(
             f"campaign = {name_or_path!r} is unknown: choose one of "
             f"{', '.join(BUILTIN)} or give a .yaml file"
         )
     try:
         raw = yaml_load(filename=path)
     except RuntimeError as err:
-        raise ValueError(f"campaign file {path!r}: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"campaign file {path!r}: {str(err).splitlines()[0]}") from None
     return campaign_from_data(raw, path)
 
 
 def campaign_from_data(raw, path="<campaign>") -> Campaign:
     """The Campaign of ``raw`` (a mapping, as ``yaml_load`` returns it) read from ``path``."""
     if not isinstance(raw, dict):
-        raise ValueError(f"campaign file {path!r} must be a mapping of {', '.join(_KEYS)}")
+        raise ConfigError(f"campaign file {path!r} must be a mapping of {', '.join(_KEYS)}")
     for key in raw:
         if key not in _KEYS:
-            raise ValueError(f"{key} is not a campaign key: use {', '.join(_KEYS)}")
+            raise ConfigError(f"{key} is not a campaign key: use {', '.join(_KEYS)}")
     c = Campaign()
     c.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
     c.description = _text(raw, "description", "")
@@ -165,19 +166,19 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     try:
         base = load_scenario(ref)
     except ValueError as err:
-        raise ValueError(f"scenario: {err}") from None
+        raise ConfigError(f"scenario: {err}") from None
     c.controllers = raw.get("controllers", c.controllers)
     if not isinstance(c.controllers, list) or not c.controllers:
-        raise ValueError(
+        raise ConfigError(
             f"controllers = {c.controllers!r} must be a non-empty list of {', '.join(CONTROLLERS)}"
         )
     for i, name in enumerate(c.controllers):
         try:
             controller_spec(name)
         except ValueError as err:
-            raise ValueError(f"controllers[{i}]: {err}") from None
+            raise ConfigError(f"controllers[{i}]: {err}") from None
     if len(set(c.controllers)) != len(c.controllers):
-        raise ValueError(f"controllers = {c.controllers} lists a controller twice")
+        raise ConfigError(f"controllers = {c.controllers} lists a controller twice")
     c.samples = _whole(raw, "samples", 1, low=1)
     c.seed = _whole(raw, "seed", 0, low=0)
     c.set = _mapping(raw, "set")
@@ -190,17 +191,17 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     try:
         scenario.validate()
     except ValueError as err:
-        raise ValueError(f"set: {err}") from None
+        raise ConfigError(f"set: {err}") from None
     c.scenario = scenario
     for p, values in c.grid.items():
         if not isinstance(values, list) or not values:
-            raise ValueError(f"grid.{p} = {values!r} must be a non-empty list of values")
+            raise ConfigError(f"grid.{p} = {values!r} must be a non-empty list of values")
         # Each value must fit the field: coerce it now, so the file is refused before a run.
         c.grid[p] = [_coerced(scenario, p, v, f"grid.{p}[{i}]") for i, v in enumerate(values)]
     c.vary = _vary(raw_vary, path)
     for p, dist in c.vary.items():
         if p in c.grid:
-            raise ValueError(f"vary.{p} is also in grid: a path is varied or gridded, not both")
+            raise ConfigError(f"vary.{p} is also in grid: a path is varied or gridded, not both")
         _check_size(scenario, p, dist)
     return c
 
@@ -217,27 +218,27 @@ def explicit_gains(scenario_gains, controllers):
             controller_name(c): gains_to_mapping(gains_of(scenario_gains, c)) for c in controllers
         }
     except ValueError as err:
-        raise ValueError(f"scenario: {err}") from None
+        raise ConfigError(f"scenario: {err}") from None
 
 
 def _text(raw, key, default):
     value = raw.get(key, default)
     if not isinstance(value, str):
-        raise ValueError(f"{key} = {value!r} must be a string")
+        raise ConfigError(f"{key} = {value!r} must be a string")
     return value
 
 
 def _whole(raw, key, default, low):
     value = raw.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{key} = {value!r} is not allowed: must be a whole number >= {low}")
+        raise ConfigError(f"{key} = {value!r} is not allowed: must be a whole number >= {low}")
     return value
 
 
 def _mapping(raw, key):
     value = raw.get(key) or {}
     if not isinstance(value, dict):
-        raise ValueError(f"{key} = {value!r} must be a mapping of dotted paths to values")
+        raise ConfigError(f"{key} = {value!r} must be a mapping of dotted paths to values")
     return dict(value)
 
 
@@ -250,28 +251,28 @@ def _coerced(scenario, path, value, name):
 
 def _vary(raw_vary, path):
     if not isinstance(raw_vary, dict):
-        raise ValueError(
+        raise ConfigError(
             f"vary = {raw_vary!r} must be a mapping of dotted paths to "
             "distributions such as !Uniform {min: 0.0, max: 1.0}"
         )
     for p, node in raw_vary.items():
         tag = node.get("_tag") if isinstance(node, dict) else None
         if tag not in _TAGS:
-            raise ValueError(
+            raise ConfigError(
                 f"vary.{p} = {node!r} must be a distribution: one of {', '.join(_TAGS)}"
             )
         keys = _TAGS[tag]
         for k in node:
             if k != "_tag" and k not in keys:
-                raise ValueError(f"vary.{p}: {tag} has no key {k!r} (it has {', '.join(keys)})")
+                raise ConfigError(f"vary.{p}: {tag} has no key {k!r} (it has {', '.join(keys)})")
         for k in keys:
             if k not in node:
-                raise ValueError(f"vary.{p}: {tag} needs {k!r} (it has {', '.join(keys)})")
+                raise ConfigError(f"vary.{p}: {tag} needs {k!r} (it has {', '.join(keys)})")
     data = {"vary": raw_vary}
     try:
         typed = yaml_load_typed(schema=_Typed, data=_dump(data))
     except (RuntimeError, ValueError, TypeError) as err:
-        raise ValueError(f"vary: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"vary: {str(err).splitlines()[0]}") from None
     for p, dist in typed.vary.items():
         _check_distribution(f"vary.{p}", dist)
     return dict(typed.vary)
@@ -297,34 +298,34 @@ def _dump(data):
 def _check_distribution(name, d):
     if isinstance(d, schema.Uniform):
         if not d.min < d.max:
-            raise ValueError(f"{name}: !Uniform min = {d.min:g} must be < max = {d.max:g}")
+            raise ConfigError(f"{name}: !Uniform min = {d.min:g} must be < max = {d.max:g}")
     elif isinstance(d, schema.Gaussian):
         if not d.stddev >= 0:
-            raise ValueError(f"{name}: !Gaussian stddev = {d.stddev:g} must be >= 0")
+            raise ConfigError(f"{name}: !Gaussian stddev = {d.stddev:g} must be >= 0")
     elif isinstance(d, schema.UniformDiscrete):
         if len(d.values) == 0:
-            raise ValueError(f"{name}: !UniformDiscrete values must not be empty")
+            raise ConfigError(f"{name}: !UniformDiscrete values must not be empty")
     elif isinstance(d, schema.UniformVectorX):
         lo, hi = np.asarray(d.min), np.asarray(d.max)
         if lo.size != hi.size or lo.size == 0:
-            raise ValueError(
+            raise ConfigError(
                 f"{name}: !UniformVector min has {lo.size} values and max "
                 f"{hi.size}: give the same number, at least one"
             )
         for i in range(lo.size):
             if not lo[i] < hi[i]:
-                raise ValueError(
+                raise ConfigError(
                     f"{name}: !UniformVector min[{i}] = {lo[i]:g} must be < max[{i}] = {hi[i]:g}"
                 )
     elif isinstance(d, schema.GaussianVectorX):
         mean, std = np.asarray(d.mean), np.asarray(d.stddev)
         if mean.size != std.size or mean.size == 0:
-            raise ValueError(
+            raise ConfigError(
                 f"{name}: !GaussianVector mean has {mean.size} values and "
                 f"stddev {std.size}: give the same number, at least one"
             )
         if not (std >= 0).all():
-            raise ValueError(f"{name}: !GaussianVector stddev = {std.tolist()} must be >= 0")
+            raise ConfigError(f"{name}: !GaussianVector stddev = {std.tolist()} must be >= 0")
 
 
 def distribution_size(d):
@@ -345,17 +346,17 @@ def _check_size(scenario, p, d):
     if isinstance(current, list):
         if size is None:
             if len(current) != 1:
-                raise ValueError(
+                raise ConfigError(
                     f"vary.{p}: a scalar distribution cannot fill a field of "
                     f"{len(current)} values: use a ...Vector distribution of "
                     f"size {len(current)} or vary {p}[i]"
                 )
         elif len(current) > 1 and size != len(current):
-            raise ValueError(
+            raise ConfigError(
                 f"vary.{p}: the distribution draws {size} values but the field has {len(current)}"
             )
     elif size is not None:
-        raise ValueError(
+        raise ConfigError(
             f"vary.{p}: a ...Vector distribution ({size} values) cannot fill a "
             f"single number: use a scalar one"
         )

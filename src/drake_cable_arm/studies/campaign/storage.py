@@ -19,6 +19,7 @@ import uuid
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ...errors import ConfigError
 from ...files import atomic_write
 
 RUNS = "runs.parquet"
@@ -51,7 +52,7 @@ class RunStore:
             except (OSError, ValueError):
                 held = None
             if held != self.hash:
-                raise ValueError(
+                raise ConfigError(
                     f"{field} {self.out_dir!r} holds a different campaign "
                     f"(hash {held}, this one {self.hash}): choose another "
                     "folder or empty it"
@@ -64,7 +65,7 @@ class RunStore:
             else []
         )
         if others:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} {self.out_dir!r} is not empty and holds no campaign "
                 f"({', '.join(sorted(others)[:3])}...): choose an empty folder"
             )

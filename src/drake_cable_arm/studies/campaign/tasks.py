@@ -79,12 +79,15 @@ def evaluate(
             its base scenario's text, parsed once per worker, and each sample's values.
     """
     from ...loop.simulate import run_scenario
-    from ...reporting.metrics import clip_windows, compute_metrics
+    from ...reporting.metrics import compute_metrics
+    from ...scenario.run_spec import resolve_run
 
     start = time.perf_counter()
     scenario = load_task_scenario(scenario, values)
-    gains = task_gains(controller, scenario, gains)
-    windows = clip_windows(scenario.metrics.windows, scenario.duration)
+    run = resolve_run(
+        scenario, controller, task_gains(controller, scenario, gains), gains_field="gains"
+    )
+    windows = run.windows
     row = {
         "sample": int(sample),
         "controller": controller,
@@ -92,15 +95,15 @@ def evaluate(
         "diverged_at": math.nan,
     }
     row.update(columns or {})
-    n = _num_joints(scenario)
+    n = run.num_joints
     try:
-        result = run_scenario(scenario, controller, gains)
+        result = run_scenario(run)
     except SimulationDiverged as err:
         row.update(diverged=True, diverged_at=time_of(str(err)))
         row.update(metric_columns(None, len(windows), n))
         row.update(wall_time=time.perf_counter() - start, build_time=math.nan)
         return row
-    m = compute_metrics(controller, result.logs, scenario.metrics, windows)
+    m = compute_metrics(controller, result.logs, run.metrics, windows)
     row.update(metric_columns(m, len(windows), m.rmse_deg.shape[1]))
     row.update(wall_time=result.wall_time, build_time=result.build_time)
     if keep_error:
@@ -121,10 +124,6 @@ def metric_columns(m, num_windows, num_joints):
         out[f"tau_rms_j{j + 1}"] = math.nan if m is None else float(m.tau_rms[j])
         out[f"tau_tv_j{j + 1}"] = math.nan if m is None else float(m.tau_tv[j])
     return out
-
-
-def _num_joints(scenario):
-    return max(len(scenario.plant.motor.J), len(scenario.plant.motor.Ks), 2)
 
 
 def time_of(message):

@@ -2,6 +2,7 @@
 candidate before it is simulated (``controllers.gain_condition``)."""
 
 from ...controllers.gain_condition import check_gain_condition
+from ...errors import ConfigError
 
 # Controllers whose paper derives a gain condition, and the check that states it.
 CONDITIONS = {"cnftsm_sta": check_gain_condition}
@@ -12,7 +13,7 @@ class GainFilter:
 
     def __init__(self, controller, gain_condition, where="gain_condition"):
         if controller not in CONDITIONS:
-            raise ValueError(
+            raise ConfigError(
                 f"{where}: controller {controller} has no gain condition (the paper "
                 f"derives (21)-(22) for {', '.join(CONDITIONS)} only): remove it"
             )

@@ -17,8 +17,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ...controllers import controller_spec, gains_to_mapping, load_gains
+from ...controllers import controller_spec, load_gains
 from ...controllers.gains import validate
+from ...errors import ConfigError
 from ...files import atomic_write
 from ...scenario import load_scenario
 from ..campaign import Runner, make_sample, scenario_text
@@ -85,23 +86,23 @@ def prepare(spec) -> Problem:
     try:
         controller_spec(spec.controller)
     except ValueError as err:
-        raise ValueError(f"{where}{err}") from None
+        raise ConfigError(f"{where}{err}") from None
     try:
         unmodified = load_scenario(spec.scenario)
         start = load_gains(spec.controller, spec.start, where="start")
     except ValueError as err:
-        raise ValueError(f"{where}{err}") from None
+        raise ConfigError(f"{where}{err}") from None
     # The samples are a campaign's: the same draws (common random numbers) for every candidate.
     tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples), where)
     scenario = tuning.scenario
-    from ...loop.closed_loop import build_scenario_loop
+    from ...scenario.run_spec import resolve_run
 
     try:
-        loop = build_scenario_loop(scenario, spec.controller, start)
+        run = resolve_run(scenario, spec.controller, start, gains_field="start")
     except ValueError as err:
-        raise ValueError(f"{where}start: {err}") from None
-    num_joints = loop.arm.num_joints
-    start = gains_to_mapping(loop.controller.gains)  # validated: one value per joint
+        raise ConfigError(f"{where}start: {err}") from None
+    num_joints = run.num_joints
+    start = run.gains_mapping()  # validated: one value per joint
     space = SearchSpace(spec.search, start, num_joints, f"{where}search")
     condition = None
     if spec.gain_condition is not None:
@@ -116,7 +117,7 @@ def prepare(spec) -> Problem:
     per = spec.runs_per_candidate
     generations = (spec.budget - per) // (popsize * per)
     if generations < 1:
-        raise ValueError(
+        raise ConfigError(
             f"{where}budget = {spec.budget} is too small: the start and one "
             f"generation of {popsize} candidates x {per} runs need "
             f"{per + popsize * per}"
@@ -150,7 +151,7 @@ def _campaign(spec, seed, samples, where):
         return campaign_from_data(raw, spec.source or "<tune>")
     except ValueError as err:
         message = str(err)
-        raise ValueError(
+        raise ConfigError(
             f"{where}{'robust.' if message.startswith('vary') else ''}{message}"
         ) from None
 
@@ -162,7 +163,7 @@ def _samples(campaign, num_joints, where):
         try:
             sample = make_sample(campaign, i, num_joints)
         except ValueError as err:
-            raise ValueError(f"{where}robust.vary: {err}") from None
+            raise ConfigError(f"{where}robust.vary: {err}") from None
         out.append((i, scenario_text(sample.scenario)))
     return out
 

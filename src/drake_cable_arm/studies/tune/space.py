@@ -12,6 +12,8 @@ from typing import Optional
 
 import numpy as np
 
+from ...errors import ConfigError
+
 
 @dataclass(frozen=True)
 class Coordinate:
@@ -62,12 +64,12 @@ class SearchSpace:
         for name, ranges in search.items():
             path = f"{where}.{name}"
             if name not in self.start:
-                raise ValueError(
+                raise ConfigError(
                     f"{path} is not a gain field: use "
                     f"{', '.join(k for k in self.start if k != 'L')}"
                 )
             if name == "L":
-                raise ValueError(
+                raise ConfigError(
                     f"{path}: the TDE delay L is a whole number of sample periods, "
                     "not searched; set it in the start gains"
                 )
@@ -76,7 +78,7 @@ class SearchSpace:
             )
             if per_joint:
                 if len(ranges) != num_joints:
-                    raise ValueError(
+                    raise ConfigError(
                         f"{path} has {len(ranges)} ranges but the arm has "
                         f"{num_joints} joints: give one [low, high] for all "
                         "joints or one per joint"
@@ -132,8 +134,10 @@ def _coordinate(path, name, joint, r):
         or len(r) != 2
         or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
     ):
-        raise ValueError(f"{path} = {r!r} must be [low, high] (numbers) or one such pair per joint")
+        raise ConfigError(
+            f"{path} = {r!r} must be [low, high] (numbers) or one such pair per joint"
+        )
     low, high = float(r[0]), float(r[1])
     if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise ValueError(f"{path} = [{low:g}, {high:g}] is not a range: low must be below high")
+        raise ConfigError(f"{path} = [{low:g}, {high:g}] is not a range: low must be below high")
     return Coordinate(name, joint, low, high, uses_log(low, high))

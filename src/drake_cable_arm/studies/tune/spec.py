@@ -34,6 +34,7 @@ from typing import Optional
 
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
+from ...errors import ConfigError
 from ...files import builtin_or_file
 
 BUILTIN_STUDIES = ("fair-comparison",)
@@ -147,15 +148,15 @@ def load_tune_file(name_or_path):
     try:
         data = yaml_load(filename=path)
     except RuntimeError as err:
-        raise ValueError(f"{path}: not a YAML mapping: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"{path}: not a YAML mapping: {str(err).splitlines()[0]}") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: must be a mapping of {', '.join(TOP_KEYS)}")
+        raise ConfigError(f"{path}: must be a mapping of {', '.join(TOP_KEYS)}")
     base_dir = os.path.dirname(path)
     if "controllers" in data:
         _unknown(path, "", data, STUDY_KEYS)
         entries = data["controllers"]
         if not isinstance(entries, dict) or not entries:
-            raise ValueError(
+            raise ConfigError(
                 f"{path}: controllers = {entries!r} must be a mapping "
                 "{controller: {key: value}} with at least one controller"
             )
@@ -164,7 +165,7 @@ def load_tune_file(name_or_path):
         for name, overrides in entries.items():
             overrides = {} if overrides is None else overrides
             if not isinstance(overrides, dict):
-                raise ValueError(f"{path}: controllers.{name} = {overrides!r} must be a mapping")
+                raise ConfigError(f"{path}: controllers.{name} = {overrides!r} must be a mapping")
             _unknown(
                 path,
                 f"controllers.{name}.",
@@ -181,7 +182,7 @@ def load_tune_file(name_or_path):
 def _unknown(path, prefix, data, allowed):
     for key in data:
         if key not in allowed:
-            raise ValueError(f"{path}: {prefix}{key} is not a tune key: use {', '.join(allowed)}")
+            raise ConfigError(f"{path}: {prefix}{key} is not a tune key: use {', '.join(allowed)}")
 
 
 def _tune(path, base_dir, data, prefix):
@@ -193,7 +194,7 @@ def _tune(path, base_dir, data, prefix):
 
     for key in ("scenario", "controller", "search"):
         if key not in data:
-            raise ValueError(f"{where(key)} is missing")
+            raise ConfigError(f"{where(key)} is missing")
     scenario = _string(where("scenario"), data["scenario"])
     if scenario.endswith((".yaml", ".yml")):
         scenario = os.path.join(base_dir, scenario)
@@ -202,10 +203,10 @@ def _tune(path, base_dir, data, prefix):
         start = os.path.join(base_dir, start)
     overrides = data.get("set", {}) or {}
     if not isinstance(overrides, dict):
-        raise ValueError(f"{where('set')} = {overrides!r} must be a mapping of dotted paths")
+        raise ConfigError(f"{where('set')} = {overrides!r} must be a mapping of dotted paths")
     search = data["search"]
     if not isinstance(search, dict) or not search:
-        raise ValueError(f"{where('search')} = {search!r} must map gain fields to [low, high]")
+        raise ConfigError(f"{where('search')} = {search!r} must map gain fields to [low, high]")
     spec = TuneSpec(
         scenario=scenario,
         controller=_string(where("controller"), data["controller"]),
@@ -252,11 +253,11 @@ def _check_values(spec, where):
         low_open=False,
     )
     if spec.objective.rmse == 0.0 and spec.objective.tau_total_variation == 0.0:
-        raise ValueError(f"{where('objective')}: every weight is 0, nothing to minimise")
+        raise ConfigError(f"{where('objective')}: every weight is 0, nothing to minimise")
     _integer(where("robust.samples"), spec.robust.samples, low=0)
     _number(where("robust.worst_weight"), spec.robust.worst_weight, low=0.0, low_open=False)
     if spec.robust.vary and spec.robust.samples == 0:
-        raise ValueError(
+        raise ConfigError(
             f"{where('robust.samples')} = 0 but robust.vary is given: set how many "
             "samples the objective is computed over (>= 1)"
         )
@@ -266,12 +267,12 @@ def _check_values(spec, where):
     if spec.held_out is not None:
         _integer(where("held_out.samples"), spec.held_out.samples, low=1)
         if not spec.robust.vary:
-            raise ValueError(
+            raise ConfigError(
                 f"{where('held_out')}: held-out samples need robust.vary (what "
                 "differs between samples)"
             )
         if spec.held_out.seed == spec.seed:
-            raise ValueError(
+            raise ConfigError(
                 f"{where('held_out.seed')} = {spec.held_out.seed} is the tuning "
                 "seed: held-out samples need another seed"
             )
@@ -281,10 +282,10 @@ def _robust(where, data):
     """Robust of the file's mapping; ``vary`` stays as read (the campaign loader checks it)."""
     data = {} if data is None else data
     if not isinstance(data, dict):
-        raise ValueError(f"{where} = {data!r} must be a mapping of samples, worst_weight, vary")
+        raise ConfigError(f"{where} = {data!r} must be a mapping of samples, worst_weight, vary")
     vary = data.get("vary") or {}
     if not isinstance(vary, dict):
-        raise ValueError(f"{where}.vary = {vary!r} must map dotted paths to distributions")
+        raise ConfigError(f"{where}.vary = {vary!r} must map dotted paths to distributions")
     out = _typed(where, Robust, {k: v for k, v in data.items() if k != "vary"})
     out.vary = dict(vary)
     return out
@@ -294,35 +295,35 @@ def _typed(where, schema_type, data):
     if data is None:
         return schema_type()
     if not isinstance(data, dict):
-        raise ValueError(
+        raise ConfigError(
             f"{where} = {data!r} must be a mapping of "
             f"{', '.join(f.name for f in dataclasses.fields(schema_type))}"
         )
     names = [f.name for f in dataclasses.fields(schema_type)]
     for key in data:
         if key not in names:
-            raise ValueError(f"{where}.{key} is unknown: use {', '.join(names)}")
+            raise ConfigError(f"{where}.{key} is unknown: use {', '.join(names)}")
     try:
         return yaml_load_typed(schema=schema_type, data=yaml_dump(data), defaults=schema_type())
     except (RuntimeError, ValueError, TypeError, AssertionError) as err:
-        raise ValueError(f"{where}: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
 
 
 def _string(where, value):
     if not isinstance(value, str) or not value:
-        raise ValueError(f"{where} = {value!r} must be a non-empty string")
+        raise ConfigError(f"{where} = {value!r} must be a non-empty string")
     return value
 
 
 def _boolean(where, value):
     if not isinstance(value, bool):
-        raise ValueError(f"{where} = {value!r} must be true or false")
+        raise ConfigError(f"{where} = {value!r} must be true or false")
     return value
 
 
 def _integer(where, value, low):
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{where} = {value!r} must be a whole number >= {low}")
+        raise ConfigError(f"{where} = {value!r} must be a whole number >= {low}")
     return value
 
 
@@ -332,4 +333,4 @@ def _number(where, value, low=None, high=None, low_open=True):
     try:
         return check_scalar("x", value, low=low, high=high, low_open=low_open, high_open=False)
     except ValueError as err:
-        raise ValueError(f"{where}{str(err)[1:]}") from None
+        raise ConfigError(f"{where}{str(err)[1:]}") from None

@@ -15,6 +15,7 @@ import pickle
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ...errors import ConfigError
 from ...files import atomic_write, writable_dir
 
 EVALUATIONS = "evaluations.parquet"
@@ -29,13 +30,13 @@ def claim(out_dir, digest, what, field="--out"):
         with open(marker) as f:
             stored = json.load(f).get("digest")
         if stored != digest:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} {out_dir} holds another tune (SPEC hash {stored[:12]}, "
                 f"this SPEC {digest[:12]}): give another folder or empty it"
             )
         return
     if any(not name.startswith(".") for name in os.listdir(out_dir)):
-        raise ValueError(
+        raise ConfigError(
             f"{field} {out_dir} is not empty and holds no tune: give a new or empty folder"
         )
     atomic_write(marker, lambda f: json.dump({"digest": digest, "what": what}, f, indent=1))
