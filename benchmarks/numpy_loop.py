@@ -39,10 +39,10 @@ def imported_step(scenario, n):
     """The package's proposed controller as the framework-free TDE step the LeafSystem wraps
     (``controllers.tde.tde_step``: law, eqs. 7-8, warm-up, integrals), called from the NumPy
     loop (not copied). Returns (params, initial memory)."""
-    from drake_cable_arm.controllers import controller_spec, resolve_gains
+    from drake_cable_arm.controllers import controller_spec, load_gains
     from drake_cable_arm.controllers.tde import make_tde_step_params
 
-    gains = resolve_gains(PROPOSED, scenario.gains).validated(n)
+    gains = load_gains(PROPOSED, scenario.gains).validated(n)
     params = make_tde_step_params(controller_spec(PROPOSED).law, gains, n, scenario.period)
     return params, params.initial_memory()
 

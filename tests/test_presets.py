@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from drake_cable_arm.controllers import CONTROLLERS, resolve_gains
+from drake_cable_arm.controllers import CONTROLLERS, load_gains
 
 # {controller: {preset: {field: (joint 1, joint 2)}}}; L in seconds.
 PAPER = {
@@ -102,7 +102,7 @@ def test_every_controller_and_preset_is_pinned():
 @pytest.mark.parametrize("controller, preset", CASES, ids=[f"{c}-{p}" for c, p in CASES])
 def test_preset_is_the_paper_set(controller, preset):
     expected = PAPER[controller][preset]
-    gains = resolve_gains(controller, preset)
+    gains = load_gains(controller, preset)
     # The dataclass has exactly the paper's fields, nothing the paper does not print.
     assert sorted(f.name for f in dataclasses.fields(gains)) == sorted(expected)
     validated = gains.validated(2)

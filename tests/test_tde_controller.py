@@ -18,7 +18,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from conftest import asymmetric_cnftsm_gains
-from drake_cable_arm.controllers import CONTROLLERS, make_controller, presets, resolve_gains
+from drake_cable_arm.controllers import CONTROLLERS, load_gains, make_controller, presets
 from drake_cable_arm.controllers.cnftsm_sta import CnftsmStaGains
 from drake_cable_arm.controllers.nftsm_fast import NftsmFastGains
 from drake_cable_arm.controllers.sm_sta import SmStaGains
@@ -406,7 +406,7 @@ def test_gains_of_another_controller_refused():
         r"gains file, a mapping of gain fields or a "
         r"SmStaGains, not CnftsmStaGains",
     ):
-        resolve_gains("sm_sta", CnftsmStaGains())
+        load_gains("sm_sta", CnftsmStaGains())
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,7 @@ builds a controller with the given gains (a preset, a gains file, a mapping or a
 data into gains objects and back.
 """
 
-from .gains import gains_to_mapping, load_gains, resolve_gains
+from .gains import gains_to_mapping, load_gains
 from .law import ControlLaw
 from .registry import (
     BUILTIN,
@@ -40,7 +40,6 @@ __all__ = [
     "make_controller",
     "presets",
     "registered",
-    "resolve_gains",
 ]
 
 

@@ -193,11 +193,6 @@ def load_gains(controller, source=None, *, where="gains"):
     )
 
 
-def resolve_gains(controller, gains="paper-simulation"):
-    """``load_gains`` with the paper's simulation preset by default (the original API)."""
-    return load_gains(controller, gains)
-
-
 def gains_to_mapping(gains) -> dict:
     """A gains object as plain data {field: list of floats | float}, which ``load_gains``
     reads back to an equal object (validated gains give their per-joint lists)."""

@@ -39,9 +39,12 @@ class CableArmPlant(Diagram):
     otherwise; ``link_model`` then names the one chosen.
 
     Both inputs must be connected or fixed; ``AddCableArmPlant`` connects tau_d to zero when
-    no disturbance is given. A default context starts at rest with the cable unstretched
-    (all states zero, the model card's initial state); ``SetInitialState`` writes the
-    config's initial state (q0, v0, theta0, theta_dot0) into a context.
+    no disturbance is given. A default context (this diagram's or any diagram's holding it)
+    starts at the config's initial state (q0, v0, theta0, theta_dot0; zero by default: at
+    rest, cable unstretched), except v0 with the ``multibody`` link model, which Drake's
+    MultibodyPlant keeps at zero by default; ``SetInitialState`` writes any initial state
+    (the config's by default) into a context. With a non-zero initial state the equations'
+    own state is stored as its deviation from it (see ``cable_drive.offset_state``).
 
     Args:
         config: a PlantConfig (URDF, payload, gravity, motor, friction, initial state).
@@ -79,7 +82,11 @@ class CableArmPlant(Diagram):
     def _build_multibody(self, builder):
         n, plant = self.num_joints, self.plant
         builder.AddSystem(plant)
-        drive = builder.AddSystem(MakeCableDrive(self.motor, self.friction, n))
+        q0, v0, theta0, theta_dot0 = self._initial_state
+        plant.SetDefaultPositions(q0)  # the links' default state (MultibodyPlant has no
+        # default velocities: v0 only through SetInitialState)
+        drive_x0 = np.concatenate([theta0, theta_dot0])
+        drive = builder.AddSystem(MakeCableDrive(self.motor, self.friction, n, drive_x0))
         drive_in = builder.AddNamedSystem("cable_drive_input", Multiplexer([n, 2 * n, n]))
         drive_out = builder.AddNamedSystem("cable_drive_output", Demultiplexer([n] * 4))
         link_out = builder.AddNamedSystem("link_state_split", Demultiplexer([n, n]))
@@ -101,11 +108,15 @@ class CableArmPlant(Diagram):
         builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
         builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
         self.cable_drive = drive
-        self._state_systems = [(plant, 0, 2 * n), (drive, 2 * n, 4 * n)]
+        # (system, start, stop, the offset its state is stored against)
+        self._state_systems = [(plant, 0, 2 * n, 0.0), (drive, 2 * n, 4 * n, drive_x0)]
 
     def _build_closed_form(self, builder):
         n = self.num_joints
-        arm = builder.AddSystem(MakeClosedFormArm(self.link_parameters, self.motor, self.friction))
+        x0 = np.concatenate(self._initial_state)
+        arm = builder.AddSystem(
+            MakeClosedFormArm(self.link_parameters, self.motor, self.friction, x0)
+        )
         inputs = builder.AddNamedSystem("arm_input", Multiplexer([n, n]))
         split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 5))
         link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 3 * n]))
@@ -118,7 +129,7 @@ class CableArmPlant(Diagram):
         for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
             builder.ExportOutput(split.get_output_port(i), name)
         self.cable_drive = arm
-        self._state_systems = [(arm, 0, 4 * n)]
+        self._state_systems = [(arm, 0, 4 * n, x0)]
 
     def SetInitialState(self, root_context, q=None, v=None, theta=None, theta_dot=None):
         """Writes the initial state into ``root_context`` (this diagram's or a parent's).
@@ -135,8 +146,10 @@ class CableArmPlant(Diagram):
             if x.shape != (self.num_joints,):
                 raise ConfigError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
         x = np.concatenate(values)  # [q, v, theta, theta_dot]
-        for system, start, stop in self._state_systems:
-            system.GetMyMutableContextFromRoot(root_context).SetContinuousState(x[start:stop])
+        for system, start, stop, offset in self._state_systems:
+            system.GetMyMutableContextFromRoot(root_context).SetContinuousState(
+                x[start:stop] - offset
+            )
 
 
 def _choose_link_model(link_model, plant):

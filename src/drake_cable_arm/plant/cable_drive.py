@@ -28,8 +28,22 @@ def drive_expressions(theta, theta_dot, q, v, tau_m, tau_d, motor, friction):
     return tau_s, theta_dd, tau_link
 
 
-def MakeCableDrive(motor: MotorCableParams, friction: FrictionParams, num_joints: int):
-    """Returns the cable-drive system of ``num_joints`` joints.
+def offset_state(variables, x0):
+    """(the state variables, the expressions the equations use): with an initial state ``x0``
+    other than zero, the system's state is the deviation xi = x - x0 (so that a default
+    context, all zeros, holds x0) and the equations read x = x0 + xi; with x0 = 0 they read
+    the state itself (the same expressions, bit for bit)."""
+    x0 = np.zeros(len(variables)) if x0 is None else np.asarray(x0, dtype=float)
+    if not np.any(x0):
+        return variables, variables
+    return variables, np.array([v + x for v, x in zip(variables, x0)])
+
+
+def MakeCableDrive(
+    motor: MotorCableParams, friction: FrictionParams, num_joints: int, initial_state=None
+):
+    """Returns the cable-drive system of ``num_joints`` joints; its default state is
+    ``initial_state`` = [theta0; theta_dot0] (zero by default; see ``offset_state``).
 
     ::
 
@@ -50,11 +64,15 @@ def MakeCableDrive(motor: MotorCableParams, friction: FrictionParams, num_joints
     m = motor.validated(num_joints)
     f = friction.validated(num_joints)
     n = num_joints
-    theta, theta_dot = MakeVectorVariable(n, "theta"), MakeVectorVariable(n, "theta_dot")
+    state, x = offset_state(
+        np.concatenate([MakeVectorVariable(n, "theta"), MakeVectorVariable(n, "theta_dot")]),
+        initial_state,
+    )
+    theta, theta_dot = x[:n], x[n:]
     tau_m, q, v, tau_d = (MakeVectorVariable(n, name) for name in ("tau_m", "q", "v", "tau_d"))
     tau_s, theta_dd, tau_link = drive_expressions(theta, theta_dot, q, v, tau_m, tau_d, m, f)
     system = SymbolicVectorSystem(
-        state=np.concatenate([theta, theta_dot]),
+        state=state,
         input=np.concatenate([tau_m, q, v, tau_d]),
         dynamics=np.concatenate([theta_dot, theta_dd]),
         output=np.concatenate([theta, theta_dot, tau_s, tau_link]),

@@ -23,7 +23,7 @@ from pydrake.symbolic import MakeVectorVariable, cos, sin
 from pydrake.systems.primitives import SymbolicVectorSystem
 
 from ..errors import ConfigError
-from .cable_drive import drive_expressions
+from .cable_drive import drive_expressions, offset_state
 
 
 @dataclass(frozen=True)
@@ -105,8 +105,9 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
     return model
 
 
-def MakeClosedFormArm(model: Planar2R, motor, friction):
-    """The whole plant as one SymbolicVectorSystem.
+def MakeClosedFormArm(model: Planar2R, motor, friction, initial_state=None):
+    """The whole plant as one SymbolicVectorSystem, its default state ``initial_state`` =
+    [q0; v0; theta0; theta_dot0] (zero by default; see ``cable_drive.offset_state``).
 
     ::
 
@@ -121,7 +122,11 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
     Continuous state: [q, v, theta, theta_dot] (8).
     """
     n = 2
-    q, v, theta, theta_dot = (MakeVectorVariable(n, s) for s in ("q", "v", "theta", "theta_dot"))
+    state, x = offset_state(
+        np.concatenate([MakeVectorVariable(n, s) for s in ("q", "v", "theta", "theta_dot")]),
+        initial_state,
+    )
+    q, v, theta, theta_dot = np.split(x, 4)
     tau_m, tau_d = MakeVectorVariable(n, "tau_m"), MakeVectorVariable(n, "tau_d")
     tau_s, theta_dd, tau_link = drive_expressions(
         theta, theta_dot, q, v, tau_m, tau_d, motor, friction
@@ -129,7 +134,7 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
     with np.errstate(invalid="ignore"):  # see cable_drive.drive_expressions
         q_dd = model.acceleration(q, v, tau_link, cos=cos, sin=sin)
     system = SymbolicVectorSystem(
-        state=np.concatenate([q, v, theta, theta_dot]),
+        state=state,
         input=np.concatenate([tau_m, tau_d]),
         dynamics=np.concatenate([v, q_dd, theta_dot, theta_dd]),
         output=np.concatenate([q, v, theta, theta_dot, tau_s]),

@@ -7,7 +7,7 @@ Command line: ``drake-cable-arm campaign SPEC --out DIR [--workers N] [--schedul
 Python API (also what ``studies.tune`` drives)::
 
     from drake_cable_arm.studies.campaign import (load_campaign, run_campaign, evaluate,
-                                                  Runner, run_batch, scenario_text, draw)
+                                                  Runner, scenario_text, draw)
 
     campaign = load_campaign("robustness")           # or a .yaml file: a Campaign
     rows = run_campaign(campaign, "out/", workers=2)  # every row, as dicts, sorted
@@ -21,7 +21,6 @@ Python API (also what ``studies.tune`` drives)::
     with Runner(workers=2) as runner:                # Runner(scheduler="tcp://host:8786")
         rows = runner.map([(text, "sm_sta", None, i) for i in range(8)],
                           on_row=lambda index, row: ...)
-    rows = run_batch(tasks, workers=2)               # the same in one call
 
     # Common random numbers: {path: value} of draw i, a function of (seed, i, path) only.
     values = draw({"plant.payload_mass": schema.Uniform(0.0, 1.0)}, seed=7, index=i)
@@ -34,7 +33,7 @@ over the scenario's preset; ``columns`` are copied into the row. Row columns are
 """
 
 from .paths import get_path, set_path, with_values
-from .run import Runner, plan, run_batch, run_campaign
+from .run import Runner, plan, run_campaign
 from .sampling import draw, make_sample, path_seed, sample_seed
 from .spec import BUILTIN, Campaign, load_campaign
 from .tasks import evaluate, scenario_text
@@ -50,7 +49,6 @@ __all__ = [
     "make_sample",
     "path_seed",
     "plan",
-    "run_batch",
     "run_campaign",
     "sample_seed",
     "scenario_text",

@@ -61,12 +61,6 @@ def _local_pool(workers):
     return TaskPool(workers)
 
 
-def run_batch(tasks, workers=None, scheduler=None, on_row=None):
-    """``Runner(workers, scheduler).map(tasks, on_row)`` in one call."""
-    with Runner(workers, scheduler) as runner:
-        return runner.map(tasks, on_row)
-
-
 def plan(campaign):
     """Every sample of ``campaign``, drawn and checked (ValueError naming the first bad one)."""
     return [make_sample(campaign, i) for i in range(campaign.num_samples)]
