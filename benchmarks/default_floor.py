@@ -17,13 +17,14 @@ def bench_default_and_floor(s: Settings):
     """Sections 1 and 2, interleaved (each repeat runs every diagram once) so that a change of
     the machine's load hits all of them alike; best of ``s.repeats`` per diagram."""
     from drake_cable_arm.controllers import CONTROLLERS
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
     from drake_cable_arm.loop.simulate import run_loop
+    from drake_cable_arm.scenario import resolve_run
 
     controller_names = tuple(CONTROLLERS)
     scenario = load(s.duration)
     # Warm-up: first build and run in a process pay for lazy initialisation.
-    run_loop(build_scenario_loop(scenario, PROPOSED), 0.05, scenario.simulator)
+    run_loop(MakeClosedLoop(resolve_run(scenario, PROPOSED)), 0.05, scenario.simulator)
     # The same two diagrams with the MultibodyPlant in the loop (PlantConfig.link_model
     # "multibody") instead of the scenarios' identified closed-form link model.
     multibody = dataclasses.replace(
@@ -48,7 +49,7 @@ def bench_default_and_floor(s: Settings):
                     diagram, context, scenario.duration, scenario.simulator, scenario.period
                 )
             else:
-                loop = build_scenario_loop(case, name_only)
+                loop = MakeClosedLoop(resolve_run(case, name_only))
                 build = time.perf_counter() - start
                 cpu = time.process_time()
                 logs_of[name], wall = run_loop(loop, scenario.duration, scenario.simulator)
@@ -105,16 +106,15 @@ def make_python_pd(n, period):
 
         def __init__(self):
             LeafSystem.__init__(self)
-            self._q = self.DeclareVectorInputPort("q", n)
-            self._v = self.DeclareVectorInputPort("v", n)
-            self._r = self.DeclareVectorInputPort("reference", 3 * n)
+            self._x = self.DeclareVectorInputPort("estimated_state", 2 * n)
+            self._r = self.DeclareVectorInputPort("desired_state", 2 * n)
             self._tau = self.DeclareDiscreteState(n)
-            self.DeclareStateOutputPort("tau_m", self._tau)
+            self.DeclareStateOutputPort("control", self._tau)
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
         def _update(self, context, discrete_state):
-            q, v, r = self._q.Eval(context), self._v.Eval(context), self._r.Eval(context)
-            discrete_state.set_value(self._tau, 400.0 * (r[:n] - q) + 40.0 * (r[n : 2 * n] - v))
+            e = self._r.Eval(context) - self._x.Eval(context)
+            discrete_state.set_value(self._tau, 400.0 * e[:n] + 40.0 * e[n:])
 
     return PythonPD()
 
@@ -141,16 +141,17 @@ def build_floor(scenario, kind="pid", log=True):
         split = builder.AddSystem(Demultiplexer([2 * n, n]))
         builder.Connect(ref.get_output_port(0), split.get_input_port())
         builder.Connect(split.get_output_port(0), pid.get_input_port_desired_state())
-        builder.Connect(arm.GetOutputPort("link_state"), pid.get_input_port_estimated_state())
+        builder.Connect(arm.GetOutputPort("state"), pid.get_input_port_estimated_state())
         builder.Connect(pid.get_output_port_control(), zoh.get_input_port())
         tau = zoh.get_output_port()
     else:
         pd = builder.AddSystem(make_python_pd(n, h))
-        builder.Connect(arm.GetOutputPort("q"), pd.GetInputPort("q"))
-        builder.Connect(arm.GetOutputPort("v"), pd.GetInputPort("v"))
-        builder.Connect(ref.get_output_port(0), pd.GetInputPort("reference"))
-        tau = pd.GetOutputPort("tau_m")
-    builder.Connect(tau, arm.GetInputPort("tau_m"))
+        split = builder.AddSystem(Demultiplexer([2 * n, n]))
+        builder.Connect(ref.get_output_port(0), split.get_input_port())
+        builder.Connect(arm.GetOutputPort("state"), pd.GetInputPort("estimated_state"))
+        builder.Connect(split.get_output_port(0), pd.GetInputPort("desired_state"))
+        tau = pd.GetOutputPort("control")
+    builder.Connect(tau, arm.GetInputPort("actuation"))
     if log:
         for port in (
             ref.get_output_port(0),

@@ -4,6 +4,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, Multiplexer
 
+from ..errors import ConfigError
 from .arm_model import AddArmModel
 from .cable_drive import MakeCableDrive
 from .params import PlantConfig
@@ -16,13 +17,17 @@ class CableArmPlant(Diagram):
     ::
 
                    ┌──────────────────────┐
-        tau_m ────►│                      ├──► q
-        tau_d ────►│    CableArmPlant     ├──► v
+    actuation ────►│                      ├──► state      ([q; v], as MultibodyPlant's)
+        tau_d ────►│    CableArmPlant     ├──► q
+                   │                      ├──► v
                    │                      ├──► theta
                    │                      ├──► theta_dot
                    │                      ├──► tau_s
-                   │                      ├──► link_state  ([q; v])
                    └──────────────────────┘
+
+    ``actuation`` is the motor torque tau_m (n, N m), named as Drake's MultibodyPlant names
+    its actuation input, and ``state`` is the link state [q; v] (2n) that Drake's controllers
+    (PidController, InverseDynamicsController) read as ``estimated_state``.
 
     Inside, with ``config.link_model = "multibody"``: ``cable_drive``
     (SymbolicVectorSystem: eqs. 1 and 3, and tau_s - Fr - tau_d) drives the MultibodyPlant
@@ -34,9 +39,12 @@ class CableArmPlant(Diagram):
     otherwise; ``link_model`` then names the one chosen.
 
     Both inputs must be connected or fixed; ``AddCableArmPlant`` connects tau_d to zero when
-    no disturbance is given. A default context starts at rest with the cable unstretched
-    (all states zero, the model card's initial state); ``SetInitialState`` writes the
-    config's initial state (q0, v0, theta0, theta_dot0) into a context.
+    no disturbance is given. A default context (this diagram's or any diagram's holding it)
+    starts at the config's initial state (q0, v0, theta0, theta_dot0; zero by default: at
+    rest, cable unstretched), except v0 with the ``multibody`` link model, which Drake's
+    MultibodyPlant keeps at zero by default; ``SetInitialState`` writes any initial state
+    (the config's by default) into a context. With a non-zero initial state the equations'
+    own state is stored as its deviation from it (see ``cable_drive.offset_state``).
 
     Args:
         config: a PlantConfig (URDF, payload, gravity, motor, friction, initial state).
@@ -74,13 +82,17 @@ class CableArmPlant(Diagram):
     def _build_multibody(self, builder):
         n, plant = self.num_joints, self.plant
         builder.AddSystem(plant)
-        drive = builder.AddSystem(MakeCableDrive(self.motor, self.friction, n))
+        q0, v0, theta0, theta_dot0 = self._initial_state
+        plant.SetDefaultPositions(q0)  # the links' default state (MultibodyPlant has no
+        # default velocities: v0 only through SetInitialState)
+        drive_x0 = np.concatenate([theta0, theta_dot0])
+        drive = builder.AddSystem(MakeCableDrive(self.motor, self.friction, n, drive_x0))
         drive_in = builder.AddNamedSystem("cable_drive_input", Multiplexer([n, 2 * n, n]))
         drive_out = builder.AddNamedSystem("cable_drive_output", Demultiplexer([n] * 4))
         link_out = builder.AddNamedSystem("link_state_split", Demultiplexer([n, n]))
 
         state = plant.get_state_output_port()
-        builder.ExportInput(drive_in.get_input_port(0), "tau_m")
+        builder.ExportInput(drive_in.get_input_port(0), "actuation")
         builder.Connect(state, drive_in.get_input_port(1))
         builder.ExportInput(drive_in.get_input_port(2), "tau_d")
         builder.Connect(drive_in.get_output_port(), drive.get_input_port())
@@ -89,31 +101,35 @@ class CableArmPlant(Diagram):
             drive_out.get_output_port(3), plant.get_applied_generalized_force_input_port()
         )
         builder.Connect(state, link_out.get_input_port())
+        builder.ExportOutput(state, "state")
         builder.ExportOutput(link_out.get_output_port(0), "q")
         builder.ExportOutput(link_out.get_output_port(1), "v")
         builder.ExportOutput(drive_out.get_output_port(0), "theta")
         builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
         builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
-        builder.ExportOutput(state, "link_state")
         self.cable_drive = drive
-        self._state_systems = [(plant, 0, 2 * n), (drive, 2 * n, 4 * n)]
+        # (system, start, stop, the offset its state is stored against)
+        self._state_systems = [(plant, 0, 2 * n, 0.0), (drive, 2 * n, 4 * n, drive_x0)]
 
     def _build_closed_form(self, builder):
         n = self.num_joints
-        arm = builder.AddSystem(MakeClosedFormArm(self.link_parameters, self.motor, self.friction))
+        x0 = np.concatenate(self._initial_state)
+        arm = builder.AddSystem(
+            MakeClosedFormArm(self.link_parameters, self.motor, self.friction, x0)
+        )
         inputs = builder.AddNamedSystem("arm_input", Multiplexer([n, n]))
         split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 5))
         link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 3 * n]))
-        builder.ExportInput(inputs.get_input_port(0), "tau_m")
+        builder.ExportInput(inputs.get_input_port(0), "actuation")
         builder.ExportInput(inputs.get_input_port(1), "tau_d")
         builder.Connect(inputs.get_output_port(), arm.get_input_port())
         builder.Connect(arm.get_output_port(), split.get_input_port())
         builder.Connect(arm.get_output_port(), link_state.get_input_port())
+        builder.ExportOutput(link_state.get_output_port(0), "state")
         for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
             builder.ExportOutput(split.get_output_port(i), name)
-        builder.ExportOutput(link_state.get_output_port(0), "link_state")
         self.cable_drive = arm
-        self._state_systems = [(arm, 0, 4 * n)]
+        self._state_systems = [(arm, 0, 4 * n, x0)]
 
     def SetInitialState(self, root_context, q=None, v=None, theta=None, theta_dot=None):
         """Writes the initial state into ``root_context`` (this diagram's or a parent's).
@@ -128,10 +144,12 @@ class CableArmPlant(Diagram):
         ]
         for name, x in zip(("q", "v", "theta", "theta_dot"), values, strict=True):
             if x.shape != (self.num_joints,):
-                raise ValueError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
+                raise ConfigError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
         x = np.concatenate(values)  # [q, v, theta, theta_dot]
-        for system, start, stop in self._state_systems:
-            system.GetMyMutableContextFromRoot(root_context).SetContinuousState(x[start:stop])
+        for system, start, stop, offset in self._state_systems:
+            system.GetMyMutableContextFromRoot(root_context).SetContinuousState(
+                x[start:stop] - offset
+            )
 
 
 def _choose_link_model(link_model, plant):

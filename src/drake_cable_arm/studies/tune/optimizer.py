@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import cma
 import numpy as np
 
+from ...errors import ConfigError
+
 
 @dataclass
 class Candidate:
@@ -88,7 +90,7 @@ class Optimizer:
         asked = np.array([c.x for c in candidates])
         stored = np.asarray(xs, dtype=float)
         if asked.shape != stored.shape or not np.array_equal(asked, stored):
-            raise ValueError(
+            raise ConfigError(
                 f"{where} does not replay: its candidates are not the ones the SPEC's seed "
                 "draws (the folder was changed, or written by another version): empty it"
             )

@@ -11,6 +11,7 @@ generations. Generations are numbered across the runs (generation 0: the start),
 import math
 import time
 
+from ...errors import ConfigError
 from .convergence import RunRecord, generation_row, stop_reason
 from .objective import REFUSED_COST
 from .optimizer import Optimizer
@@ -64,7 +65,7 @@ def search(problem, state, runner, log, stored, total, make_rows, columns):
                 rows = state.generation_rows(generation)
                 firsts = _candidates_of(rows)
                 if any(r.get("restart", 0) != restart for r in firsts):
-                    raise ValueError(
+                    raise ConfigError(
                         f"{state.part(generation)} belongs to another CMA-ES run: the folder "
                         "was changed: empty it"
                     )

@@ -17,6 +17,7 @@ import os
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ...errors import ConfigError
 from ...files import atomic_write, writable_dir
 
 EVALUATIONS = "evaluations.parquet"
@@ -34,13 +35,13 @@ def claim(out_dir, digest, what, field="--out"):
         except (OSError, ValueError, AttributeError):
             stored = None
         if stored != digest:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} {out_dir} holds another tune (SPEC hash {str(stored)[:12]}, "
                 f"this SPEC {digest[:12]}): give another folder or empty it"
             )
         return
     if any(not name.startswith(".") for name in os.listdir(out_dir)):
-        raise ValueError(
+        raise ConfigError(
             f"{field} {out_dir} is not empty and holds no tune: give a new or empty folder"
         )
     atomic_write(marker, lambda f: json.dump({"digest": digest, "what": what}, f, indent=1))
@@ -78,11 +79,3 @@ class TuneState:
         for g in range(generations):
             out += self.generation_rows(g)
         return out
-
-    def drop_after(self, generations):
-        """Removes parts from ``generations`` on (a run that stopped earlier than a stored one
-        went: never the case for the same SPEC; kept for a part past a gap)."""
-        for name in sorted(os.listdir(self.parts)) if os.path.isdir(self.parts) else []:
-            if name.startswith("part-") and name.endswith(".parquet"):
-                if int(name[5:10]) >= generations:
-                    os.unlink(os.path.join(self.parts, name))
