@@ -5,8 +5,10 @@ samples, under the gain condition), resumable, with a report; and studies of sev
     run_tune_file("fair-comparison", "out/fair", workers=2)
 
 Modules: spec (tune files), space (normalised coordinates), condition (gain condition filter),
-optimizer (pycma ask/tell), objective, state (on disk), run (the loop, its runs on the
-campaign engine: ``studies.campaign.Runner``), report (outputs).
+optimizer (pycma ask/tell, replay), objective, state (on disk: data only, never a pickle),
+search (the CMA-ES runs and restarts), convergence (when a run stops, convergence.csv), run
+(prepare, tune, compare; its runs on the campaign engine: ``studies.campaign.Runner``), report
+(one tune's outputs), study (a study's paired comparison).
 """
 
 import os

@@ -1,8 +1,9 @@
 """What a tune leaves in DIR besides its state: ``best_gains.yaml`` (a gains file: a mapping of
 gain fields, read by ``--gains`` and ``check-gains``), ``summary.md`` (start against tuned:
-objective, each metric, the gain condition's margins), ``figures/objective.png`` (objective per
-generation) and ``figures/errors.png`` (tuned against start error traces); a study adds
-``comparison.md`` over its tunes (``study``)."""
+objective, each metric, the ``stopped:`` line of each CMA-ES run and how far restarts agree, the
+gain condition's margins), ``convergence.csv`` and ``figures/convergence.png`` (``convergence``),
+``figures/objective.png`` (objective per generation) and ``figures/errors.png`` (tuned against
+start error traces); a study adds ``comparison.md`` over its tunes (``study``)."""
 
 import math
 import os
