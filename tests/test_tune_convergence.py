@@ -181,3 +181,65 @@ def test_restarts_run_with_twice_the_population_and_report_their_agreement(tmp_p
     assert "2 CMA-ES runs (restart_mode ipop)" in summary
     assert "The runs' bests agree within" in summary
     assert result.best_objective == min(first.best, second.best)
+
+
+STUDY = """\
+scenario: paper-experiment-1
+set: {duration: 0.5, metrics.windows: [[0.25, 0.5]]}
+start: paper-experiment
+objective: {rmse: 1.0, tau_total_variation: 1.0e-5}
+robust:
+  samples: 2
+  worst_weight: 0.5
+  vary: {plant.payload_mass: !Uniform {min: 0.0, max: 1.0}}
+held_out: {samples: 6, seed: 11}
+popsize: 3
+budget: 8
+seed: 3
+controllers:
+  sm_sta:
+    search: {k1: [0.1, 10.0], eta1: [0.5, 20.0]}
+  nftsm_fast:
+    search: {K1: [0.1, 20.0], K2: [0.0, 20.0]}
+"""
+
+
+@pytest.mark.slow
+def test_a_study_compares_every_arm_on_the_same_held_out_samples_with_scipy(tmp_path):
+    import csv
+
+    from scipy.stats import wilcoxon
+
+    out = tmp_path / "out"
+    results = run_tune_file(write(tmp_path, STUDY, "study.yaml"), str(out), workers=2, log=quiet)
+    arms = {}
+    for c in ("sm_sta", "nftsm_fast"):
+        for r in pq.read_table(out / c / "comparison.parquet").to_pylist():
+            if r["set"] == "held_out":
+                label = f"{c} {'paper' if r['gains'] == 'start' else 'tuned'}"
+                arms.setdefault(label, {})[r["sample"]] = r
+    assert all(sorted(v) == list(range(6)) for v in arms.values())
+    # The same held-out arms for both tunes: sample i is the same scenario whatever the tune.
+    first, second = (r.problem.held_out for r in results)
+    assert first == second and len({text for _, text in first}) == 6
+
+    def metric(label, m):
+        rows = [arms[label][i] for i in range(6)]
+        if m == "rmse_deg_w0_sum":
+            return np.array([r["rmse_deg_w0_j1"] + r["rmse_deg_w0_j2"] for r in rows])
+        return np.array([r["tau_tv_j1"] + r["tau_tv_j2"] for r in rows])
+
+    with open(out / "paired.csv") as f:
+        paired = list(csv.DictReader(f))
+    assert len(paired) == 3 * 6  # 3 metrics x 6 pairs of 4 arms
+    checked = 0
+    for r in paired:
+        if r["metric"] in ("rmse_deg_w0_sum", "tau_tv_sum"):
+            a, b = metric(r["a"], r["metric"]), metric(r["b"], r["metric"])
+            assert float(r["median_diff"]) == pytest.approx(np.median(a - b), rel=1e-9)
+            assert float(r["p_value"]) == pytest.approx(wilcoxon(a, b).pvalue, rel=1e-9)
+            checked += 1
+    assert checked == 12
+    text = (out / "comparison.md").read_text()
+    assert "## Paired comparisons on the held-out samples" in text
+    assert text.count("stopped: budget") == 2  # budget 8: one generation each, the ceiling
