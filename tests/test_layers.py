@@ -153,3 +153,26 @@ def test_loading_the_scenarios_builds_nothing():
         "drake_cable_arm.scenario.sensors",
     }
     assert not {m for m in loaded for f in forbidden if m == f or m.startswith(f + ".")}
+
+
+def test_the_plug_in_api_imports_without_drake_systems():
+    """A plug-in's module (examples/tde_pd.py) needs ControllerSpec, ControlLaw and the gain
+    checks: in a fresh interpreter they import, and the example plug-in loads, without
+    pydrake.systems (a law is plain Python, testable without Drake)."""
+    code = (
+        "import sys\n"
+        "from drake_cable_arm.controllers import ControllerSpec, ControlLaw\n"
+        "from drake_cable_arm.controllers.law import POSITIVE, validated_gains\n"
+        "from drake_cable_arm.controllers import controller_spec\n"
+        "spec = controller_spec('examples/tde_pd.py:TDE_PD')\n"
+        "print(spec.title)\n"
+        "print('\\n'.join(sorted(sys.modules)))\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=root
+    )
+    assert proc.returncode == 0, proc.stderr
+    loaded = set(proc.stdout.split())
+    assert "drake_cable_arm.controllers.law" in loaded
+    assert not {m for m in loaded if m == "pydrake.systems" or m.startswith("pydrake.systems.")}

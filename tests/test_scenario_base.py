@@ -33,7 +33,15 @@ def test_chained_overrides_merge_over_the_base(tmp_path):
     assert s.plant.motor.J == [0.5, 0.2]  # ... the rest of motor kept
     assert (s.sensor.encoder_resolution_deg, s.sensor.velocity_cutoff_hz) == (0.045, 15.0)
     assert isinstance(s.reference, SinusoidReference) and s.duration == 40.0
-    assert s.metrics.windows == [[20.0, 40.0]] and s.paper_table == "table2"
+    assert s.metrics.windows == [[20.0, 40.0]]
+    # A heavier arm with other cables and sensor is no longer the paper's experiment one: it
+    # inherits no paper table (no "Paper" lines, no paper figure numbers), and says so.
+    assert s.paper_table is None
+    assert "based on bases/heavy.yaml, with its plant, sensor changed" in s.description
+    kept = write(tmp_path / "kept.yaml", "base: paper-experiment-1\nduration: 30.0\n")
+    assert load_scenario(kept).paper_table == "table2"  # a shorter run is still the study
+    own = write(tmp_path / "own.yaml", "base: bases/heavy.yaml\npaper_table: table2\n")
+    assert load_scenario(own).paper_table == "table2"  # set in the file itself: kept
 
 
 def test_paper_experiment_2_is_experiment_1_with_a_payload():

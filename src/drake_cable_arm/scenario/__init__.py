@@ -5,8 +5,18 @@ reference and disturbance sources it describes, and the encoder sensor model.
 """
 
 from .loading import BUILTIN, PAPER_SCENARIOS, load_scenario
-from .run_spec import RunSpec, resolve_run
 from .schema import Scenario, SensorConfig
+
+
+def __getattr__(name):
+    # The resolved run reads the arm's URDF (pydrake.multibody): imported when asked for, so
+    # that loading a scenario stays configuration only.
+    if name in ("RunSpec", "resolve_run"):
+        from . import run_spec
+
+        return getattr(run_spec, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BUILTIN",

@@ -205,7 +205,7 @@ def resolve_run(
         scenario=scenario,
         controller=controller,
         reference=canonical_reference(controller),
-        name=spec.key,
+        name=controller_name(controller),
         title=spec.title,
         num_joints=n,
         gains=validated,

@@ -31,10 +31,10 @@ def _run(run: RunSpec, out_dir):
     return run_scenario(run, out_dir=out_dir, out_field="--out", skip_saved=out_dir is not None)
 
 
-def _plot(scenario, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
+def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
     for ref in controllers:  # the worker finds plug-ins by their references, not by names
         controller_spec(ref)
-    return plot_scenario(scenario, runs, folder, fmt=fmt, dpi=dpi)
+    return plot_scenario(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
 
 
 def plan_study(scenarios, controllers, duration=None):
@@ -184,14 +184,14 @@ def reproduce(
                     _plot,
                     [
                         (
-                            scenario,
+                            ref,
                             {c: r.logs for c, r in all_runs[scenario.name].items()},
                             folder,
                             controllers,
                             figure_format,
                             dpi,
                         )
-                        for scenario in scenarios.values()
+                        for ref, scenario in scenarios.items()
                     ],
                 )
             except Interrupted as err:
