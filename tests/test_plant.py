@@ -392,18 +392,28 @@ def test_large_motor_torque_drives_links_through_the_cable_unclamped():
     )
 
 
-def test_default_context_is_at_rest_and_set_initial_state_applies_the_config():
-    """A default context is the model card's start (all zero); SetInitialState writes every
-    one of the config's four initial vectors, not just q0."""
+def _plant_state(arm, context):
+    """[q; v; theta; theta_dot] as the plant's outputs give them."""
+    arm.GetInputPort("actuation").FixValue(context, np.zeros(arm.num_joints))
+    arm.GetInputPort("tau_d").FixValue(context, np.zeros(arm.num_joints))
+    names = ("q", "v", "theta", "theta_dot")
+    return np.concatenate([arm.GetOutputPort(name).Eval(context) for name in names])
+
+
+def test_default_context_holds_the_config_and_set_initial_state_applies_it():
+    """A default context starts at the config's initial state (all four vectors; zero, the
+    model card's start, by default); SetInitialState writes every one of them, or others."""
     x0 = np.array([0.5, -0.3, 0.2, -0.1, 0.5, -0.3, 0.0, 0.0])
     q0, v0, theta0, theta_dot0 = (list(x) for x in np.split(x0, 4))
     arm = CableArmPlant(PlantConfig(q0=q0, v0=v0, theta0=theta0, theta_dot0=theta_dot0))
     context = arm.CreateDefaultContext()
-    assert_allclose(
-        context.get_continuous_state_vector().CopyToVector(), np.zeros(8), rtol=0, atol=0
-    )
+    assert_allclose(_plant_state(arm, context), x0, rtol=0, atol=0)
+    arm.SetInitialState(context, q=[0.0, 0.0])
+    assert_allclose(_plant_state(arm, context)[:2], [0.0, 0.0], rtol=0, atol=0)
     arm.SetInitialState(context)
-    assert_allclose(context.get_continuous_state_vector().CopyToVector(), x0, rtol=0, atol=0)
+    assert_allclose(_plant_state(arm, context), x0, rtol=0, atol=0)
+    card = CableArmPlant(PlantConfig())
+    assert_allclose(_plant_state(card, card.CreateDefaultContext()), np.zeros(8), atol=0)
 
 
 # ------------------------------------------------------------------------------------------
@@ -500,5 +510,6 @@ def test_initial_state_from_config():
     q0, v0, theta0, theta_dot0 = (list(x) for x in np.split(x0, 4))
     arm = CableArmPlant(PlantConfig(q0=q0, v0=v0, theta0=theta0, theta_dot0=theta_dot0))
     context = arm.CreateDefaultContext()
+    arm.SetInitialState(context, q=np.zeros(2), v=np.zeros(2))
     arm.SetInitialState(context)
-    assert_allclose(context.get_continuous_state_vector().CopyToVector(), x0, rtol=0, atol=0)
+    assert_allclose(_plant_state(arm, context), x0, rtol=0, atol=0)
