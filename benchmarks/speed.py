@@ -1,156 +1,115 @@
 #!/usr/bin/env python
-"""Speed benchmark of drake-cable-arm: how fast is the default diagram, and against what.
+"""Speed: the default diagram against the all-C++ floor of the same loop.
 
-    .venv/bin/python benchmarks/speed.py --out benchmarks/results.json     (make bench)
-    .venv/bin/python benchmarks/speed.py --quick                           (smoke run, ~15 s)
+    .venv/bin/python benchmarks/speed.py --out benchmarks/results.json    (make bench, ~1 min)
+    .venv/bin/python benchmarks/speed.py --quick                          (a smoke run)
 
-The full run takes about 2.5-4 minutes: the tight-tolerance reference (~30 s) and the 240 s
-growth run (~35 s) and ``reproduce`` (~35 s) dominate.
-
-One process measures, prints a table and writes the same numbers as JSON (atomically):
-
-1. default   the default diagram (scenario.load_scenario("paper-simulation"),
-             simulate.build_scenario_loop / run_loop) for each controller: build time, simulate
-             time of the scenario's 15 s, real-time factor.
-2. floor     the same CableArmPlant, reference, disturbance, integrator settings and six
-             VectorLogSinks, with the Python controller replaced by Drake's C++ PidController
-             (on q, v vs the reference) behind a 1 ms ZeroOrderHold: what Drake itself costs.
-             A second floor row uses a minimal Python PD LeafSystem (one Python callback per
-             ms) to separate the cost of calling Python from the cost of the control law.
-3. numpy     the alternative a user would write without Drake: a plain NumPy loop of the same
-             equations (closed-form 2-link M, C, G of the model card, eqs. (1)-(3), friction,
-             tau_d), the proposed law imported from the package (not copied), fixed-step RK4
-             at 0.25 ms with a 1 ms zero-order hold. Timed on a short run and *scaled* to 15 s;
-             its tracking error is compared with the Drake run as a sanity check.
-4. accuracy  the largest |q - q_tight| (deg) of each integrator setting against one
-             tight-tolerance run (runge_kutta5, accuracy 1e-11, max step 0.1 ms).
-5. growth    simulate time and peak memory for 15, 60 and 240 s of the proposed controller,
-             each in a fresh subprocess (peak RSS of the run itself: VmHWM reset after
-             import and build; tracemalloc for Python allocations in separate traced runs of
-             15 and 60 s only, since tracing slows the loop ~2.5x).
-6. reproduce the wall time of ``drake-cable-arm reproduce --out TMPDIR`` when it exists.
-
-Then ratios (default / floor, NumPy / default), a breakdown of where each simulated
-millisecond goes (integrator steps, derivative evaluations, the Python discrete update,
-logging), and the project's goal table with MET / NOT MET. Nothing is asserted: the benchmark
-reports. The machine may be shared: sections 1 and 2 run interleaved and take the best of
-three, CPU time is recorded beside wall time (ratios and linearity use CPU time), the load
-average is recorded, and the untimed tight run overlaps only the untimed tracemalloc runs.
-Every section is guarded: one that fails is reported as FAILED and the others still run.
-
-This file runs the sections; each lives in its own module beside it: common.py (settings,
-scenario, memory readings, the child process), default_floor.py (1, 2), numpy_loop.py (3),
-accuracy.py (4), growth.py (5), reproduce_bench.py (6), breakdown.py, report.py (ratios,
-goals, the printed table, the JSON file).
+Claim: the default diagram (``build_scenario_loop`` of the simulation study, Python controller
+updates at 1 kHz) runs at least 10x real time, within 1.5x of the framework floor: the same
+CableArmPlant, reference, disturbance, integrator and six log sinks with Drake's C++
+PidController behind a 1 ms ZeroOrderHold in place of our controller. The same pair is timed
+with the MultibodyPlant in the loop (``link_model: multibody``) instead of the closed-form link
+model the scenario's ``auto`` picks. Interleaved (each repeat runs every diagram once, so a
+change of the machine's load hits all alike), best of the repeats, CPU time beside wall time.
 """
 
-import argparse
 import dataclasses
-import os
-import platform
-import shutil
 import sys
-import tempfile
-import time
-import traceback
 
-import numpy as np
-
-from accuracy import bench_accuracy, bench_tight_and_traced
-from breakdown import bench_breakdown
-from common import PROPOSED, settings
-from default_floor import bench_default_and_floor
-from growth import bench_growth
-from numpy_loop import bench_numpy
-from report import clean, print_report, ratios_and_goals, write_json_atomic
-from reproduce_bench import bench_reproduce
+from common import PROPOSED, arguments, clocks, load, machine, since, store
 
 
-def section(res, key, fn, *args):
-    """Runs one section; a failure is recorded and the benchmark goes on."""
-    print(f"[bench] {key} ...", flush=True)
-    start = time.perf_counter()
-    try:
-        value = fn(*args)
-    except Exception as err:  # noqa: BLE001 - a benchmark reports, it does not stop
-        traceback.print_exc()
-        res[key] = {"error": f"{type(err).__name__}: {err}"}
-        return None
-    print(f"[bench] {key} done in {time.perf_counter() - start:.1f} s", flush=True)
-    return value
+def build_floor(scenario):
+    """The default diagram's plant, reference, disturbance and log sinks around Drake's
+    PidController (kp 400, kd 40) behind a 1 ms ZeroOrderHold; returns (diagram, context)."""
+    from pydrake.systems.controllers import PidController
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, ZeroOrderHold
+
+    from drake_cable_arm.plant.cable_arm import AddCableArmPlant
+    from drake_cable_arm.scenario.sources import disturbance_factory, reference_factory
+
+    builder = DiagramBuilder()
+    arm = AddCableArmPlant(builder, scenario.plant, disturbance_factory(scenario.disturbance))
+    n, h = arm.num_joints, scenario.period
+    ref = reference_factory(scenario.reference)(builder, n)
+    pid = builder.AddSystem(PidController(kp=[400.0] * n, ki=[0.0] * n, kd=[40.0] * n))
+    zoh = builder.AddSystem(ZeroOrderHold(h, n))
+    split = builder.AddSystem(Demultiplexer([2 * n, n]))
+    builder.Connect(ref.get_output_port(0), split.get_input_port())
+    builder.Connect(split.get_output_port(0), pid.get_input_port_desired_state())
+    builder.Connect(arm.GetOutputPort("link_state"), pid.get_input_port_estimated_state())
+    builder.Connect(pid.get_output_port_control(), zoh.get_input_port())
+    builder.Connect(zoh.get_output_port(), arm.GetInputPort("tau_m"))
+    tau = zoh.get_output_port()
+    for port in (ref.get_output_port(0), arm.GetOutputPort("q"), arm.GetOutputPort("theta")):
+        LogVectorOutput(port, builder, h)
+    for _ in range(3):  # the default diagram logs tau_m, s and H_hat
+        LogVectorOutput(tau, builder, h)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    arm.SetInitialState(context)
+    return diagram, context
+
+
+def run_floor(scenario):
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    diagram, context = build_floor(scenario)
+    simulator = Simulator(diagram, context)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    simulator.Initialize()
+    simulator.AdvanceTo(scenario.duration + 0.5 * scenario.period)  # run_loop's end time
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short durations (smoke run)")
-    parser.add_argument("--out", default=None, help="JSON results file")
-    args = parser.parse_args(argv)
-    from importlib.metadata import version
+    args = arguments(__doc__, "1 s runs, one repeat").parse_args(argv)
+    from drake_cable_arm.controllers import CONTROLLERS
+    from drake_cable_arm.loop.closed_loop import build_scenario_loop
+    from drake_cable_arm.loop.simulate import run_loop
 
-    import pydrake  # noqa: F401 - fail early when the venv is wrong
-
-    s = settings(args.quick)
-    begin = time.perf_counter()
-    res = {
-        "meta": {
-            "quick": s.quick,
-            "drake": version("drake"),
-            "numpy": np.__version__,
-            "python": platform.python_version(),
-            "cpus": os.cpu_count(),
-            "machine": platform.machine(),
-            "loadavg_start": os.getloadavg(),
-            "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "settings": dataclasses.asdict(s),
-        }
+    scenario = load(1.0 if args.quick else None)
+    repeats = 1 if args.quick else 3
+    multibody = dataclasses.replace(
+        scenario, plant=dataclasses.replace(scenario.plant, link_model="multibody")
+    )
+    cases = {name: (scenario, name) for name in CONTROLLERS}
+    cases["floor"] = (scenario, None)
+    cases[f"{PROPOSED} multibody"] = (multibody, PROPOSED)
+    cases["floor multibody"] = (multibody, None)
+    run_loop(build_scenario_loop(scenario, PROPOSED), 0.05, scenario.simulator)  # warm-up
+    times = {name: [] for name in cases}
+    for _ in range(repeats):
+        for name, (case, controller) in cases.items():
+            if controller is None:
+                start = clocks()
+                run_floor(case)
+            else:
+                loop = build_scenario_loop(case, controller)
+                start = clocks()
+                run_loop(loop, case.duration, case.simulator)
+            times[name].append(since(start))
+    rows = {}
+    for name, samples in times.items():
+        wall, cpu = min(w for w, _ in samples), min(c for _, c in samples)
+        rows[name] = {"wall_s": wall, "cpu_s": cpu, "real_time": scenario.duration / wall}
+    for name, row in rows.items():
+        floor = rows["floor multibody" if name.endswith("multibody") else "floor"]
+        row["over_floor_cpu"] = row["cpu_s"] / floor["cpu_s"]
+    section = {
+        "machine": machine(),
+        "claim": "default diagram >= 10x real time and within 1.5x of the C++ floor (CPU)",
+        "scenario": scenario.name,
+        "duration_s": scenario.duration,
+        "repeats": repeats,
+        "rows": rows,
+        "met": rows[PROPOSED]["real_time"] >= 10 and rows[PROPOSED]["over_floor_cpu"] <= 1.5,
     }
-    workdir = tempfile.mkdtemp(prefix="speed-bench-")
-    try:
-        out = section(res, "default diagram + floor (interleaved)", bench_default_and_floor, s)
-        default_logs = None
-        if out is not None:
-            res["default"], res["floor"], logs_of = out
-            default_logs = logs_of[PROPOSED]
-        else:
-            res["default"] = res["floor"] = res.pop("default diagram + floor (interleaved)")
-        if default_logs is not None:
-            out = section(res, "numpy", bench_numpy, s, default_logs)
-            if out is not None:
-                res["numpy"] = out
-        out = section(res, "breakdown", bench_breakdown, s)
-        if out is not None:
-            res["breakdown"] = out
-        out = section(res, "tight run + tracemalloc runs", bench_tight_and_traced, s, workdir)
-        tight, traced = out if out is not None else ({"error": "failed"}, {})
-        if default_logs is not None:
-            out = section(
-                res,
-                "accuracy",
-                bench_accuracy,
-                s,
-                tight,
-                default_logs,
-                res["default"]["controllers"][PROPOSED],
-                workdir,
-            )
-            if out is not None:
-                res["accuracy"] = out
-        out = section(res, "growth", bench_growth, s, traced)
-        if out is not None:
-            res["growth"] = out
-        out = section(res, "reproduce", bench_reproduce, s)
-        if out is not None:
-            res["reproduce"] = out
-    finally:
-        shutil.rmtree(workdir, ignore_errors=True)
-    res["ratios"], res["goals"] = ratios_and_goals(res)
-    res["meta"]["loadavg_end"] = os.getloadavg()
-    res["meta"]["benchmark_wall_s"] = time.perf_counter() - begin
-    res = clean(res)
-    print_report(res)
     if args.out:
-        write_json_atomic(args.out, res)
-        print(f"\nwrote {args.out}")
+        store(args.out, "speed", section)
+    from report import print_speed
+
+    print_speed(section)
     return 0
 
 

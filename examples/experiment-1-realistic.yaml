@@ -5,8 +5,8 @@
 #   drake-cable-arm simulate --scenario examples/experiment-1-realistic.yaml --controller cnftsm_sta
 #
 # The paper's robot has 1.27 N m rated motors behind a 1:33 reduction: 41.9 N m at the joint.
-# Add `tde_qdd_cutoff_hz: 20.0` for the low-pass on the TDE's acceleration estimate (README,
-# "A realistic loop", has both tables).
+# Add `tde_qdd_cutoff_hz: 20.0` for the low-pass on the TDE's acceleration estimate
+# (docs/results.md, "The realistic loop", has both tables).
 name: experiment-1-realistic
 description: "Experiment one, emulated, with a 41.9 N m torque limit, 0.01 deg noise, 1 ms delay"
 duration: 40.0

@@ -1,4 +1,4 @@
-"""TDE + PD: a controller plug-in for drake-cable-arm (README, "Add a controller").
+"""TDE + PD: a controller plug-in for drake-cable-arm (docs/controllers.md, "Add a controller").
 
 The TDE (eqs. 7-8) cancels the unknown dynamics; what is left is a double integrator per
 joint, closed here by a PD law instead of a sliding mode:

@@ -1,5 +1,5 @@
 """The controller process: a controller of the package (plug-ins included) answering every
-status with a command, in one of two designs whose latency the README compares.
+status with a command, in one of two designs whose latency docs/hardware.md compares.
 
 * ``direct`` (the default): a loop of our own. ``DrakeLcm.HandleSubscriptions`` blocks until a
   status arrives; its handler samples the reference at the status time, runs the controller's

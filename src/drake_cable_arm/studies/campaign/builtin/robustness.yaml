@@ -2,7 +2,7 @@
 # not the model card's: motor inertia, cable stiffness and damping, viscous and Coulomb
 # friction each uniform within +-30 % of the model card's value, and a 0-1 kg tip payload.
 # Shortened from 40 s to 20 s with the metric window 10-20 s (a full period of the combined
-# sinusoid after the transient): the nominal arm keeps the 40 s ordering (README).
+# sinusoid after the transient): the nominal arm keeps the 40 s ordering (docs/results.md).
 name: robustness
 description: "Experiment one on uncertain arms: J, Ks, Ds, Fv, Fc within +-30 %, payload 0-1 kg"
 scenario: paper-experiment-1
