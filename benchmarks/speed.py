@@ -38,9 +38,9 @@ def build_floor(scenario):
     split = builder.AddSystem(Demultiplexer([2 * n, n]))
     builder.Connect(ref.get_output_port(0), split.get_input_port())
     builder.Connect(split.get_output_port(0), pid.get_input_port_desired_state())
-    builder.Connect(arm.GetOutputPort("link_state"), pid.get_input_port_estimated_state())
+    builder.Connect(arm.GetOutputPort("state"), pid.get_input_port_estimated_state())
     builder.Connect(pid.get_output_port_control(), zoh.get_input_port())
-    builder.Connect(zoh.get_output_port(), arm.GetInputPort("tau_m"))
+    builder.Connect(zoh.get_output_port(), arm.GetInputPort("actuation"))
     tau = zoh.get_output_port()
     for port in (ref.get_output_port(0), arm.GetOutputPort("q"), arm.GetOutputPort("theta")):
         LogVectorOutput(port, builder, h)
