@@ -28,7 +28,7 @@ def main(argv=None):
 
     from drake_cable_arm.controllers import CONTROLLERS
     from drake_cable_arm.loop.integrator_check import WARN_DEG, check_integrator
-    from drake_cable_arm.scenario import load_scenario
+    from drake_cable_arm.scenario import load_scenario, resolve_run
 
     scenario = load_scenario(args.scenario)
     if args.fixed_step:
@@ -40,7 +40,7 @@ def main(argv=None):
     duration = 1.0 if args.quick else scenario.duration
     rows = {}
     for controller in CONTROLLERS:
-        result = check_integrator(scenario, controller, duration=duration)
+        result = check_integrator(resolve_run(scenario, controller), duration=duration)
         rows[controller] = dataclasses.asdict(result)
     worst = max(r["max_dev_deg"] for r in rows.values())
     section = {

@@ -79,7 +79,8 @@ def main(argv=None):
     args = arguments(__doc__, "6 runs of 1 s").parse_args(argv)
     samples, duration = (2, 1.0) if args.quick else (8, 10.0)
     from drake_cable_arm.loop.simulate import run_scenario
-    from drake_cable_arm.reporting.metrics import clip_windows, compute_metrics
+    from drake_cable_arm.reporting.metrics import compute_metrics
+    from drake_cable_arm.scenario import resolve_run
     from drake_cable_arm.studies.campaign import load_campaign, plan, run_campaign
     from drake_cable_arm.studies.campaign.run import _local_pool
 
@@ -92,15 +93,12 @@ def main(argv=None):
         with open(spec, "w") as f:
             f.write(SPEC.format(d=duration, h=duration / 2, samples=samples))
         campaign = load_campaign(spec)
-        run_scenario(plan(campaign)[0].scenario, "cnftsm_sta")  # warm-up
+        run_scenario(resolve_run(plan(campaign)[0].scenario, "cnftsm_sta"))  # warm-up
         start = clocks()
         for sample in plan(campaign):
-            s = sample.scenario
             for controller in campaign.controllers:
-                logs = run_scenario(s, controller).logs
-                compute_metrics(
-                    controller, logs, s.metrics, clip_windows(s.metrics.windows, s.duration)
-                )
+                run = resolve_run(sample.scenario, controller)
+                compute_metrics(controller, run_scenario(run).logs, run.metrics)
         r["direct_wall_s"], r["direct_cpu_s"] = since(start)
         with Accounted() as inside:
             start = clocks()

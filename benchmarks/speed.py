@@ -4,13 +4,14 @@
     .venv/bin/python benchmarks/speed.py --out benchmarks/results.json    (make bench, ~1 min)
     .venv/bin/python benchmarks/speed.py --quick                          (a smoke run)
 
-Claim: the default diagram (``build_scenario_loop`` of the simulation study, Python controller
-updates at 1 kHz) runs at least 10x real time, within 1.5x of the framework floor: the same
-CableArmPlant, reference, disturbance, integrator and six log sinks with Drake's C++
-PidController behind a 1 ms ZeroOrderHold in place of our controller. The same pair is timed
-with the MultibodyPlant in the loop (``link_model: multibody``) instead of the closed-form link
-model the scenario's ``auto`` picks. Interleaved (each repeat runs every diagram once, so a
-change of the machine's load hits all alike), best of the repeats, CPU time beside wall time.
+Claim: the default diagram (``MakeClosedLoop(resolve_run(...))`` of the simulation study,
+Python controller updates at 1 kHz) runs at least 10x real time, within 1.5x of the framework
+floor: the same CableArmPlant, reference, disturbance, integrator and six log sinks with
+Drake's C++ PidController behind a 1 ms ZeroOrderHold in place of our controller. The same
+pair is timed with the MultibodyPlant in the loop (``link_model: multibody``) instead of the
+closed-form link model the scenario's ``auto`` picks. Interleaved (each repeat runs every
+diagram once, so a change of the machine's load hits all alike), best of the repeats, CPU time
+beside wall time.
 """
 
 import dataclasses
@@ -64,8 +65,8 @@ def run_floor(scenario):
 
 def main(argv=None):
     args = arguments(__doc__, "1 s runs, one repeat").parse_args(argv)
+    from drake_cable_arm import MakeClosedLoop, resolve_run
     from drake_cable_arm.controllers import CONTROLLERS
-    from drake_cable_arm.loop.closed_loop import build_scenario_loop
     from drake_cable_arm.loop.simulate import run_loop
 
     scenario = load(1.0 if args.quick else None)
@@ -77,7 +78,7 @@ def main(argv=None):
     cases["floor"] = (scenario, None)
     cases[f"{PROPOSED} multibody"] = (multibody, PROPOSED)
     cases["floor multibody"] = (multibody, None)
-    run_loop(build_scenario_loop(scenario, PROPOSED), 0.05, scenario.simulator)  # warm-up
+    run_loop(MakeClosedLoop(resolve_run(scenario, PROPOSED)), 0.05, scenario.simulator)  # warm-up
     times = {name: [] for name in cases}
     for _ in range(repeats):
         for name, (case, controller) in cases.items():
@@ -85,7 +86,7 @@ def main(argv=None):
                 start = clocks()
                 run_floor(case)
             else:
-                loop = build_scenario_loop(case, controller)
+                loop = MakeClosedLoop(resolve_run(case, controller))
                 start = clocks()
                 run_loop(loop, case.duration, case.simulator)
             times[name].append(since(start))
