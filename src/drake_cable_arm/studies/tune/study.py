@@ -26,6 +26,7 @@ from ...reporting.statistics import (
     stream_seed,
 )
 from ...reporting.tables import rows_to_csv
+from ..campaign.summary import power_note
 from .objective import rmse_sum, run_cost, tau_tv_sum
 
 METRICS = ("rmse_deg_w0_sum", "tau_tv_sum", "cost")
@@ -146,6 +147,7 @@ def write_study(study, results, out_dir, wall_time):
         f"signed-rank p (scipy), Holm-adjusted over the {len(paired)} rows of paired.csv; the "
         "verdict names the lower arm where p_holm < 0.05. A diverged run ranks worst.",
         "",
+        *power_note(paired),
         "| metric | a | b | median a - b | p | p Holm | verdict |",
         "|---|---|---|---|---|---|---|",
     ]
