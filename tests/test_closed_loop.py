@@ -301,7 +301,9 @@ def test_divergence_is_reported_not_a_crash():
     )
     assert result.returncode == 0, f"exit status {result.returncode}: {result.stderr[-500:]}"
     # The arm sags under gravity from rest: with a 1e-4 rad limit, joint 1 trips at 3 ms.
+    # It trips the same way under the tight integrator: the loop's, not the integrator's.
     assert (
-        "SimulationDiverged: simulation diverged at t = 0.0030 s: joint 1 error " in result.stdout
+        "SimulationDiverged: closed loop unstable at t = 0.0030 s (joint 1): " in result.stdout
     ), result.stdout
+    assert "joint 1 error " in result.stdout
     assert "rad exceeds 0.0001 rad" in result.stdout

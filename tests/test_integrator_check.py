@@ -26,12 +26,14 @@ def test_a_blown_up_plant_state_is_the_integrators_failure():
     with pytest.raises(IntegratorFailed) as info:
         run_loop(build_scenario_loop(s, "cnftsm_sta"), 0.05, s.simulator)
     message = str(info.value)
-    assert message.startswith("the integrator failed at t = 0.00")
-    assert "runge_kutta3, fixed step 0.001 s" in message
+    assert message.startswith("integrator failed at t = 0.00")
+    assert "RK3 at 1 ms diverges" in message
+    assert "where error-controlled RK5 at accuracy 1e-09 tracks within" in message
     assert "not the controller" in message
     assert "simulator.max_step_size (e.g. 0.0001)" in message
     assert "simulator.use_error_control: true" in message
     assert isinstance(info.value, SimulationDiverged)  # the CLI's one-line error path
+    assert info.value.cause == "integrator" and 0.0 < info.value.time < 0.01
 
 
 def test_the_cli_reports_it_on_one_line(tmp_path, capsys):
@@ -56,7 +58,7 @@ def test_the_cli_reports_it_on_one_line(tmp_path, capsys):
         == 2
     )
     err = capsys.readouterr().err
-    assert err.startswith("drake-cable-arm: error: the integrator failed at t = ")
+    assert err.startswith("drake-cable-arm: error: integrator failed at t = ")
     assert err.count("\n") == 1
 
 

@@ -1,15 +1,90 @@
-"""Exceptions of drake_cable_arm."""
+"""Exceptions of drake_cable_arm.
+
+A failed run raises a SimulationDiverged whose class names its verified cause (see
+``loop.failure``): ClosedLoopUnstable, IntegratorFailed or ControllerError. Each carries what
+the message says as attributes: ``time`` (s), ``joint`` (1-based, or None), ``cause`` (one of
+``FAILURE_CAUSES``) and ``detail`` (the evidence, in words).
+"""
+
+import math
+
+# The verified causes of a failed run, as campaign and tune rows name them (``failure``).
+FAILURE_CAUSES = ("closed_loop", "integrator", "controller_error")
 
 
 class SimulationDiverged(RuntimeError):
     """The closed loop left the region where its results mean anything (the message says when
-    and which joint)."""
+    and which joint). Raised as such only before its cause is verified; a run raises one of
+    its subclasses.
+
+    Attributes:
+        time: when, s (NaN: unknown). joint: which joint, 1-based (None: unknown).
+        cause: "" here, else one of FAILURE_CAUSES. detail: the evidence, in words.
+    """
+
+    cause = ""
+
+    def __init__(self, message, *, time=math.nan, joint=None, detail=""):
+        super().__init__(message)
+        self.time = float(time)
+        self.joint = joint
+        self.detail = detail
+
+    def __reduce__(self):  # keyword attributes survive pickling (process pools)
+        return _rebuild, (type(self), str(self), self.time, self.joint, self.detail)
+
+
+def _rebuild(cls, message, time, joint, detail):
+    return cls(message, time=time, joint=joint, detail=detail)
+
+
+class ClosedLoopUnstable(SimulationDiverged):
+    """The closed loop itself is unstable: it diverges the same way under a tight,
+    error-controlled integrator (the message gives that evidence and what the loop holds that
+    is known to cost stability); no integrator setting fixes it."""
+
+    cause = "closed_loop"
 
 
 class IntegratorFailed(SimulationDiverged):
-    """The numerical integration of the plant failed (its state became non-finite or grew
-    without bound): the simulator settings, not the controller, are at fault (the message
-    says when, with which settings, and what to change)."""
+    """The numerical integration of the plant failed: a tight, error-controlled integrator
+    runs the same stretch cleanly, so the simulator settings, not the controller, are at
+    fault (the message says when, with which settings, and what to change)."""
+
+    cause = "integrator"
+
+
+class ControllerError(SimulationDiverged):
+    """A controller's law raised, or returned something that is not a finite control of
+    sensible size (or not ``(u, s, integrals)``), at one sample: the message names the
+    controller, the time, the joint and the inputs it was given.
+
+    Attributes (beyond SimulationDiverged's): controller: its name; inputs: {name: value}
+    of what the law was given at that sample.
+    """
+
+    cause = "controller_error"
+
+    def __init__(self, message, *, controller="", inputs=None, **kwargs):
+        super().__init__(message, **kwargs)
+        self.controller = controller
+        self.inputs = dict(inputs or {})
+
+    def __reduce__(self):
+        return _rebuild_controller, (
+            str(self),
+            self.time,
+            self.joint,
+            self.detail,
+            self.controller,
+            self.inputs,
+        )
+
+
+def _rebuild_controller(message, time, joint, detail, controller, inputs):
+    return ControllerError(
+        message, time=time, joint=joint, detail=detail, controller=controller, inputs=inputs
+    )
 
 
 class OutputError(OSError):

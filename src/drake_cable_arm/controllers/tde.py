@@ -19,6 +19,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from .._validation import check_scalar, joint_vector
 from ..errors import SimulationDiverged
+from .law_check import TORQUE_BOUND, call_law, check_torque
 
 
 def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
@@ -205,7 +206,11 @@ def tde_step(p: TdeStepParams, memory, q, v, ref, tau_applied=None, t=0.0):
         (tau_m, s, H_hat, memory after this sample), lists of floats.
 
     Raises:
-        SimulationDiverged: |q_r - q| of a joint exceeds p.divergence_limit (or is NaN).
+        SimulationDiverged: |q_r - q| of a joint exceeds p.divergence_limit (or is NaN), or
+            its velocity error is not finite (time and joint as attributes).
+        ControllerError: the law raised, returned something else than (u, s, integrals)
+            of finite numbers, or a tau_m beyond law_check.TORQUE_BOUND (not finite
+            included): named with the controller, the time, the joint and its inputs.
     """
     n, m, nz = p.num_joints, p.m, p.law.num_integrals
     mn = m * n
@@ -220,12 +225,20 @@ def tde_step(p: TdeStepParams, memory, q, v, ref, tau_applied=None, t=0.0):
     tau, s, H_hat, z_next = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * (nz * n)
     for i in range(n):
         e, e_d = ref[i] - q[i], ref[n + i] - v[i]
-        if not abs(e) <= p.divergence_limit:  # also catches NaN
-            raise SimulationDiverged(
-                f"simulation diverged at t = {t:.4f} s: joint {i + 1} "
-                f"error {e:.4g} rad exceeds {p.divergence_limit:.4g} rad"
+        if not abs(e) <= p.divergence_limit or not math.isfinite(e_d):  # also catches NaN
+            what = (
+                f"velocity error {e_d}"
+                if abs(e) <= p.divergence_limit
+                else f"error {e:.4g} rad exceeds {p.divergence_limit:.4g} rad"
             )
-        u, s[i], z_i = law(gains[i], e, e_d, ref[2 * n + i], z[i * nz : (i + 1) * nz], h)
+            raise SimulationDiverged(
+                f"simulation diverged at t = {t:.4f} s: joint {i + 1} {what}",
+                time=t,
+                joint=i + 1,
+                detail=f"joint {i + 1} {what}",
+            )
+        z_i = z[i * nz : (i + 1) * nz]
+        u, s[i], z_i = call_law(law, p.law.name, nz, gains[i], e, e_d, ref[2 * n + i], z_i, h, t, i)
         z_next[i * nz : (i + 1) * nz] = z_i
         qdd = tde_acceleration(
             q[i], q_hist[(m - 1) * n + i], q_hist[(2 * m - 1) * n + i], L, warmed_up
@@ -234,6 +247,8 @@ def tde_step(p: TdeStepParams, memory, q, v, ref, tau_applied=None, t=0.0):
             qdd = qdd_f[i] = a * qdd_f[i] + (1.0 - a) * qdd
         H_hat[i] = tde_estimate(tau_hist[(m - 1) * n + i], qdd, Mbar[i])  # (7)
         tau[i] = Mbar[i] * u + H_hat[i]
+        if not abs(tau[i]) <= TORQUE_BOUND:
+            check_torque(p.law.name, tau[i], t, i, e, e_d, ref[2 * n + i], z_i)
     return (tau, s, H_hat, tau + tau_hist[:-n] + q + q_hist[:-n] + z_next + qdd_f + [k + 1.0])
 
 

@@ -38,7 +38,8 @@ class ClosedLoop:
     ``loggers`` maps a signal name (reference, q, theta, tau_m, tau_applied, s, H_hat) to the
     VectorLogSink that samples it every controller period (see ``loop.simulate.aligned_logs``;
     tau_applied only with an actuation). ``actuation`` is the loop's delay and torque limit
-    (None: tau_m reaches the plant as computed).
+    (None: tau_m reaches the plant as computed); ``sensor_config`` the SensorConfig the
+    sensor was built from (None: perfect measurements).
     """
 
     diagram: object
@@ -49,6 +50,7 @@ class ClosedLoop:
     loggers: dict[str, object] = field(default_factory=dict)
     period: float = 1e-3
     actuation: object = None
+    sensor_config: SensorConfig | None = None
 
     def CreateDefaultContext(self, seed: int = 0):
         """A root context holding the plant's initial state (the PlantConfig's), the sensor
@@ -172,7 +174,7 @@ def BuildClosedLoop(
             loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name("closed_loop")
-    return ClosedLoop(diagram, arm, ctrl, ref, sensor_system, loggers, period, actuation)
+    return ClosedLoop(diagram, arm, ctrl, ref, sensor_system, loggers, period, actuation, sensor)
 
 
 def _check_arguments(controller, reference, plant_config, disturbance, sensor, period):

@@ -9,14 +9,11 @@ this scenario. Both runs see the same noise (the same seed): only the integratio
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.analysis import SimulatorConfig
 
 from .closed_loop import build_scenario_loop
-from .simulate import describe_simulator, run_loop
+from .failure import TIGHT_SIMULATOR, describe_simulator
+from .simulate import run_loop
 
-TIGHT_SIMULATOR = SimulatorConfig(
-    integration_scheme="runge_kutta5", max_step_size=1e-4, accuracy=1e-9, use_error_control=True
-)
 WARN_DEG = 1e-3
 
 

@@ -8,10 +8,10 @@ everything at t_k (the loop is run one period past the end to record the last ro
 holds for ``tau_applied``, the torque that reached the plant over [t_k, t_k+1) (tau_m itself
 when the loop has no delay and no torque limit).
 
-A run whose plant state becomes non-finite or unbounded (an angle beyond ``ANGLE_BOUND`` rad or
-a velocity beyond ``VELOCITY_BOUND`` rad/s, motion no arm makes) is reported as
-IntegratorFailed, naming the simulator settings and what to change, rather than as a
-controller that diverged.
+A run that fails (the controller's error beyond its limit, a non-finite or unbounded plant
+state, a simulator exception) raises the error of its verified cause, decided by re-simulating
+the failing stretch under a tight integrator (``loop.failure``): ClosedLoopUnstable or
+IntegratorFailed; a controller's non-finite or absurd output is its ControllerError.
 """
 
 import dataclasses
@@ -31,17 +31,15 @@ from pydrake.systems.framework import Context
 
 from ..controllers import controller_name, gains_to_mapping
 from ..controllers.gains import describe_source, scenario_gains_source
-from ..errors import IntegratorFailed, SimulationDiverged
+from ..errors import ControllerError, SimulationDiverged
 from ..files import check_outputs, write_together
 from ..scenario.schema import MAX_DURATION, MetricsConfig, Scenario
+from . import failure
 from .closed_loop import ClosedLoop, build_scenario_loop
+from .failure import Checkpoints, Failure, advance, describe_simulator, observe, state_failure
 
 # The arrays of every saved run, N x n.
 SIGNALS = ("q_ref", "q", "tau_m", "s", "H_hat", "theta", "tau_applied")
-# Plant states beyond these are no motion a controller produced (the controller stops a run
-# at |e| > 2 pi, checked every sample): the integrator has failed.
-ANGLE_BOUND = 1e4  # rad, q and theta
-VELOCITY_BOUND = 1e3  # rad/s, v and theta_dot (~10,000 rpm)
 
 
 def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[str, np.ndarray]:
@@ -65,54 +63,21 @@ def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[s
     return out
 
 
-def describe_simulator(config) -> str:
-    """The integrator settings of a SimulatorConfig, in words."""
-    how = (
-        f"error control, accuracy {config.accuracy:g}, max step {config.max_step_size:g} s"
-        if config.use_error_control
-        else f"fixed step {config.max_step_size:g} s"
-    )
-    return f"{config.integration_scheme}, {how}"
-
-
-def integrator_failure(loop, context, simulator_config):
-    """An IntegratorFailed describing the plant state in ``context`` when it is non-finite
-    or beyond ANGLE_BOUND / VELOCITY_BOUND, else None."""
-    n = loop.arm.num_joints
-    x = loop.arm.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
-    names = ("q", "v", "theta", "theta_dot") if x.size == 4 * n else ("x",)
-    bound = (
-        np.repeat([ANGLE_BOUND, VELOCITY_BOUND, ANGLE_BOUND, VELOCITY_BOUND], n)
-        if x.size == 4 * n
-        else ANGLE_BOUND
-    )
-    bad = ~np.isfinite(x) | (np.abs(np.nan_to_num(x, nan=np.inf)) > bound)
-    if not bad.any():
-        return None
-    i = int(np.argmax(bad))
-    name = names[i // n] if len(names) == 4 else "x"
-    value = (
-        f"{name}_{i % n + 1} = {x[i]:.3g}" if np.isfinite(x[i]) else f"{name}_{i % n + 1} is {x[i]}"
-    )
-    step = simulator_config.max_step_size
-    return IntegratorFailed(
-        f"the integrator failed at t = {context.get_time():.4f} s: the plant state is no "
-        f"longer finite or bounded ({value}) with simulator {describe_simulator(simulator_config)}"
-        f"; this is the numerical integration, not the controller: set a smaller "
-        f"simulator.max_step_size (e.g. {step / 10:g}) or simulator.use_error_control: true, "
-        f"and compare with simulate --check-integrator"
-    )
-
-
 def run_loop(
-    loop: ClosedLoop, duration: float, simulator_config: SimulatorConfig, seed: int = 0
+    loop: ClosedLoop,
+    duration: float,
+    simulator_config: SimulatorConfig,
+    seed: int = 0,
+    diagnose: bool = True,
 ) -> tuple[dict[str, np.ndarray], float]:
     """Simulates ``loop`` over [0, duration] and returns (aligned logs, wall time in s).
     ``seed`` seeds every random draw (sensor noise): the same seed gives the same bits.
 
-    Raises IntegratorFailed when the plant state becomes non-finite or unbounded, else
-    SimulationDiverged with the time and the joint when the controller sees an error beyond
-    its divergence limit or the simulation fails.
+    A failed run raises the error of its verified cause (``loop.failure.diagnose``, which
+    re-simulates the failing stretch under a tight integrator, costing only on failure):
+    ClosedLoopUnstable or IntegratorFailed, each with ``time`` and ``joint``; a controller's
+    law that raises or returns a non-finite or absurd control raises its ControllerError at
+    that sample. ``diagnose=False``: a plain SimulationDiverged, cause not verified.
 
     ValueError naming ``duration`` unless it is a number of s in [period, MAX_DURATION];
     TypeError unless ``loop`` is a ClosedLoop.
@@ -122,41 +87,34 @@ def run_loop(
     h = loop.period
     duration = check_duration("duration", duration, h)
     num_samples = int(round(duration / h)) + 1  # t_0 ... t_N, t_N = duration
+    end = num_samples * h + 0.5 * h
     context = loop.CreateDefaultContext(seed)
     simulator = Simulator(loop.diagram, context)
     ApplySimulatorConfig(simulator_config, simulator)
+    checkpoints = Checkpoints(loop) if diagnose else None
     start = time.perf_counter()
+    found, logs = None, None
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(num_samples * h + 0.5 * h)
-    except SimulationDiverged:
-        failed = integrator_failure(loop, context, simulator_config)
-        if failed is not None:
-            raise failed from None
+        advance(simulator, end, checkpoints, h)
+    except ControllerError:
         raise
-    except RuntimeError as err:
-        failed = integrator_failure(loop, context, simulator_config)
-        if failed is not None:
-            raise failed from None
-        message = str(err)
-        q = loop.arm.GetOutputPort("q").Eval(loop.arm.GetMyContextFromRoot(context))
-        worst = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
-        raise SimulationDiverged(
-            f"simulation failed at t = {context.get_time():.4f} s (joint {worst + 1}, "
-            f"q = {q[worst]:.4g} rad): {message.splitlines()[0]}"
-        ) from None
+    except (SimulationDiverged, RuntimeError) as err:
+        found = observe(loop, context, err)
     wall = time.perf_counter() - start
-    failed = integrator_failure(loop, context, simulator_config)
-    if failed is not None:
-        raise failed
-    logs = aligned_logs(loop, context, num_samples)
-    for name, arr in logs.items():
-        finite = np.isfinite(arr.reshape(arr.shape[0], -1))
-        if not finite.all():
-            row, joint = np.argwhere(~finite)[0]
-            raise SimulationDiverged(
-                f"non-finite {name} at t = {row * h:.4f} s (joint {joint + 1})"
-            )
+    found = found or state_failure(loop, context)
+    if found is None:
+        logs = aligned_logs(loop, context, num_samples)
+        for name, arr in logs.items():
+            finite = np.isfinite(arr.reshape(arr.shape[0], -1))
+            if not finite.all():
+                row, joint = np.argwhere(~finite)[0]
+                found = Failure(row * h, int(joint) + 1, f"non-finite {name}")
+                break
+    if found is not None:
+        if not diagnose:
+            raise found.error(describe_simulator(simulator_config))
+        raise failure.diagnose(loop, context, found, simulator_config, seed, checkpoints, end)
     return logs, wall
 
 
