@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 # Model card, "Plant": links as uniform rods (mass kg, length m, centre of mass m from the
 # joint, Izz about the centre of mass m l^2 / 12 kg m^2), gravity along -y.
@@ -50,6 +51,15 @@ def planar_2r(q, v, payload_mass=0.0, g=GRAVITY):
         G += m * g * np.array([L1 * c1 + lc * c12, lc * c12])
         V += m * g * (L1 * s1 + lc * s12)
     return M, Cv, G, V, dM
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _integrator_check_cache(tmp_path_factory):
+    """The first-run integrator checks (``loop.first_run``) cache into a folder of this test
+    session, never the user's ~/.cache (subprocesses inherit it)."""
+    import os
+
+    os.environ["DRAKE_CABLE_ARM_CACHE"] = str(tmp_path_factory.mktemp("cache"))
 
 
 def run_subprocess(*args, cwd):

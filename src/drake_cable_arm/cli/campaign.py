@@ -34,13 +34,15 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers} is not allowed: must be >= 1")
     campaign = load_campaign(args.spec)
+    out = writable_dir(args.out, "--out")
     run_campaign(
         campaign,
-        writable_dir(args.out, "--out"),
+        out,
         workers=args.workers,
         scheduler=args.scheduler,
         figures=not args.no_figures,
         figure_format=args.figure_format,
         dpi=args.dpi,
+        first_run_check=True,
     )
     return 0

@@ -81,6 +81,10 @@ def run(args) -> int:
         f"simulating {scenario.name} / {name} (gains {describe_source(source)}) for {duration:g} s",
         flush=True,
     )
+    if args.check_integrator is None:
+        from ..loop.first_run import first_run_check
+
+        first_run_check(scenario, args.controller, args.gains, duration=duration)
     result = run_scenario(
         scenario, args.controller, args.gains, duration, out_dir=args.out, out_field="--out"
     )

@@ -84,15 +84,22 @@ def run_campaign(
     figures=True,
     figure_format="png",
     dpi=300,
+    first_run_check=False,
 ):
     """Runs ``campaign`` into ``out_dir`` (resuming what is there); returns the rows. Figures
-    as ``figure_format`` (png, svg, pdf) at ``dpi``."""
+    as ``figure_format`` (png, svg, pdf) at ``dpi``. ``first_run_check``: check the
+    integrator on the base scenario first when its arm or simulator block is new
+    (``loop.first_run``)."""
     from .summary import write_summary
 
     start = time.perf_counter()
     samples = plan(campaign)  # every draw checked before anything is written
     store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name)
     resumed = store.open()
+    if first_run_check:
+        from ...loop.first_run import first_run_check as check
+
+        check(campaign.scenario, campaign.controllers[0], log=log)
     template = columns(samples[0].values) if samples else {}
     n = max(len(campaign.scenario.plant.motor.J), 2)
     windows = len(campaign.scenario.metrics.windows)
@@ -102,6 +109,8 @@ def run_campaign(
             "controller": "",
             "diverged": False,
             "diverged_at": 0.0,
+            "failure": "",
+            "failure_error": "",
             **template,
             **metric_columns(None, windows, n),
             "wall_time": 0.0,
@@ -171,7 +180,7 @@ def _run_tasks(store, tasks, already, total, workers, scheduler, log):
             rate = ran / max(now - start, 1e-9)
             eta = (total - state["done"]) / rate if rate > 0 else float("inf")
             diverged = (
-                f"  (diverged: sample {row['sample']} {row['controller']})"
+                f"  ({row['failure'] or 'diverged'}: sample {row['sample']} {row['controller']})"
                 if row["diverged"]
                 else ""
             )

@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 
+from ...errors import FAILURE_CAUSES
 from ...files import atomic_write
 from ...reporting.tables import rows_to_csv, rows_to_markdown
 
@@ -37,7 +38,8 @@ def stats(values):
 
 
 def summary_rows(campaign, rows):
-    """Long rows: grid values, controller, metric, runs, diverged, divergence_rate, STATS."""
+    """Long rows: grid values, controller, metric, runs, diverged, divergence_rate, the
+    failed runs by verified cause (FAILURE_CAUSES, see ``loop.failure``), STATS."""
     out = []
     metrics = error_metrics(rows)
     groups = {}
@@ -58,10 +60,35 @@ def summary_rows(campaign, rows):
                     runs=len(runs),
                     diverged=len(runs) - len(ok),
                     divergence_rate=(len(runs) - len(ok)) / len(runs),
+                    **failure_counts(runs),
                 )
                 entry.update(stats([r[m] for r in ok]))
                 out.append(entry)
     return out
+
+
+def failure_counts(runs):
+    """{cause: how many of ``runs`` failed of it} for every cause in FAILURE_CAUSES."""
+    return {c: sum(1 for r in runs if r.get("failure") == c) for c in FAILURE_CAUSES}
+
+
+def _failures(entry):
+    found = [f"{c} {entry[c]}" for c in FAILURE_CAUSES if entry.get(c)]
+    return ", ".join(found) or "none"
+
+
+def failures_markdown(rows):
+    """One example message per cause that occurred (the first run's), for summary.md."""
+    lines = []
+    for cause in FAILURE_CAUSES:
+        failed = [r for r in rows if r.get("failure") == cause]
+        if failed:
+            r = failed[0]
+            lines.append(
+                f"- {cause}: {len(failed)} run{'s' if len(failed) > 1 else ''}; e.g. sample "
+                f"{r['sample']} {r['controller']}: {r.get('failure_error', '')}"
+            )
+    return ["## Failed runs by verified cause", "", *lines, ""] if lines else []
 
 
 def _sortable(point):
@@ -111,6 +138,7 @@ def markdown(campaign, rows, long_rows):
                 "controller": c,
                 "runs": first["runs"],
                 "diverged": f"{100 * first['divergence_rate']:.0f} %",
+                "failures": _failures(first),
             }
             for m in metrics:
                 e = mine[m]
@@ -122,6 +150,7 @@ def markdown(campaign, rows, long_rows):
         lines += [rows_to_markdown(table), ""]
     if campaign.grid:
         lines += winners_markdown(campaign, long_rows)
+    lines += failures_markdown(rows)
     return "\n".join(lines)
 
 

@@ -1,8 +1,10 @@
 """The task a worker runs: plain data in (a scenario as YAML text or a mapping, a controller
-name, gains, a sample index, extra columns), one row out. A diverging run is a row with
-``diverged = True`` and the time it diverged at, never an exception.
+name, gains, a sample index, extra columns), one row out. A failed run is a row with
+``diverged = True``, the time it failed at and its verified cause, never an exception.
 
-Row columns: ``sample``, ``controller``, ``diverged``, ``diverged_at`` (s, NaN if not),
+Row columns: ``sample``, ``controller``, ``diverged`` (the run failed), ``diverged_at`` (s,
+NaN if not), ``failure`` ("" or the verified cause: ``closed_loop``, ``integrator`` or
+``controller_error``, see ``loop.failure``), ``failure_error`` (the failure's one-line message),
 the extra columns (a campaign's varied and gridded fields), ``rmse_deg_w{w}_j{j}`` and
 ``max_deg_w{w}_j{j}`` for each metric window w (from 0) and joint j (from 1), then per joint
 ``convergence_s_j{j}``, ``tau_rms_j{j}``, ``tau_tv_j{j}``, and ``wall_time`` / ``build_time``
@@ -19,7 +21,7 @@ from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_typed
 
 from ...controllers import gains_to_mapping, load_gains
 from ...controllers.gains import PRESET_KEY, scenario_gains
-from ...errors import SimulationDiverged
+from ...errors import FAILURE_CAUSES, SimulationDiverged
 from ...scenario.schema import Scenario
 from .paths import with_values
 
@@ -90,13 +92,22 @@ def evaluate(
         "controller": controller,
         "diverged": False,
         "diverged_at": math.nan,
+        "failure": "",
+        "failure_error": "",
     }
     row.update(columns or {})
     n = _num_joints(scenario)
     try:
         result = run_scenario(scenario, controller, gains)
     except SimulationDiverged as err:
-        row.update(diverged=True, diverged_at=time_of(str(err)))
+        if err.cause not in FAILURE_CAUSES:  # run_scenario verifies every failure's cause
+            raise
+        row.update(
+            diverged=True,
+            diverged_at=err.time if math.isfinite(err.time) else time_of(str(err)),
+            failure=err.cause,
+            failure_error=" ".join(str(err).split()),
+        )
         row.update(metric_columns(None, len(windows), n))
         row.update(wall_time=time.perf_counter() - start, build_time=math.nan)
         return row

@@ -19,6 +19,7 @@ import pyarrow.parquet as pq
 
 from ...controllers import controller_spec, gains_to_mapping, load_gains
 from ...controllers.gains import validate
+from ...errors import IntegratorFailed
 from ...files import atomic_write
 from ...scenario import load_scenario
 from ..campaign import Runner, make_sample, scenario_text
@@ -236,7 +237,7 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
             x0 = problem.space.position(problem.start)
             optimizer = Optimizer(x0, spec.sigma0, problem.popsize, spec.seed)
             start = Candidate(x0, problem.start, "")
-            runs = runner.map(problem.tasks(problem.start))
+            runs = stop_on_integrator(runner.map(problem.tasks(problem.start)))
             value = problem.objective(runs)
             ok = problem.refusal(problem.start) == ""
             state.save(optimizer, 0, _uniform(_rows(0, 0, start, runs, value, ok)))
@@ -252,7 +253,7 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
             candidates = optimizer.ask(problem.candidate, spec.max_tries)
             running = [c for c in candidates if not c.refused]
             tasks = [t for c in running for t in problem.tasks(c.mapping)]
-            results = iter(runner.map(tasks))
+            results = iter(stop_on_integrator(runner.map(tasks)))
             rows, values = [], []
             for k, c in enumerate(candidates):
                 runs = [] if c.refused else [next(results) for _ in problem.samples]
@@ -273,6 +274,19 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
         result.comparison, result.traces = compare(problem, result, runner, out_dir, log)
     result.wall_time = time.perf_counter() - wall
     return result
+
+
+def stop_on_integrator(rows):
+    """``rows``, unless a run failed by the integrator: no gains fix that, so the tune stops
+    with its message (an IntegratorFailed) rather than score it as a bad candidate."""
+    for r in rows:
+        if r.get("failure") == "integrator":
+            raise IntegratorFailed(
+                f"tune stopped: a run failed by the integrator, not by its gains (sample "
+                f"{r['sample']}, {r['controller']}): {r['failure_error']}",
+                time=r["diverged_at"],
+            )
+    return rows
 
 
 def _result(problem, rows):

@@ -1,0 +1,85 @@
+"""The first run on a new arm or new simulator settings checks its integrator, once.
+
+A scenario whose plant (its URDF's content, its motors, cables, friction, ...) or simulator
+block no built-in scenario uses may be one the default integrator does not handle (a stiffer
+cable, a lighter link). ``first_run_check`` then runs ``check_integrator`` over its first
+``FIRST_RUN_S`` and prints the deviation; the result is cached by the content of those blocks
+in ``cache_dir()`` so that the check is not repeated (a cached warning is printed again, the
+check is not re-run). A cache that cannot be read or written only means the check runs again.
+"""
+
+import contextlib
+import copy
+import hashlib
+import json
+import os
+
+from pydrake.common.yaml import yaml_dump_typed
+
+from ..files import atomic_write
+from ..plant.arm_model import default_urdf_path
+
+FIRST_RUN_S = 1.0
+CACHE_ENV = "DRAKE_CABLE_ARM_CACHE"
+
+
+def cache_dir() -> str:
+    """$DRAKE_CABLE_ARM_CACHE, else $XDG_CACHE_HOME/drake-cable-arm, else
+    ~/.cache/drake-cable-arm."""
+    if os.environ.get(CACHE_ENV):
+        return os.environ[CACHE_ENV]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "drake-cable-arm")
+
+
+def settings_key(scenario) -> str:
+    """A digest of the scenario's plant (its URDF by content) and simulator blocks."""
+    plant = copy.deepcopy(scenario.plant)
+    path = plant.urdf or default_urdf_path()
+    try:
+        with open(path, "rb") as f:
+            plant.urdf = hashlib.sha256(f.read()).hexdigest()
+    except OSError:
+        plant.urdf = path
+    text = yaml_dump_typed(plant) + "\n" + yaml_dump_typed(scenario.simulator)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _builtin_keys():
+    from ..scenario import BUILTIN, load_scenario
+
+    return {settings_key(load_scenario(name)) for name in BUILTIN}
+
+
+def _cache_path(key):
+    return os.path.join(cache_dir(), "integrator-checks", f"{key[:32]}.json")
+
+
+def first_run_check(scenario, controller, gains=None, log=print, duration=None):
+    """Runs and prints the integrator check over the first FIRST_RUN_S (at most
+    ``duration``, default the scenario's) of ``scenario`` when its plant or simulator block
+    is new (see the module docstring); returns the IntegratorCheck, the cached report (a
+    str), or None when there was nothing to check. A run that fails within that time raises
+    its verified cause (the run itself would fail the same way: the same settings, the same
+    seed)."""
+    from .integrator_check import check_integrator
+
+    key = settings_key(scenario)
+    if key in _builtin_keys():
+        return None
+    path = _cache_path(key)
+    with contextlib.suppress(OSError, ValueError, KeyError):
+        with open(path) as f:
+            cached = json.load(f)
+        if not cached["trusted"]:
+            log(f"first run on these settings, checked before (cached): {cached['report']}")
+        return cached["report"]
+    limit = scenario.duration if duration is None else min(duration, scenario.duration)
+    check = check_integrator(scenario, controller, gains, min(FIRST_RUN_S, limit))
+    report = check.report()
+    log(f"first run on this arm / simulator setting: {report}", flush=True)
+    record = {"trusted": check.trusted, "report": report, "max_dev_deg": check.max_dev_deg}
+    with contextlib.suppress(OSError):
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        atomic_write(path, lambda f: json.dump(record, f, indent=1))
+    return check
