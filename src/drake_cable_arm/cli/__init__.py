@@ -12,7 +12,7 @@ from .. import __version__
 from ..controllers import registered
 from ..errors import OutputError, SimulationDiverged
 from ..scenario import BUILTIN
-from . import campaign, check_gains, controller, hardware_sim, reproduce, simulate
+from . import campaign, check_gains, controller, hardware_sim, margin, reproduce, simulate
 from . import tune as tune_command
 
 COMMANDS = {
@@ -20,6 +20,7 @@ COMMANDS = {
     "simulate": simulate,
     "check-gains": check_gains,
     "campaign": campaign,
+    "margin": margin,
     "controller": controller,
     "hardware-sim": hardware_sim,
 }

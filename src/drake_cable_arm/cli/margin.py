@@ -1,0 +1,50 @@
+"""``drake-cable-arm margin``: each controller's stability boundary of one scenario parameter,
+by bisection on the campaign engine; resumable, parallel."""
+
+from .arguments import add_figure_options
+
+
+def add_parser(sub, name, common):
+    from ..studies.margin.spec import BUILTIN
+
+    p = sub.add_parser(
+        name,
+        help="stability boundary of one parameter per controller (bisection): margins.csv",
+        **common,
+    )
+    p.add_argument("spec", help=f"margin study: {', '.join(BUILTIN)}, or a .yaml file")
+    p.add_argument("--out", required=True, help="output folder (re-run the same SPEC to resume)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: the number of CPUs)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="run on the Dask cluster at this address (tcp://HOST:PORT)",
+    )
+    p.add_argument("--no-figures", action="store_true", help="skip the figure")
+    add_figure_options(p)
+    return p
+
+
+def run(args) -> int:
+    from ..files import writable_dir
+    from ..studies.margin import load_margin, run_margin
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers} is not allowed: must be >= 1")
+    spec = load_margin(args.spec)
+    run_margin(
+        spec,
+        writable_dir(args.out, "--out"),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        figures=not args.no_figures,
+        figure_format=args.figure_format,
+        dpi=args.dpi,
+        first_run_check=True,
+    )
+    return 0

@@ -1,0 +1,158 @@
+"""Running a margin study on the campaign engine: every run a campaign task (``evaluate``),
+on the same workers (local processes or Dask), its rows stored as they finish in the same
+resumable folder layout; the searches themselves are ``search.run_searches``.
+
+    DIR/campaign.json               the study's hash and canonical text (written first)
+    DIR/runs.parquet/part-*.parquet every run: sample (= search * stride + position), controller,
+                                    search, value, the grid values, the campaign row's columns
+    DIR/margins.csv, DIR/summary.md, DIR/figures/margins.<format>
+
+A re-run of the same study into DIR re-uses every stored run (the searches replay the same
+path), so an interrupted study completes what was missing.
+"""
+
+import math
+import sys
+import time
+
+from ..campaign import Runner, scenario_text
+from ..campaign.storage import RunStore
+from .search import Search, run_searches
+
+BATCH_ROWS = 16  # a part file at least every this many finished rows ...
+BATCH_SECONDS = 20.0  # ... or this often
+
+
+def stride(spec):
+    """Sample indices of one search: search * stride + position."""
+    return spec.top + 1
+
+
+def is_stable(spec, row):
+    """A run counts as stable unless it failed or (with ``rmse_ceiling_deg``) any joint's
+    RMSE in metrics window 0 exceeds the ceiling."""
+    if row["diverged"]:
+        return False
+    if spec.rmse_ceiling_deg is None:
+        return True
+    rmse = [v for k, v in row.items() if k.startswith("rmse_deg_w0_j")]
+    return all(math.isfinite(v) and v <= spec.rmse_ceiling_deg for v in rmse)
+
+
+def failure_cause(spec, row):
+    """Why a run counts as unstable: its verified failure cause, or ``rmse_ceiling``."""
+    if row["diverged"]:
+        return row["failure"] or "diverged"
+    return "" if is_stable(spec, row) else "rmse_ceiling"
+
+
+class _Store:
+    """The rows of the study: those stored, and new ones written in parts as they finish."""
+
+    def __init__(self, spec, out_dir):
+        self.store = RunStore(out_dir, spec.hash(), spec.canonical(), spec.name)
+        self.resumed = self.store.open()
+        self.rows = {(r["sample"], r["controller"]): r for r in self.store.read()}
+        self.batch, self.flushed = [], time.monotonic()
+
+    def add(self, row):
+        self.rows[(row["sample"], row["controller"])] = row
+        self.batch.append(row)
+        if len(self.batch) >= BATCH_ROWS or time.monotonic() - self.flushed >= BATCH_SECONDS:
+            self.flush()
+
+    def flush(self):
+        self.store.write_part(self.batch)
+        self.batch, self.flushed = [], time.monotonic()
+
+
+def run_margin(
+    spec,
+    out_dir,
+    workers=None,
+    scheduler=None,
+    log=print,
+    figures=True,
+    figure_format="png",
+    dpi=300,
+    first_run_check=False,
+):
+    """Runs (or resumes) ``spec`` into ``out_dir``; returns (margin rows, every run's row)."""
+    from .report import margin_rows, write_report
+
+    start = time.perf_counter()
+    store = _Store(spec, out_dir)
+    if first_run_check:
+        from ...loop.first_run import first_run_check as check
+
+        check(spec.scenario, spec.controllers[0], log=log)
+    points = spec.grid_points
+    searches = [Search((g, c), spec.top) for g in range(len(points)) for c in spec.controllers]
+    base = scenario_text(spec.scenario)
+    reused = {"n": 0}
+    log(
+        f"margin {spec.name} ({spec.hash()}): {spec.parameter} over [{spec.low:g}, "
+        f"{spec.high:g}] for {len(spec.controllers)} controllers x {len(points)} grid "
+        f"point{'s' if len(points) > 1 else ''}"
+        + (f"; resuming from {len(store.rows)} stored runs in {out_dir}" if store.rows else ""),
+        flush=True,
+    )
+
+    def task(search, position):
+        g, c = search.key
+        values, gains = spec.task(points[g], c, position)
+        columns = {"search": g, "value": spec.value(position), **_labels(points[g])}
+        return (base, c, gains, g * stride(spec) + position, columns, False, values)
+
+    with Runner(workers, scheduler) as runner:
+        log(
+            f"running on {'Dask at ' + str(scheduler) if scheduler is not None else ''}"
+            f"{runner.workers} worker{'s' if runner.workers > 1 else ''}",
+            flush=True,
+        )
+
+        def evaluate(asks):
+            tasks = [task(s, p) for s, p in asks]
+            missing = [t for t in tasks if (t[3], t[1]) not in store.rows]
+            reused["n"] += len(tasks) - len(missing)
+            if missing:
+                try:
+                    runner.map(missing, lambda i, row: _progress(store, row, log))
+                finally:
+                    store.flush()
+            return [is_stable(spec, store.rows[(t[3], t[1])]) for t in tasks]
+
+        run_searches(searches, evaluate, runner.workers)
+    rows = store.store.merge(lambda r: (r["sample"], r["controller"]))
+    margins = margin_rows(spec, searches, store.rows)
+    wall = time.perf_counter() - start
+    paths = write_report(spec, margins, rows, out_dir, wall, figures, figure_format, dpi)
+    log(margins_text(margins), flush=True)
+    log(f"wrote {', '.join(paths)}", flush=True)
+    log(
+        f"margin {spec.name}: {len(rows)} runs ({reused['n']} reused) in {wall:.1f} s wall",
+        flush=True,
+    )
+    return margins, rows
+
+
+def _labels(point):
+    return {k: v for k, v in point.items()}
+
+
+def _progress(store, row, log):
+    store.add(row)
+    what = f"{row['failure'] or 'unstable'}" if row["diverged"] else "ran"
+    log(
+        f"  {row['controller']} at {row['value']:g}: {what}"
+        + (f" at t = {row['diverged_at']:.3f} s" if row["diverged"] else ""),
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def margins_text(margins):
+    """The margins as lines, one per search."""
+    from ...reporting.tables import rows_to_markdown
+
+    return rows_to_markdown(margins)

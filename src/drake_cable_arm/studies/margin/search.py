@@ -1,0 +1,123 @@
+"""The bisection of one stability boundary, on integer positions, independent of how the runs
+are made.
+
+A search runs over positions 0 .. ``top`` (an integer parameter: its values from the range's
+low end; a float one: a dyadic grid fine enough for its tolerance, see ``MarginSpec``). Its
+two ends are evaluated first: a single boundary must lie between them (one end stable, the
+other not), else the search ends there and says so. Then it bisects the bracket [stable side,
+unstable side] until the two are adjacent positions.
+
+``run_searches`` drives many searches in rounds: each round asks every open search for the
+midpoint of its bracket and, when there are more workers than open searches, for the midpoints
+of the next levels as well (speculation). It then walks every search down its bracket with the
+results it has. The path taken is the plain bisection's, so the answer, and every position it
+rests on, is the same whatever the number of workers; speculation only spends idle workers.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Search:
+    """One boundary search over positions 0 .. top.
+
+    Attributes:
+        key: what the caller knows it by (e.g. (grid point, controller)).
+        top: the last position.
+        stable: the position on the stable side of the bracket (None: not known yet / none).
+        unstable: the position on the unstable side (None likewise).
+        outcome: "" while open, then "boundary", "stable" (the whole range), "unstable"
+            (the whole range) or "not single" (stable at neither end... see ``settle``).
+        results: {position: stable?} of every position evaluated.
+    """
+
+    key: object
+    top: int
+    stable: int | None = None
+    unstable: int | None = None
+    outcome: str = ""
+    results: dict = field(default_factory=dict)
+
+    @property
+    def open(self):
+        return self.outcome == ""
+
+    def wanted(self, depth):
+        """The positions this search needs now: its two ends first, then the midpoints of
+        the next ``depth`` levels of its bracket (not yet evaluated)."""
+        if not self.open:
+            return []
+        ends = [p for p in (0, self.top) if p not in self.results]
+        if ends:
+            return ends
+        out, brackets = [], [(self.stable, self.unstable)]
+        for _ in range(depth):
+            deeper = []
+            for a, b in brackets:
+                if abs(b - a) <= 1:
+                    continue
+                m = midpoint(a, b)
+                if m not in self.results and m not in out:
+                    out.append(m)
+                deeper += [(a, m), (m, b)]
+            brackets = deeper
+        return out
+
+    def settle(self):
+        """Walks down the bracket with the results known (True: it moved or ended)."""
+        if not self.open or 0 not in self.results or self.top not in self.results:
+            return False
+        moved = False
+        if self.stable is None and self.unstable is None:
+            low, high = self.results[0], self.results[self.top]
+            if low and high:
+                self.outcome, self.stable = "stable", self.top
+                return True
+            if not low and not high:
+                self.outcome, self.unstable = "unstable", 0
+                return True
+            self.stable, self.unstable = (0, self.top) if low else (self.top, 0)
+            moved = True
+        while abs(self.unstable - self.stable) > 1:
+            m = midpoint(self.stable, self.unstable)
+            if m not in self.results:
+                return moved
+            if self.results[m]:
+                self.stable = m
+            else:
+                self.unstable = m
+            moved = True
+        self.outcome = "boundary"
+        return True
+
+
+def midpoint(a, b):
+    """The position halfway between a and b (rounded towards a), strictly between them."""
+    lo, hi = min(a, b), max(a, b)
+    m = (lo + hi) // 2
+    return m if a < b else hi - (m - lo)
+
+
+def depth_for(workers, open_searches):
+    """How many levels to ask for: enough to keep ``workers`` busy, at least one."""
+    if open_searches == 0:
+        return 1
+    return max(1, int(math.floor(math.log2(workers / open_searches + 1))))
+
+
+def run_searches(searches, evaluate, workers=1):
+    """Runs every Search to its end; ``evaluate([(search, position), ...])`` returns
+    [stable?, ...] in order (it may take the whole list in parallel). Returns the searches."""
+    while True:
+        active = [s for s in searches if s.open]
+        if not active:
+            return searches
+        depth = depth_for(workers, len(active))
+        asks = [(s, p) for s in active for p in s.wanted(depth)]
+        if not asks:
+            raise RuntimeError("a search that is open asks for nothing")  # a bug, not input
+        for (s, p), stable in zip(asks, evaluate(asks)):
+            s.results[p] = bool(stable)
+        for s in active:
+            s.settle()

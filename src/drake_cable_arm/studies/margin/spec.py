@@ -1,0 +1,331 @@
+"""Margin files as data: for each controller, where one parameter of a scenario stops being
+stable.
+
+    scenario: paper-simulation          # built-in scenario name, or a file (relative to this)
+    set: {duration: 15.0}               # optional, as a campaign's
+    controllers: [cnftsm_sta, sm_sta, nftsm_fast]
+    parameter: delay_samples            # a dotted path: plant.payload_mass, period,
+                                        # gains.cnftsm_sta.Mbar[0], sensor.noise_std_deg[0], ...
+    range: [0, 6]                       # [low, high]; integers for an integer field
+    tolerance: 0.01                     # a float parameter: the bracket's final width
+    rmse_ceiling_deg: 5.0               # optional: a run above it (any joint, metrics
+                                        # window 0) counts as unstable too
+    grid:                               # optional: one search per combination
+      gains: [paper-simulation, paper-experiment]
+      gains_scale.Mbar: [0.5, 1.0, 2.0] # every controller's Mbar times this
+
+Read with the campaign files' strict loading (``read_spec``, the one place it happens): the
+same YAML reader, unknown keys refused, every error naming its key by its path in the file.
+"""
+
+import copy
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load
+
+from ...controllers import CONTROLLERS, controller_name, controller_spec, gains_to_mapping
+from ...controllers.gains import scenario_gains
+from ...scenario import load_scenario
+from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
+from ..campaign import paths
+from ..campaign.spec import explicit_gains
+
+BUILTIN = ("delay-margin",)
+KEYS = (
+    "name",
+    "description",
+    "scenario",
+    "set",
+    "controllers",
+    "parameter",
+    "range",
+    "tolerance",
+    "rmse_ceiling_deg",
+    "grid",
+)
+SCALE_PREFIX = "gains_scale."
+MAX_LEVELS = 40  # a float range is bisected on at most 2^40 positions
+
+
+@dataclass
+class MarginSpec:
+    """One margin study (see the module docstring). ``scenario`` is the base scenario after
+    ``set``; ``integer`` whether the parameter is a whole number; ``levels`` the dyadic
+    grid of a float parameter (2^levels positions over the range)."""
+
+    name: str = ""
+    description: str = ""
+    scenario_ref: str = "paper-simulation"
+    scenario: object = None
+    set: dict = field(default_factory=dict)
+    controllers: list = field(default_factory=lambda: list(CONTROLLERS))
+    parameter: str = "delay_samples"
+    low: float = 0
+    high: float = 6
+    tolerance: float | None = None
+    rmse_ceiling_deg: float | None = None
+    grid: dict = field(default_factory=dict)
+    integer: bool = True
+    levels: int = 0
+
+    @property
+    def top(self):
+        """The last position of a search (positions 0 .. top)."""
+        return int(self.high - self.low) if self.integer else 2**self.levels
+
+    def value(self, position):
+        """The parameter's value at ``position``."""
+        if self.integer:
+            return int(self.low) + int(position)
+        return self.low + (self.high - self.low) * position / 2**self.levels
+
+    @property
+    def grid_points(self):
+        """Every combination of the grid's values, [{key: value}], the last key fastest."""
+        points = [{}]
+        for key, values in self.grid.items():
+            points = [dict(p, **{key: v}) for p in points for v in values]
+        return points
+
+    def task(self, point, controller, position):
+        """(values set on the scenario, gains mapping or None) of one run."""
+        values = {k: v for k, v in point.items() if not k.startswith(SCALE_PREFIX)}
+        values[self.parameter] = self.value(position)
+        scales = {k[len(SCALE_PREFIX) :]: v for k, v in point.items() if k.startswith(SCALE_PREFIX)}
+        if not scales:
+            return values, None
+        probe = paths.with_values(self.scenario, {k: v for k, v in values.items()}, "grid")
+        mapping = gains_to_mapping(scenario_gains(probe.gains, controller))
+        for f, scale in scales.items():
+            mapping[f] = (
+                [scale * x for x in mapping[f]]
+                if isinstance(mapping[f], list)
+                else (scale * mapping[f])
+            )
+        return values, mapping
+
+    def canonical(self):
+        """Everything that decides the rows, as text (its hash keys the output folder)."""
+        return json.dumps(
+            {
+                "scenario": yaml_dump_typed(self.scenario),
+                "controllers": self.controllers,
+                "parameter": self.parameter,
+                "range": [self.low, self.high],
+                "levels": self.levels,
+                "grid": self.grid,
+            },
+            sort_keys=True,
+            default=str,
+        )
+
+    def hash(self):
+        return hashlib.sha256(self.canonical().encode()).hexdigest()[:16]
+
+
+def builtin_path(name):
+    return str(resources.files("drake_cable_arm.studies.margin.builtin").joinpath(f"{name}.yaml"))
+
+
+def read_spec(name_or_path, builtin, builtin_path, what):
+    """(raw mapping, path) of a built-in study by name or a YAML file: the strict loading of
+    the campaign and tune specs, kept in this one place so that it can be swapped."""
+    if name_or_path in builtin:
+        path = builtin_path(name_or_path)
+    elif str(name_or_path).endswith((".yaml", ".yml")):
+        path = str(name_or_path)
+        if not os.path.isfile(path):
+            raise ValueError(f"{what} file {path!r} does not exist")
+    else:
+        raise ValueError(
+            f"{what} = {name_or_path!r} is unknown: choose one of "
+            f"{', '.join(builtin)} or give a .yaml file"
+        )
+    try:
+        raw = yaml_load(filename=path)
+    except RuntimeError as err:
+        raise ValueError(f"{what} file {path!r}: {str(err).splitlines()[0]}") from None
+    if not isinstance(raw, dict):
+        raise ValueError(f"{what} file {path!r} must be a mapping of {', '.join(KEYS)}")
+    return raw, path
+
+
+def load_margin(name_or_path) -> MarginSpec:
+    """A built-in margin study by name, or a YAML file; ValueError naming the first bad key."""
+    raw, path = read_spec(name_or_path, BUILTIN, builtin_path, "margin")
+    return margin_from_data(raw, path)
+
+
+def margin_from_data(raw, path="<margin>") -> MarginSpec:
+    """The MarginSpec of ``raw`` (a mapping, as ``yaml_load`` returns it) read from ``path``."""
+    for key in raw:
+        if key not in KEYS:
+            raise ValueError(f"{key} is not a margin key: use {', '.join(KEYS)}")
+    m = MarginSpec()
+    m.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
+    m.description = _text(raw, "description", "")
+    ref = _text(raw, "scenario", m.scenario_ref)
+    if ref not in BUILTIN_SCENARIOS and not os.path.isabs(ref):
+        ref = os.path.join(os.path.dirname(os.path.abspath(path)), ref)
+    m.scenario_ref = ref
+    try:
+        base = load_scenario(ref)
+    except ValueError as err:
+        raise ValueError(f"scenario: {err}") from None
+    m.controllers = _controllers(raw.get("controllers", m.controllers))
+    m.set = _mapping(raw, "set")
+    m.grid = _mapping(raw, "grid")
+    m.parameter = _text(raw, "parameter", m.parameter)
+    paths.parse_path(m.parameter, "parameter")
+    if m.parameter.startswith("gains."):
+        owner = m.parameter.split(".")[1].split("[")[0]
+        if [controller_name(c) for c in m.controllers] != [owner]:
+            raise ValueError(
+                f"parameter = {m.parameter} is a gain of {owner}: list only that controller "
+                f"(controllers: [{owner}])"
+            )
+    if any(p.startswith("gains.") for p in [m.parameter, *m.set, *m.grid]):
+        base.gains = explicit_gains(base.gains, m.controllers)
+    scenario = paths.with_values(base, m.set, "set")
+    try:
+        scenario.validate()
+    except ValueError as err:
+        raise ValueError(f"set: {err}") from None
+    m.scenario = scenario
+    current = paths.get_path(scenario, m.parameter, "parameter")
+    if isinstance(current, bool) or not isinstance(current, (int, float)):
+        raise ValueError(
+            f"parameter = {m.parameter} holds {current!r}: a margin needs a number field "
+            "(index a list, e.g. plant.motor.Ks[0])"
+        )
+    m.integer = isinstance(current, int)
+    m.low, m.high = _range(raw.get("range"), m.integer)
+    m.tolerance = _tolerance(raw.get("tolerance"), m)
+    m.rmse_ceiling_deg = _positive_or_none(raw.get("rmse_ceiling_deg"), "rmse_ceiling_deg")
+    for end, value in (("range[0]", m.low), ("range[1]", m.high)):
+        probe = copy.deepcopy(scenario)
+        paths.set_path(probe, m.parameter, value, "parameter", end)
+        try:
+            probe.validate()
+        except ValueError as err:
+            raise ValueError(f"{end} = {value:g}: {err}") from None
+    for key, values in m.grid.items():
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"grid.{key} = {values!r} must be a non-empty list of values")
+        if key == m.parameter:
+            raise ValueError(f"grid.{key} is the parameter searched: it cannot be gridded too")
+        if key.startswith(SCALE_PREFIX):
+            _check_scale(key, values, scenario, m.controllers)
+        else:
+            m.grid[key] = [
+                _coerced(scenario, key, v, f"grid.{key}[{i}]") for i, v in enumerate(values)
+            ]
+    for point in m.grid_points:  # every grid point's gains must load before anything runs
+        for c in m.controllers:
+            try:
+                m.task(point, c, 0)
+            except ValueError as err:
+                raise ValueError(f"grid {point}: {err}") from None
+    return m
+
+
+def _text(raw, key, default):
+    value = raw.get(key, default)
+    if not isinstance(value, str):
+        raise ValueError(f"{key} = {value!r} must be a string")
+    return value
+
+
+def _mapping(raw, key):
+    value = raw.get(key) or {}
+    if not isinstance(value, dict):
+        raise ValueError(f"{key} = {value!r} must be a mapping of dotted paths to values")
+    return dict(value)
+
+
+def _controllers(value):
+    if not isinstance(value, list) or not value:
+        raise ValueError(
+            f"controllers = {value!r} must be a non-empty list of {', '.join(CONTROLLERS)}"
+        )
+    for i, name in enumerate(value):
+        try:
+            controller_spec(name)
+        except ValueError as err:
+            raise ValueError(f"controllers[{i}]: {err}") from None
+    if len(set(value)) != len(value):
+        raise ValueError(f"controllers = {value} lists a controller twice")
+    return list(value)
+
+
+def _number(x):
+    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def _range(value, integer):
+    if not (isinstance(value, list) and len(value) == 2 and all(map(_number, value))):
+        raise ValueError(f"range = {value!r} must be [low, high], two numbers")
+    low, high = value
+    if not low < high:
+        raise ValueError(f"range = {value} must have low < high")
+    if integer:
+        for i, x in enumerate(value):
+            if float(x) != int(x):
+                raise ValueError(f"range[{i}] = {x!r} must be a whole number: the parameter is")
+        return int(low), int(high)
+    return float(low), float(high)
+
+
+def _tolerance(value, m):
+    if m.integer:
+        if value is not None:
+            raise ValueError(
+                f"tolerance = {value!r}: {m.parameter} is a whole number, searched exactly; "
+                "drop tolerance"
+            )
+        return None
+    width = m.high - m.low
+    tol = _positive_or_none(value, "tolerance")
+    tol = width / 1000 if tol is None else tol
+    if tol >= width:
+        raise ValueError(f"tolerance = {tol:g} must be below the range's width {width:g}")
+    m.levels = min(MAX_LEVELS, max(1, math.ceil(math.log2(width / tol))))
+    if width / 2**m.levels > tol * (1 + 1e-12):
+        raise ValueError(
+            f"tolerance = {tol:g} is too fine for the range's width {width:g}: at least "
+            f"{width / 2**MAX_LEVELS:.3g}"
+        )
+    return tol
+
+
+def _positive_or_none(value, key):
+    if value is None:
+        return None
+    if not _number(value) or value <= 0:
+        raise ValueError(f"{key} = {value!r} must be a number > 0")
+    return float(value)
+
+
+def _check_scale(key, values, scenario, controllers):
+    f = key[len(SCALE_PREFIX) :]
+    for c in controllers:
+        mapping = gains_to_mapping(scenario_gains(scenario.gains, c))
+        if f not in mapping or f == "L":
+            raise ValueError(
+                f"grid.{key}: {f} is not a per-joint gain of {controller_name(c)} (it has "
+                f"{', '.join(k for k in mapping if k != 'L')})"
+            )
+    for i, v in enumerate(values):
+        if not _number(v) or v <= 0:
+            raise ValueError(f"grid.{key}[{i}] = {v!r} must be a number > 0")
+
+
+def _coerced(scenario, path, value, name):
+    probe = copy.deepcopy(scenario)
+    paths.set_path(probe, path, value, "grid", name)
+    return paths.get_path(probe, path, "grid")
