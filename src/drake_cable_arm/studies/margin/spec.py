@@ -228,9 +228,11 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
     for point in m.grid_points:  # every grid point's gains must load before anything runs
         for c in m.controllers:
             try:
-                m.task(point, c, 0)
+                values, _ = m.task(point, c, 0)
+                scenario_gains(paths.with_values(scenario, values, "grid").gains, c)
             except ValueError as err:
-                raise ValueError(f"grid {point}: {err}") from None
+                where = ", ".join(f"{k} = {v}" for k, v in point.items())
+                raise ValueError(f"grid point {where}: {err}") from None
     return m
 
 
