@@ -5,6 +5,7 @@ import os
 import sys
 import time
 
+from ...errors import FAILURE_CAUSES
 from ...files import atomic_write
 from .sampling import columns, make_sample
 from .storage import RunStore, schema_of
@@ -153,6 +154,14 @@ def run_campaign(
         )
         log(
             f"wrote {', '.join(os.path.relpath(p, out_dir) for p in paths)} in {out_dir}",
+            flush=True,
+        )
+    failed = {c: sum(r.get("failure") == c for r in rows) for c in FAILURE_CAUSES}
+    if any(failed.values()):
+        log(
+            "failed runs by verified cause: "
+            + ", ".join(f"{c} {k}" for c, k in failed.items() if k)
+            + " (summary.md gives an example of each)",
             flush=True,
         )
     log(f"campaign {campaign.name}: {total} runs in {wall:.1f} s wall", flush=True)

@@ -52,7 +52,7 @@ def margin_rows(spec, searches, rows):
     return out
 
 
-def markdown(spec, margins, rows, wall):
+def markdown(spec, margins, rows, wall, reused=0):
     """summary.md's text."""
     what = (
         "whole numbers, exactly"
@@ -72,7 +72,9 @@ def markdown(spec, margins, rows, wall):
         f"Scenario {spec.scenario.name} ({spec.scenario.duration:g} s); parameter "
         f"`{spec.parameter}` over [{spec.low:g}, {spec.high:g}], {what}; unstable means "
         f"{failure}. One boundary is assumed in the range, checked at its two ends. "
-        f"{len(rows)} runs, {wall:.1f} s wall.",
+        f"{len(rows)} runs"
+        + (f" ({reused} of them stored by an earlier invocation)" if reused else "")
+        + f"; {wall:.1f} s wall for this invocation.",
         "",
         rows_to_markdown(margins),
         "",
@@ -90,13 +92,13 @@ def markdown(spec, margins, rows, wall):
     return "\n".join(lines)
 
 
-def write_report(spec, margins, rows, out_dir, wall, figures=True, fmt="png", dpi=300):
+def write_report(spec, margins, rows, out_dir, wall, figures=True, fmt="png", dpi=300, reused=0):
     """Writes margins.csv, summary.md and (``figures``) figures/margins.<fmt>; returns the
     paths relative to ``out_dir``."""
     csv = os.path.join(out_dir, "margins.csv")
     md = os.path.join(out_dir, "summary.md")
     atomic_write(csv, lambda f: f.write(rows_to_csv(margins)))
-    atomic_write(md, lambda f: f.write(markdown(spec, margins, rows, wall) + "\n"))
+    atomic_write(md, lambda f: f.write(markdown(spec, margins, rows, wall, reused) + "\n"))
     paths = [csv, md]
     if figures:
         from ...reporting.margin_figure import plot_margins

@@ -126,7 +126,9 @@ def run_margin(
     rows = store.store.merge(lambda r: (r["sample"], r["controller"]))
     margins = margin_rows(spec, searches, store.rows)
     wall = time.perf_counter() - start
-    paths = write_report(spec, margins, rows, out_dir, wall, figures, figure_format, dpi)
+    paths = write_report(
+        spec, margins, rows, out_dir, wall, figures, figure_format, dpi, reused["n"]
+    )
     log(margins_text(margins), flush=True)
     log(f"wrote {', '.join(paths)}", flush=True)
     log(
