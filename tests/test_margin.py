@@ -118,7 +118,7 @@ def test_a_bad_spec_is_one_value_error_naming_its_key(over, words):
 
 def test_the_builtin_study_loads():
     m = load_margin("delay-margin")
-    assert m.parameter == "delay_samples" and m.integer and (m.low, m.high) == (0, 12)
+    assert m.parameter == "delay_samples" and m.integer and (m.low, m.high) == (0, 40)
     assert len(m.grid_points) == 6 and m.controllers == ["cnftsm_sta", "sm_sta", "nftsm_fast"]
     values, gains = m.task({"gains": "paper-experiment", "gains_scale.Mbar": 2.0}, "sm_sta", 3)
     assert values == {"gains": "paper-experiment", "delay_samples": 3}

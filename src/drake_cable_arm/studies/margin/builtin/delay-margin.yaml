@@ -7,7 +7,7 @@ description: >-
 scenario: paper-simulation
 controllers: [cnftsm_sta, sm_sta, nftsm_fast]
 parameter: delay_samples
-range: [0, 12]
+range: [0, 40]
 grid:
   gains: [paper-simulation, paper-experiment]
   gains_scale.Mbar: [0.5, 1.0, 2.0]
