@@ -7,10 +7,11 @@ import pytest
 from pydrake.systems.analysis import SimulatorConfig
 
 from drake_cable_arm.errors import ClosedLoopUnstable, IntegratorFailed, SimulationDiverged
-from drake_cable_arm.loop.closed_loop import build_scenario_loop
+from drake_cable_arm.loop.closed_loop import MakeClosedLoop
 from drake_cable_arm.loop.failure import TIGHT_SIMULATOR
 from drake_cable_arm.loop.simulate import run_loop
 from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario.run_spec import resolve_run
 
 INTEGRATOR_ADVICE = ("max_step_size", "use_error_control", "simulator.", "check-integrator")
 
@@ -18,7 +19,7 @@ INTEGRATOR_ADVICE = ("max_step_size", "use_error_control", "simulator.", "check-
 def _delayed(delay, controller="sm_sta", duration=0.5):
     s = load_scenario("paper-simulation")
     s.delay_samples, s.duration = delay, duration
-    return s, build_scenario_loop(s, controller)
+    return s, MakeClosedLoop(resolve_run(s, controller))
 
 
 def test_a_delay_unstable_loop_is_named_as_the_closed_loop():
@@ -56,7 +57,7 @@ def test_a_step_size_failure_is_named_as_the_integrator():
     """Issue case 2: the stiff 3-link arm blows up under RK2 at 0.25 ms within 5 ms, while
     error-controlled RK3 (run here on its own) tracks it for the whole run."""
     s = _stiff_three_joint()
-    loop = build_scenario_loop(s, "cnftsm_sta")
+    loop = MakeClosedLoop(resolve_run(s, "cnftsm_sta"))
     with pytest.raises(IntegratorFailed) as info:
         run_loop(loop, s.duration, s.simulator)
     err = info.value
@@ -101,7 +102,7 @@ def test_what_costs_stability_is_named_only_when_present():
     def costs(tau_max, noise, delay, t=0.2):
         s = load_scenario("paper-simulation")
         s.plant.tau_max, s.sensor.noise_std_deg, s.delay_samples = tau_max, noise, delay
-        loop = build_scenario_loop(s, "sm_sta")
+        loop = MakeClosedLoop(resolve_run(s, "sm_sta"))
         context = loop.CreateDefaultContext(0)
         simulator = Simulator(loop.diagram, context)
         ApplySimulatorConfig(s.simulator, simulator)

@@ -9,16 +9,15 @@ and tau_m,j = 0 for j < 0. Each controller then is tau_m,k = Mbar u_k + H_hat_k 
 u_k from a pure law (see ``ControlLaw``).
 """
 
-import dataclasses
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from .._validation import check_scalar, joint_vector
-from ..errors import SimulationDiverged
+from .._validation import check_scalar
+from ..errors import ConfigError, SimulationDiverged
+from .law import ControlLaw, joint_gains
 from .law_check import TORQUE_BOUND, call_law, check_torque
 
 
@@ -34,57 +33,16 @@ def tde_estimate(tau_km, qdd_km, Mbar):
     return tau_km - Mbar * qdd_km
 
 
-POSITIVE = dict(low=0.0)
-NON_NEGATIVE = dict(low=0.0, low_open=False)
-
-
-def validated_gains(gains, prefix, num_joints, limits):
-    """A copy of the gain dataclass ``gains`` with every per-joint field a float array of
-    length ``num_joints``, each checked against ``limits[field]`` (keyword arguments of
-    ``joint_vector``), and the delay L > 0 in seconds. Errors name ``prefix.field``."""
-    values = {}
-    for f in dataclasses.fields(gains):
-        value = getattr(gains, f.name)
-        if f.name == "L":
-            values["L"] = check_scalar(f"{prefix}.L", value, low=0.0)
-        else:
-            values[f.name] = joint_vector(f"{prefix}.{f.name}", value, num_joints, **limits[f.name])
-    return type(gains)(**values)
-
-
-def joint_gains(gains, i):
-    """Joint i's gains: the same dataclass with every per-joint list replaced by its float."""
-    values = {f.name: getattr(gains, f.name) for f in dataclasses.fields(gains)}
-    return type(gains)(**{k: (float(v[i]) if np.ndim(v) else v) for k, v in values.items()})
-
-
 def delay_samples(L, period):
     """m = L / h, which must be a positive integer (refused otherwise)."""
     check_scalar("L", L, low=0.0)
     m = round(L / period)
     if m < 1 or not math.isclose(m * period, L, rel_tol=1e-9, abs_tol=1e-12):
-        raise ValueError(
+        raise ConfigError(
             f"L = {L:g} s is not allowed: it must be a positive integer multiple "
             f"of the sample period {period:g} s (m h, m = 1, 2, ...)"
         )
     return m
-
-
-@dataclass(frozen=True)
-class ControlLaw:
-    """One controller's law for one joint, a pure function of floats (so the same code runs
-    in a real 1 kHz loop).
-
-    ``law(g, e, e_d, qr_dd, z, h) -> (u, s, z_next)`` where g are the joint's gains (see
-    ``joint_gains``), e = q_r - q and e_d = q_r_d - q_d at t_k, qr_dd the reference
-    acceleration, z the tuple of the law's ``num_integrals`` integral states, h the sample
-    period; it returns the TDE-free part u of tau_m = Mbar u + H_hat, the sliding variable s,
-    and the integrals after this sample.
-    """
-
-    name: str
-    law: Callable
-    num_integrals: int
 
 
 @dataclass(frozen=True)
@@ -257,21 +215,23 @@ class TdeController(LeafSystem):
 
     ::
 
-                         ┌───────────────┐
-              q ────────►│               ├──► tau_m   (held between samples)
-              v ────────►│               ├──► s       (sliding variable)
-      reference ────────►│ TdeController ├──► H_hat   (TDE estimate, eq. 7)
-    tau_applied ┄┄┄┄┄┄┄┄►│               │
-                         └───────────────┘
+                              ┌───────────────┐
+           estimated_state ──►│               ├──► control (tau_m, held between samples)
+             desired_state ──►│               ├──► s       (sliding variable)
+      desired_acceleration ──►│ TdeController ├──► H_hat   (TDE estimate, eq. 7)
+               tau_applied ┄┄►│               ├──► tau_m   (the same as control)
+                              └───────────────┘
 
-    ``reference`` is [q_r; q_r_d; q_r_dd] (3n), as Drake's TrajectorySource gives with
-    output_derivative_order=2. ``tau_applied`` (n, only with ``tau_applied_input=True``) is
-    the torque the motors applied for each command, after their limit: eq. (7) then uses it
-    instead of the commanded history (the closed loop feeds it the clamped command: the
-    loop delay stays unknown to the controller, as on a real computer). q, v and reference
-    are the port interface every controller of the closed loop has; tau_applied is this
-    controller's own, and ``loop.closed_loop.BuildClosedLoop`` connects it when the
-    controller declares it.
+    The ports are named as Drake's own controllers name theirs (PidController,
+    InverseDynamicsController), so either swaps in for a TDE controller by port names alone:
+    ``estimated_state`` is the measured [q; v] (2n), ``desired_state`` the reference
+    [q_r; q_r_d] (2n), ``desired_acceleration`` q_r_dd (n), and ``control`` the motor torque
+    tau_m (n). A TrajectorySource with output_derivative_order=1 gives a desired_state.
+    ``tau_applied`` (n, only with ``tau_applied_input=True``) is the torque the motors applied
+    for each command, after their limit: eq. (7) then uses it instead of the commanded history
+    (the closed loop feeds it the clamped command: the loop delay stays unknown to the
+    controller, as on a real computer); ``loop.closed_loop.BuildClosedLoop`` connects it when
+    the controller declares it.
 
     At t_k = k h (k = 0, 1, ...) one periodic discrete update samples the inputs and computes
     tau_m,k with ``tde_step`` (the same pure function a real-time loop calls), and its state
@@ -325,9 +285,9 @@ class TdeController(LeafSystem):
         self.period, self.m, self.warmup = self.params.period, self.params.m, self.params.warmup
         self.divergence_limit = self.params.divergence_limit
 
-        self.q_port = self.DeclareVectorInputPort("q", n)
-        self.v_port = self.DeclareVectorInputPort("v", n)
-        self.reference_port = self.DeclareVectorInputPort("reference", 3 * n)
+        self.estimated_state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self.desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * n)
+        self.desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", n)
         self.tau_applied_port = (
             self.DeclareVectorInputPort("tau_applied", n) if tau_applied_input else None
         )
@@ -339,7 +299,8 @@ class TdeController(LeafSystem):
         }
         self._memory_layout = self.params.layout
         self._memory = self.DeclareDiscreteState(BasicVector(self.params.initial_memory()))
-        for name in ("tau_m", "s", "H_hat"):
+        self.DeclareStateOutputPort("control", self._group["tau_m"])
+        for name in ("s", "H_hat", "tau_m"):
             self.DeclareStateOutputPort(name, self._group[name])
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         self.set_name(law.name)
@@ -352,13 +313,16 @@ class TdeController(LeafSystem):
         return context.get_discrete_state(self._memory).get_value()[part].copy()
 
     def _update(self, context, discrete_state):
-        applied = self.tau_applied_port
+        applied, n = self.tau_applied_port, self.num_joints
+        x = self.estimated_state_port.Eval(context).tolist()
+        ref = self.desired_state_port.Eval(context).tolist()
+        ref += self.desired_acceleration_port.Eval(context).tolist()
         tau, s, H_hat, memory = tde_step(
             self.params,
             context.get_discrete_state(self._memory).get_value().tolist(),
-            self.q_port.Eval(context).tolist(),
-            self.v_port.Eval(context).tolist(),
-            self.reference_port.Eval(context).tolist(),
+            x[:n],
+            x[n:],
+            ref,
             None if applied is None else applied.Eval(context).tolist(),
             context.get_time(),
         )

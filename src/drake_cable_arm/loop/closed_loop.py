@@ -7,25 +7,25 @@ Swapping the controller is one argument::
 
 ::
 
-    reference ─► controller ─tau_m─► [actuation: torque limit ─┬─ delay] ─tau_applied─► plant
-                   ▲   ▲  ▲                                      │
-                   │   │  └──── tau_applied (TDE, eq. 7) ◄───────┘ tau_limited
-                   │   └─ v ─ [sensor: noise, encoders, velocity] ◄─ q ─ plant
-                   └───── q ─┘
+    reference ─desired_state, desired_acceleration─► controller ─control─►
+        [actuation: torque limit ─┬─ delay] ─tau_applied─► plant (actuation)
+                                  └─ tau_limited ─► controller tau_applied (TDE, eq. 7)
+    plant q ─► [sensor: noise, encoders, velocity] ─[q_meas; v_est]─► controller estimated_state
+    (without a sensor the plant's state [q; v] is the estimated_state)
 """
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pydrake.systems.framework import DiagramBuilder, OutputPort, System
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplexer
 
 from .._validation import check_scalar
-from ..controllers import CONTROLLERS, controller_spec, make_controller
-from ..controllers.gains import scenario_gains
+from ..controllers import CONTROLLERS, make_controller
 from ..plant.cable_arm import AddCableArmPlant
 from ..plant.params import PlantConfig
-from ..scenario.schema import Scenario, SensorConfig
+from ..scenario.run_spec import RunSpec
+from ..scenario.schema import SensorConfig
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory, reference_factory
 from .actuation import AddActuation
@@ -83,7 +83,8 @@ def BuildClosedLoop(
 
     Args:
         controller: a controller name (see ``controllers.CONTROLLERS``) or a built system with
-            the controller port interface (inputs q, v, reference; output tau_m).
+            Drake's controller ports (inputs estimated_state, desired_state, optionally
+            desired_acceleration; output control), e.g. a Drake PidController.
         gains: preset name or gains object, when ``controller`` is a name.
         reference: ``f(builder, n) -> system`` adding a source whose output port 0 is
             [q_r; q_r_d; q_r_dd] (3n).
@@ -115,18 +116,7 @@ def BuildClosedLoop(
             controller_kwargs = dict(controller_kwargs, tau_applied_input=True)
         ctrl = builder.AddSystem(make_controller(controller, gains, n, period, **controller_kwargs))
     else:
-        for port in ("q", "v", "reference"):
-            if not controller.HasInputPort(port):
-                raise TypeError(
-                    f"controller {controller.get_name()!r} has no input port "
-                    f"{port!r}: it needs inputs q, v, reference and output tau_m"
-                )
-        if not controller.HasOutputPort("tau_m"):
-            raise TypeError(
-                f"controller {controller.get_name()!r} has no output port "
-                "'tau_m': it needs inputs q, v, reference and output tau_m"
-            )
-        ctrl = builder.AddSystem(controller)
+        ctrl = builder.AddSystem(_check_controller_ports(controller))
     ref = reference(builder, n)
     if not isinstance(ref, System):
         raise TypeError(
@@ -134,26 +124,32 @@ def BuildClosedLoop(
             "and return a System (its output port 0 is [q_r; q_r_d; q_r_dd])"
             + (", not an output port" if isinstance(ref, OutputPort) else "")
         )
+    desired = builder.AddNamedSystem("desired_split", Demultiplexer([2 * n, n]))
+    builder.Connect(ref.get_output_port(0), desired.get_input_port())
+    builder.Connect(desired.get_output_port(0), ctrl.GetInputPort("desired_state"))
+    if ctrl.HasInputPort("desired_acceleration"):
+        builder.Connect(desired.get_output_port(1), ctrl.GetInputPort("desired_acceleration"))
 
     sensor_system = AddSensor(builder, sensor, n, period)
+    measured = arm.GetOutputPort("state")
     if sensor_system is not None:
         builder.Connect(arm.GetOutputPort("q"), sensor_system.GetInputPort("q"))
-        builder.Connect(sensor_system.GetOutputPort("q_meas"), ctrl.GetInputPort("q"))
-    else:
-        builder.Connect(arm.GetOutputPort("q"), ctrl.GetInputPort("q"))
-    if sensor_system is not None and sensor_system.HasOutputPort("v_est"):
-        builder.Connect(sensor_system.GetOutputPort("v_est"), ctrl.GetInputPort("v"))
-    else:
-        builder.Connect(arm.GetOutputPort("v"), ctrl.GetInputPort("v"))
-    builder.Connect(ref.get_output_port(0), ctrl.GetInputPort("reference"))
+        mux = builder.AddNamedSystem("estimated_state_mux", Multiplexer([n, n]))
+        builder.Connect(sensor_system.GetOutputPort("q_meas"), mux.get_input_port(0))
+        if sensor_system.HasOutputPort("v_est"):
+            builder.Connect(sensor_system.GetOutputPort("v_est"), mux.get_input_port(1))
+        else:
+            builder.Connect(arm.GetOutputPort("v"), mux.get_input_port(1))
+        measured = mux.get_output_port()
+    builder.Connect(measured, ctrl.GetInputPort("estimated_state"))
 
     actuation = AddActuation(builder, n, period, tau_max, delay_samples)
-    applied = limited = ctrl.GetOutputPort("tau_m")
+    applied = limited = ctrl.GetOutputPort(_control_port_name(ctrl))
     if actuation is not None:
         builder.Connect(applied, actuation.GetInputPort("tau_m"))
         applied = actuation.GetOutputPort("tau_applied")
         limited = actuation.GetOutputPort("tau_limited")
-    builder.Connect(applied, arm.GetInputPort("tau_m"))
+    builder.Connect(applied, arm.GetInputPort("actuation"))
     if ctrl.HasInputPort("tau_applied"):
         builder.Connect(limited, ctrl.GetInputPort("tau_applied"))
 
@@ -164,7 +160,8 @@ def BuildClosedLoop(
             "q": arm.GetOutputPort("q"),
             "theta": arm.GetOutputPort("theta"),
         }
-        for name in ("tau_m", "s", "H_hat"):
+        ports["tau_m"] = ctrl.GetOutputPort(_control_port_name(ctrl))
+        for name in ("s", "H_hat"):
             if ctrl.HasOutputPort(name):
                 ports[name] = ctrl.GetOutputPort(name)
         if actuation is not None:
@@ -175,6 +172,35 @@ def BuildClosedLoop(
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return ClosedLoop(diagram, arm, ctrl, ref, sensor_system, loggers, period, actuation, sensor)
+
+
+# The output a controller's motor torque comes from: ``control`` (a TDE controller, Drake's
+# PidController), else ``actuation`` (Drake's InverseDynamicsController).
+CONTROL_OUTPUTS = ("control", "actuation")
+
+
+def _control_port_name(controller: System) -> str:
+    return next(name for name in CONTROL_OUTPUTS if controller.HasOutputPort(name))
+
+
+def _check_controller_ports(controller: System) -> System:
+    """``controller`` if it has Drake's controller ports (inputs estimated_state and
+    desired_state, optionally desired_acceleration; output control or actuation), else a
+    TypeError naming what is missing."""
+    need = (
+        "inputs estimated_state [q; v], desired_state [q_r; v_r] (desired_acceleration "
+        "optional) and output control"
+    )
+    for port in ("estimated_state", "desired_state"):
+        if not controller.HasInputPort(port):
+            raise TypeError(
+                f"controller {controller.get_name()!r} has no input port {port!r}: it needs {need}"
+            )
+    if not any(controller.HasOutputPort(name) for name in CONTROL_OUTPUTS):
+        raise TypeError(
+            f"controller {controller.get_name()!r} has no output port 'control': it needs {need}"
+        )
+    return controller
 
 
 def _check_arguments(controller, reference, plant_config, disturbance, sensor, period):
@@ -206,19 +232,36 @@ def _check_arguments(controller, reference, plant_config, disturbance, sensor, p
     check_scalar("period", period, low=0.0)
 
 
-def build_scenario_loop(scenario: Scenario, controller: str, gains=None) -> ClosedLoop:
-    """The ClosedLoop of ``scenario`` with ``controller`` (a name or plug-in reference): its
-    reference, disturbance, plant, sensor and period (gains: the scenario's for that controller
-    unless given; see ``controllers.load_gains``)."""
-    controller_spec(controller)
+def MakeClosedLoop(run: RunSpec, log: bool = True) -> ClosedLoop:
+    """The ClosedLoop of a resolved run (``scenario.resolve_run``), as Drake's
+    ``MakeHardwareStation(scenario)`` builds a station: its plant, reference, disturbance,
+    sensor, period, loop delay and torque limit, and its controller with the run's validated
+    gains (or with none of these re-read from a raw scenario).
+
+    Args:
+        run: the RunSpec.
+        log: add VectorLogSinks at the controller rate.
+    """
+    if not isinstance(run, RunSpec):
+        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
+    from ..controllers import TdeController, controller_spec
+
+    scenario = run.scenario
+    controller = TdeController(
+        controller_spec(run.controller).law,
+        run.gains,
+        run.num_joints,
+        period=scenario.period,
+        qdd_cutoff_hz=scenario.tde_qdd_cutoff_hz,
+        tau_applied_input=len(scenario.plant.tau_max) > 0,
+    )
     return BuildClosedLoop(
         controller,
-        gains if gains is not None else scenario_gains(scenario.gains, controller),
         reference=reference_factory(scenario.reference),
         plant_config=scenario.plant,
         disturbance=disturbance_factory(scenario.disturbance),
         sensor=scenario.sensor,
         period=scenario.period,
         delay_samples=scenario.delay_samples,
-        qdd_cutoff_hz=scenario.tde_qdd_cutoff_hz,
+        log=log,
     )

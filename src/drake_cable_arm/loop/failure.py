@@ -229,7 +229,8 @@ def stability_costs(loop, context) -> list[str]:
     sensor = getattr(loop, "sensor_config", None)
     noise = [] if sensor is None else list(sensor.noise_std_deg)
     if any(x > 0 for x in noise):
-        found.append(f"sensor noise (std {', '.join(f'{x:g}' for x in noise)} deg)")
+        shown = noise[:1] if len(set(noise)) == 1 else noise  # one value: every joint's
+        found.append(f"sensor noise (std {', '.join(f'{x:g}' for x in shown)} deg)")
     return found
 
 

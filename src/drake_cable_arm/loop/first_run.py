@@ -55,15 +55,16 @@ def _cache_path(key):
     return os.path.join(cache_dir(), "integrator-checks", f"{key[:32]}.json")
 
 
-def first_run_check(scenario, controller, gains=None, log=print, duration=None):
-    """Runs and prints the integrator check over the first FIRST_RUN_S (at most
-    ``duration``, default the scenario's) of ``scenario`` when its plant or simulator block
-    is new (see the module docstring); returns the IntegratorCheck, the cached report (a
-    str), or None when there was nothing to check. A run that fails within that time raises
-    its verified cause (the run itself would fail the same way: the same settings, the same
+def first_run_check(run, log=print):
+    """Runs and prints the integrator check over the first FIRST_RUN_S (at most the run's
+    duration) of the resolved ``run`` (a RunSpec) when its plant or simulator block is new
+    (see the module docstring); returns the IntegratorCheck, the cached report (a str), or
+    None when there was nothing to check. A run that fails within that time raises its
+    verified cause (the run itself would fail the same way: the same settings, the same
     seed)."""
     from .integrator_check import check_integrator
 
+    scenario = run.scenario
     key = settings_key(scenario)
     if key in _builtin_keys():
         return None
@@ -74,8 +75,7 @@ def first_run_check(scenario, controller, gains=None, log=print, duration=None):
         if not cached["trusted"]:
             log(f"first run on these settings, checked before (cached): {cached['report']}")
         return cached["report"]
-    limit = scenario.duration if duration is None else min(duration, scenario.duration)
-    check = check_integrator(scenario, controller, gains, min(FIRST_RUN_S, limit))
+    check = check_integrator(run, min(FIRST_RUN_S, run.duration))
     report = check.report()
     log(f"first run on this arm / simulator setting: {report}", flush=True)
     record = {"trusted": check.trusted, "report": report, "max_dev_deg": check.max_dev_deg}

@@ -5,8 +5,9 @@ import os
 import sys
 import time
 
-from ...errors import FAILURE_CAUSES
+from ...errors import FAILURE_CAUSES, ConfigError
 from ...files import atomic_write
+from ...plant.arm_model import count_joints
 from .sampling import columns, make_sample
 from .storage import RunStore, schema_of
 from .tasks import evaluate, metric_columns, scenario_text
@@ -30,7 +31,7 @@ class Runner:
         if workers is not None and (
             isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
         ):
-            raise ValueError(f"--workers {workers!r} is not allowed: must be a whole number >= 1")
+            raise ConfigError(f"--workers {workers!r} is not allowed: must be a whole number >= 1")
         self.workers = workers or os.cpu_count() or 1
         self.scheduler = scheduler
         self._pool = None
@@ -99,11 +100,12 @@ def run_campaign(
     resumed = store.open()
     if first_run_check:
         from ...loop.first_run import first_run_check as check
+        from ...scenario import resolve_run
 
-        check(campaign.scenario, campaign.controllers[0], log=log)
+        check(resolve_run(campaign.scenario, campaign.controllers[0]), log=log)
     template = columns(samples[0].values) if samples else {}
-    n = max(len(campaign.scenario.plant.motor.J), 2)
-    windows = len(campaign.scenario.metrics.windows)
+    n = max([count_joints(s.scenario.plant.urdf) for s in samples] or [1])
+    windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
     probe = [
         {
             "sample": 0,

@@ -84,8 +84,9 @@ def run_margin(
     store = _Store(spec, out_dir)
     if first_run_check:
         from ...loop.first_run import first_run_check as check
+        from ...scenario import resolve_run
 
-        check(spec.scenario, spec.controllers[0], log=log)
+        check(resolve_run(spec.scenario, spec.controllers[0]), log=log)
     points = spec.grid_points
     searches = [Search((g, c), spec.top) for g in range(len(points)) for c in spec.controllers]
     base = scenario_text(spec.scenario)

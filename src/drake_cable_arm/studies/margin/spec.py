@@ -30,6 +30,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load
 
 from ...controllers import CONTROLLERS, controller_name, controller_spec, gains_to_mapping
 from ...controllers.gains import scenario_gains
+from ...errors import ConfigError
 from ...scenario import load_scenario
 from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
 from ..campaign import paths
@@ -140,18 +141,18 @@ def read_spec(name_or_path, builtin, builtin_path, what):
     elif str(name_or_path).endswith((".yaml", ".yml")):
         path = str(name_or_path)
         if not os.path.isfile(path):
-            raise ValueError(f"{what} file {path!r} does not exist")
+            raise ConfigError(f"{what} file {path!r} does not exist")
     else:
-        raise ValueError(
+        raise ConfigError(
             f"{what} = {name_or_path!r} is unknown: choose one of "
             f"{', '.join(builtin)} or give a .yaml file"
         )
     try:
         raw = yaml_load(filename=path)
     except RuntimeError as err:
-        raise ValueError(f"{what} file {path!r}: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"{what} file {path!r}: {str(err).splitlines()[0]}") from None
     if not isinstance(raw, dict):
-        raise ValueError(f"{what} file {path!r} must be a mapping of {', '.join(KEYS)}")
+        raise ConfigError(f"{what} file {path!r} must be a mapping of {', '.join(KEYS)}")
     return raw, path
 
 
@@ -162,10 +163,20 @@ def load_margin(name_or_path) -> MarginSpec:
 
 
 def margin_from_data(raw, path="<margin>") -> MarginSpec:
-    """The MarginSpec of ``raw`` (a mapping, as ``yaml_load`` returns it) read from ``path``."""
+    """The MarginSpec of ``raw`` (a mapping, as ``yaml_load`` returns it) read from ``path``;
+    ConfigError naming the first bad key."""
+    try:
+        return _margin_from_data(raw, path)
+    except ConfigError:
+        raise
+    except ValueError as err:  # a check below this module's (a path, a gain) that is plain
+        raise ConfigError(str(err)) from None
+
+
+def _margin_from_data(raw, path):
     for key in raw:
         if key not in KEYS:
-            raise ValueError(f"{key} is not a margin key: use {', '.join(KEYS)}")
+            raise ConfigError(f"{key} is not a margin key: use {', '.join(KEYS)}")
     m = MarginSpec()
     m.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
     m.description = _text(raw, "description", "")
@@ -176,7 +187,7 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
     try:
         base = load_scenario(ref)
     except ValueError as err:
-        raise ValueError(f"scenario: {err}") from None
+        raise ConfigError(f"scenario: {err}") from None
     m.controllers = _controllers(raw.get("controllers", m.controllers))
     m.set = _mapping(raw, "set")
     m.grid = _mapping(raw, "grid")
@@ -185,7 +196,7 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
     if m.parameter.startswith("gains."):
         owner = m.parameter.split(".")[1].split("[")[0]
         if [controller_name(c) for c in m.controllers] != [owner]:
-            raise ValueError(
+            raise ConfigError(
                 f"parameter = {m.parameter} is a gain of {owner}: list only that controller "
                 f"(controllers: [{owner}])"
             )
@@ -195,11 +206,11 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
     try:
         scenario.validate()
     except ValueError as err:
-        raise ValueError(f"set: {err}") from None
+        raise ConfigError(f"set: {err}") from None
     m.scenario = scenario
     current = paths.get_path(scenario, m.parameter, "parameter")
     if isinstance(current, bool) or not isinstance(current, (int, float)):
-        raise ValueError(
+        raise ConfigError(
             f"parameter = {m.parameter} holds {current!r}: a margin needs a number field "
             "(index a list, e.g. plant.motor.Ks[0])"
         )
@@ -213,12 +224,12 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
         try:
             probe.validate()
         except ValueError as err:
-            raise ValueError(f"{end} = {value:g}: {err}") from None
+            raise ConfigError(f"{end} = {value:g}: {err}") from None
     for key, values in m.grid.items():
         if not isinstance(values, list) or not values:
-            raise ValueError(f"grid.{key} = {values!r} must be a non-empty list of values")
+            raise ConfigError(f"grid.{key} = {values!r} must be a non-empty list of values")
         if key == m.parameter:
-            raise ValueError(f"grid.{key} is the parameter searched: it cannot be gridded too")
+            raise ConfigError(f"grid.{key} is the parameter searched: it cannot be gridded too")
         if key.startswith(SCALE_PREFIX):
             _check_scale(key, values, scenario, m.controllers)
         else:
@@ -232,36 +243,36 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
                 scenario_gains(paths.with_values(scenario, values, "grid").gains, c)
             except ValueError as err:
                 where = ", ".join(f"{k} = {v}" for k, v in point.items())
-                raise ValueError(f"grid point {where}: {err}") from None
+                raise ConfigError(f"grid point {where}: {err}") from None
     return m
 
 
 def _text(raw, key, default):
     value = raw.get(key, default)
     if not isinstance(value, str):
-        raise ValueError(f"{key} = {value!r} must be a string")
+        raise ConfigError(f"{key} = {value!r} must be a string")
     return value
 
 
 def _mapping(raw, key):
     value = raw.get(key) or {}
     if not isinstance(value, dict):
-        raise ValueError(f"{key} = {value!r} must be a mapping of dotted paths to values")
+        raise ConfigError(f"{key} = {value!r} must be a mapping of dotted paths to values")
     return dict(value)
 
 
 def _controllers(value):
     if not isinstance(value, list) or not value:
-        raise ValueError(
+        raise ConfigError(
             f"controllers = {value!r} must be a non-empty list of {', '.join(CONTROLLERS)}"
         )
     for i, name in enumerate(value):
         try:
             controller_spec(name)
         except ValueError as err:
-            raise ValueError(f"controllers[{i}]: {err}") from None
+            raise ConfigError(f"controllers[{i}]: {err}") from None
     if len(set(value)) != len(value):
-        raise ValueError(f"controllers = {value} lists a controller twice")
+        raise ConfigError(f"controllers = {value} lists a controller twice")
     return list(value)
 
 
@@ -271,14 +282,14 @@ def _number(x):
 
 def _range(value, integer):
     if not (isinstance(value, list) and len(value) == 2 and all(map(_number, value))):
-        raise ValueError(f"range = {value!r} must be [low, high], two numbers")
+        raise ConfigError(f"range = {value!r} must be [low, high], two numbers")
     low, high = value
     if not low < high:
-        raise ValueError(f"range = {value} must have low < high")
+        raise ConfigError(f"range = {value} must have low < high")
     if integer:
         for i, x in enumerate(value):
             if float(x) != int(x):
-                raise ValueError(f"range[{i}] = {x!r} must be a whole number: the parameter is")
+                raise ConfigError(f"range[{i}] = {x!r} must be a whole number: the parameter is")
         return int(low), int(high)
     return float(low), float(high)
 
@@ -286,7 +297,7 @@ def _range(value, integer):
 def _tolerance(value, m):
     if m.integer:
         if value is not None:
-            raise ValueError(
+            raise ConfigError(
                 f"tolerance = {value!r}: {m.parameter} is a whole number, searched exactly; "
                 "drop tolerance"
             )
@@ -295,10 +306,10 @@ def _tolerance(value, m):
     tol = _positive_or_none(value, "tolerance")
     tol = width / 1000 if tol is None else tol
     if tol >= width:
-        raise ValueError(f"tolerance = {tol:g} must be below the range's width {width:g}")
+        raise ConfigError(f"tolerance = {tol:g} must be below the range's width {width:g}")
     m.levels = min(MAX_LEVELS, max(1, math.ceil(math.log2(width / tol))))
     if width / 2**m.levels > tol * (1 + 1e-12):
-        raise ValueError(
+        raise ConfigError(
             f"tolerance = {tol:g} is too fine for the range's width {width:g}: at least "
             f"{width / 2**MAX_LEVELS:.3g}"
         )
@@ -309,7 +320,7 @@ def _positive_or_none(value, key):
     if value is None:
         return None
     if not _number(value) or value <= 0:
-        raise ValueError(f"{key} = {value!r} must be a number > 0")
+        raise ConfigError(f"{key} = {value!r} must be a number > 0")
     return float(value)
 
 
@@ -318,13 +329,13 @@ def _check_scale(key, values, scenario, controllers):
     for c in controllers:
         mapping = gains_to_mapping(scenario_gains(scenario.gains, c))
         if f not in mapping or f == "L":
-            raise ValueError(
+            raise ConfigError(
                 f"grid.{key}: {f} is not a per-joint gain of {controller_name(c)} (it has "
                 f"{', '.join(k for k in mapping if k != 'L')})"
             )
     for i, v in enumerate(values):
         if not _number(v) or v <= 0:
-            raise ValueError(f"grid.{key}[{i}] = {v!r} must be a number > 0")
+            raise ConfigError(f"grid.{key}[{i}] = {v!r} must be a number > 0")
 
 
 def _coerced(scenario, path, value, name):
