@@ -205,6 +205,8 @@ def _kind(path):
         keys = set(re.findall(r"^(\w+):", f.read(), flags=re.MULTILINE))
     if "search" in keys or "controller" in keys:
         return "tune"
+    if "parameter" in keys:
+        return "margin"
     if "scenario" in keys:
         return "campaign"
     if keys & {"base", "name", "duration", "reference", "plant", "sensor"}:
@@ -218,6 +220,7 @@ def test_every_example_file_loads():
     from drake_cable_arm.controllers import CONTROLLERS, load_gains
     from drake_cable_arm.scenario import load_scenario
     from drake_cable_arm.studies.campaign import load_campaign
+    from drake_cable_arm.studies.margin import load_margin
     from drake_cable_arm.studies.tune import load_tune_file
 
     folder = os.path.join(ROOT, "examples")
@@ -234,6 +237,8 @@ def test_every_example_file_loads():
             assert load_campaign(path).num_samples >= 1
         elif kind == "tune":
             assert load_tune_file(path).budget >= 1
+        elif kind == "margin":
+            assert load_margin(path).controllers
         else:
             loaded = []
             for controller in (*CONTROLLERS, plugin):
@@ -257,10 +262,11 @@ def test_benchmarks_stay_small():
 
 def test_every_yaml_example_in_the_docs_loads(tmp_path):
     """A YAML block of the README or the docs is a file a reader can save and use: it loads as
-    a scenario, campaign, tune or gains file (a block that starts ``# excerpt`` is a part)."""
+    a scenario, campaign, tune, margin or gains file (a block that starts ``# excerpt`` is a part)."""
     from drake_cable_arm.controllers import CONTROLLERS, load_gains
     from drake_cable_arm.scenario import load_scenario
     from drake_cable_arm.studies.campaign import load_campaign
+    from drake_cable_arm.studies.margin import load_margin
     from drake_cable_arm.studies.tune import load_tune_file
 
     path = tmp_path / "example.yaml"
@@ -275,9 +281,11 @@ def test_every_yaml_example_in_the_docs_loads(tmp_path):
             if kind == "gains" and not text.startswith("gains:"):
                 assert any(_loads(load_gains, c, path) for c in CONTROLLERS), where
             else:
-                loader = {"campaign": load_campaign, "tune": load_tune_file}.get(
-                    kind, load_scenario
-                )
+                loader = {
+                    "campaign": load_campaign,
+                    "tune": load_tune_file,
+                    "margin": load_margin,
+                }.get(kind, load_scenario)
                 loader(str(path))
     assert count >= 8
 
