@@ -262,7 +262,8 @@ def test_benchmarks_stay_small():
 
 def test_every_yaml_example_in_the_docs_loads(tmp_path):
     """A YAML block of the README or the docs is a file a reader can save and use: it loads as
-    a scenario, campaign, tune, margin or gains file (a block that starts ``# excerpt`` is a part)."""
+    a scenario, campaign, tune, margin or gains file (a block that starts ``# excerpt`` is a
+    part)."""
     from drake_cable_arm.controllers import CONTROLLERS, load_gains
     from drake_cable_arm.scenario import load_scenario
     from drake_cable_arm.studies.campaign import load_campaign
