@@ -12,7 +12,16 @@ from .. import __version__
 from ..controllers import registered
 from ..errors import ConfigError, OutputError, SimulationDiverged
 from ..scenario import BUILTIN
-from . import campaign, check_gains, controller, hardware_sim, reproduce, simulate, validate
+from . import (
+    campaign,
+    check_gains,
+    controller,
+    hardware_sim,
+    margin,
+    reproduce,
+    simulate,
+    validate,
+)
 from . import tune as tune_command
 
 COMMANDS = {
@@ -21,6 +30,7 @@ COMMANDS = {
     "validate": validate,
     "check-gains": check_gains,
     "campaign": campaign,
+    "margin": margin,
     "controller": controller,
     "hardware-sim": hardware_sim,
 }

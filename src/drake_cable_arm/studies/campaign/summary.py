@@ -17,6 +17,7 @@
 import math
 import os
 
+from ...errors import FAILURE_CAUSES
 from ...files import atomic_write
 from ...reporting.statistics import (
     ALPHA,
@@ -67,7 +68,8 @@ def grid_key(campaign, row):
 
 
 def summary_rows(campaign, rows):
-    """Long rows: grid values, controller, metric, runs, then ``statistics.DESCRIBE_COLUMNS``."""
+    """Long rows: grid values, controller, metric, runs, then ``statistics.DESCRIBE_COLUMNS``
+    and the failed runs by verified cause (FAILURE_CAUSES, see ``loop.failure``)."""
     rows = with_sums(rows)
     out = []
     metrics = error_metrics(rows)
@@ -85,6 +87,7 @@ def summary_rows(campaign, rows):
                 entry.update(controller=c, metric=m, runs=len(runs))
                 seed = stream_seed(campaign.seed, *point, c, m)
                 entry.update(describe([r[m] for r in ok], seed, diverged=len(runs) - len(ok)))
+                entry.update(failure_counts(runs))
                 out.append(entry)
     return out
 
@@ -114,6 +117,30 @@ def significant_winners(campaign, paired, metric=WINNER_METRIC):
             if mine and all(p["verdict"] == c for p in mine):
                 out[point] = c
     return out
+
+
+def failure_counts(runs):
+    """{cause: how many of ``runs`` failed of it} for every cause in FAILURE_CAUSES."""
+    return {c: sum(1 for r in runs if r.get("failure") == c) for c in FAILURE_CAUSES}
+
+
+def _failures(entry):
+    found = [f"{c} {entry[c]}" for c in FAILURE_CAUSES if entry.get(c)]
+    return ", ".join(found) or "none"
+
+
+def failures_markdown(rows):
+    """One example message per cause that occurred (the first run's), for summary.md."""
+    lines = []
+    for cause in FAILURE_CAUSES:
+        failed = [r for r in rows if r.get("failure") == cause]
+        if failed:
+            r = failed[0]
+            lines.append(
+                f"- {cause}: {len(failed)} run{'s' if len(failed) > 1 else ''}; e.g. sample "
+                f"{r['sample']} {r['controller']}: {r.get('failure_error', '')}"
+            )
+    return ["## Failed runs by verified cause", "", *lines, ""] if lines else []
 
 
 def _sortable(point):
@@ -175,7 +202,12 @@ def markdown(campaign, rows, long_rows, paired):
             if not mine:
                 continue
             first = next(iter(mine.values()))
-            row = {"controller": c, "runs": first["runs"], "diverged": first["diverged"]}
+            row = {
+                "controller": c,
+                "runs": first["runs"],
+                "diverged": first["diverged"],
+                "failures": _failures(first),
+            }
             for m in shown:
                 row[m] = _cell(mine[m])
             table.append(row)
@@ -183,6 +215,7 @@ def markdown(campaign, rows, long_rows, paired):
     lines += paired_markdown(campaign, paired)
     if campaign.grid:
         lines += winners_markdown(campaign, long_rows, paired)
+    lines += failures_markdown(rows)
     return "\n".join(lines)
 
 

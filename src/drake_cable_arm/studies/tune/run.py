@@ -28,7 +28,7 @@ from ..campaign.spec import campaign_from_data
 from .condition import GainFilter
 from .objective import candidate_objective, metric_summary
 from .optimizer import Candidate, Optimizer
-from .search import ceiling_generations, search
+from .search import ceiling_generations, search, stop_on_integrator
 from .space import SearchSpace
 from .state import TuneState, claim
 
@@ -241,7 +241,7 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
         if stored == 0:
             x0 = problem.space.position(problem.start)
             start = Candidate(x0, problem.start, "")
-            runs = runner.map(problem.tasks(problem.start))
+            runs = stop_on_integrator(runner.map(problem.tasks(problem.start)))
             value = problem.objective(runs)
             ok = problem.refusal(problem.start) == ""
             state.save(0, _uniform(_rows(0, 0, start, runs, value, ok, 0)))

@@ -11,7 +11,7 @@ generations. Generations are numbered across the runs (generation 0: the start),
 import math
 import time
 
-from ...errors import ConfigError
+from ...errors import ConfigError, IntegratorFailed
 from .convergence import RunRecord, generation_row, stop_reason
 from .objective import REFUSED_COST
 from .optimizer import Optimizer
@@ -80,7 +80,7 @@ def search(problem, state, runner, log, stored, total, make_rows, columns):
                 candidates = optimizer.ask(problem.candidate, spec.max_tries)
                 running = [c for c in candidates if not c.refused]
                 tasks = [t for c in running for t in problem.tasks(c.mapping)]
-                results = iter(runner.map(tasks))
+                results = iter(stop_on_integrator(runner.map(tasks)))
                 rows, values = [], []
                 for k, c in enumerate(candidates):
                     runs = [] if c.refused else [next(results) for _ in problem.samples]
@@ -112,3 +112,16 @@ def search(problem, state, runner, log, stored, total, make_rows, columns):
             generation += 1
         records.append(record)
     return records, generation
+
+
+def stop_on_integrator(rows):
+    """``rows``, unless a run failed by the integrator: no gains fix that, so the tune stops
+    with its message (an IntegratorFailed) rather than score it as a bad candidate."""
+    for r in rows:
+        if r.get("failure") == "integrator":
+            raise IntegratorFailed(
+                f"tune stopped: a run failed by the integrator, not by its gains (sample "
+                f"{r['sample']}, {r['controller']}): {r['failure_error']}",
+                time=r["diverged_at"],
+            )
+    return rows
