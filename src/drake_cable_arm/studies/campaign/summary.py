@@ -42,8 +42,8 @@ def error_metrics(rows):
         for k in keys:
             if k.startswith(kind) and "_j" in k:
                 per_window.setdefault(k[len(kind) :].split("_j")[0], []).append(k)
-        for w in sorted(per_window, key=int):
-            out += per_window[w] + [f"{kind}{w}_sum"]
+        for w in sorted(per_window, key=int):  # a sum only where there is more than one joint
+            out += per_window[w] + ([f"{kind}{w}_sum"] if len(per_window[w]) > 1 else [])
     return sorted(out, key=lambda m: (int(m.split("_w")[1].split("_")[0]), m.startswith("max")))
 
 
@@ -98,6 +98,14 @@ def paired_table(campaign, rows):
     metrics = list(getattr(campaign, "paired_metrics", None) or error_metrics(rows))
     return paired_comparisons(
         rows, metrics, campaign.seed, controllers=list(campaign.controllers), group=campaign.grid
+    )
+
+
+def winner_metric(rows):
+    """The metric a winner is named on: the RMSE of window 0 summed over the joints (the one
+    joint's RMSE for a 1-joint arm)."""
+    return (
+        WINNER_METRIC if any(WINNER_METRIC in r for r in with_sums(rows[:1])) else "rmse_deg_w0_j1"
     )
 
 
@@ -164,8 +172,10 @@ def _cell(e):
     )
 
 
-def markdown(campaign, rows, long_rows, paired):
-    """summary.md's text."""
+def markdown(campaign, rows, long_rows, paired=None):
+    """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None)."""
+    if paired is None:
+        paired = paired_table(campaign, rows)
     lines = [f"# Campaign {campaign.name}", ""]
     if campaign.description:
         lines += [campaign.description, ""]
@@ -214,7 +224,7 @@ def markdown(campaign, rows, long_rows, paired):
         lines += [rows_to_markdown(table), ""]
     lines += paired_markdown(campaign, paired)
     if campaign.grid:
-        lines += winners_markdown(campaign, long_rows, paired)
+        lines += winners_markdown(campaign, long_rows, paired, winner_metric(rows))
     lines += failures_markdown(rows)
     return "\n".join(lines)
 
@@ -223,7 +233,7 @@ def paired_markdown(campaign, paired):
     """Paired tests of the summed metrics (without a grid; with one see the winners)."""
     if campaign.grid:
         return []
-    shown = [r for r in paired if r["metric"].endswith("_sum")]
+    shown = [r for r in paired if r["metric"].endswith("_sum")] or paired
     lines = power_note(paired) + [
         "## Paired comparisons",
         "",
