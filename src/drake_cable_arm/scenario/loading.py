@@ -19,7 +19,6 @@ outputs: a user file without them is named after the file (its stem). A relative
 import copy
 import dataclasses
 import os
-import re
 import typing
 from importlib import resources
 from typing import Union
@@ -27,6 +26,7 @@ from typing import Union
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from ..yaml_files import excerpt, one_line, parse_text, read_text
 from .schema import Scenario
 
 # The paper's study (what ``reproduce`` runs by default), then the other built-in scenarios.
@@ -133,99 +133,13 @@ def _stem(path):
 
 
 def _read_text(path):
-    try:
-        with open(path, "rb") as f:
-            raw = f.read()
-    except OSError as err:
-        raise ValueError(f"scenario file {path!r} cannot be read: {err.strerror}") from None
-    if b"\0" in raw:
-        raise ValueError(
-            f"scenario file {path!r} is not a YAML text file (it holds NUL bytes: binary data?)"
-        )
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        line = raw[: err.start].count(b"\n") + 1
-        raise ValueError(
-            f"scenario file {path!r} is not UTF-8 text: byte 0x{raw[err.start]:02x}"
-            f" on line {line} cannot be decoded"
-        ) from None
-
-
-class _Tagged(dict):
-    """A mapping that carried a YAML tag (``!SinusoidReference``)."""
-
-    tag = ""
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys and keeps the tags of tagged mappings, with
-    YAML 1.2's plain scalars as Drake reads them (``1.0e4`` a number, ``no`` a string)."""
-
-
-_StrictLoader.yaml_implicit_resolvers = {
-    first: [
-        (tag, regexp)
-        for tag, regexp in resolvers
-        if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float")
-    ]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
-)
-_StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"^(?:[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)(?:[eE][-+]?[0-9]+)?"
-        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"
-    ),
-    list("-+0123456789."),
-)
-
-
-def _construct_mapping(loader, node):
-    loader.flatten_mapping(node)
-    mapping = {}
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        if key in mapping:
-            m = key_node.start_mark
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} (also on line {mapping[key][0] + 1})", m
-            )
-        mapping[key] = (key_node.start_mark.line, loader.construct_object(value_node, deep=True))
-    return {k: v for k, (_, v) in mapping.items()}
-
-
-def _construct_tagged(loader, tag_suffix, node):
-    if isinstance(node, yaml.MappingNode):
-        value = _Tagged(_construct_mapping(loader, node))
-    else:
-        value = _Tagged()
-    value.tag = tag_suffix
-    return value
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-_StrictLoader.add_multi_constructor("!", _construct_tagged)
+    return read_text(path, "scenario")
 
 
 def _parse(text, path):
     """(the top-level mapping, the line numbers of its ``base:`` entry); ValueError naming
     the file, line and column of a syntax error or duplicate key."""
-    try:
-        root = yaml.compose(text, Loader=_StrictLoader)
-        data = yaml.load(text, Loader=_StrictLoader)
-    except yaml.MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        problem = err.problem or err.context or "invalid YAML"
-        if "\t" in problem or "'\\t'" in problem:
-            problem = "a tab character: indent with spaces"
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
-        raise ValueError(f"scenario file {path!r}: {where}: {problem}") from None
-    except yaml.YAMLError as err:
-        raise ValueError(f"scenario file {path!r}: {_one_line(err)}") from None
+    data, root = parse_text(text, f"scenario file {path!r}")
     if data is None:
         return {}, []
     if not isinstance(data, dict):
@@ -258,14 +172,8 @@ def _other_key_on(root, line, base_key):
     )
 
 
-def _one_line(err):
-    text = " ".join(str(err).split())
-    return text if len(text) <= 300 else text[:297] + "..."
-
-
-def _short(value):
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+_one_line = one_line
+_short = excerpt
 
 
 def _resolve_gains_files(scenario, path):

@@ -17,19 +17,21 @@ from typing import Union
 
 import numpy as np
 
+from ...yaml_files import excerpt
+
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 
 def parse_path(path, where="path"):
     """The steps of ``path``: field names (str) and list indices (int)."""
     if not isinstance(path, str) or not path:
-        raise ValueError(f"{where}: {path!r} is not a dotted path such as plant.motor.Ks[0]")
+        raise ValueError(f"{where}: {excerpt(path)} is not a dotted path such as plant.motor.Ks[0]")
     steps = []
     for part in path.split("."):
         found = _STEP.match(part)
         if not found:
             raise ValueError(
-                f"{where}.{path}: {part!r} is not a field name with optional [index] suffixes"
+                f"{where}.{path}: {excerpt(part)} is not a field name with optional [index] suffixes"
             )
         steps.append(found.group(1))
         steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", found.group(2)))
@@ -172,7 +174,7 @@ def coerce(value, hint, current, name):
         hint = type(current) if current is not None else None
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{name} = {value!r} must be a number")
+            raise ValueError(f"{name} = {excerpt(value)} must be a number")
         if not math.isfinite(value):
             raise ValueError(f"{name} = {value} is not finite")
         return float(value)
@@ -180,32 +182,25 @@ def coerce(value, hint, current, name):
         if isinstance(value, bool) or not (
             isinstance(value, int) or (isinstance(value, float) and value.is_integer())
         ):
-            raise ValueError(f"{name} = {value!r} must be a whole number")
+            raise ValueError(f"{name} = {excerpt(value)} must be a whole number")
         return int(value)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ValueError(f"{name} = {value!r} must be true or false")
+            raise ValueError(f"{name} = {excerpt(value)} must be true or false")
         return value
     if hint is str:
         if not isinstance(value, str):
-            raise ValueError(f"{name} = {value!r} must be a string")
+            raise ValueError(f"{name} = {excerpt(value)} must be a string")
         return value
     if typing.get_origin(hint) is list or hint is list:
-        if not isinstance(value, (list, tuple)):
-            if isinstance(current, list) and len(current) == 1:
-                value = [value]  # a one-value (every joint) list takes a scalar
-            else:
-                size = len(current) if isinstance(current, list) else "n"
-                raise ValueError(
-                    f"{name} = {value!r} must be a list of {size} values (or "
-                    f"index it as {name.split('.', 1)[-1]}[i])"
-                )
-        if isinstance(current, list) and len(current) > 1 and len(value) != len(current):
-            raise ValueError(
-                f"{name} has {len(value)} values {list(value)} but the field has "
-                f"{len(current)}: give {len(current)}"
-            )
         item = _item_type(hint)
+        if not isinstance(value, (list, tuple)):
+            if item in (float, int) or (item is None and _numeric(current)):
+                value = [value]  # a scalar is a one-value list: every joint, as in a file
+            else:
+                raise ValueError(f"{name} = {excerpt(value)} must be a list")
+        # Any length the same list in a scenario file may have: the scenario's own checks
+        # (one value or one per joint) decide, as they do for the file.
         return [
             coerce(
                 v,
@@ -223,3 +218,11 @@ def coerce(value, hint, current, name):
             f"({', '.join(_fields(current))})"
         )
     return value
+
+
+def _numeric(current):
+    return (
+        isinstance(current, list)
+        and bool(current)
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in current)
+    )

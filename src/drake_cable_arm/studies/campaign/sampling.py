@@ -6,7 +6,9 @@ path of draw ``i`` is sampled by ``schema.Sample`` from its own ``RandomGenerato
 ``path_seed(seed, i, path)``, an integer that depends on nothing else: sample i has the same
 values for every controller, whatever ``samples``, the worker count or the order of execution,
 and adding a varied path leaves the others' draws as they were. The scenario's own ``seed``
-(its sensor noise) is ``sample_seed(seed, i)`` unless the campaign sets, varies or grids it.
+(its sensor noise) is ``sample_seed(seed, i)`` unless the campaign sets, varies or grids it,
+or has one draw (``samples: 1``, the default: a campaign with no ``vary`` and no ``grid`` then
+runs the scenario itself, once per controller).
 Generators are made where the draw is made, from integers (a RandomGenerator cannot be
 pickled).
 """
@@ -58,7 +60,8 @@ def make_sample(campaign, index, num_joints=None):
     points = campaign.grid_points
     i, g = divmod(index, len(points))
     values = dict(points[g])
-    if not ({"seed"} & (set(campaign.set) | set(campaign.grid) | set(campaign.vary))):
+    given = {"seed"} & (set(campaign.set) | set(campaign.grid) | set(campaign.vary))
+    if campaign.samples > 1 and not given:
         values["seed"] = sample_seed(campaign.seed, i)  # the run's own draws (sensor noise)
     values.update(draw(campaign.vary, campaign.seed, i))
     try:

@@ -28,13 +28,21 @@ from typing import Union
 
 import numpy as np
 from pydrake.common import schema
-from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from ...controllers import CONTROLLERS, controller_spec
+from ...errors import ConfigError
 from ...scenario import load_scenario
 from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
 from ...scenario.schema import Scenario
+from ...yaml_files import Tagged, excerpt, load_mapping, one_line
 from . import paths
+
+# The stated limits of a campaign's size (a larger one is refused before anything runs).
+MAX_SAMPLES = 100_000  # samples per grid point
+MAX_GRID_POINTS = 10_000  # combinations of the grid's values
+MAX_RUNS = 100_000  # samples x grid points x controllers
+MAX_CONTROLLERS = 32
 
 ScalarDistribution = Union[
     schema.Deterministic, schema.Gaussian, schema.Uniform, schema.UniformDiscrete
@@ -129,32 +137,36 @@ def builtin_path(name):
 
 
 def load_campaign(name_or_path) -> Campaign:
-    """A built-in campaign by name, or a YAML file; ValueError naming the first bad key."""
+    """A built-in campaign by name, or a YAML file; ConfigError naming the first bad key."""
     if name_or_path in BUILTIN:
         path = builtin_path(name_or_path)
     elif str(name_or_path).endswith((".yaml", ".yml")):
         path = str(name_or_path)
-        if not os.path.isfile(path):
-            raise ValueError(f"campaign file {path!r} does not exist")
     else:
-        raise ValueError(
-            f"campaign = {name_or_path!r} is unknown: choose one of "
-            f"{', '.join(BUILTIN)} or give a .yaml file"
+        raise ConfigError(
+            f"campaign = {excerpt(name_or_path)} is unknown: choose one of "
+            f"{', '.join(BUILTIN)} or give a .yaml file",
+            "campaign",
         )
+    raw = load_mapping(path, "campaign", _KEYS)
     try:
-        raw = yaml_load(filename=path)
-    except RuntimeError as err:
-        raise ValueError(f"campaign file {path!r}: {str(err).splitlines()[0]}") from None
-    return campaign_from_data(raw, path)
+        return campaign_from_data(raw, path)
+    except ValueError as err:
+        if str(err).startswith("campaign file"):
+            raise
+        raise ConfigError(f"campaign file {path!r}: {err}", getattr(err, "path", "")) from None
 
 
 def campaign_from_data(raw, path="<campaign>") -> Campaign:
-    """The Campaign of ``raw`` (a mapping, as ``yaml_load`` returns it) read from ``path``."""
+    """The Campaign of ``raw`` (a mapping, as ``yaml_files.load_file`` returns it) read from
+    ``path``."""
     if not isinstance(raw, dict):
-        raise ValueError(f"campaign file {path!r} must be a mapping of {', '.join(_KEYS)}")
+        raise ConfigError(f"campaign file {path!r} must be a mapping of {', '.join(_KEYS)}")
     for key in raw:
         if key not in _KEYS:
-            raise ValueError(f"{key} is not a campaign key: use {', '.join(_KEYS)}")
+            raise ConfigError(
+                f"{excerpt(key)} is not a campaign key: use {', '.join(_KEYS)}", str(key)
+            )
     c = Campaign()
     c.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
     c.description = _text(raw, "description", "")
@@ -165,44 +177,92 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     try:
         base = load_scenario(ref)
     except ValueError as err:
-        raise ValueError(f"scenario: {err}") from None
+        raise ConfigError(f"scenario: {err}", "scenario") from None
     c.controllers = raw.get("controllers", c.controllers)
     if not isinstance(c.controllers, list) or not c.controllers:
-        raise ValueError(
-            f"controllers = {c.controllers!r} must be a non-empty list of {', '.join(CONTROLLERS)}"
+        raise ConfigError(
+            f"controllers = {excerpt(c.controllers)} must be a non-empty list of "
+            f"{', '.join(CONTROLLERS)}",
+            "controllers",
+        )
+    if len(c.controllers) > MAX_CONTROLLERS:
+        raise ConfigError(
+            f"controllers lists {len(c.controllers)} controllers: at most {MAX_CONTROLLERS}",
+            "controllers",
         )
     for i, name in enumerate(c.controllers):
         try:
             controller_spec(name)
         except ValueError as err:
-            raise ValueError(f"controllers[{i}]: {err}") from None
+            raise ConfigError(f"controllers[{i}]: {err}", f"controllers[{i}]") from None
     if len(set(c.controllers)) != len(c.controllers):
-        raise ValueError(f"controllers = {c.controllers} lists a controller twice")
-    c.samples = _whole(raw, "samples", 1, low=1)
-    c.seed = _whole(raw, "seed", 0, low=0)
+        raise ConfigError(
+            f"controllers = {excerpt(c.controllers)} lists a controller twice", "controllers"
+        )
+    c.samples = _whole(raw, "samples", 1, low=1, high=MAX_SAMPLES)
+    c.seed = _whole(raw, "seed", 0, low=0, high=2**32 - 1)
     c.set = _mapping(raw, "set")
     c.grid = _mapping(raw, "grid")
     raw_vary = raw.get("vary") or {}
     varied = raw_vary if isinstance(raw_vary, dict) else {}
+    check_overlaps({"set": c.set, "grid": c.grid, "vary": varied})
     if any(p.startswith("gains.") for keys in (c.set, c.grid, varied) for p in keys):
         base.gains = explicit_gains(base.gains, c.controllers)
     scenario = paths.with_values(base, c.set, "set")
     try:
         scenario.validate()
     except ValueError as err:
-        raise ValueError(f"set: {err}") from None
+        raise ConfigError(f"set: {err}", "set") from None
     c.scenario = scenario
+    points = 1
     for p, values in c.grid.items():
         if not isinstance(values, list) or not values:
-            raise ValueError(f"grid.{p} = {values!r} must be a non-empty list of values")
+            raise ConfigError(
+                f"grid.{p} = {excerpt(values)} must be a non-empty list of values", f"grid.{p}"
+            )
+        points *= len(values)
+        if points > MAX_GRID_POINTS:
+            raise ConfigError(
+                f"grid has more than {MAX_GRID_POINTS} points (combinations of its values): "
+                "grid fewer values",
+                "grid",
+            )
         # Each value must fit the field: coerce it now, so the file is refused before a run.
         c.grid[p] = [_coerced(scenario, p, v, f"grid.{p}[{i}]") for i, v in enumerate(values)]
+    runs = c.samples * points * len(c.controllers)
+    if runs > MAX_RUNS:
+        raise ConfigError(
+            f"samples = {c.samples} x {points} grid points x {len(c.controllers)} controllers "
+            f"= {runs} runs is too many: at most {MAX_RUNS} in one campaign",
+            "samples",
+        )
     c.vary = _vary(raw_vary, path)
     for p, dist in c.vary.items():
-        if p in c.grid:
-            raise ValueError(f"vary.{p} is also in grid: a path is varied or gridded, not both")
         _check_size(scenario, p, dist)
     return c
+
+
+def check_overlaps(sections):
+    """Refuses a field given in two places ({section: {path: ...}}, e.g. ``grid`` on
+    ``plant.motor.Ks[0]`` and ``vary`` on ``plant.motor.Ks``): one would silently replace
+    the other. ConfigError naming both paths."""
+    seen = []
+    for section, entries in sections.items():
+        for p in entries:
+            try:
+                steps = paths.parse_path(p, section)
+            except ValueError:
+                continue  # named by the path's own check
+            for other_section, other, other_steps in seen:
+                n = min(len(steps), len(other_steps))
+                if steps[:n] == other_steps[:n]:
+                    raise ConfigError(
+                        f"{section}.{p} overlaps {other_section}.{other}: both give the "
+                        "same field, so one would silently replace the other; give each "
+                        "field in one place",
+                        f"{section}.{p}",
+                    )
+            seen.append((section, p, steps))
 
 
 def explicit_gains(scenario_gains, controllers):
@@ -223,21 +283,31 @@ def explicit_gains(scenario_gains, controllers):
 def _text(raw, key, default):
     value = raw.get(key, default)
     if not isinstance(value, str):
-        raise ValueError(f"{key} = {value!r} must be a string")
+        raise ConfigError(f"{key} = {excerpt(value)} must be a string", key)
     return value
 
 
-def _whole(raw, key, default, low):
+def _whole(raw, key, default, low, high):
     value = raw.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{key} = {value!r} is not allowed: must be a whole number >= {low}")
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
+        value = int(value)  # 1e3 is a whole number
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ConfigError(
+            f"{key} = {excerpt(value)} is not allowed: must be a whole number in [{low}, {high}]",
+            key,
+        )
     return value
 
 
 def _mapping(raw, key):
     value = raw.get(key) or {}
     if not isinstance(value, dict):
-        raise ValueError(f"{key} = {value!r} must be a mapping of dotted paths to values")
+        raise ConfigError(
+            f"{key} = {excerpt(value)} must be a mapping of dotted paths to values", key
+        )
+    for p in value:
+        if not isinstance(p, str):
+            raise ConfigError(f"{key}: key {excerpt(p)} must be a dotted path", key)
     return dict(value)
 
 
@@ -248,30 +318,49 @@ def _coerced(scenario, path, value, name):
     return paths.get_path(probe, path, "grid")
 
 
+def _plain(node):
+    """A mapping as ``pydrake.common.yaml.yaml_load`` gives it: a tag as its ``_tag`` key."""
+    if isinstance(node, Tagged):
+        return {"_tag": "!" + node.tag, **{k: _plain(v) for k, v in node.items()}}
+    if isinstance(node, dict):
+        return {k: _plain(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_plain(v) for v in node]
+    return node
+
+
 def _vary(raw_vary, path):
     if not isinstance(raw_vary, dict):
-        raise ValueError(
-            f"vary = {raw_vary!r} must be a mapping of dotted paths to "
-            "distributions such as !Uniform {min: 0.0, max: 1.0}"
+        raise ConfigError(
+            f"vary = {excerpt(raw_vary)} must be a mapping of dotted paths to "
+            "distributions such as !Uniform {min: 0.0, max: 1.0}",
+            "vary",
         )
+    raw_vary = _plain(raw_vary)
     for p, node in raw_vary.items():
         tag = node.get("_tag") if isinstance(node, dict) else None
         if tag not in _TAGS:
-            raise ValueError(
-                f"vary.{p} = {node!r} must be a distribution: one of {', '.join(_TAGS)}"
+            raise ConfigError(
+                f"vary.{p} = {excerpt(node)} must be a distribution: one of {', '.join(_TAGS)}",
+                f"vary.{p}",
             )
         keys = _TAGS[tag]
         for k in node:
             if k != "_tag" and k not in keys:
-                raise ValueError(f"vary.{p}: {tag} has no key {k!r} (it has {', '.join(keys)})")
+                raise ConfigError(
+                    f"vary.{p}: {tag} has no key {excerpt(k)} (it has {', '.join(keys)})",
+                    f"vary.{p}",
+                )
         for k in keys:
             if k not in node:
-                raise ValueError(f"vary.{p}: {tag} needs {k!r} (it has {', '.join(keys)})")
+                raise ConfigError(
+                    f"vary.{p}: {tag} needs {k!r} (it has {', '.join(keys)})", f"vary.{p}"
+                )
     data = {"vary": raw_vary}
     try:
         typed = yaml_load_typed(schema=_Typed, data=_dump(data))
     except (RuntimeError, ValueError, TypeError) as err:
-        raise ValueError(f"vary: {str(err).splitlines()[0]}") from None
+        raise ConfigError(f"vary: {one_line(err)}", "vary") from None
     for p, dist in typed.vary.items():
         _check_distribution(f"vary.{p}", dist)
     return dict(typed.vary)
@@ -339,23 +428,14 @@ def distribution_size(d):
 
 
 def _check_size(scenario, p, d):
-    """A draw of ``d`` fits the field at ``p`` (a vector for a list, a scalar otherwise)."""
+    """A draw of ``d`` fits the field at ``p``: a list field takes a vector of any length (as
+    the same list written in a scenario file; the sample's check counts the joints) or a
+    scalar (one value: every joint); a single number takes a scalar only."""
     current = paths.get_path(scenario, p, "vary")
     size = distribution_size(d)
-    if isinstance(current, list):
-        if size is None:
-            if len(current) != 1:
-                raise ValueError(
-                    f"vary.{p}: a scalar distribution cannot fill a field of "
-                    f"{len(current)} values: use a ...Vector distribution of "
-                    f"size {len(current)} or vary {p}[i]"
-                )
-        elif len(current) > 1 and size != len(current):
-            raise ValueError(
-                f"vary.{p}: the distribution draws {size} values but the field has {len(current)}"
-            )
-    elif size is not None:
-        raise ValueError(
+    if not isinstance(current, list) and size is not None:
+        raise ConfigError(
             f"vary.{p}: a ...Vector distribution ({size} values) cannot fill a "
-            f"single number: use a scalar one"
+            f"single number: use a scalar one",
+            f"vary.{p}",
         )

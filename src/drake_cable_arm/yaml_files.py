@@ -1,0 +1,248 @@
+"""Reading the YAML files a user gives (scenario, campaign, tune, gains and gain-margin files)
+with one strict loader, so that each is refused the same way, in one line naming the file:
+
+* a file larger than ``MAX_FILE_BYTES``, binary data (NUL bytes) or text that is not UTF-8;
+* a syntax error or a tab (by line and column), a duplicate key (with the line of the first);
+* aliases that would expand to more than ``MAX_NODES`` nodes (a "billion laughs" document is
+  measured on its node graph, before anything is expanded) or nest deeper than ``MAX_DEPTH``.
+
+Plain scalars are read as YAML 1.2 reads them (``true``/``false`` only are booleans, so a
+``no`` or ``on`` stays a string) with the number spellings of YAML 1.1 and 1.2 both read as
+numbers: ``5e-1``, ``1.0e9``, ``1e-1``, ``.5``, ``1_000``, ``0x1F``, ``0o17``, ``.inf``,
+``.nan``. A tagged mapping (``!Uniform {min: 0, max: 1}``) becomes a ``Tagged`` dict whose
+``tag`` is the tag without its ``!``.
+
+Messages quote values through ``excerpt`` (at most ``EXCERPT_CHARS`` characters).
+"""
+
+import os
+import re
+
+import yaml
+
+from .errors import ConfigError
+
+MAX_FILE_BYTES = 1_000_000  # a scenario or spec file is a few kB; a gains file less
+MAX_NODES = 100_000  # nodes of the document with every alias expanded
+MAX_DEPTH = 64  # nesting of mappings and lists
+EXCERPT_CHARS = 60
+
+
+def excerpt(value, limit=EXCERPT_CHARS):
+    """``repr(value)`` cut to ``limit`` characters (``...`` marks a cut): what a message may
+    quote of a value, however large it is."""
+    try:
+        text = repr(value) if not isinstance(value, str) else repr(value[: limit + 1])
+    except RecursionError:  # a self-referencing alias
+        text = f"<a recursive {type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def one_line(err, limit=300):
+    """An exception's message on one line, cut to ``limit`` characters."""
+    text = " ".join(str(err).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class Tagged(dict):
+    """A mapping that carried a YAML tag: ``tag`` is its name (``Uniform`` for ``!Uniform``)."""
+
+    tag = ""
+
+
+class StrictLoader(yaml.SafeLoader):
+    """SafeLoader with duplicate keys refused, tags kept (``Tagged``) and the plain scalars of
+    the module docstring."""
+
+
+_FLOAT = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+_INT = re.compile(
+    r"^(?:[-+]?0b[0-1_]+|[-+]?0o[0-7_]+|[-+]?0x[0-9a-fA-F_]+|[-+]?[0-9][0-9_]*)$"
+)
+
+StrictLoader.yaml_implicit_resolvers = {
+    first: [
+        (tag, regexp)
+        for tag, regexp in resolvers
+        if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float", "tag:yaml.org,2002:int")
+    ]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+StrictLoader.add_implicit_resolver("tag:yaml.org,2002:int", _INT, list("-+0123456789"))
+StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
+
+
+def _construct_int(loader, node):
+    text = loader.construct_scalar(node).replace("_", "")
+    sign = -1 if text.startswith("-") else 1
+    text = text.lstrip("+-")
+    for prefix, base in (("0b", 2), ("0o", 8), ("0x", 16)):
+        if text.startswith(prefix):
+            return sign * int(text[2:], base)
+    return sign * int(text, 10)  # YAML 1.2: a leading 0 is decimal
+
+
+def _construct_float(loader, node):
+    text = loader.construct_scalar(node).replace("_", "").lower()
+    if text.endswith((".inf", ".nan")):
+        value = float("nan") if "nan" in text else float("inf")
+        return -value if text.startswith("-") else value
+    return float(text)
+
+
+def _construct_mapping(loader, node):
+    loader.flatten_mapping(node)
+    mapping = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            hash(key)
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"a key must be a name, not {excerpt(key)}", key_node.start_mark
+            ) from None
+        if key in mapping:
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"duplicate key {excerpt(key)} (also on line {mapping[key][0] + 1})",
+                key_node.start_mark,
+            )
+        mapping[key] = (key_node.start_mark.line, loader.construct_object(value_node, deep=True))
+    return {k: v for k, (_, v) in mapping.items()}
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = Tagged(_construct_mapping(loader, node))
+    else:
+        value = Tagged()
+    value.tag = tag_suffix
+    return value
+
+
+StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+StrictLoader.add_constructor("tag:yaml.org,2002:float", _construct_float)
+StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+StrictLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def read_text(path, what):
+    """The UTF-8 text of ``path``; ConfigError naming ``what`` and the file when it is missing,
+    a folder, larger than MAX_FILE_BYTES, binary or not UTF-8."""
+    label = f"{what} file {excerpt(str(path), 200)}"
+    try:
+        size = os.path.getsize(path)
+        if os.path.isdir(path):
+            raise ConfigError(f"{label} is a folder, not a file", what)
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(
+                f"{label} is {size / 1e6:.1f} MB: at most {MAX_FILE_BYTES / 1e6:g} MB is read "
+                f"(a {what} file is a few kB of text)",
+                what,
+            )
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise ConfigError(f"{label} does not exist", what) from None
+    except OSError as err:
+        raise ConfigError(f"{label} cannot be read: {err.strerror or err}", what) from None
+    if b"\0" in raw:
+        raise ConfigError(f"{label} is not a YAML text file (it holds NUL bytes: binary data?)")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise ConfigError(
+            f"{label} is not UTF-8 text: byte 0x{raw[err.start]:02x} on line {line} "
+            "cannot be decoded",
+            what,
+        ) from None
+
+
+def parse_text(text, label):
+    """(data, root node) of YAML ``text``; ConfigError starting with ``label`` (e.g.
+    ``campaign file 'a.yaml'``) for a syntax error, a tab, a duplicate key or aliases that
+    expand too far. An empty document is None."""
+    try:
+        root = yaml.compose(text, Loader=StrictLoader)
+        _check_size(root, label)
+        data = yaml.load(text, Loader=StrictLoader) if root is not None else None
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        problem = err.problem or err.context or "invalid YAML"
+        if "\t" in problem or "'\\t'" in problem:
+            problem = "a tab character: indent with spaces"
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
+        raise ConfigError(f"{label}: {where}: {one_line(problem)}") from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{label}: {one_line(err)}") from None
+    except RecursionError:
+        raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels") from None
+    return data, root
+
+
+def _check_size(root, label):
+    """Refuses a node graph that expands (aliases followed) past MAX_NODES nodes or nests past
+    MAX_DEPTH, counted once per distinct node (memoised), so a bomb costs nothing to measure."""
+    sizes = {}
+
+    def size(node, depth, path):
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels")
+        key = id(node)
+        if key in path:
+            raise ConfigError(f"{label}: an alias refers to itself (line {node.start_mark.line + 1})")
+        if key in sizes:
+            return sizes[key]
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        else:
+            children = []
+        total = 1
+        for child in children:
+            total += size(child, depth + 1, path | {key})
+            if total > MAX_NODES:
+                raise ConfigError(
+                    f"{label}: line {node.start_mark.line + 1}: its aliases expand to more than "
+                    f"{MAX_NODES} values (an alias bomb?): write the values out or use fewer "
+                    "aliases"
+                )
+        sizes[key] = total
+        return total
+
+    if root is not None:
+        size(root, 0, frozenset())
+
+
+def load_file(path, what):
+    """The data of the YAML file ``path`` (see the module docstring); ConfigError naming
+    ``what`` (``campaign``, ``tune``, ``gains``...) and the file otherwise."""
+    text = read_text(path, what)
+    return parse_text(text, f"{what} file {excerpt(str(path), 200)}")[0]
+
+
+def load_mapping(path, what, keys=None):
+    """``load_file`` of a file that must hold a mapping (an empty file is ``{}``)."""
+    data = load_file(path, what)
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        allowed = f" of {', '.join(keys)}" if keys else ""
+        raise ConfigError(
+            f"{what} file {excerpt(str(path), 200)} holds {type(data).__name__} "
+            f"{excerpt(data)}, not a mapping{allowed}"
+        )
+    return data
