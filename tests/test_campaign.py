@@ -259,11 +259,16 @@ BAD = {
     ),
     "wrong size": (
         "vary:\n  plant.motor.J: !UniformVector {min: [0.1, 0.1, 0.1], max: [0.2, 0.2, 0.2]}\n",
-        "vary.plant.motor.J: the distribution draws 3 values but the field has 2",
+        "sample 0 (draw 0): plant.motor.",
     ),
-    "scalar into a vector": (
-        "vary:\n  plant.motor.J: !Uniform {min: 0.1, max: 0.2}\n",
-        "vary.plant.motor.J: a scalar distribution cannot fill",
+    "vector into a number": (
+        "vary:\n  plant.payload_mass: !UniformVector {min: [0.1, 0.1], max: [0.2, 0.2]}\n",
+        "vary.plant.payload_mass: a ...Vector distribution (2 values) cannot fill",
+    ),
+    "grid over vary": (
+        "vary:\n  plant.motor.Ks: !UniformVector {min: [1.0e4, 1.0e4], max: [2.0e4, 2.0e4]}\n"
+        "grid:\n  plant.motor.Ks[0]: [1.5e4, 2.5e4]\n",
+        "vary.plant.motor.Ks overlaps grid.plant.motor.Ks[0]",
     ),
     "min >= max": (
         "vary:\n  plant.payload_mass: !Uniform {min: 0.9, max: 0.5}\n",
@@ -282,8 +287,8 @@ BAD = {
         "set.sensor.velocity_cutoff_hz = 'fast' must be a number",
     ),
     "bad grid value": (
-        "grid:\n  duration: [1.0, null]\n",
-        "grid.duration[1] = null is not allowed",
+        "grid:\n  period: [1.0e-3, null]\n",
+        "grid.period[1] = null is not allowed",
     ),
     "unknown key": ("sample: 3\n", "sample is not a campaign key"),
     "gain draw out of range": (
@@ -437,10 +442,15 @@ def test_dotted_paths_read_and_write_scenario_fields():
     assert t.sensor.velocity_cutoff_hz == 20.0 and t.plant.payload_mass == 0.25
     assert s.plant.motor.Ks == [2.0e4, 1.0e4]  # the original is untouched
     set_path(t, "sensor.velocity_cutoff_hz", None)  # optional: null allowed
+    # A path loads like the same value in a file: any list length, a scalar for every joint.
+    set_path(t, "plant.motor.Ks", 3.0e4)
+    set_path(t, "metrics.windows", [[0.5, 2.0]])
+    assert t.plant.motor.Ks == [3.0e4] and t.metrics.windows == [[0.5, 2.0]]
+    set_path(t, "plant.motor.Ks", [1.0, 2.0, 3.0])
+    assert t.plant.motor.Ks == [1.0, 2.0, 3.0]
     assert t.sensor.velocity_cutoff_hz is None
     for path, value, message in [
         ("plant.motor.Ks[2]", 1.0, "index [2] is outside plant.motor.Ks, which has 2"),
-        ("plant.motor.Ks", [1.0, 2.0, 3.0], "has 3 values [1.0, 2.0, 3.0] but the field"),
         ("duration", None, "duration = null is not allowed"),
         ("plant.motor", 1.0, "plant.motor is a group of fields"),
         ("plant.payload_mass[0]", 1.0, "plant.payload_mass is not a list"),

@@ -89,8 +89,9 @@ def test_file_gains_drive_the_controller(tmp_path):
             r"cnftsm_sta: choose one of paper-simulation, paper-experiment",
         ),
         ("L: 0.0\n", r"gains file '.*g\.yaml': L = 0 is outside the allowed range \(0, inf\)"),
-        ("[1.0, 2.0]\n", r"gains file '.*g\.yaml' must hold a mapping of gain fields, not list"),
-        ("k1: [1.0\n", r"gains file '.*g\.yaml' is not valid YAML"),
+        ("[1.0, 2.0]\n", r"gains file '.*g\.yaml' holds list \[1.0, 2.0\], not a mapping"),
+        ("k1: [1.0\n", r"gains file '.*g\.yaml': line 2, column 1: expected ','"),
+        ("k1: 1.0\nk1: 2.0\n", r"gains file '.*g\.yaml': line 2, column 1: duplicate key 'k1'"),
     ],
 )
 def test_bad_gains_file_refused_by_path_and_field(tmp_path, text, message):

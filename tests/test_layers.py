@@ -33,7 +33,7 @@ RANKS = [
 ]
 LAYERS = [layer for rank in RANKS for layer in rank]
 RANK = {layer: i for i, rank in enumerate(RANKS) for layer in rank}
-UTILITIES = {"", "__version__", "_validation", "errors", "files", "models"}
+UTILITIES = {"", "__version__", "_validation", "errors", "files", "models", "yaml_files"}
 
 # Configuration: plain data that a YAML file can hold. They may import these ...
 CONFIG_MODULES = ["drake_cable_arm.scenario.schema", "drake_cable_arm.plant.params"]

@@ -38,6 +38,13 @@ def excerpt(value, limit=EXCERPT_CHARS):
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def name_excerpt(name, limit=EXCERPT_CHARS):
+    """A key as a message names it: a string as it is (cut), anything else as ``excerpt``."""
+    if isinstance(name, str):
+        return name if len(name) <= limit else name[: limit - 3] + "..."
+    return excerpt(name, limit)
+
+
 def one_line(err, limit=300):
     """An exception's message on one line, cut to ``limit`` characters."""
     text = " ".join(str(err).split())
@@ -48,6 +55,18 @@ class Tagged(dict):
     """A mapping that carried a YAML tag: ``tag`` is its name (``Uniform`` for ``!Uniform``)."""
 
     tag = ""
+
+
+def plain(node):
+    """``node`` with every ``Tagged`` mapping as ``pydrake.common.yaml.yaml_load`` gives it:
+    a dict whose ``_tag`` key holds the tag (``!Uniform``)."""
+    if isinstance(node, Tagged):
+        return {"_tag": "!" + node.tag, **{k: plain(v) for k, v in node.items()}}
+    if isinstance(node, dict):
+        return {k: plain(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [plain(v) for v in node]
+    return node
 
 
 class StrictLoader(yaml.SafeLoader):
@@ -63,9 +82,7 @@ _FLOAT = re.compile(
     |\.(?:nan|NaN|NAN))$""",
     re.X,
 )
-_INT = re.compile(
-    r"^(?:[-+]?0b[0-1_]+|[-+]?0o[0-7_]+|[-+]?0x[0-9a-fA-F_]+|[-+]?[0-9][0-9_]*)$"
-)
+_INT = re.compile(r"^(?:[-+]?0b[0-1_]+|[-+]?0o[0-7_]+|[-+]?0x[0-9a-fA-F_]+|[-+]?[0-9][0-9_]*)$")
 
 StrictLoader.yaml_implicit_resolvers = {
     first: [
@@ -202,7 +219,9 @@ def _check_size(root, label):
             raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels")
         key = id(node)
         if key in path:
-            raise ConfigError(f"{label}: an alias refers to itself (line {node.start_mark.line + 1})")
+            raise ConfigError(
+                f"{label}: an alias refers to itself (line {node.start_mark.line + 1})"
+            )
         if key in sizes:
             return sizes[key]
         if isinstance(node, yaml.MappingNode):

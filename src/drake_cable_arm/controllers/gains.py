@@ -133,23 +133,9 @@ def _preset(spec, name, preset, where):
 
 
 def _read_file(path, where):
-    from pydrake.common.yaml import yaml_load
+    from ..yaml_files import load_mapping
 
-    if not os.path.isfile(path):
-        raise ValueError(f"{where} {path!r} does not exist")
-    try:
-        data = yaml_load(filename=path)
-    except Exception as err:  # noqa: BLE001 - a YAML syntax error is one line
-        raise ValueError(
-            f"{where} {path!r} is not valid YAML: {str(err).splitlines()[0]}"
-        ) from None
-    if data is None:
-        data = {}
-    if not isinstance(data, Mapping):
-        raise ValueError(
-            f"{where} {path!r} must hold a mapping of gain fields, not {type(data).__name__}"
-        )
-    return data
+    return load_mapping(path, where.removesuffix(" file"), ["gain fields"])
 
 
 def is_gains_file(source):

@@ -31,7 +31,8 @@ def parse_path(path, where="path"):
         found = _STEP.match(part)
         if not found:
             raise ValueError(
-                f"{where}.{path}: {excerpt(part)} is not a field name with optional [index] suffixes"
+                f"{where}.{excerpt(path)}: {excerpt(part)} is not a field name with "
+                "optional [index] suffixes"
             )
         steps.append(found.group(1))
         steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", found.group(2)))

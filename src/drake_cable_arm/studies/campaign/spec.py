@@ -35,7 +35,7 @@ from ...errors import ConfigError
 from ...scenario import load_scenario
 from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
 from ...scenario.schema import Scenario
-from ...yaml_files import Tagged, excerpt, load_mapping, one_line
+from ...yaml_files import excerpt, load_mapping, name_excerpt, one_line, plain
 from . import paths
 
 # The stated limits of a campaign's size (a larger one is refused before anything runs).
@@ -165,7 +165,7 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     for key in raw:
         if key not in _KEYS:
             raise ConfigError(
-                f"{excerpt(key)} is not a campaign key: use {', '.join(_KEYS)}", str(key)
+                f"{name_excerpt(key)} is not a campaign key: use {', '.join(_KEYS)}", str(key)
             )
     c = Campaign()
     c.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
@@ -318,17 +318,6 @@ def _coerced(scenario, path, value, name):
     return paths.get_path(probe, path, "grid")
 
 
-def _plain(node):
-    """A mapping as ``pydrake.common.yaml.yaml_load`` gives it: a tag as its ``_tag`` key."""
-    if isinstance(node, Tagged):
-        return {"_tag": "!" + node.tag, **{k: _plain(v) for k, v in node.items()}}
-    if isinstance(node, dict):
-        return {k: _plain(v) for k, v in node.items()}
-    if isinstance(node, list):
-        return [_plain(v) for v in node]
-    return node
-
-
 def _vary(raw_vary, path):
     if not isinstance(raw_vary, dict):
         raise ConfigError(
@@ -336,7 +325,7 @@ def _vary(raw_vary, path):
             "distributions such as !Uniform {min: 0.0, max: 1.0}",
             "vary",
         )
-    raw_vary = _plain(raw_vary)
+    raw_vary = plain(raw_vary)
     for p, node in raw_vary.items():
         tag = node.get("_tag") if isinstance(node, dict) else None
         if tag not in _TAGS:

@@ -32,9 +32,17 @@ from dataclasses import dataclass, field
 from importlib import resources
 from typing import Optional
 
-from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_load_typed
 
+from ...errors import ConfigError
 from ...files import builtin_or_file
+from ...yaml_files import excerpt, load_mapping, name_excerpt, one_line, plain
+
+# The stated limits of a tune's size (a larger one is refused before anything runs).
+MAX_BUDGET = 100_000  # simulations per tune
+MAX_SAMPLES = 10_000  # robust.samples, held_out.samples
+MAX_TRIES = 10_000  # draws per candidate before a generation gives up on it
+MAX_POPSIZE = 1_000
 
 BUILTIN_STUDIES = ("fair-comparison",)
 TOP_KEYS = (
@@ -144,19 +152,21 @@ def load_tune_file(name_or_path):
     path = os.path.abspath(
         builtin_or_file(name_or_path, BUILTIN_STUDIES, builtin_study_path, "SPEC")
     )
+    data = plain(load_mapping(path, "tune", TOP_KEYS))
     try:
-        data = yaml_load(filename=path)
-    except RuntimeError as err:
-        raise ValueError(f"{path}: not a YAML mapping: {str(err).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: must be a mapping of {', '.join(TOP_KEYS)}")
+        return _load(path, data)
+    except ValueError as err:
+        raise ConfigError(one_line(err, 500), getattr(err, "path", "")) from None
+
+
+def _load(path, data):
     base_dir = os.path.dirname(path)
     if "controllers" in data:
         _unknown(path, "", data, STUDY_KEYS)
         entries = data["controllers"]
         if not isinstance(entries, dict) or not entries:
             raise ValueError(
-                f"{path}: controllers = {entries!r} must be a mapping "
+                f"{path}: controllers = {excerpt(entries)} must be a mapping "
                 "{controller: {key: value}} with at least one controller"
             )
         shared = {k: v for k, v in data.items() if k != "controllers"}
@@ -164,7 +174,9 @@ def load_tune_file(name_or_path):
         for name, overrides in entries.items():
             overrides = {} if overrides is None else overrides
             if not isinstance(overrides, dict):
-                raise ValueError(f"{path}: controllers.{name} = {overrides!r} must be a mapping")
+                raise ValueError(
+                    f"{path}: controllers.{name} = {excerpt(overrides)} must be a mapping"
+                )
             _unknown(
                 path,
                 f"controllers.{name}.",
@@ -181,7 +193,9 @@ def load_tune_file(name_or_path):
 def _unknown(path, prefix, data, allowed):
     for key in data:
         if key not in allowed:
-            raise ValueError(f"{path}: {prefix}{key} is not a tune key: use {', '.join(allowed)}")
+            raise ValueError(
+                f"{path}: {prefix}{name_excerpt(key)} is not a tune key: use {', '.join(allowed)}"
+            )
 
 
 def _tune(path, base_dir, data, prefix):
@@ -202,10 +216,12 @@ def _tune(path, base_dir, data, prefix):
         start = os.path.join(base_dir, start)
     overrides = data.get("set", {}) or {}
     if not isinstance(overrides, dict):
-        raise ValueError(f"{where('set')} = {overrides!r} must be a mapping of dotted paths")
+        raise ValueError(f"{where('set')} = {excerpt(overrides)} must be a mapping of dotted paths")
     search = data["search"]
     if not isinstance(search, dict) or not search:
-        raise ValueError(f"{where('search')} = {search!r} must map gain fields to [low, high]")
+        raise ValueError(
+            f"{where('search')} = {excerpt(search)} must map gain fields to [low, high]"
+        )
     spec = TuneSpec(
         scenario=scenario,
         controller=_string(where("controller"), data["controller"]),
@@ -219,15 +235,15 @@ def _tune(path, base_dir, data, prefix):
             if data.get("gain_condition") is None
             else _typed(where("gain_condition"), GainCondition, data["gain_condition"])
         ),
-        budget=_integer(where("budget"), data.get("budget", 200), low=1),
-        seed=_integer(where("seed"), data.get("seed", 1), low=0),
+        budget=_integer(where("budget"), data.get("budget", 200), low=1, high=MAX_BUDGET),
+        seed=_integer(where("seed"), data.get("seed", 1), low=0, high=2**32 - 1),
         popsize=(
             None
             if data.get("popsize") is None
-            else _integer(where("popsize"), data["popsize"], low=2)
+            else _integer(where("popsize"), data["popsize"], low=2, high=MAX_POPSIZE)
         ),
         sigma0=_number(where("sigma0"), data.get("sigma0", 0.25), low=0.0, high=1.0),
-        max_tries=_integer(where("max_tries"), data.get("max_tries", 100), low=1),
+        max_tries=_integer(where("max_tries"), data.get("max_tries", 100), low=1, high=MAX_TRIES),
         held_out=(
             None
             if data.get("held_out") is None
@@ -253,7 +269,7 @@ def _check_values(spec, where):
     )
     if spec.objective.rmse == 0.0 and spec.objective.tau_total_variation == 0.0:
         raise ValueError(f"{where('objective')}: every weight is 0, nothing to minimise")
-    _integer(where("robust.samples"), spec.robust.samples, low=0)
+    _integer(where("robust.samples"), spec.robust.samples, low=0, high=MAX_SAMPLES)
     _number(where("robust.worst_weight"), spec.robust.worst_weight, low=0.0, low_open=False)
     if spec.robust.vary and spec.robust.samples == 0:
         raise ValueError(
@@ -264,7 +280,8 @@ def _check_values(spec, where):
         _number(where("gain_condition.delta1"), spec.gain_condition.delta1, low=0.0)
         _number(where("gain_condition.delta2"), spec.gain_condition.delta2, low=0.0)
     if spec.held_out is not None:
-        _integer(where("held_out.samples"), spec.held_out.samples, low=1)
+        _integer(where("held_out.samples"), spec.held_out.samples, low=1, high=MAX_SAMPLES)
+        _integer(where("held_out.seed"), spec.held_out.seed, low=0, high=2**32 - 1)
         if not spec.robust.vary:
             raise ValueError(
                 f"{where('held_out')}: held-out samples need robust.vary (what "
@@ -281,10 +298,12 @@ def _robust(where, data):
     """Robust of the file's mapping; ``vary`` stays as read (the campaign loader checks it)."""
     data = {} if data is None else data
     if not isinstance(data, dict):
-        raise ValueError(f"{where} = {data!r} must be a mapping of samples, worst_weight, vary")
+        raise ValueError(
+            f"{where} = {excerpt(data)} must be a mapping of samples, worst_weight, vary"
+        )
     vary = data.get("vary") or {}
     if not isinstance(vary, dict):
-        raise ValueError(f"{where}.vary = {vary!r} must map dotted paths to distributions")
+        raise ValueError(f"{where}.vary = {excerpt(vary)} must map dotted paths to distributions")
     out = _typed(where, Robust, {k: v for k, v in data.items() if k != "vary"})
     out.vary = dict(vary)
     return out
@@ -295,34 +314,36 @@ def _typed(where, schema_type, data):
         return schema_type()
     if not isinstance(data, dict):
         raise ValueError(
-            f"{where} = {data!r} must be a mapping of "
+            f"{where} = {excerpt(data)} must be a mapping of "
             f"{', '.join(f.name for f in dataclasses.fields(schema_type))}"
         )
     names = [f.name for f in dataclasses.fields(schema_type)]
     for key in data:
         if key not in names:
-            raise ValueError(f"{where}.{key} is unknown: use {', '.join(names)}")
+            raise ValueError(f"{where}.{name_excerpt(key)} is unknown: use {', '.join(names)}")
     try:
         return yaml_load_typed(schema=schema_type, data=yaml_dump(data), defaults=schema_type())
     except (RuntimeError, ValueError, TypeError, AssertionError) as err:
-        raise ValueError(f"{where}: {str(err).splitlines()[0]}") from None
+        raise ValueError(f"{where}: {one_line(str(err).splitlines()[0])}") from None
 
 
 def _string(where, value):
     if not isinstance(value, str) or not value:
-        raise ValueError(f"{where} = {value!r} must be a non-empty string")
+        raise ValueError(f"{where} = {excerpt(value)} must be a non-empty string")
     return value
 
 
 def _boolean(where, value):
     if not isinstance(value, bool):
-        raise ValueError(f"{where} = {value!r} must be true or false")
+        raise ValueError(f"{where} = {excerpt(value)} must be true or false")
     return value
 
 
-def _integer(where, value, low):
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ValueError(f"{where} = {value!r} must be a whole number >= {low}")
+def _integer(where, value, low, high):
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
+        value = int(value)  # 1e3 is a whole number
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ValueError(f"{where} = {excerpt(value)} must be a whole number in [{low}, {high}]")
     return value
 
 
