@@ -4,15 +4,25 @@ folders proven writable first, and with every temporary removed on every way out
 Temporaries are named ``.tmp-<pid>-<random>-<target name>``: one that a killed process left
 (SIGKILL, power loss) is recognised by its dead pid and removed by the next write into the
 same folder (``remove_stale_temporaries``).
+
+A study holds its folder with ``FolderLock`` for the whole run: a second run into the same
+folder refuses in one line while the first holds it; the lock is the kernel's (``flock``), so
+a run that was killed holds nothing and its ``.lock`` file is simply taken over. A run writes
+only inside the folder it was given and never through a symbolic link planted in it
+(``refuse_links``); a file that is a link is replaced by the rename, not followed.
 """
 
 import contextlib
+import fcntl
 import os
 import signal
 import tempfile
 import threading
+import time
 
-from .errors import OutputError
+from .errors import ConfigError, OutputError
+
+LOCK_NAME = ".lock"
 
 TMP_PREFIX = ".tmp-"
 
@@ -159,3 +169,107 @@ def builtin_or_file(ref, builtin, builtin_path, what):
     raise ValueError(
         f"{what} = {ref!r} is unknown: choose one of {', '.join(builtin)} or give a .yaml file"
     )
+
+
+def refuse_links(root, field="--out"):
+    """ConfigError naming the first symbolic link inside the folder ``root`` (``root`` itself
+    may be one: the user named it): a run writes only inside its folder, never through a
+    link planted there."""
+    for folder, dirs, files in os.walk(root, followlinks=False):
+        for name in sorted(dirs + files):
+            path = os.path.join(folder, name)
+            if os.path.islink(path):
+                raise ConfigError(
+                    f"{field} {root!r} holds a symbolic link {os.path.relpath(path, root)!r} "
+                    f"(to {os.readlink(path)!r}): a run writes only inside its folder and "
+                    "never follows a link; remove it or choose another folder",
+                    field,
+                )
+
+
+def inside(root, *names, field="--out"):
+    """``os.path.join(root, *names)`` when it stays inside ``root`` (no ``..``, no absolute
+    part, no link on the way); ConfigError naming ``field`` otherwise."""
+    path = os.path.join(root, *names)
+    real_root = os.path.realpath(root)
+    if os.path.commonpath([real_root, os.path.realpath(path)]) != real_root or any(
+        os.path.isabs(n) or ".." in os.path.normpath(n).split(os.sep) for n in names
+    ):
+        shown = os.path.join(*names)
+        raise ConfigError(
+            f"{field}: {shown[:80]!r} would be written outside {root!r}: a run writes only "
+            "inside the folder it is given",
+            field,
+        )
+    return path
+
+
+class FolderLock:
+    """An exclusive lock on the folder ``path`` for a whole run (a context manager)::
+
+        with FolderLock(out_dir, "--out"):
+            ...  # claim the folder, run, write
+
+    Entering refuses in one line (ConfigError naming ``field``) when another live run holds
+    the folder, or when the folder holds a symbolic link; a ``.lock`` left by a killed run is
+    taken over (the kernel released it with the process). The file holds the holder's pid and
+    start time, which the refusal quotes.
+    """
+
+    def __init__(self, path, field="--out"):
+        self.path = os.fspath(path)
+        self.field = field
+        self._fd = None
+        self.stale = ""  # what a killed run left, if anything (for a caller's note)
+
+    def __enter__(self):
+        writable_dir(self.path, self.field)
+        lock = os.path.join(self.path, LOCK_NAME)
+        if os.path.islink(lock):
+            raise ConfigError(
+                f"{self.field} {self.path!r}: {LOCK_NAME} is a symbolic link: remove it",
+                self.field,
+            )
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as err:
+            raise ConfigError(
+                f"{self.field} {self.path!r}: cannot create {LOCK_NAME}: {err.strerror or err}",
+                self.field,
+            ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = _read_small(fd)
+            os.close(fd)
+            raise ConfigError(
+                f"{self.field} {self.path!r} is in use by another run ({holder or 'pid ?'}): "
+                "wait for it to finish or choose another folder",
+                self.field,
+            ) from None
+        previous = _read_small(fd)
+        if previous:
+            self.stale = previous
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} since {time.strftime('%H:%M:%S')}".encode(), 0)
+        self._fd = fd
+        try:
+            refuse_links(self.path, self.field)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc):
+        fd, self._fd = self._fd, None
+        if fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, 0)
+            os.close(fd)  # releases the lock; the empty file stays (removing it would race)
+        return False
+
+
+def _read_small(fd):
+    with contextlib.suppress(OSError):
+        return os.pread(fd, 200, 0).decode(errors="replace").strip()
+    return ""

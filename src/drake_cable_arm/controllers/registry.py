@@ -64,21 +64,101 @@ def registered():
 
 def _as_spec(obj, ref):
     if isinstance(obj, ControllerSpec):
-        return obj
-    missing = [a for a in ("law", "gains_type", "presets", "title") if not hasattr(obj, a)]
-    if missing:
-        raise ValueError(
-            f"controller = {ref!r} is a {type(obj).__name__}, not a ControllerSpec "
-            f"(it has no {', '.join(missing)})"
+        spec = obj
+    else:
+        missing = [a for a in ("law", "gains_type", "presets", "title") if not hasattr(obj, a)]
+        if missing:
+            raise ValueError(
+                f"controller = {ref!r} is a {type(obj).__name__}, not a ControllerSpec "
+                f"(it has no {', '.join(missing)})"
+            )
+        try:
+            spec = ControllerSpec(
+                obj.law,
+                obj.gains_type,
+                dict(obj.presets),
+                obj.title,
+                getattr(obj, "color", None),
+                getattr(obj, "name", None),
+            )
+        except Exception as err:  # noqa: BLE001 - a duck-typed object is named, not a traceback
+            raise ValueError(
+                f"controller = {ref!r}: its {type(obj).__name__} is not a ControllerSpec "
+                f"and cannot be read as one ({_error(err)})"
+            ) from None
+    _check_spec(spec, ref)
+    return spec
+
+
+def _check_spec(spec, ref):
+    """What every later step relies on, checked once, named by the reference."""
+    problems = []
+    if not isinstance(spec.gains_type, type):
+        problems.append(f"gains_type {_short(spec.gains_type)} is not a class")
+    if not isinstance(spec.presets, dict) or not spec.presets:
+        problems.append(
+            f"presets = {_short(spec.presets)} must be a non-empty mapping {{name: gains object}}"
         )
-    return ControllerSpec(
-        obj.law,
-        obj.gains_type,
-        dict(obj.presets),
-        obj.title,
-        getattr(obj, "color", None),
-        getattr(obj, "name", None),
-    )
+    elif isinstance(spec.gains_type, type):
+        for name, preset in spec.presets.items():
+            if not isinstance(name, str) or not isinstance(preset, spec.gains_type):
+                problems.append(
+                    f"presets[{_short(name)}] must be a {spec.gains_type.__name__} under a name"
+                )
+                break
+    if not isinstance(spec.title, str):
+        problems.append(f"title = {_short(spec.title)} must be a string")
+    law_name = getattr(spec.law, "name", None)
+    if spec.name is None and not isinstance(law_name, str):
+        problems.append("its law has no name and the spec gives none")
+    if problems:
+        raise ValueError(f"controller = {ref!r}: {'; '.join(problems)}")
+
+
+def _short(value):
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - a repr that fails is still named
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _error(err):
+    """An exception as one line: its type and message, and where in the file it was raised."""
+    where = ""
+    if isinstance(err, SyntaxError) and err.lineno:
+        where = f" (line {err.lineno})"
+    else:
+        tb = err.__traceback__
+        while tb is not None and tb.tb_next is not None:
+            tb = tb.tb_next
+        if tb is not None:
+            where = f" (line {tb.tb_lineno} of {os.path.basename(tb.tb_frame.f_code.co_filename)})"
+    if isinstance(err, SystemExit):
+        return f"it calls sys.exit({err.code!r}) at import{where}"
+    message = " ".join(str(err).split())
+    if len(message) > 200:
+        message = message[:197] + "..."
+    return f"{type(err).__name__}{': ' + message if message else ''}{where}"
+
+
+def _contained(what, ref, run):
+    """``run()``; any exception it raises (SyntaxError, SystemExit and KeyboardInterrupt too,
+    but not a real SIGINT/SIGTERM, which stops the job) becomes one ValueError naming
+    ``what``."""
+    try:
+        return run()
+    except ValueError:
+        raise
+    except BaseException as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
+        if _is_signal(err):
+            raise
+        raise ValueError(f"controller = {ref!r}: {what} fails to load: {_error(err)}") from None
+
+
+def _is_signal(err):
+    """True for the Interrupted that a real SIGINT/SIGTERM raises (studies.execution)."""
+    return isinstance(err, KeyboardInterrupt) and hasattr(err, "signum")
 
 
 def _file_module(path, ref):
@@ -90,12 +170,16 @@ def _file_module(path, ref):
     if name in sys.modules:
         return sys.modules[name]
     module_spec = importlib.util.spec_from_file_location(name, path)
+    if module_spec is None or module_spec.loader is None:
+        raise ValueError(f"controller = {ref!r}: {path!r} is not a Python module")
     module = importlib.util.module_from_spec(module_spec)
     sys.modules[name] = module  # dataclasses and pickling look classes up here
     try:
-        module_spec.loader.exec_module(module)
+        _contained(
+            f"the plug-in file {path!r}", ref, lambda: module_spec.loader.exec_module(module)
+        )
     except BaseException:
-        del sys.modules[name]
+        sys.modules.pop(name, None)
         raise
     return module
 
@@ -113,9 +197,15 @@ def _load(ref):
                 module = importlib.import_module(where)
             except ImportError as err:
                 raise ValueError(f"controller = {ref!r}: cannot import {where!r} ({err})") from None
+            except BaseException as err:  # noqa: BLE001 - see _contained
+                if _is_signal(err):
+                    raise
+                raise ValueError(
+                    f"controller = {ref!r}: the module {where!r} fails to load: {_error(err)}"
+                ) from None
         if not hasattr(module, attr):
             raise ValueError(f"controller = {ref!r}: {where} has no {attr!r}")
-        spec = _as_spec(getattr(module, attr), ref)
+        spec = _contained(f"{attr} of {where!r}", ref, lambda: _as_spec(getattr(module, attr), ref))
         key = spec.key
     else:
         eps = _entry_points()
@@ -124,15 +214,11 @@ def _load(ref):
             raise ValueError(
                 f"controller = {ref!r} is unknown: choose one of {', '.join(names)} (or {FORMS})"
             )
-        try:
-            spec = _as_spec(eps[ref].load(), ref)
-        except ValueError:
-            raise
-        except Exception as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
-            raise ValueError(
-                f"controller = {ref!r}: the installed plug-in "
-                f"{eps[ref].value!r} fails to load: {err}"
-            ) from None
+        spec = _contained(
+            f"the installed plug-in {eps[ref].value!r}",
+            ref,
+            lambda: _as_spec(eps[ref].load(), ref),
+        )
         key = ref
     if not _NAME.match(key):
         raise ValueError(
@@ -191,6 +277,22 @@ def canonical_reference(ref, base_dir=None) -> str:
     if sep and (where.endswith(".py") or "/" in where or os.sep in where):
         return f"{os.path.abspath(os.path.join(base_dir or os.getcwd(), where))}:{attr}"
     return ref
+
+
+def source_file(ref):
+    """The file of the plug-in module ``ref`` resolves to (None: a built-in controller), so
+    that a study's identity holds its content."""
+    if not isinstance(ref, str) or ref in BUILTIN:
+        return None
+    where, sep, _ = ref.rpartition(":")
+    if sep and (where.endswith(".py") or "/" in where or os.sep in where):
+        return os.path.abspath(where)
+    spec = controller_spec(ref)
+    module = sys.modules.get(getattr(spec.law, "__module__", "") or "")
+    if module is None:
+        module = sys.modules.get(type(spec.law).__module__)
+    path = getattr(module, "__file__", None)
+    return os.path.abspath(path) if path else None
 
 
 def presets(ref):

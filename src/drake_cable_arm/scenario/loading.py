@@ -53,6 +53,23 @@ def load_scenario(name_or_path) -> Scenario:
         raise ValueError(f"scenario file {ref!r}: {err}") from None
 
 
+def scenario_files(name_or_path):
+    """The files the scenario ``name_or_path`` is read from: itself, then each ``base:`` in
+    turn (absolute paths; a study's identity holds their content)."""
+    files, ref, relative_to = [], os.fspath(name_or_path), None
+    while len(files) <= MAX_BASE_DEPTH:
+        path, _ = _resolve(ref, relative_to)
+        path = os.path.abspath(path)
+        if path in files:
+            break
+        files.append(path)
+        data, _ = _parse(_read_text(path), path)
+        ref, relative_to = data.get("base"), path
+        if not isinstance(ref, str):
+            break
+    return files
+
+
 def _resolve(ref, relative_to=None):
     """(path, is_builtin) of a built-in name or a YAML file (relative to ``relative_to``)."""
     if ref in BUILTIN:

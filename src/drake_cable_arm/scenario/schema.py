@@ -235,6 +235,7 @@ class Scenario:
     def validate(self):
         """Raises ValueError naming the first field that is out of range, by its YAML path."""
         check_name(self.name)
+        check_name(self.figure_prefix, "figure_prefix", "the figure files")
         check_scalar("period", self.period, low=0.0)
         check_scalar("duration", self.duration, low=0.0, high=MAX_DURATION, high_open=False)
         if self.duration < self.period:
@@ -364,12 +365,14 @@ def _check_list(name, values, empty=False, **limits):
         check_scalar(f"{name}[{i}]", x, **limits)
 
 
-def check_name(name):
-    """A scenario's name names its output folder: a plain file name (letters, digits, ``-``,
-    ``_``, ``.``, not starting with ``.`` or ``-``, at most 64 characters), never a path."""
+def check_name(name, field="name", names="the output folder"):
+    """A scenario's name names its output folder (its ``figure_prefix`` its figure files): a
+    plain file name (letters, digits, ``-``, ``_``, ``.``, not starting with ``.`` or ``-``, at
+    most 64 characters), never a path."""
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        shown = repr(name) if not isinstance(name, str) or len(name) <= 70 else repr(name[:67])
         raise ValueError(
-            f"name = {name!r} is not allowed: it names the output folder, so it "
+            f"{field} = {shown} is not allowed: it names {names}, so it "
             "must be 1-64 letters, digits, '-', '_' or '.', not starting with "
             "'.' or '-' (no '/')"
         )

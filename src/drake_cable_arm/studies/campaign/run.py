@@ -5,7 +5,8 @@ import os
 import sys
 import time
 
-from ...files import atomic_write
+from ...errors import ConfigError
+from ...files import FolderLock, atomic_write
 from .sampling import columns, make_sample
 from .storage import RunStore, schema_of
 from .tasks import evaluate, metric_columns, scenario_text
@@ -25,12 +26,24 @@ class Runner:
             rows = runner.map([(text, "sm_sta", {"k1": [2.0]}, 0), ...])
     """
 
-    def __init__(self, workers=None, scheduler=None):
+    def __init__(self, workers=None, scheduler=None, work=None, log=None):
+        """``work``: how many tasks there are at most at once (the pool is no larger);
+        ``log``: where a note goes when ``workers`` is capped (by the work or the CPUs)."""
         if workers is not None and (
             isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
         ):
-            raise ValueError(f"--workers {workers!r} is not allowed: must be a whole number >= 1")
-        self.workers = workers or os.cpu_count() or 1
+            raise ConfigError(
+                f"--workers {workers!r} is not allowed: must be a whole number >= 1", "--workers"
+            )
+        cpus = os.cpu_count() or 1
+        wanted = workers or cpus
+        self.workers = max(1, min(wanted, cpus, work or wanted))
+        if workers is not None and self.workers < workers and scheduler is None and log:
+            log(
+                f"--workers {workers}: using {self.workers} (at most one per CPU, {cpus}, "
+                f"and one per run to do{f', {work}' if work else ''})",
+                flush=True,
+            )
         self.scheduler = scheduler
         self._pool = None
 
@@ -91,7 +104,24 @@ def run_campaign(
 
     start = time.perf_counter()
     samples = plan(campaign)  # every draw checked before anything is written
-    store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name)
+    with FolderLock(out_dir, "--out"):
+        rows = _run_locked(campaign, samples, out_dir, workers, scheduler, log)
+    wall = time.perf_counter() - start
+    if figures is not None:
+        paths = write_summary(
+            campaign, rows, out_dir, figures=figures, figure_format=figure_format, dpi=dpi
+        )
+        log(
+            f"wrote {', '.join(os.path.relpath(p, out_dir) for p in paths)} in {out_dir}",
+            flush=True,
+        )
+    log(f"campaign {campaign.name}: {len(rows)} runs in {wall:.1f} s wall", flush=True)
+    return rows
+
+
+def _run_locked(campaign, samples, out_dir, workers, scheduler, log):
+    """The part of ``run_campaign`` that holds the folder's lock: claim, verify, run, merge."""
+    store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name, campaign.inputs)
     resumed = store.open()
     template = columns(samples[0].values) if samples else {}
     n = max(len(campaign.scenario.plant.motor.J), 2)
@@ -108,15 +138,30 @@ def run_campaign(
             "build_time": 0.0,
         }
     ]
-    store.schema = schema_of(probe + [columns(s.values) for s in samples])
+    store.schema = schema_of(probe + [columns(s.values) for s in samples]).with_metadata(
+        {"campaign": campaign.hash()}
+    )
+    expected = {(s.index, c) for s in samples for c in campaign.controllers}
+    if resumed:
+        store.verify(expected)
     folder = os.path.join(out_dir, "samples")
     os.makedirs(folder, exist_ok=True)
-    texts = {}
+    rewritten = []
     for s in samples:
-        texts[s.index] = scenario_text(s.scenario)
+        text = scenario_text(s.scenario)
         path = os.path.join(folder, f"{s.index}.yaml")
-        if not os.path.isfile(path):
-            atomic_write(path, lambda f, t=texts[s.index]: f.write(t))
+        if _differs(path, text):
+            if os.path.lexists(path):
+                rewritten.append(os.path.basename(path))
+            atomic_write(path, lambda f, t=text: f.write(t))
+    if rewritten:
+        log(
+            f"rewrote samples/{', samples/'.join(rewritten[:3])}"
+            f"{f' and {len(rewritten) - 3} more' if len(rewritten) > 3 else ''}: "
+            f"{'they' if len(rewritten) > 1 else 'it'} differed from this campaign's plan "
+            "(damaged or edited)",
+            flush=True,
+        )
     done = store.done()
     # A task carries the base scenario's text (parsed once per worker) and the sample's
     # values; the worker's scenario equals the one samples/<i>.yaml holds.
@@ -136,18 +181,18 @@ def run_campaign(
     )
     if tasks:
         _run_tasks(store, tasks, total - len(tasks), total, workers, scheduler, log)
-    rows = store.merge(row_order(campaign))
-    wall = time.perf_counter() - start
-    if figures is not None:
-        paths = write_summary(
-            campaign, rows, out_dir, figures=figures, figure_format=figure_format, dpi=dpi
-        )
-        log(
-            f"wrote {', '.join(os.path.relpath(p, out_dir) for p in paths)} in {out_dir}",
-            flush=True,
-        )
-    log(f"campaign {campaign.name}: {total} runs in {wall:.1f} s wall", flush=True)
-    return rows
+    return store.merge(row_order(campaign))
+
+
+def _differs(path, text):
+    """True unless ``path`` is a file holding exactly ``text``."""
+    if os.path.islink(path) or not os.path.isfile(path):
+        return True
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.read(len(text) + 1) != text
+    except (OSError, UnicodeDecodeError):
+        return True
 
 
 def _run_tasks(store, tasks, already, total, workers, scheduler, log):
@@ -181,7 +226,7 @@ def _run_tasks(store, tasks, already, total, workers, scheduler, log):
                 flush=True,
             )
 
-    with Runner(workers, scheduler) as runner:
+    with Runner(workers, scheduler, work=len(tasks), log=log) as runner:
         log(
             f"running {len(tasks)} runs on "
             f"{'Dask at ' + str(scheduler) if scheduler is not None else ''}"

@@ -96,6 +96,7 @@ class Campaign:
     grid: dict = field(default_factory=dict)
     name: str = ""
     description: str = ""
+    inputs: dict = field(default_factory=dict)  # {file: SHA-256}: every file it reads
 
     @property
     def grid_points(self):
@@ -120,6 +121,7 @@ class Campaign:
                 "seed": self.seed,
                 "vary": yaml_dump_typed(_Typed(vary=self.vary)) if self.vary else "",
                 "grid": self.grid,
+                "inputs": self.inputs,
             },
             sort_keys=True,
             default=str,
@@ -239,6 +241,9 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     c.vary = _vary(raw_vary, path)
     for p, dist in c.vary.items():
         _check_size(scenario, p, dist)
+    from ..identity import input_digests, input_files
+
+    c.inputs = input_digests(input_files(ref, scenario, c.controllers, [c.grid, c.set]))
     return c
 
 

@@ -1,0 +1,79 @@
+"""A study's identity holds the content of every file it reads: the scenario and each of its
+``base:`` files, the arm's URDF, gains files and plug-in modules. Edit one and the study is
+another one: a folder that holds the old one refuses to resume, naming the file that changed.
+"""
+
+import hashlib
+import os
+
+from ..controllers.registry import source_file
+from ..scenario.loading import scenario_files
+
+_FILE_SUFFIXES = (".yaml", ".yml", ".urdf", ".sdf", ".xml", ".py")
+
+
+def file_digest(path):
+    """SHA-256 of the file's bytes (a file that cannot be read: its error, so a change shows)."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as err:
+        return f"unreadable: {err.strerror or err}"
+    return digest.hexdigest()
+
+
+def _strings(value):
+    if isinstance(value, str):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _strings(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _strings(v)
+
+
+def input_files(scenario_ref=None, scenario=None, controllers=(), values=()):
+    """Every file a study reads, as absolute paths in a stable order: the scenario's files,
+    its URDF and gains files, the plug-in modules of ``controllers``, and any file named by a
+    string among ``values`` (a grid's gains files, a tune's start)."""
+    files = []
+    if scenario_ref is not None:
+        files += scenario_files(scenario_ref)
+    strings = []
+    if scenario is not None:
+        strings.append(scenario.plant.urdf)
+        strings += list(_strings(scenario.gains))
+    for value in values:
+        strings += list(_strings(value))
+    for text in strings:
+        if text.endswith(_FILE_SUFFIXES) and os.path.isfile(text):
+            files.append(os.path.abspath(text))
+    for controller in controllers:
+        path = source_file(controller)
+        if path:
+            files.append(path)
+    return list(dict.fromkeys(files))
+
+
+_PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def input_digests(files):
+    """{path: SHA-256 of its content} of ``files`` (a file of this package by its path in
+    the package, so the identity does not depend on where it is installed)."""
+    out = {}
+    for path in files:
+        key = path
+        if os.path.commonpath([_PACKAGE, path]) == _PACKAGE:
+            key = "drake_cable_arm/" + os.path.relpath(path, _PACKAGE)
+        out[key] = file_digest(path)
+    return out
+
+
+def changed_inputs(stored, current):
+    """The paths whose content differs between two ``input_digests`` (or that only one has),
+    for a refusal that names them."""
+    return sorted(p for p in set(stored) | set(current) if stored.get(p) != current.get(p))
