@@ -12,6 +12,10 @@ campaign engine: ``studies.campaign.Runner``), report (outputs).
 import os
 import time
 
+from ...controllers import controller_name
+from ...errors import ConfigError
+from ...files import FolderLock, inside
+from ..identity import input_digests, input_files
 from .spec import StudySpec, TuneSpec, load_tune_file
 
 __all__ = ["StudySpec", "TuneSpec", "load_tune_file", "run_tune_file"]
@@ -22,16 +26,33 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
     and its table in ``out_dir/comparison.md``. ``budget`` replaces every tune's budget (a
     different SPEC for the stored hash). Returns the TuneResults."""
-    from .report import write_outputs, write_study
-    from .run import prepare, tune
+    from .run import prepare
 
     start = time.perf_counter()
     spec = load_tune_file(spec_ref)
     tunes = spec.tunes if isinstance(spec, StudySpec) else [spec]
     if budget is not None:
+        from .spec import MAX_BUDGET
+
+        if budget > MAX_BUDGET:
+            raise ConfigError(
+                f"--budget {budget} is not allowed: at most {MAX_BUDGET} simulations", "--budget"
+            )
         for t in tunes:
             t.budget = t.raw["budget"] = budget
     problems = [prepare(t) for t in tunes]
+    for t, problem in zip(tunes, problems):  # the identity holds every input file's content
+        t.inputs = input_digests(
+            input_files(t.scenario, problem.scenario, [t.controller], [t.start])
+        )
+    with FolderLock(out_dir, "--out"):
+        return _run(spec, tunes, problems, out_dir, workers, scheduler, log, start)
+
+
+def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):
+    from .report import write_outputs, write_study
+    from .run import tune
+
     if isinstance(spec, StudySpec):
         import hashlib
 
@@ -41,7 +62,13 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
         claim(out_dir, digest, f"study {spec.name}")
     results = []
     for t, problem in zip(tunes, problems):
-        folder = os.path.join(out_dir, t.controller) if isinstance(spec, StudySpec) else out_dir
+        # A study's tune folder is named by the controller's name (a plain file name), never
+        # by its reference, which may be a path.
+        folder = (
+            inside(out_dir, controller_name(t.controller))
+            if isinstance(spec, StudySpec)
+            else out_dir
+        )
         result = tune(t, folder, workers, scheduler, log, problem)
         write_outputs(result, folder)
         log(

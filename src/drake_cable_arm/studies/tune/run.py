@@ -26,6 +26,7 @@ from ..campaign.spec import campaign_from_data
 from .condition import GainFilter
 from .objective import REFUSED_COST, candidate_objective, metric_summary
 from .optimizer import Candidate, Optimizer
+from .outcome import check_outcome, check_search_can_move
 from .space import SearchSpace
 from .state import TuneState, claim
 
@@ -112,6 +113,10 @@ def prepare(spec) -> Problem:
         held_out = _samples(
             _campaign(spec, spec.held_out.seed, spec.held_out.samples, where), num_joints, where
         )
+    check_search_can_move(
+        Problem(spec, scenario, unmodified, [], [], space, space.start, None, 0, 0, num_joints),
+        where,
+    )
     popsize = spec.popsize or Optimizer.default_popsize(space.dimension)
     per = spec.runs_per_candidate
     generations = (spec.budget - per) // (popsize * per)
@@ -269,6 +274,7 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
             )
             generation += 1
         rows = state.rows(total)
+        check_outcome(problem, rows)
         result = _result(problem, rows)
         result.comparison, result.traces = compare(problem, result, runner, out_dir, log)
     result.wall_time = time.perf_counter() - wall

@@ -122,10 +122,12 @@ class TuneSpec:
     compare_unmodified: bool = False
     source: str = ""  # the file it came from (errors name it)
     raw: dict = field(default_factory=dict, repr=False)  # the file's values, for the hash
+    inputs: dict = field(default_factory=dict, repr=False)  # {file: SHA-256} of files read
 
     def digest(self) -> str:
-        """SHA-256 of everything that decides the result (a different one refuses an old DIR)."""
-        text = json.dumps(self.raw, sort_keys=True, default=str)
+        """SHA-256 of everything that decides the result, the content of every file it reads
+        included (a different one refuses an old DIR)."""
+        text = json.dumps([self.raw, self.inputs], sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
     @property
