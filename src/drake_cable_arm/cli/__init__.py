@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..controllers import registered
-from ..errors import OutputError, SimulationDiverged
+from ..errors import OutputError, RunStopped, SimulationDiverged
 from ..scenario import BUILTIN
 from . import campaign, check_gains, controller, hardware_sim, reproduce, simulate
 from . import tune as tune_command
@@ -73,7 +73,8 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line ``argv`` (default: sys.argv[1:]); returns the exit code: 0 done,
-    1 a check failed, 2 bad input or a failed run (one line on stderr), 130 / 143 interrupted
+    1 a check failed, 2 bad input or a failed run (one line on stderr), 3 a job stopped (a
+    worker lost) or a study with no answer (one line; what finished is kept), 130 / 143 interrupted
     by SIGINT / SIGTERM (one line saying what was finished)."""
     from ..studies.execution import Interrupted, interrupt_signals
 
@@ -98,6 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(err, (ValueError, SimulationDiverged, OutputError)):
             print(f"drake-cable-arm: error: {' '.join(str(err).split())}", file=sys.stderr)
             return 2
+        if isinstance(err, RunStopped):
+            print(f"drake-cable-arm: stopped: {' '.join(str(err).split())}", file=sys.stderr)
+            return 3
         if isinstance(err, KeyboardInterrupt):
             print("drake-cable-arm: interrupted by SIGINT", file=sys.stderr)
             return 130

@@ -66,3 +66,21 @@ def jobs(text: str) -> int:
     if n < 1:
         raise argparse.ArgumentTypeError(f"{text} is not allowed: must be >= 1")
     return n
+
+
+def scheduler_of(args):
+    """The ``--scheduler`` address with its ``--scheduler-timeout`` (None: local processes);
+    ConfigError naming the option for a timeout that is not a positive number of seconds."""
+    timeout = getattr(args, "scheduler_timeout", 30.0)
+    if not (isinstance(timeout, (int, float)) and 0 < timeout <= 3600):
+        from ..errors import ConfigError
+
+        raise ConfigError(
+            f"--scheduler-timeout {timeout!r} is not allowed: give seconds in (0, 3600]",
+            "--scheduler-timeout",
+        )
+    if args.scheduler is None:
+        return None
+    from ..studies.execution_dask import Scheduler
+
+    return Scheduler(args.scheduler, float(timeout))

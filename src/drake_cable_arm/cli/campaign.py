@@ -24,12 +24,21 @@ def add_parser(sub, name, common):
     )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     add_figure_options(p)
+    p.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="with --scheduler: how long to wait for the scheduler's answer, for its first "
+        "worker, and for a worker after all were lost (default 30)",
+    )
     return p
 
 
 def run(args) -> int:
     from ..files import writable_dir
     from ..studies.campaign import load_campaign, run_campaign
+    from .arguments import scheduler_of
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers} is not allowed: must be >= 1")
@@ -38,7 +47,7 @@ def run(args) -> int:
         campaign,
         writable_dir(args.out, "--out"),
         workers=args.workers,
-        scheduler=args.scheduler,
+        scheduler=scheduler_of(args),
         figures=not args.no_figures,
         figure_format=args.figure_format,
         dpi=args.dpi,

@@ -64,10 +64,17 @@ def run(args) -> int:
     from ..bridge.messages import check_lcm_url, open_lcm
     from ..bridge.runtime import StopFlag, save_log
     from ..bridge.watchdog import WatchdogConfig
+    from ..errors import ConfigError
     from ..files import writable_dir
     from ..scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if not args.watchdog_ms * 1e-3 >= scenario.period:
+        raise ConfigError(
+            f"--watchdog-ms {args.watchdog_ms:g} is not allowed: at least one controller "
+            f"period, {scenario.period * 1e3:g} ms (the scenario's period)",
+            "--watchdog-ms",
+        )
     watchdog = WatchdogConfig(args.watchdog_ms * 1e-3, args.safe, args.damping)
     watchdog.validate(scenario.period)
     if not args.wait_ms >= 0:

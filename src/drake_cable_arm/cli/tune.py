@@ -36,13 +36,22 @@ def add_parser(sub, name, common):
         metavar="ADDRESS",
         help="run on the Dask cluster at tcp://HOST:PORT instead of local processes",
     )
+    p.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="with --scheduler: how long to wait for the scheduler's answer, for its first "
+        "worker, and for a worker after all were lost (default 30)",
+    )
     return p
 
 
 def run(args) -> int:
     from ..studies.tune import run_tune_file
+    from .arguments import scheduler_of
 
     run_tune_file(
-        args.spec, args.out, workers=args.workers, scheduler=args.scheduler, budget=args.budget
+        args.spec, args.out, workers=args.workers, scheduler=scheduler_of(args), budget=args.budget
     )
     return 0

@@ -33,6 +33,11 @@ import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+from ..errors import RunStopped
+
+_HELD = {signal.SIGINT, signal.SIGTERM}
 
 GRACE_S = 1.0  # how long an ended worker may take to clean up before SIGKILL
 
@@ -118,6 +123,9 @@ def _worker_sigterm(signum, frame):
 def _worker_init():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_sigterm)
+    # Spawned with SIGINT and SIGTERM blocked (the parent's mask while it spawns): a Ctrl-C
+    # that came meanwhile is dropped (ignored), a SIGTERM runs the handler now.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
     if sys.platform.startswith("linux"):
         with contextlib.suppress(Exception):  # die with the parent, even on its SIGKILL
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
@@ -170,21 +178,44 @@ class TaskPool:
         return False
 
     def _start(self):
-        # The workers start with SIGINT ignored (inherited through exec), so a Ctrl-C in
-        # their first second, before _worker_init, cannot print a traceback.
+        # The workers are spawned with SIGINT and SIGTERM blocked (the mask is inherited
+        # through exec), so a Ctrl-C in their first second, before _worker_init, cannot print
+        # a traceback; this process checks for a signal between spawns and while the workers
+        # start, and stops at once (ending the ones started) when one came.
         context = multiprocessing.get_context("spawn")
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        main = _main_thread()
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD) if main else None
         try:
             self._executor = ProcessPoolExecutor(
                 max_workers=self.jobs, mp_context=context, initializer=_worker_init
             )
             # Start every worker now, from this thread (each submit spawns one while none
             # is idle).
-            for f in [self._executor.submit(_noop) for _ in range(self.jobs)]:
-                f.result()
+            started = []
+            for _ in range(self.jobs):
+                if main and _HELD & signal.sigpending():
+                    break
+                started.append(self._executor.submit(_noop))
+            pending = set(started)
+            while pending and not (main and _HELD & signal.sigpending()):
+                done, pending = wait(pending, timeout=0.1)
+                for f in done:
+                    f.result()
+            if main and _HELD & signal.sigpending():
+                self.shutdown(cancel=True, grace=0.0)  # nothing ran yet: nothing to clean up
+        except BrokenProcessPool:
+            self.shutdown(cancel=True, grace=0.0)
+            raise RunStopped(
+                f"a worker process died while {self.jobs} were starting: see the messages "
+                "above; try fewer --workers"
+            ) from None
+        except BaseException:  # a signal delivered to another thread lands anywhere here
+            with _signals_ignored():
+                self.shutdown(cancel=True, grace=0.0)
+            raise
         finally:
             if old is not None:
-                signal.signal(signal.SIGINT, old)
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a held signal lands now
 
     def map(self, fn, tasks, on_result=None):
         """``[fn(*task) for task in tasks]``, run on the pool; see the module docstring."""
@@ -214,8 +245,15 @@ class TaskPool:
                             if on_result is not None:
                                 on_result(i, results[i])
         except BaseException as err:
+            lost = _lost_workers(self._executor) if isinstance(err, BrokenProcessPool) else ""
             with _signals_ignored():
                 self.shutdown(cancel=True)
+            if isinstance(err, BrokenProcessPool) and not caught.signum:
+                raise RunStopped(
+                    f"a worker process {lost or 'died'} while running; {len(finished)} of "
+                    f"{len(tasks)} tasks had finished (what they wrote is kept): run the same "
+                    "command again to resume"
+                ) from None
             if not caught.signum and not isinstance(err, Interrupted):
                 raise
             signum = caught.signum or err.signum
@@ -224,9 +262,10 @@ class TaskPool:
             ) from None
         return results
 
-    def shutdown(self, cancel=False):
+    def shutdown(self, cancel=False, grace=GRACE_S):
         """Ends the pool: with ``cancel``, queued tasks are dropped and running workers are
-        ended (SIGTERM, then SIGKILL after GRACE_S); else it waits for them."""
+        ended (SIGTERM, then SIGKILL after ``grace`` s; at once when it is 0); else it waits
+        for them."""
         executor, self._executor = self._executor, None
         if executor is None:
             return
@@ -237,8 +276,8 @@ class TaskPool:
         executor.shutdown(wait=False, cancel_futures=True)
         for p in processes:
             with contextlib.suppress(Exception):
-                p.terminate()
-        deadline = time.monotonic() + GRACE_S
+                p.terminate() if grace > 0 else p.kill()
+        deadline = time.monotonic() + grace
         for p in processes:
             p.join(max(0.0, deadline - time.monotonic()))
         for p in processes:
@@ -246,6 +285,20 @@ class TaskPool:
                 with contextlib.suppress(Exception):
                     p.kill()
                 p.join(1.0)
+
+
+def _lost_workers(executor):
+    """How the pool's dead workers ended ("was killed by SIGKILL"), as far as it is known."""
+    how = []
+    for p in list(getattr(executor, "_processes", {}).values()):
+        code = p.exitcode
+        if code is not None and code < 0:
+            with contextlib.suppress(ValueError):
+                how.append(f"(pid {p.pid}) was killed by {signal.Signals(-code).name}")
+        elif code not in (None, 0):
+            how.append(f"(pid {p.pid}) exited with status {code}")
+    how.sort(key=lambda text: text.endswith("SIGTERM"))  # the others were ended by the pool
+    return how[0] if how else ""
 
 
 def run_tasks(fn, tasks, jobs=1, on_result=None):

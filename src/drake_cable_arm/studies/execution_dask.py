@@ -4,47 +4,141 @@ process pool (``studies.execution``)::
     with DaskPool("tcp://HOST:PORT") as pool:        # or a distributed.Client / LocalCluster
         results = pool.map(fn, tasks, on_result=None)  # fn(*task) per task, in task order
 
-Tasks are plain data (they are pickled to the cluster's workers, which have this package
-installed); ``on_result(index, result)`` runs here as each finishes. On SIGINT/SIGTERM, or
-when a task raises, the queued and running tasks are cancelled on the cluster and the
-exception is raised here; the cluster itself (the user's) keeps running.
+Dask is an optional extra (``pip install drake-cable-arm[cluster]``), imported only here, only
+for ``--scheduler``. Tasks are plain data (they are pickled to the cluster's workers, which
+have this package installed); ``on_result(index, result)`` runs here as each finishes.
+
+Nothing waits for ever (``timeout`` s, 30 by default, ``--scheduler-timeout``):
+
+* the handshake: an address that accepts a connection but never answers as a Dask scheduler
+  is refused after ``timeout`` (ConfigError naming ``--scheduler``);
+* the workers: a scheduler without any is refused after ``timeout``, saying how many arrived;
+* a lost worker: Dask reruns its tasks on the others; when none is left and none joins within
+  ``timeout``, or a task keeps killing its workers (``KilledWorker``), the run stops with one
+  line (``RunStopped``) that says how many tasks had finished.
+
+On SIGINT/SIGTERM, or when a task raises, the queued and running tasks are cancelled on the
+cluster and the exception is raised here; the cluster itself (the user's) keeps running.
 """
 
 import contextlib
+import threading
+import time
+from dataclasses import dataclass
 
+from ..errors import ConfigError, RunStopped
 from .execution import Caught, Interrupted, interrupt_signals
+
+DEFAULT_TIMEOUT_S = 30.0
+POLL_S = 0.2
+
+
+@dataclass(frozen=True)
+class Scheduler:
+    """A Dask scheduler's address and how long to wait for it (the handshake, its first
+    worker, a worker after all were lost), s."""
+
+    address: str
+    timeout: float = DEFAULT_TIMEOUT_S
+
+    def __str__(self):
+        return self.address
+
+
+def _no_dask():
+    raise ConfigError(
+        "--scheduler needs Dask, an optional extra: pip install 'drake-cable-arm[cluster]' "
+        "(or dask[distributed])",
+        "--scheduler",
+    )
 
 
 class DaskPool:
-    """Tasks on the Dask cluster at ``address`` (a ``tcp://`` address, or a Client or
-    cluster object, e.g. ``distributed.LocalCluster``)."""
+    """Tasks on the Dask cluster at ``address`` (a ``tcp://`` address, a ``Scheduler``, or a
+    Client or cluster object, e.g. ``distributed.LocalCluster``)."""
 
-    def __init__(self, address, timeout=10.0):
+    def __init__(self, address, timeout=None):
+        if isinstance(address, Scheduler):
+            timeout = address.timeout if timeout is None else timeout
+            address = address.address
         self.address = address
-        self.timeout = timeout
+        self.timeout = DEFAULT_TIMEOUT_S if timeout is None else float(timeout)
         self.client = None
         self._own = False
 
     def __enter__(self):
-        from distributed import Client
-
+        try:
+            from distributed import Client
+        except ImportError:
+            _no_dask()
         if isinstance(self.address, Client):
             self.client = self.address
         else:
-            try:
-                self.client = Client(self.address, timeout=self.timeout)
-            except (OSError, TimeoutError, ValueError) as err:
-                raise ValueError(
-                    f"--scheduler {self.address}: cannot connect to a Dask "
-                    f"scheduler ({str(err).splitlines()[0]})"
-                ) from None
+            self.client = self._connect(Client)
             self._own = True
+        try:
+            self._wait_for_workers()
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
         return self
+
+    def _connect(self, Client):
+        """A Client of ``address``, in a helper thread that this one waits on for at most
+        ``timeout`` (+ 2 s): distributed's own ``timeout`` bounds the TCP connect, not a
+        server that accepts and then says nothing."""
+        done = {}
+
+        def connect():
+            try:
+                done["client"] = Client(self.address, timeout=self.timeout, set_as_default=False)
+            except BaseException as err:  # noqa: BLE001 - handed to the waiting thread
+                done["error"] = err
+
+        helper = threading.Thread(target=connect, name="dask-connect", daemon=True)
+        helper.start()
+        deadline = time.monotonic() + self.timeout + 2.0
+        while helper.is_alive() and time.monotonic() < deadline:
+            helper.join(0.2)  # short waits: a signal's handler runs promptly
+        if helper.is_alive():
+            raise ConfigError(
+                f"--scheduler {self.address}: no Dask scheduler answered within "
+                f"{self.timeout:g} s (something accepts connections there but does not reply "
+                "as a scheduler): check the address and port",
+                "--scheduler",
+            )
+        if "error" in done:
+            err = done["error"]
+            if isinstance(err, (OSError, TimeoutError, ValueError, TypeError)):
+                message = " ".join(str(err).split())[:160] or type(err).__name__
+                raise ConfigError(
+                    f"--scheduler {self.address}: cannot connect to a Dask scheduler ({message})",
+                    "--scheduler",
+                ) from None
+            raise err
+        return done["client"]
+
+    def _count(self):
+        with contextlib.suppress(Exception):
+            return len(self.client.scheduler_info().get("workers", {}))
+        return 0
+
+    def _wait_for_workers(self):
+        deadline = time.monotonic() + self.timeout
+        while self._count() == 0:
+            if time.monotonic() >= deadline:
+                raise ConfigError(
+                    f"--scheduler {self.address}: no worker joined the scheduler within "
+                    f"{self.timeout:g} s (0 arrived): start some (dask worker "
+                    f"{self.address}) or raise --scheduler-timeout",
+                    "--scheduler",
+                )
+            time.sleep(0.2)
 
     def __exit__(self, exc_type, exc, tb):
         if self._own and self.client is not None:
             with contextlib.suppress(Exception):
-                self.client.close()
+                self.client.close(timeout=2)
         self.client = None
         return False
 
@@ -56,31 +150,65 @@ class DaskPool:
 
     def map(self, fn, tasks, on_result=None):
         """``[fn(*task) for task in tasks]`` on the cluster, in task order. SIGINT/SIGTERM
-        cancel every task on the cluster and raise ``Interrupted`` (as ``TaskPool.map``)."""
-        from distributed import as_completed
+        cancel every task on the cluster and raise ``Interrupted`` (as ``TaskPool.map``); a
+        cluster left without workers for ``timeout`` s stops the run (``RunStopped``)."""
+
+        try:
+            from distributed.scheduler import KilledWorker
+        except ImportError:  # pragma: no cover - older distributed
+            from distributed import KilledWorker
 
         tasks = [tuple(t) for t in tasks]
         results, finished = [None] * len(tasks), []
         futures = [self.client.submit(fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
+        pending = set(futures)
         caught = Caught()
         try:
             with interrupt_signals() as caught:
-                for future in as_completed(futures):
-                    i = index[future.key]
-                    results[i] = future.result()
-                    finished.append(i)
-                    if on_result is not None:
-                        on_result(i, results[i])
+                alone_since = None
+                while pending:
+                    done = {f for f in pending if f.done()}
+                    pending -= done
+                    if not done:
+                        time.sleep(POLL_S)
+                    for future in sorted(done, key=lambda f: index[f.key]):
+                        i = index[future.key]
+                        try:
+                            results[i] = future.result()
+                        except KilledWorker as err:
+                            raise RunStopped(
+                                f"--scheduler {self.address}: a task killed every worker it "
+                                f"ran on ({' '.join(str(err).split())[:100]}); "
+                                f"{len(finished)} of {len(tasks)} tasks had finished (what "
+                                "they wrote is kept): run the same command again to resume"
+                            ) from None
+                        finished.append(i)
+                        if on_result is not None:
+                            on_result(i, results[i])
+                    if done or not pending:
+                        alone_since = None
+                        continue
+                    if self._count():
+                        alone_since = None
+                    elif alone_since is None:
+                        alone_since = time.monotonic()
+                    elif time.monotonic() - alone_since > self.timeout:
+                        raise RunStopped(
+                            f"--scheduler {self.address}: every worker left and none joined "
+                            f"within {self.timeout:g} s; {len(finished)} of {len(tasks)} "
+                            "tasks had finished (what they wrote is kept): start workers "
+                            "and run the same command again to resume"
+                        )
         except BaseException as err:
             with contextlib.suppress(Exception):
                 self.client.cancel(futures, force=True)
             if not caught.signum and not isinstance(err, Interrupted):
                 raise
-            done = set(finished)
+            done_set = set(finished)
             raise Interrupted(
                 caught.signum or err.signum,
-                sorted(done),
-                [i for i in range(len(tasks)) if i not in done],
+                sorted(done_set),
+                [i for i in range(len(tasks)) if i not in done_set],
             ) from None
         return results

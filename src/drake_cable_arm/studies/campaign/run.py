@@ -227,10 +227,11 @@ def _run_tasks(store, tasks, already, total, workers, scheduler, log):
             )
 
     with Runner(workers, scheduler, work=len(tasks), log=log) as runner:
+        where = f"Dask at {scheduler} (" if scheduler is not None else ""
+        plural = "s" if runner.workers > 1 else ""
         log(
-            f"running {len(tasks)} runs on "
-            f"{'Dask at ' + str(scheduler) if scheduler is not None else ''}"
-            f"{runner.workers} worker{'s' if runner.workers > 1 else ''}",
+            f"running {len(tasks)} runs on {where}{runner.workers} worker{plural}"
+            f"{')' if scheduler is not None else ''}",
             flush=True,
         )
         try:
