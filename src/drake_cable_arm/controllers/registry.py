@@ -126,14 +126,13 @@ def _short(value):
 def _error(err):
     """An exception as one line: its type and message, and where in the file it was raised."""
     where = ""
-    if isinstance(err, SyntaxError) and err.lineno:
-        where = f" (line {err.lineno})"
-    else:
+    if not isinstance(err, SyntaxError):  # its message names the file and line already
         tb = err.__traceback__
         while tb is not None and tb.tb_next is not None:
             tb = tb.tb_next
         if tb is not None:
-            where = f" (line {tb.tb_lineno} of {os.path.basename(tb.tb_frame.f_code.co_filename)})"
+            name = os.path.basename(tb.tb_frame.f_code.co_filename)
+            where = f" (line {tb.tb_lineno} of {name})"
     if isinstance(err, SystemExit):
         return f"it calls sys.exit({err.code!r}) at import{where}"
     message = " ".join(str(err).split())
