@@ -203,8 +203,9 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
         )
     c.samples = _whole(raw, "samples", 1, low=1, high=MAX_SAMPLES)
     c.seed = _whole(raw, "seed", 0, low=0, high=2**32 - 1)
-    c.set = _mapping(raw, "set")
-    c.grid = _mapping(raw, "grid")
+    folder = os.path.dirname(os.path.abspath(path))
+    c.set = _relative_files(_mapping(raw, "set"), folder)
+    c.grid = {p: _relative_files({p: v}, folder)[p] for p, v in _mapping(raw, "grid").items()}
     raw_vary = raw.get("vary") or {}
     varied = raw_vary if isinstance(raw_vary, dict) else {}
     check_overlaps({"set": c.set, "grid": c.grid, "vary": varied})
@@ -314,6 +315,26 @@ def _mapping(raw, key):
         if not isinstance(p, str):
             raise ConfigError(f"{key}: key {excerpt(p)} must be a dotted path", key)
     return dict(value)
+
+
+def _relative_files(values, folder):
+    """A gains file given at a ``gains`` path, relative to the campaign file's folder, as a
+    scenario file's relative gains file is to its own (a list: each of a grid's values)."""
+
+    def resolved(value):
+        if isinstance(value, list):
+            return [resolved(v) for v in value]
+        if isinstance(value, dict):
+            return {k: resolved(v) for k, v in value.items()}
+        if isinstance(value, str) and value.endswith((".yaml", ".yml")):
+            if not os.path.isabs(value):
+                return os.path.normpath(os.path.join(folder, value))
+        return value
+
+    return {
+        p: (resolved(v) if p == "gains" or str(p).startswith("gains.") else v)
+        for p, v in values.items()
+    }
 
 
 def _coerced(scenario, path, value, name):

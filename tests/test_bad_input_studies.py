@@ -1,0 +1,427 @@
+"""A study's folder under faults and races, and engines that never wait for ever (issue 22).
+
+Folder rows run campaigns of one 0.05 s run in this process through ``cli.main``: a second run
+into a held folder, a stale lock, a planted link, an edited input, a damaged or foreign part,
+a damaged ``samples/<i>.yaml`` or ``campaign.json``. Process rows run the command as a user
+does, each under a ``timeout`` that is its bound (a hang fails the test): two campaigns started
+into one folder at once, a killed pool worker, a signal while the workers spawn, a Dask address
+that never answers, a scheduler without workers, and the only worker lost mid-run.
+"""
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import all_files
+from drake_cable_arm.cli import main
+from drake_cable_arm.errors import RunStopped
+from drake_cable_arm.files import FolderLock, inside
+
+ONE_RUN = (
+    "scenario: paper-experiment-1\n"
+    "set: {duration: 0.05, metrics.windows: [[0.0, 0.05]]}\n"
+    "controllers: [sm_sta]\n"
+)
+RUN = ["--workers", "1", "--no-figures"]
+
+
+def campaign(folder, text=ONE_RUN, name="c.yaml"):
+    path = Path(folder) / name
+    path.write_text(text)
+    return str(path)
+
+
+def run(capsys, spec, out):
+    code = main(["campaign", spec, "--out", str(out), *RUN])
+    return code, capsys.readouterr()
+
+
+def error_line(captured):
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    return lines[0]
+
+
+# --- one folder, one study ---------------------------------------------------------------
+
+
+def test_a_held_folder_refuses_a_second_run_and_a_stale_lock_is_taken_over(tmp_path, capsys):
+    spec, out = campaign(tmp_path), tmp_path / "out"
+    with FolderLock(out):
+        code, captured = run(capsys, spec, out)
+        assert code == 2
+        line = error_line(captured)
+        assert f"--out '{out}' is in use by another run (pid {os.getpid()} since" in line
+    assert all_files(out) == [".lock"]  # the refused run wrote nothing
+    # A killed run leaves its .lock (pid and time) but no kernel lock: the next run goes on.
+    (out / ".lock").write_text("pid 999999 since 00:00:00")
+    code, captured = run(capsys, spec, out)
+    assert code == 0, captured.err
+    assert pq.read_table(out / "runs.parquet").num_rows == 1
+
+
+def test_a_planted_link_inside_out_is_refused_not_followed(tmp_path, capsys):
+    spec, out, elsewhere = campaign(tmp_path), tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    os.symlink(elsewhere, out / "samples")
+    code, captured = run(capsys, spec, out)
+    assert code == 2
+    assert "holds a symbolic link 'samples'" in error_line(captured)
+    assert list(elsewhere.iterdir()) == []
+
+
+def test_study_folder_names_stay_inside_out(tmp_path):
+    assert inside(str(tmp_path), "tde_pd") == os.path.join(str(tmp_path), "tde_pd")
+    for name in ("/abs/plugin.py:X", "../escape", "a/../../b"):
+        with pytest.raises(ValueError, match="would be written outside"):
+            inside(str(tmp_path), name)
+
+
+@pytest.mark.parametrize("edited", ["gains file", "plug-in"])
+def test_an_edited_input_refuses_to_resume(tmp_path, capsys, edited):
+    """The study's identity holds the content of the files it reads: resuming after an edit
+    would mix rows of two inputs."""
+    gains = tmp_path / "g.yaml"
+    gains.write_text("preset: paper-experiment\nk1: [2.0]\n")
+    plugin = tmp_path / "tde_pd.py"
+    shutil.copy(Path(__file__).parents[1] / "examples" / "tde_pd.py", plugin)
+    if edited == "gains file":
+        text = ONE_RUN.replace("sm_sta", "cnftsm_sta") + "samples: 2\n"
+        text = text.replace("metrics.windows", "gains: g.yaml, metrics.windows")
+    else:
+        text = ONE_RUN.replace("sm_sta", f"{plugin}:TDE_PD") + "samples: 2\n"
+    spec, out = campaign(tmp_path, text), tmp_path / "out"
+    code, captured = run(capsys, spec, out)
+    assert code == 0, captured.err
+    if edited == "gains file":
+        gains.write_text("preset: paper-experiment\nk1: [3.0]\n")
+    else:
+        plugin.write_text(plugin.read_text() + "\n# edited\n")
+    code, captured = run(capsys, spec, out)
+    assert code == 2
+    line = error_line(captured)
+    edited_path = gains if edited == "gains file" else plugin
+    assert f"holds campaign c run with other content of '{edited_path}' (edited since)" in line
+
+
+def test_resume_refuses_foreign_damaged_and_incomplete_parts_by_name(tmp_path, capsys):
+    spec_a = campaign(tmp_path, ONE_RUN + "seed: 1\n", "a.yaml")
+    spec_b = campaign(tmp_path, ONE_RUN + "seed: 2\n", "b.yaml")
+    out_a, out_b = tmp_path / "a", tmp_path / "b"
+    for spec, out in ((spec_a, out_a), (spec_b, out_b)):
+        assert run(capsys, spec, out)[0] == 0
+    (part_a,) = (out_a / "runs.parquet").iterdir()
+    (part_b,) = (out_b / "runs.parquet").iterdir()
+    good = part_a.read_bytes()
+
+    foreign = out_a / "runs.parquet" / "part-foreign.parquet"
+    shutil.copy(part_b, foreign)
+    code, captured = run(capsys, spec_a, out_a)
+    assert code == 2
+    assert "runs.parquet/part-foreign.parquet is not a part of this campaign" in error_line(
+        captured
+    )
+    foreign.unlink()
+
+    table = pq.read_table(part_a)
+    pq.write_table(table.drop_columns(["rmse_deg_w0_j1"]), part_a)  # keeps the metadata
+    code, captured = run(capsys, spec_a, out_a)
+    assert code == 2
+    assert "runs.parquet/part-all.parquet lacks the columns rmse_deg_w0_j1" in error_line(captured)
+
+    part_a.write_bytes(good[: len(good) // 2])
+    code, captured = run(capsys, spec_a, out_a)
+    assert code == 2
+    assert "runs.parquet/part-all.parquet is damaged" in error_line(captured)
+
+    part_a.write_bytes(good)
+    (out_a / "campaign.json").write_text("{")
+    code, captured = run(capsys, spec_a, out_a)
+    assert code == 2
+    assert "campaign.json is damaged" in error_line(captured)
+
+
+def test_a_damaged_sample_file_is_rewritten_from_the_plan(tmp_path, capsys):
+    spec, out = campaign(tmp_path, ONE_RUN + "samples: 2\n"), tmp_path / "out"
+    assert run(capsys, spec, out)[0] == 0
+    sample = out / "samples" / "1.yaml"
+    good = sample.read_text()
+    sample.write_text("duration: [broken\n")
+    code, captured = run(capsys, spec, out)
+    assert code == 0, captured.err
+    assert "rewrote samples/1.yaml: it differed from this campaign's plan" in captured.out
+    assert sample.read_text() == good
+
+
+def test_a_tune_with_no_feasible_candidate_or_no_move_has_no_answer():
+    from drake_cable_arm.studies.tune.outcome import check_outcome
+
+    class Problem:
+        class spec:
+            controller = "cnftsm_sta"
+
+        start = {}
+
+        def refusal(self, mapping):
+            return "gain condition fails"
+
+    def rows(start_ok):
+        head = [{"generation": 0, "candidate": 0, "feasible": start_ok, "refused": ""}]
+        return head + [
+            {"generation": 1, "candidate": k, "feasible": False, "refused": "outside the range"}
+            for k in (1, 2, 3)
+        ]
+
+    with pytest.raises(RunStopped, match="no candidate is feasible, the start neither"):
+        check_outcome(Problem(), rows(False))
+    with pytest.raises(RunStopped, match="the search could not move: all 3 candidates"):
+        check_outcome(Problem(), rows(True))
+    ok = rows(True)
+    ok[1]["feasible"] = True
+    check_outcome(Problem(), ok)  # one feasible candidate: an answer
+
+
+# --- races and engines, through processes ------------------------------------------------
+
+
+def command(*args):
+    return [sys.executable, "-m", "drake_cable_arm", *map(str, args)]
+
+
+def test_two_campaigns_started_into_one_folder_at_once_leave_one_study(tmp_path):
+    specs = [campaign(tmp_path, ONE_RUN + f"samples: 2\nseed: {s}\n", f"c{s}.yaml") for s in (1, 2)]
+    out = tmp_path / "out"
+    procs = [
+        subprocess.Popen(
+            command("campaign", s, "--out", out, *RUN),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for s in specs
+    ]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    for p in procs:
+        p.stdout.close()
+        p.stderr.close()
+    codes = sorted(code for code, _ in results)
+    assert codes == [0, 2], results
+    loser = next(err for code, err in results if code == 2)
+    assert "is in use by another run" in loser or "holds a different campaign" in loser, loser
+    held = json.loads((out / "campaign.json").read_text())["hash"]
+    for part in (out / "runs.parquet").iterdir():
+        assert pq.read_schema(part).metadata[b"campaign"].decode() == held
+    assert pq.read_table(out / "runs.parquet").num_rows == 2  # exactly one study's rows
+
+
+@pytest.mark.slow
+def test_a_killed_pool_worker_is_reported_and_resumable(tmp_path):
+    text = (
+        "scenario: paper-experiment-1\nset: {duration: 4.0, metrics.windows: [[0.0, 4.0]]}\n"
+        "controllers: [sm_sta, cnftsm_sta]\nsamples: 2\n"
+    )
+    spec, out = campaign(tmp_path, text), tmp_path / "out"
+    proc = subprocess.Popen(
+        command("campaign", spec, "--out", out, "--workers", "2", "--no-figures"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        worker = _first_worker(proc.pid, timeout=60)
+        time.sleep(1.0)
+        os.kill(worker, signal.SIGKILL)
+        code = proc.wait(timeout=60)
+        err = proc.stderr.read()
+    finally:
+        proc.kill() if proc.poll() is None else None
+        proc.stdout.close()
+        proc.stderr.close()
+    assert code == 3, err
+    assert f"a worker process (pid {worker}) was killed by SIGKILL while running" in err
+    again = subprocess.run(
+        command("campaign", spec, "--out", out, "--workers", "2", "--no-figures"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert again.returncode == 0, again.stderr
+    assert pq.read_table(out / "runs.parquet").num_rows == 4
+
+
+def _first_worker(parent, timeout):
+    """The pid of the first spawned pool worker of ``parent`` (its child running
+    multiprocessing's spawn_main), waiting up to ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for pid in _children(parent):
+            try:
+                cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"spawn_main" in cmdline:
+                return pid
+        time.sleep(0.2)
+    raise AssertionError("no pool worker started")
+
+
+def _children(pid):
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return []
+    return [int(p) for p in text.split()]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_workers_spawn_stops_the_job(tmp_path, signum):
+    script = tmp_path / "spawn.py"
+    script.write_text(
+        textwrap.dedent(
+            """\
+            import os, signal, sys, time
+            from drake_cable_arm.studies.execution import Interrupted, TaskPool, interrupt_signals
+            if __name__ == "__main__":
+                try:
+                    with interrupt_signals():
+                        with TaskPool(8) as pool:
+                            print("started", flush=True)
+                            pool.map(time.sleep, [(0.01,)] * 8)
+                except Interrupted as err:
+                    print("interrupted", err.signame, flush=True)
+                    sys.exit(err.exit_code)
+            """
+        )
+    )
+    proc = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        _first_worker(proc.pid, timeout=60)  # spawning has begun
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 128 + signum, (out, err)
+    assert f"interrupted {signal.Signals(signum).name}" in out
+
+
+@pytest.fixture
+def silent_server():
+    """An address that accepts TCP connections and never answers."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    server.close()
+
+
+def test_a_dask_address_that_never_answers_is_refused_in_bounded_time(tmp_path, silent_server):
+    spec = campaign(tmp_path)
+    done = subprocess.run(
+        command("campaign", spec, "--out", tmp_path / "out", "--no-figures", "--scheduler",
+                silent_server, "--scheduler-timeout", "2"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert f"--scheduler {silent_server}: no Dask scheduler answered within 2 s" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+@pytest.fixture
+def scheduler(tmp_path):
+    """A Dask scheduler of our own on 127.0.0.1 (no workers), ended afterwards."""
+    log = open(tmp_path / "scheduler.log", "w")  # noqa: SIM115 - closed below
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+         "--port", str(port), "--no-dashboard"],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    address = f"tcp://127.0.0.1:{port}"
+    _wait_for_port(port, timeout=60)
+    yield address
+    proc.terminate()
+    proc.wait(timeout=30)
+    log.close()
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for_port(port, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise AssertionError(f"nothing listens on {port}")
+
+
+def test_a_scheduler_without_workers_is_refused_saying_how_many_arrived(tmp_path, scheduler):
+    done = subprocess.run(
+        command("campaign", campaign(tmp_path), "--out", tmp_path / "out", "--no-figures",
+                "--scheduler", scheduler, "--scheduler-timeout", "2"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert "no worker joined the scheduler within 2 s (0 arrived)" in done.stderr
+
+
+@pytest.mark.slow
+def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_path, scheduler):
+    text = (
+        "scenario: paper-experiment-1\nset: {duration: 4.0, metrics.windows: [[0.0, 4.0]]}\n"
+        "controllers: [sm_sta, cnftsm_sta]\nsamples: 3\n"
+    )
+    worker = subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1",
+         "--no-nanny"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    try:
+        proc = subprocess.Popen(
+            command("campaign", campaign(tmp_path, text), "--out", tmp_path / "out",
+                    "--no-figures", "--scheduler", scheduler, "--scheduler-timeout", "20"),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+        for line in proc.stdout:  # the run is under way on the worker
+            if line.startswith("running"):
+                break
+        time.sleep(2.0)
+        worker.kill()
+        code = proc.wait(timeout=120)
+        err = proc.stderr.read()
+        proc.stdout.close()
+        proc.stderr.close()
+    finally:
+        if worker.poll() is None:
+            worker.kill()
+        worker.wait(timeout=30)
+    assert code == 3, err
+    assert "every worker left and none joined within 20 s" in err
