@@ -161,21 +161,25 @@ def read_text(path, what):
     try:
         size = os.path.getsize(path)
         if os.path.isdir(path):
-            raise ConfigError(f"{label} is a folder, not a file", what)
+            raise ConfigError(f"{label} is a folder, not a file", file=str(path))
         if size > MAX_FILE_BYTES:
             raise ConfigError(
                 f"{label} is {size / 1e6:.1f} MB: at most {MAX_FILE_BYTES / 1e6:g} MB is read "
                 f"(a {what} file is a few kB of text)",
-                what,
+                file=str(path),
             )
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise ConfigError(f"{label} does not exist", what) from None
+        raise ConfigError(f"{label} does not exist", file=str(path)) from None
     except OSError as err:
-        raise ConfigError(f"{label} cannot be read: {err.strerror or err}", what) from None
+        raise ConfigError(
+            f"{label} cannot be read: {err.strerror or err}", file=str(path)
+        ) from None
     if b"\0" in raw:
-        raise ConfigError(f"{label} is not a YAML text file (it holds NUL bytes: binary data?)")
+        raise ConfigError(
+            f"{label} is not a YAML text file (it holds NUL bytes: binary data?)", file=str(path)
+        )
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -183,7 +187,7 @@ def read_text(path, what):
         raise ConfigError(
             f"{label} is not UTF-8 text: byte 0x{raw[err.start]:02x} on line {line} "
             "cannot be decoded",
-            what,
+            file=str(path),
         ) from None
 
 

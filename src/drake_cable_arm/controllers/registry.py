@@ -17,6 +17,7 @@ import os
 import re
 import sys
 
+from ..errors import ConfigError
 from . import cnftsm_sta, nftsm_fast, sm_sta
 from .spec import ControllerSpec
 
@@ -68,7 +69,7 @@ def _as_spec(obj, ref):
     else:
         missing = [a for a in ("law", "gains_type", "presets", "title") if not hasattr(obj, a)]
         if missing:
-            raise ValueError(
+            raise ConfigError(
                 f"controller = {ref!r} is a {type(obj).__name__}, not a ControllerSpec "
                 f"(it has no {', '.join(missing)})"
             )
@@ -82,7 +83,7 @@ def _as_spec(obj, ref):
                 getattr(obj, "name", None),
             )
         except Exception as err:  # noqa: BLE001 - a duck-typed object is named, not a traceback
-            raise ValueError(
+            raise ConfigError(
                 f"controller = {ref!r}: its {type(obj).__name__} is not a ControllerSpec "
                 f"and cannot be read as one ({_error(err)})"
             ) from None
@@ -112,7 +113,7 @@ def _check_spec(spec, ref):
     if spec.name is None and not isinstance(law_name, str):
         problems.append("its law has no name and the spec gives none")
     if problems:
-        raise ValueError(f"controller = {ref!r}: {'; '.join(problems)}")
+        raise ConfigError(f"controller = {ref!r}: {'; '.join(problems)}")
 
 
 def _short(value):
@@ -143,7 +144,7 @@ def _error(err):
 
 def _contained(what, ref, run):
     """``run()``; any exception it raises (SyntaxError, SystemExit and KeyboardInterrupt too,
-    but not a real SIGINT/SIGTERM, which stops the job) becomes one ValueError naming
+    but not a real SIGINT/SIGTERM, which stops the job) becomes one ConfigError naming
     ``what``."""
     try:
         return run()
@@ -152,7 +153,7 @@ def _contained(what, ref, run):
     except BaseException as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
         if _is_signal(err):
             raise
-        raise ValueError(f"controller = {ref!r}: {what} fails to load: {_error(err)}") from None
+        raise ConfigError(f"controller = {ref!r}: {what} fails to load: {_error(err)}") from None
 
 
 def _is_signal(err):
@@ -163,14 +164,14 @@ def _is_signal(err):
 def _file_module(path, ref):
     path = os.path.abspath(path)
     if not os.path.isfile(path):
-        raise ValueError(f"controller = {ref!r}: file {path!r} does not exist")
+        raise ConfigError(f"controller = {ref!r}: file {path!r} does not exist")
     stem = re.sub(r"\W", "_", os.path.splitext(os.path.basename(path))[0])
     name = f"_drake_cable_arm_plugin_{stem}_{hashlib.sha1(path.encode()).hexdigest()[:10]}"
     if name in sys.modules:
         return sys.modules[name]
     module_spec = importlib.util.spec_from_file_location(name, path)
     if module_spec is None or module_spec.loader is None:
-        raise ValueError(f"controller = {ref!r}: {path!r} is not a Python module")
+        raise ConfigError(f"controller = {ref!r}: {path!r} is not a Python module")
     module = importlib.util.module_from_spec(module_spec)
     sys.modules[name] = module  # dataclasses and pickling look classes up here
     try:
@@ -195,22 +196,24 @@ def _load(ref):
             try:
                 module = importlib.import_module(where)
             except ImportError as err:
-                raise ValueError(f"controller = {ref!r}: cannot import {where!r} ({err})") from None
+                raise ConfigError(
+                    f"controller = {ref!r}: cannot import {where!r} ({err})"
+                ) from None
             except BaseException as err:  # noqa: BLE001 - see _contained
                 if _is_signal(err):
                     raise
-                raise ValueError(
+                raise ConfigError(
                     f"controller = {ref!r}: the module {where!r} fails to load: {_error(err)}"
                 ) from None
         if not hasattr(module, attr):
-            raise ValueError(f"controller = {ref!r}: {where} has no {attr!r}")
+            raise ConfigError(f"controller = {ref!r}: {where} has no {attr!r}")
         spec = _contained(f"{attr} of {where!r}", ref, lambda: _as_spec(getattr(module, attr), ref))
         key = spec.key
     else:
         eps = _entry_points()
         if ref not in eps:
             names = list(BUILTIN) + [n for n in sorted(eps) if n not in BUILTIN]
-            raise ValueError(
+            raise ConfigError(
                 f"controller = {ref!r} is unknown: choose one of {', '.join(names)} (or {FORMS})"
             )
         spec = _contained(
@@ -220,12 +223,12 @@ def _load(ref):
         )
         key = ref
     if not _NAME.match(key):
-        raise ValueError(
+        raise ConfigError(
             f"controller = {ref!r}: its name {key!r} must be a plain file name "
             "(letters, digits, '_', '-', '.')"
         )
     if key in BUILTIN and spec is not BUILTIN[key]:
-        raise ValueError(
+        raise ConfigError(
             f"controller = {ref!r}: its name {key!r} is a built-in controller's; "
             "give the ControllerSpec another name"
         )
@@ -255,7 +258,7 @@ def find_spec(name):
 
 def _checked(ref):
     if not isinstance(ref, str):
-        raise ValueError(f"controller = {ref!r} must be a name or reference string ({FORMS})")
+        raise ConfigError(f"controller = {ref!r} must be a name or reference string ({FORMS})")
     return _resolve(ref)
 
 

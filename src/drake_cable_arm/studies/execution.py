@@ -35,7 +35,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from ..errors import RunStopped
+from ..errors import ConfigError, RunStopped
 
 _HELD = {signal.SIGINT, signal.SIGTERM}
 
@@ -164,7 +164,7 @@ class TaskPool:
 
     def __init__(self, jobs: int = 1):
         if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
-            raise ValueError(f"jobs = {jobs!r} is not allowed: must be a whole number >= 1")
+            raise ConfigError(f"jobs = {jobs!r} is not allowed: must be a whole number >= 1")
         self.jobs = jobs
         self._executor = None
 

@@ -7,6 +7,7 @@ import time
 
 from ...errors import ConfigError
 from ...files import FolderLock, atomic_write
+from ...plant.arm_model import count_joints
 from .sampling import columns, make_sample
 from .storage import RunStore, schema_of
 from .tasks import evaluate, metric_columns, scenario_text
@@ -124,8 +125,8 @@ def _run_locked(campaign, samples, out_dir, workers, scheduler, log):
     store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name, campaign.inputs)
     resumed = store.open()
     template = columns(samples[0].values) if samples else {}
-    n = max(len(campaign.scenario.plant.motor.J), 2)
-    windows = len(campaign.scenario.metrics.windows)
+    n = max([count_joints(s.scenario.plant.urdf) for s in samples] or [1])
+    windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
     probe = [
         {
             "sample": 0,

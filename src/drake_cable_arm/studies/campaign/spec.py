@@ -156,7 +156,7 @@ def load_campaign(name_or_path) -> Campaign:
     except ValueError as err:
         if str(err).startswith("campaign file"):
             raise
-        raise ConfigError(f"campaign file {path!r}: {err}", getattr(err, "path", "")) from None
+        raise ConfigError(f"campaign file {path!r}: {err}", getattr(err, "path", None)) from None
 
 
 def campaign_from_data(raw, path="<campaign>") -> Campaign:
@@ -283,7 +283,7 @@ def explicit_gains(scenario_gains, controllers):
             controller_name(c): gains_to_mapping(gains_of(scenario_gains, c)) for c in controllers
         }
     except ValueError as err:
-        raise ValueError(f"scenario: {err}") from None
+        raise ConfigError(f"scenario: {err}") from None
 
 
 def _text(raw, key, default):
@@ -401,34 +401,34 @@ def _dump(data):
 def _check_distribution(name, d):
     if isinstance(d, schema.Uniform):
         if not d.min < d.max:
-            raise ValueError(f"{name}: !Uniform min = {d.min:g} must be < max = {d.max:g}")
+            raise ConfigError(f"{name}: !Uniform min = {d.min:g} must be < max = {d.max:g}")
     elif isinstance(d, schema.Gaussian):
         if not d.stddev >= 0:
-            raise ValueError(f"{name}: !Gaussian stddev = {d.stddev:g} must be >= 0")
+            raise ConfigError(f"{name}: !Gaussian stddev = {d.stddev:g} must be >= 0")
     elif isinstance(d, schema.UniformDiscrete):
         if len(d.values) == 0:
-            raise ValueError(f"{name}: !UniformDiscrete values must not be empty")
+            raise ConfigError(f"{name}: !UniformDiscrete values must not be empty")
     elif isinstance(d, schema.UniformVectorX):
         lo, hi = np.asarray(d.min), np.asarray(d.max)
         if lo.size != hi.size or lo.size == 0:
-            raise ValueError(
+            raise ConfigError(
                 f"{name}: !UniformVector min has {lo.size} values and max "
                 f"{hi.size}: give the same number, at least one"
             )
         for i in range(lo.size):
             if not lo[i] < hi[i]:
-                raise ValueError(
+                raise ConfigError(
                     f"{name}: !UniformVector min[{i}] = {lo[i]:g} must be < max[{i}] = {hi[i]:g}"
                 )
     elif isinstance(d, schema.GaussianVectorX):
         mean, std = np.asarray(d.mean), np.asarray(d.stddev)
         if mean.size != std.size or mean.size == 0:
-            raise ValueError(
+            raise ConfigError(
                 f"{name}: !GaussianVector mean has {mean.size} values and "
                 f"stddev {std.size}: give the same number, at least one"
             )
         if not (std >= 0).all():
-            raise ValueError(f"{name}: !GaussianVector stddev = {std.tolist()} must be >= 0")
+            raise ConfigError(f"{name}: !GaussianVector stddev = {std.tolist()} must be >= 0")
 
 
 def distribution_size(d):

@@ -80,7 +80,7 @@ class RunStore:
             else []
         )
         if others:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} {self.out_dir!r} is not empty and holds no campaign "
                 f"({', '.join(sorted(others)[:3])}...): choose an empty folder"
             )
@@ -104,11 +104,11 @@ class RunStore:
         """The manifest's mapping; ConfigError naming the file when it is damaged."""
         try:
             if os.path.islink(manifest) or os.path.getsize(manifest) > 10_000_000:
-                raise ValueError("a link or too large")
+                raise ConfigError("a link or too large")
             with open(manifest) as f:
                 held = json.load(f)
             if not isinstance(held, dict) or not isinstance(held.get("hash"), str):
-                raise ValueError("no campaign hash in it")
+                raise ConfigError("no campaign hash in it")
         except (OSError, ValueError) as err:
             raise ConfigError(
                 f"{field} {self.out_dir!r}: {MANIFEST} is damaged "

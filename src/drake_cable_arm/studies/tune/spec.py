@@ -158,7 +158,7 @@ def load_tune_file(name_or_path):
     try:
         return _load(path, data)
     except ValueError as err:
-        raise ConfigError(one_line(err, 500), getattr(err, "path", "")) from None
+        raise ConfigError(one_line(err, 500), getattr(err, "path", None)) from None
 
 
 def _load(path, data):
@@ -167,7 +167,7 @@ def _load(path, data):
         _unknown(path, "", data, STUDY_KEYS)
         entries = data["controllers"]
         if not isinstance(entries, dict) or not entries:
-            raise ValueError(
+            raise ConfigError(
                 f"{path}: controllers = {excerpt(entries)} must be a mapping "
                 "{controller: {key: value}} with at least one controller"
             )
@@ -176,7 +176,7 @@ def _load(path, data):
         for name, overrides in entries.items():
             overrides = {} if overrides is None else overrides
             if not isinstance(overrides, dict):
-                raise ValueError(
+                raise ConfigError(
                     f"{path}: controllers.{name} = {excerpt(overrides)} must be a mapping"
                 )
             _unknown(
@@ -195,7 +195,7 @@ def _load(path, data):
 def _unknown(path, prefix, data, allowed):
     for key in data:
         if key not in allowed:
-            raise ValueError(
+            raise ConfigError(
                 f"{path}: {prefix}{name_excerpt(key)} is not a tune key: use {', '.join(allowed)}"
             )
 
@@ -209,7 +209,7 @@ def _tune(path, base_dir, data, prefix):
 
     for key in ("scenario", "controller", "search"):
         if key not in data:
-            raise ValueError(f"{where(key)} is missing")
+            raise ConfigError(f"{where(key)} is missing")
     scenario = _string(where("scenario"), data["scenario"])
     if scenario.endswith((".yaml", ".yml")):
         scenario = os.path.join(base_dir, scenario)
@@ -218,10 +218,12 @@ def _tune(path, base_dir, data, prefix):
         start = os.path.join(base_dir, start)
     overrides = data.get("set", {}) or {}
     if not isinstance(overrides, dict):
-        raise ValueError(f"{where('set')} = {excerpt(overrides)} must be a mapping of dotted paths")
+        raise ConfigError(
+            f"{where('set')} = {excerpt(overrides)} must be a mapping of dotted paths"
+        )
     search = data["search"]
     if not isinstance(search, dict) or not search:
-        raise ValueError(
+        raise ConfigError(
             f"{where('search')} = {excerpt(search)} must map gain fields to [low, high]"
         )
     spec = TuneSpec(
@@ -270,11 +272,11 @@ def _check_values(spec, where):
         low_open=False,
     )
     if spec.objective.rmse == 0.0 and spec.objective.tau_total_variation == 0.0:
-        raise ValueError(f"{where('objective')}: every weight is 0, nothing to minimise")
+        raise ConfigError(f"{where('objective')}: every weight is 0, nothing to minimise")
     _integer(where("robust.samples"), spec.robust.samples, low=0, high=MAX_SAMPLES)
     _number(where("robust.worst_weight"), spec.robust.worst_weight, low=0.0, low_open=False)
     if spec.robust.vary and spec.robust.samples == 0:
-        raise ValueError(
+        raise ConfigError(
             f"{where('robust.samples')} = 0 but robust.vary is given: set how many "
             "samples the objective is computed over (>= 1)"
         )
@@ -285,12 +287,12 @@ def _check_values(spec, where):
         _integer(where("held_out.samples"), spec.held_out.samples, low=1, high=MAX_SAMPLES)
         _integer(where("held_out.seed"), spec.held_out.seed, low=0, high=2**32 - 1)
         if not spec.robust.vary:
-            raise ValueError(
+            raise ConfigError(
                 f"{where('held_out')}: held-out samples need robust.vary (what "
                 "differs between samples)"
             )
         if spec.held_out.seed == spec.seed:
-            raise ValueError(
+            raise ConfigError(
                 f"{where('held_out.seed')} = {spec.held_out.seed} is the tuning "
                 "seed: held-out samples need another seed"
             )
@@ -300,12 +302,12 @@ def _robust(where, data):
     """Robust of the file's mapping; ``vary`` stays as read (the campaign loader checks it)."""
     data = {} if data is None else data
     if not isinstance(data, dict):
-        raise ValueError(
+        raise ConfigError(
             f"{where} = {excerpt(data)} must be a mapping of samples, worst_weight, vary"
         )
     vary = data.get("vary") or {}
     if not isinstance(vary, dict):
-        raise ValueError(f"{where}.vary = {excerpt(vary)} must map dotted paths to distributions")
+        raise ConfigError(f"{where}.vary = {excerpt(vary)} must map dotted paths to distributions")
     out = _typed(where, Robust, {k: v for k, v in data.items() if k != "vary"})
     out.vary = dict(vary)
     return out
@@ -315,29 +317,29 @@ def _typed(where, schema_type, data):
     if data is None:
         return schema_type()
     if not isinstance(data, dict):
-        raise ValueError(
+        raise ConfigError(
             f"{where} = {excerpt(data)} must be a mapping of "
             f"{', '.join(f.name for f in dataclasses.fields(schema_type))}"
         )
     names = [f.name for f in dataclasses.fields(schema_type)]
     for key in data:
         if key not in names:
-            raise ValueError(f"{where}.{name_excerpt(key)} is unknown: use {', '.join(names)}")
+            raise ConfigError(f"{where}.{name_excerpt(key)} is unknown: use {', '.join(names)}")
     try:
         return yaml_load_typed(schema=schema_type, data=yaml_dump(data), defaults=schema_type())
     except (RuntimeError, ValueError, TypeError, AssertionError) as err:
-        raise ValueError(f"{where}: {one_line(str(err).splitlines()[0])}") from None
+        raise ConfigError(f"{where}: {one_line(str(err).splitlines()[0])}") from None
 
 
 def _string(where, value):
     if not isinstance(value, str) or not value:
-        raise ValueError(f"{where} = {excerpt(value)} must be a non-empty string")
+        raise ConfigError(f"{where} = {excerpt(value)} must be a non-empty string")
     return value
 
 
 def _boolean(where, value):
     if not isinstance(value, bool):
-        raise ValueError(f"{where} = {excerpt(value)} must be true or false")
+        raise ConfigError(f"{where} = {excerpt(value)} must be true or false")
     return value
 
 
@@ -345,7 +347,7 @@ def _integer(where, value, low, high):
     if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
         value = int(value)  # 1e3 is a whole number
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"{where} = {excerpt(value)} must be a whole number in [{low}, {high}]")
+        raise ConfigError(f"{where} = {excerpt(value)} must be a whole number in [{low}, {high}]")
     return value
 
 
@@ -355,4 +357,4 @@ def _number(where, value, low=None, high=None, low_open=True):
     try:
         return check_scalar("x", value, low=low, high=high, low_open=low_open, high_open=False)
     except ValueError as err:
-        raise ValueError(f"{where}{str(err)[1:]}") from None
+        raise ConfigError(f"{where}{str(err)[1:]}") from None
