@@ -167,6 +167,7 @@ class TaskPool:
             raise ConfigError(f"jobs = {jobs!r} is not allowed: must be a whole number >= 1")
         self.jobs = jobs
         self._executor = None
+        self._workers = []  # the worker processes, kept to say how a lost one ended
 
     def __enter__(self):
         if self.jobs > 1:
@@ -201,6 +202,7 @@ class TaskPool:
                 done, pending = wait(pending, timeout=0.1)
                 for f in done:
                     f.result()
+            self._workers = list(getattr(self._executor, "_processes", {}).values())
             if main and _HELD & signal.sigpending():
                 self.shutdown(cancel=True, grace=0.0)  # nothing ran yet: nothing to clean up
         except BrokenProcessPool:
@@ -245,7 +247,7 @@ class TaskPool:
                             if on_result is not None:
                                 on_result(i, results[i])
         except BaseException as err:
-            lost = _lost_workers(self._executor) if isinstance(err, BrokenProcessPool) else ""
+            lost = _lost_workers(self._workers) if isinstance(err, BrokenProcessPool) else ""
             with _signals_ignored():
                 self.shutdown(cancel=True)
             if isinstance(err, BrokenProcessPool) and not caught.signum:
@@ -287,10 +289,12 @@ class TaskPool:
                 p.join(1.0)
 
 
-def _lost_workers(executor):
+def _lost_workers(processes):
     """How the pool's dead workers ended ("was killed by SIGKILL"), as far as it is known."""
     how = []
-    for p in list(getattr(executor, "_processes", {}).values()):
+    for p in processes:
+        with contextlib.suppress(Exception):
+            p.is_alive()  # reaps a dead worker, so that its exit status is known
         code = p.exitcode
         if code is not None and code < 0:
             with contextlib.suppress(ValueError):

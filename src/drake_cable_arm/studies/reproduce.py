@@ -164,11 +164,11 @@ def reproduce(
                 )
         if figures:
             writable_dir(os.path.join(out_dir, "figures"), "--out: the figures' folder")
-    cpus, runs = os.cpu_count() or 1, len(scenarios) * len(controllers)
+    cpus, count = os.cpu_count() or 1, len(scenarios) * len(controllers)
     asked = jobs
-    jobs = max(1, min(jobs or cpus, cpus, runs))
+    jobs = max(1, min(jobs or cpus, cpus, count))
     if asked is not None and jobs < asked:
-        log(f"--jobs {asked}: using {jobs} (at most one per CPU, {cpus}, and one per run, {runs})")
+        log(f"--jobs {asked}: using {jobs} (at most one per CPU, {cpus}, and one per run, {count})")
     log(
         f"reproduce: {len(scenarios)} scenarios x {len(controllers)} controllers on {jobs} "
         f"process{'es' if jobs > 1 else ''}",
