@@ -239,6 +239,9 @@ def test_a_killed_pool_worker_is_reported_and_resumable(tmp_path):
         text=True,
     )
     try:
+        for line in proc.stdout:  # the pool is up and the runs are under way
+            if line.startswith("running"):
+                break
         worker = _first_worker(proc.pid, timeout=60)
         time.sleep(1.0)
         os.kill(worker, signal.SIGKILL)

@@ -206,10 +206,11 @@ class TaskPool:
             if main and _HELD & signal.sigpending():
                 self.shutdown(cancel=True, grace=0.0)  # nothing ran yet: nothing to clean up
         except BrokenProcessPool:
+            lost = _lost_workers(list(getattr(self._executor, "_processes", {}).values()))
             self.shutdown(cancel=True, grace=0.0)
             raise RunStopped(
-                f"a worker process died while {self.jobs} were starting: see the messages "
-                "above; try fewer --workers"
+                f"a worker process {lost or 'died'} while {self.jobs} were starting; nothing "
+                "ran: try again, or fewer --workers"
             ) from None
         except BaseException:  # a signal delivered to another thread lands anywhere here
             with _signals_ignored():
