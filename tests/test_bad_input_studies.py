@@ -408,7 +408,7 @@ def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_pat
     try:
         proc = subprocess.Popen(
             command("campaign", campaign(tmp_path, text), "--out", tmp_path / "out",
-                    "--no-figures", "--scheduler", scheduler, "--scheduler-timeout", "20"),
+                    "--no-figures", "--scheduler", scheduler, "--scheduler-timeout", "8"),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -427,4 +427,4 @@ def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_pat
             worker.kill()
         worker.wait(timeout=30)
     assert code == 3, err
-    assert "every worker left and none joined within 20 s" in err
+    assert "every worker left and none joined within 8 s" in err
