@@ -239,7 +239,7 @@ def test_dask_local_cluster_gives_the_pool_rows(tmp_path):
     spec = load_campaign(write_spec(tmp_path, samples=1))
     pool = run_campaign(spec, str(tmp_path / "pool"), workers=1, log=quiet, figures=False)
     with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
     ) as cluster:
         dask = run_campaign(
             spec,

@@ -220,7 +220,7 @@ def test_a_dask_cluster_gives_the_same_tune(tuned, tmp_path):
     spec, out, serial = tuned
     with (
         LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0"
         ) as cluster,
         Client(cluster) as client,
     ):

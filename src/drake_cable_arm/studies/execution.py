@@ -290,18 +290,24 @@ class TaskPool:
                 p.join(1.0)
 
 
-def _lost_workers(processes):
-    """How the pool's dead workers ended ("was killed by SIGKILL"), as far as it is known."""
-    how = []
-    for p in processes:
-        with contextlib.suppress(Exception):
-            p.is_alive()  # reaps a dead worker, so that its exit status is known
-        code = p.exitcode
-        if code is not None and code < 0:
-            with contextlib.suppress(ValueError):
-                how.append(f"(pid {p.pid}) was killed by {signal.Signals(-code).name}")
-        elif code not in (None, 0):
-            how.append(f"(pid {p.pid}) exited with status {code}")
+def _lost_workers(processes, wait_s=1.0):
+    """How the pool's dead workers ended ("(pid N) was killed by SIGKILL"), as far as it is
+    known within ``wait_s`` (a worker's pipe closes a moment before its exit status exists)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        how = []
+        for p in processes:
+            with contextlib.suppress(Exception):
+                p.is_alive()  # reaps a dead worker, so that its exit status is known
+            code = p.exitcode
+            if code is not None and code < 0:
+                with contextlib.suppress(ValueError):
+                    how.append(f"(pid {p.pid}) was killed by {signal.Signals(-code).name}")
+            elif code not in (None, 0):
+                how.append(f"(pid {p.pid}) exited with status {code}")
+        if how or time.monotonic() >= deadline:
+            break
+        time.sleep(0.05)
     how.sort(key=lambda text: text.endswith("SIGTERM"))  # the others were ended by the pool
     return how[0] if how else ""
 
