@@ -5,7 +5,7 @@ import os
 import sys
 import time
 
-from ...errors import ConfigError
+from ...errors import FAILURE_CAUSES, ConfigError
 from ...files import FolderLock, atomic_write
 from ...plant.arm_model import count_joints
 from .sampling import columns, make_sample
@@ -92,15 +92,18 @@ def run_campaign(
     figures=True,
     figure_format="png",
     dpi=300,
+    first_run_check=False,
 ):
     """Runs ``campaign`` into ``out_dir`` (resuming what is there); returns the rows. Figures
-    as ``figure_format`` (png, svg, pdf) at ``dpi``."""
+    as ``figure_format`` (png, svg, pdf) at ``dpi``. ``first_run_check``: check the
+    integrator on the base scenario first when its arm or simulator block is new
+    (``loop.first_run``)."""
     from .summary import write_summary
 
     start = time.perf_counter()
     samples = plan(campaign)  # every draw checked before anything is written
     with FolderLock(out_dir, "--out"):
-        rows = _run_locked(campaign, samples, out_dir, workers, scheduler, log)
+        rows = _run_locked(campaign, samples, out_dir, workers, scheduler, log, first_run_check)
     wall = time.perf_counter() - start
     if figures is not None:
         paths = write_summary(
@@ -110,14 +113,27 @@ def run_campaign(
             f"wrote {', '.join(os.path.relpath(p, out_dir) for p in paths)} in {out_dir}",
             flush=True,
         )
+    failed = {c: sum(r.get("failure") == c for r in rows) for c in FAILURE_CAUSES}
+    if any(failed.values()):
+        log(
+            "failed runs by verified cause: "
+            + ", ".join(f"{c} {k}" for c, k in failed.items() if k)
+            + " (summary.md gives an example of each)",
+            flush=True,
+        )
     log(f"campaign {campaign.name}: {len(rows)} runs in {wall:.1f} s wall", flush=True)
     return rows
 
 
-def _run_locked(campaign, samples, out_dir, workers, scheduler, log):
+def _run_locked(campaign, samples, out_dir, workers, scheduler, log, first_run_check=False):
     """The part of ``run_campaign`` that holds the folder's lock: claim, verify, run, merge."""
     store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name, campaign.inputs)
     resumed = store.open()
+    if first_run_check:
+        from ...loop.first_run import first_run_check as check
+        from ...scenario import resolve_run
+
+        check(resolve_run(campaign.scenario, campaign.controllers[0]), log=log)
     template = columns(samples[0].values) if samples else {}
     n = max([count_joints(s.scenario.plant.urdf) for s in samples] or [1])
     windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
@@ -127,6 +143,8 @@ def _run_locked(campaign, samples, out_dir, workers, scheduler, log):
             "controller": "",
             "diverged": False,
             "diverged_at": 0.0,
+            "failure": "",
+            "failure_error": "",
             **template,
             **metric_columns(None, windows, n),
             "wall_time": 0.0,
@@ -211,7 +229,7 @@ def _run_tasks(store, tasks, already, total, workers, scheduler, log):
             rate = ran / max(now - start, 1e-9)
             eta = (total - state["done"]) / rate if rate > 0 else float("inf")
             diverged = (
-                f"  (diverged: sample {row['sample']} {row['controller']})"
+                f"  ({row['failure'] or 'diverged'}: sample {row['sample']} {row['controller']})"
                 if row["diverged"]
                 else ""
             )
