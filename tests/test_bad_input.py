@@ -572,6 +572,13 @@ STUDY_ROWS = [
     ),
     ("tune-tab", {"t.yaml": TUNE + "seed:\t3\n"}, TUNE_RUN, 2, "a tab character"),
     (
+        "margin-duplicate-key",
+        {"m.yaml": "scenario: paper-simulation\nscenario: paper-simulation\n"},
+        ["margin", "{d}/m.yaml", "--out", "{d}/out"],
+        2,
+        "margin file '{d}/m.yaml': line 2, column 1: duplicate key 'scenario' (also on line 1)",
+    ),
+    (
         "gains-duplicate-key",
         {"g.yaml": "k1: 1.0\nk1: 2.0\n"},
         SIM + ["--controller", "cnftsm_sta", "--gains", "{d}/g.yaml"],

@@ -26,13 +26,14 @@ import os
 from dataclasses import dataclass, field
 from importlib import resources
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load
+from pydrake.common.yaml import yaml_dump_typed
 
 from ...controllers import CONTROLLERS, controller_name, controller_spec, gains_to_mapping
 from ...controllers.gains import scenario_gains
 from ...errors import ConfigError
 from ...scenario import load_scenario
 from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
+from ...yaml_files import load_mapping, plain
 from ..campaign import paths
 from ..campaign.spec import explicit_gains
 
@@ -147,13 +148,8 @@ def read_spec(name_or_path, builtin, builtin_path, what):
             f"{what} = {name_or_path!r} is unknown: choose one of "
             f"{', '.join(builtin)} or give a .yaml file"
         )
-    try:
-        raw = yaml_load(filename=path)
-    except RuntimeError as err:
-        raise ConfigError(f"{what} file {path!r}: {str(err).splitlines()[0]}") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{what} file {path!r} must be a mapping of {', '.join(KEYS)}")
-    return raw, path
+    # The one strict loader (yaml_files): duplicate keys, number spellings, aliases, size.
+    return plain(load_mapping(path, what, KEYS)), path
 
 
 def load_margin(name_or_path) -> MarginSpec:
