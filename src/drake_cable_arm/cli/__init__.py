@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 from .. import __version__
 from ..controllers import registered
-from ..errors import ConfigError, OutputError, SimulationDiverged
+from ..errors import ConfigError, OutputError, RunStopped, SimulationDiverged
 from ..scenario import BUILTIN
 from . import (
     campaign,
@@ -84,9 +84,11 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line ``argv`` (default: sys.argv[1:]); returns the exit code: 0 done,
-    1 a check failed, 2 bad input (a ConfigError) or a failed run (one line on stderr), 130 /
-    143 interrupted by SIGINT / SIGTERM (one line saying what was finished). Any other
-    exception is a bug: it propagates with its traceback (exit 1 from the console script)."""
+    1 a check failed, 2 bad input (a ConfigError) or a failed run (one line on stderr), 3 a
+    job stopped (a worker lost) or a study with no answer (a RunStopped: one line; what
+    finished is kept), 130 / 143 interrupted by SIGINT / SIGTERM (one line saying what was
+    finished). Any other exception is a bug: it propagates with its traceback (exit 1 from
+    the console script)."""
     from ..studies.execution import Interrupted, interrupt_signals
 
     try:
@@ -110,6 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(err, (ConfigError, SimulationDiverged, OutputError)):
             print(f"drake-cable-arm: error: {' '.join(str(err).split())}", file=sys.stderr)
             return 2
+        if isinstance(err, RunStopped):
+            print(f"drake-cable-arm: stopped: {' '.join(str(err).split())}", file=sys.stderr)
+            return 3
         if isinstance(err, KeyboardInterrupt):
             print("drake-cable-arm: interrupted by SIGINT", file=sys.stderr)
             return 130

@@ -333,6 +333,10 @@ class Scenario:
         return (
             [
                 ("name", lambda: check_name(self.name)),
+                (
+                    "figure_prefix",
+                    lambda: check_name(self.figure_prefix, "figure_prefix", "the figure files"),
+                ),
                 ("timing", self._check_timing),
                 ("simulator", lambda: check_simulator(self.simulator)),
                 ("plant", lambda: self.plant.check("plant")),
@@ -410,12 +414,14 @@ def _check_list(name, values, empty=False, **limits):
         check_scalar(f"{name}[{i}]", x, **limits)
 
 
-def check_name(name):
-    """A scenario's name names its output folder: a plain file name (letters, digits, ``-``,
-    ``_``, ``.``, not starting with ``.`` or ``-``, at most 64 characters), never a path."""
+def check_name(name, field="name", names="the output folder"):
+    """A scenario's name names its output folder (its ``figure_prefix`` its figure files): a
+    plain file name (letters, digits, ``-``, ``_``, ``.``, not starting with ``.`` or ``-``, at
+    most 64 characters), never a path."""
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        shown = repr(name) if not isinstance(name, str) or len(name) <= 70 else repr(name[:67])
         raise ConfigError(
-            f"name = {name!r} is not allowed: it names the output folder, so it "
+            f"{field} = {shown} is not allowed: it names {names}, so it "
             "must be 1-64 letters, digits, '-', '_' or '.', not starting with "
             "'.' or '-' (no '/')"
         )
