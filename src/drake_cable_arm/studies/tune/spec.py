@@ -46,6 +46,8 @@ MAX_BUDGET = 100_000  # simulations per tune
 MAX_SAMPLES = 10_000  # robust.samples, held_out.samples
 MAX_TRIES = 10_000  # draws per candidate before a generation gives up on it
 MAX_POPSIZE = 1_000
+MAX_RESTARTS = 20  # further CMA-ES runs (ipop doubles the population each time)
+MAX_PLATEAU = 1_000  # generations of the plateau rule
 
 BUILTIN_STUDIES = ("fair-comparison",)
 TOP_KEYS = (
@@ -277,7 +279,7 @@ def _tune(path, base_dir, data, prefix):
             where("compare_unmodified"), data.get("compare_unmodified", False)
         ),
         stop=_typed(where("stop"), Stop, data.get("stop")),
-        restarts=_integer(where("restarts"), data.get("restarts", 0), low=0),
+        restarts=_integer(where("restarts"), data.get("restarts", 0), low=0, high=MAX_RESTARTS),
         restart_mode=_choice(
             where("restart_mode"), data.get("restart_mode", "ipop"), RESTART_MODES
         ),
@@ -289,7 +291,9 @@ def _tune(path, base_dir, data, prefix):
 
 
 def _check_values(spec, where):
-    _integer(where("stop.plateau_generations"), spec.stop.plateau_generations, low=0)
+    _integer(
+        where("stop.plateau_generations"), spec.stop.plateau_generations, low=0, high=MAX_PLATEAU
+    )
     _number(
         where("stop.plateau_tolerance"),
         spec.stop.plateau_tolerance,
