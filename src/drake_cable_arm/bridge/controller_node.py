@@ -1,60 +1,69 @@
-"""The controller process: a controller of the package (plug-ins included) answering every
-status with a command, in one of two designs whose latency the README compares.
+"""The controller process: a controller of the package (plug-ins included) answering the
+newest status of the driver run it follows with one command.
 
-* ``direct`` (the default): a loop of our own. ``DrakeLcm.HandleSubscriptions`` blocks until a
-  status arrives; its handler samples the reference at the status time, runs the controller's
-  sample (``TdeStep``: ``controllers.tde.tde_step``, the function the TdeController's update
-  calls, so the same numbers) and publishes the command at once.
-* ``diagram``: Drake's own plumbing, ``LcmInterfaceSystem`` + ``LcmSubscriberSystem`` -> the
-  TdeController -> ``LcmPublisherSystem``, run by a Simulator paced at real time. The
-  controller samples on its own 1 kHz clock, set half a period after the driver's; LCM is
-  polled only at simulator steps, so a status waits in the socket for the next one: a step
-  ``POLL_LEAD`` before each sample (``LcmPoller``) takes it in, the sample at k h uses it, and
-  the publisher sends the command ``POLL_LEAD`` after (a publish event at k h itself would see
-  the state before that sample's update, one period old).
+Each cycle it takes every pending message (``LcmBus``), and:
 
-The TDE (7) uses the controller's own commanded history, as the in-process loop does, not the
-torque the driver reports it applied (``joint_torque_commanded``, logged): with one sample of
-loop delay the applied torque is tau_m,k-2, and eq. (7) fed with it diverges within 0.4 s on
-the paper's simulation study (the commanded history holds it to the undelayed errors, and
-stays within 1 % of them when 10 % of the commands arrive a sample late). Both record, per
-status, its receipt and the command's publish time (``LatencyLog``).
+* statuses: a second driver run while the followed one is alive, and a status from the future
+  (a utime ahead of the last by more than the wall clock since it allows, plus
+  ``FUTURE_SLACK``) are refused, counted and named in one line; older ones are counted stale,
+  and of the rest only the newest is answered (the others counted as superseded); a new run
+  after the followed one fell silent is a restarted driver, followed;
+* commands: another controller's on the channel are counted and named; while one is alive
+  this node does not take over a run it is not yet commanding (it yields);
+* it answers with ``TdeStep`` (``controllers.tde.tde_step``, the function the TdeController's
+  update calls, so the same numbers), its output limited (``limits.limit_command``: never
+  beyond the torque limit, never a step beyond STEP_FRACTION of it, never non-finite: a law
+  that gives NaN stops the node with one line, nothing published).
+
+It re-initialises, bumplessly, on a *gap* (a status more than ``REINIT_GAP`` after the last
+answered), a *hold* (a status saying the driver applied its safe behaviour after this node's
+commands could have reached it) and a new run mid-way: the TDE history restarts from the
+statuses it now receives with the applied (hold) torque, the integrals at zero, and the
+reference blended from the held arm to the scenario's (``blend.ReferenceBlend``), so that the
+first command is the hold torque. At a run's start (utime 0, the arm in its initial state) it
+starts as the in-process controller does.
+
+The TDE (7) uses the node's own sent history, as the in-process loop does, not the torque the
+driver reports it applied (``joint_torque_commanded``, logged): with one sample of loop delay
+the applied torque is tau_m,k-2, and eq. (7) fed with it diverges within 0.4 s on the paper's
+simulation study.
 """
 
 import time
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.lcm import (
-    LcmInterfaceSystem,
-    LcmPublisherSystem,
-    LcmSubscriberSystem,
-    SerializerInterface,
-)
 
 from ..controllers.tde import tde_step
 from ..errors import SimulationDiverged
-from ..scenario.sources import reference_factory
+from .blend import ReferenceBlend
 from .latency import LatencyLog
+from .limits import STEP_FRACTION, limit_command
 from .messages import (
     COMMAND_CHANNEL,
+    HELD,
     STATUS_CHANNEL,
+    STOPPED,
+    WAITING,
     MessageError,
+    decode_command,
     decode_status,
     encode_command,
+    new_id,
 )
-from .runtime import ReferenceSampler
+from .peers import Peers
+from .runtime import HANDOVER_SILENCE, ReferenceSampler
 
-DESIGNS = ("direct", "diagram")
-POLL_LEAD = 0.1  # design diagram: LCM poll and publish this fraction of h before/after samples
+REINIT_GAP = 5e-3  # s between answered statuses beyond which the controller re-initialises
+FUTURE_SLACK = 0.1  # s a status may run ahead of the wall clock
+
+
+class UnsafeOutput(SimulationDiverged):
+    """The controller's law gave a torque that is not finite: nothing was published."""
 
 
 class TdeStep:
     """A TdeController's sample as a plain function with its memory: ``tau, s = step(t, q, v,
-    reference)`` calls ``controllers.tde.tde_step``, the function the
-    controller's discrete update runs, so the numbers are those of the simulated loop.
+    reference, tau_sent)`` calls ``controllers.tde.tde_step`` with the torque last sent.
 
     Args:
         controller: a TdeController (``controllers.make_controller``).
@@ -62,45 +71,46 @@ class TdeStep:
 
     def __init__(self, controller):
         self.params = controller.params
-        self.memory = self.params.initial_memory()
+        self.reset()
 
-    def __call__(self, t, q, v, reference):
+    def reset(self, q=None, tau=None):
+        """The memory at a start (all zero), or at a restart from a held arm at ``q`` with the
+        hold torque ``tau``: every history entry those, integrals and filter zero."""
+        p = self.params
+        memory = p.initial_memory()
+        if q is not None:
+            layout = p.layout
+            memory[layout["tau_hist"]] = np.tile(tau, p.m).tolist()
+            memory[layout["q_hist"]] = np.tile(q, 2 * p.m).tolist()
+        self.memory = memory
+
+    def __call__(self, t, q, v, reference, tau_sent=None):
         tau, s, _, self.memory = tde_step(
-            self.params, self.memory, q.tolist(), v.tolist(), reference.tolist(), None, t
+            self.params,
+            self.memory,
+            q.tolist(),
+            v.tolist(),
+            list(reference),
+            None if tau_sent is None else tau_sent.tolist(),
+            t,
         )
-        return tau, s
+        return np.asarray(tau), np.asarray(s)
 
 
 class _Record:
-    """What a controller node saw: per answered status its time, measurements, reference and
-    the command, and the latency log."""
+    """Per answered status: its time, measurements, the scenario's reference, the command sent,
+    s, and whether the node re-initialised there; the latency log and the counters."""
+
+    NAMES = ("t", "q", "v", "q_ref", "tau_m", "s", "reinit")
 
     def __init__(self, period):
         self.latency = LatencyLog(period)
-        self.rows = {k: [] for k in ("t", "q", "v", "q_ref", "tau_m", "s")}
-        self.last_utime = None
+        self.rows = {k: [] for k in self.NAMES}
+        self.counts = dict(superseded=0, future=0, repeated=0, yielded=0, other_controller=0)
+        self.reinits = []  # (t, why)
 
-    def check_order(self, utime):
-        """False for a status not newer than the last answered (counted stale); counts the
-        statuses skipped in between otherwise."""
-        if self.last_utime is not None:
-            if utime <= self.last_utime:
-                self.latency.stale += 1
-                return False
-            step = self.latency.period * 1e6
-            self.latency.skipped += max(round((utime - self.last_utime) / step) - 1, 0)
-        self.last_utime = utime
-        return True
-
-    def add(self, t, q, v, q_ref, tau, s):
-        for name, value in (
-            ("t", t),
-            ("q", q),
-            ("v", v),
-            ("q_ref", q_ref),
-            ("tau_m", tau),
-            ("s", s),
-        ):
+    def add(self, *values):
+        for name, value in zip(self.NAMES, values):
             self.rows[name].append(value)
 
     def arrays(self):
@@ -109,68 +119,183 @@ class _Record:
         return out
 
 
-class DirectControllerNode:
-    """Design ``direct`` (see the module docstring).
+class ControllerNode:
+    """The node of the module docstring.
 
     Args:
         scenario: gives the reference and the period h.
         controller: a TdeController (see ``TdeStep``).
-        lcm: a DrakeLcm.
+        bus: an LcmBus.
         num_joints: n.
+        tau_max: the per-joint torque limit, N m (an array).
+        report: called with each one-line event.
     """
 
     def __init__(
         self,
         scenario,
         controller,
-        lcm,
+        bus,
         num_joints,
+        tau_max,
         status_channel=STATUS_CHANNEL,
         command_channel=COMMAND_CHANNEL,
+        report=lambda line: None,
     ):
-        self.lcm, self.n, self.period = lcm, num_joints, scenario.period
+        self.bus, self.n, self.period, self.report = bus, num_joints, scenario.period, report
+        self.id = new_id()
         self.step = TdeStep(controller)
+        self.tau_max = np.asarray(tau_max, dtype=float)
+        self.max_step = STEP_FRACTION * self.tau_max
         self.reference = ReferenceSampler(scenario.reference, num_joints)
         self.record = _Record(self.period)
-        self.command_channel = command_channel
+        self.drivers = Peers("driver run", status_channel, HANDOVER_SILENCE)
+        self.others = {}  # controller id -> wall time last heard
+        self.status_channel, self.command_channel = status_channel, command_channel
         self.first_receipt = None
-        self.error = None
-        self.on_first = lambda t: None  # called with the first status's time
-        lcm.Subscribe(status_channel, self._on_status)
+        self.on_first = lambda t: None  # called with the first answered status's time
+        self._run = None  # the run this node has state for
+        self._last = None  # (utime, receipt) of the last answered status
+        self._reinit_utime = 0
+        self._blend = None
+        self._sent = None
+        self._data = None  # the bytes last published
+        self._commanding = False
+        self._yielding = False
+        self._statuses = bus.subscribe(status_channel)
+        self._commands = bus.subscribe(command_channel)
 
-    def _on_status(self, data):
-        receipt = time.perf_counter()
-        if self.error is not None:
+    # -- messages ------------------------------------------------------------------------
+    def _take_commands(self):
+        for receipt, data in self._commands.take():
+            try:
+                other = decode_command(data, self.n).controller
+            except MessageError:
+                continue  # the driver counts what it cannot use
+            if other == self.id:
+                continue
+            if other not in self.others:
+                self.report(
+                    f"another controller ({other}) publishes on {self.command_channel}: "
+                    f"{'the driver refuses it' if self._commanding else 'not taking over'}"
+                )
+            self.others[other] = receipt
+            self.record.counts["other_controller"] += 1
+
+    def _newest_status(self):
+        """The newest usable status of the followed run among those pending, or None."""
+        lat, counts, newest = self.record.latency, self.record.counts, None
+        for receipt, data in self._statuses.take():
+            try:
+                status = decode_status(data, self.n)
+            except MessageError:
+                lat.rejected += 1
+                continue
+            if not self.drivers.admit(status.run, receipt, self.report):
+                continue
+            if status.run == self._run and self._last is not None:
+                utime, heard = self._last
+                if status.utime > utime + (receipt - heard + FUTURE_SLACK) * 1e6:
+                    if counts["future"] == 0:
+                        self.report(
+                            f"status from the future refused: utime {status.utime} us, "
+                            f"{(status.utime - utime) * 1e-6:.3g} s after the last, "
+                            f"{receipt - heard:.3g} s ago"
+                        )
+                    counts["future"] += 1
+                    continue
+                if status.utime < utime:
+                    lat.stale += 1
+                    continue
+            if newest is not None:
+                counts["superseded"] += 1
+            newest = (receipt, status)
+        return newest
+
+    # -- one answer ----------------------------------------------------------------------
+    def _reinit_reason(self, status):
+        if status.run != self._run:
+            return "start" if status.utime == 0 else "new run"
+        utime = self._last[0]
+        if status.utime - utime > REINIT_GAP * 1e6:
+            return f"gap of {(status.utime - utime) * 1e-3:.0f} ms"
+        if status.state in (HELD, WAITING) and status.utime > self._reinit_utime + REINIT_GAP * 1e6:
+            return "driver held the arm"
+        return None
+
+    def _answer(self, receipt, status):
+        if status.state == STOPPED:
             return
-        try:
-            status = decode_status(data, self.n)
-        except MessageError:
-            self.record.latency.rejected += 1
+        if status.run != self._run:
+            self._commanding = False
+        alive = [c for c, heard in self.others.items() if receipt - heard <= HANDOVER_SILENCE]
+        if not self._commanding and alive:
+            self.record.counts["yielded"] += 1
+            if not self._yielding:
+                self.report(f"controller {alive[0]} is commanding run {status.run}: yielding")
+            self._yielding = True
             return
-        if not self.record.check_order(status.utime):
+        self._yielding = False
+        if status.run == self._run and status.utime == self._last[0]:
+            if status.state == WAITING and self._data is not None:  # our answer was lost
+                self.bus.publish(self.command_channel, self._data)
+                self.record.counts["repeated"] += 1
             return
+        why = self._reinit_reason(status)
         t = status.t
         ref = self.reference(t)
-        try:
-            tau, s = self.step(t, status.q, status.v, ref)
-        except SimulationDiverged as err:  # a handler must not raise: run() re-raises it
-            self.error = err
-            return
-        self.lcm.Publish(self.command_channel, encode_command(status.utime, tau))
+        if why is not None:
+            self._restart(why, status, ref)
+        if self._blend is not None and self._blend.active(t):
+            ref = self._blend(t, ref)
+        tau, s = self.step(t, status.q, status.v, ref, self._sent)
+        sent = limit_command(tau, self._sent, self.tau_max, self.max_step)
+        if sent is None:
+            raise UnsafeOutput(
+                f"controller output not finite at t = {t:.4f} s ({tau.tolist()}): not published"
+            )
+        self._data = encode_command(status.utime, sent, status.run, self.id)
+        self.bus.publish(self.command_channel, self._data)
         publish = time.perf_counter()
+        self._commanding, self._sent = True, sent
         if self.first_receipt is None:
             self.first_receipt = receipt
             self.on_first(t)
-        self.record.latency.add(t, receipt, publish)
-        self.record.add(t, status.q, status.v, ref[: self.n].copy(), tau, s)
+        lat = self.record.latency
+        if why is None:
+            lat.skipped += max(round((status.utime - self._last[0]) * 1e-6 / self.period) - 1, 0)
+        self._last = (status.utime, receipt)
+        lat.add(t, receipt, publish)
+        self.record.add(
+            t, status.q, status.v, self.reference(t)[: self.n], sent, s, why is not None
+        )
+
+    def _restart(self, why, status, ref):
+        self._run, self._reinit_utime = status.run, status.utime
+        if why == "start":
+            self.step.reset()
+            self._sent, self._blend = None, None
+        else:
+            self.step.reset(status.q, status.tau_applied)
+            self._sent = status.tau_applied.copy()
+            self._blend = ReferenceBlend(status.t, status.q, status.v, ref)
+            self.report(f"re-initialised at t = {status.t:.3f} s ({why}): bumpless restart")
+        self.record.reinits.append((status.t, why))
+
+    def cycle(self, timeout=0.01):
+        """Takes every pending message (waiting up to ``timeout`` s for one) and answers the
+        newest status, if any."""
+        self.bus.poll(timeout)
+        self._take_commands()
+        newest = self._newest_status()
+        if newest is not None:
+            self._answer(*newest)
 
     def run(self, duration=None, stop=lambda: False):
         """Answers statuses until ``stop()``, or until ``duration`` s of wall clock have passed
-        since the first status (None: no limit)."""
+        since the first answered status (None: no limit)."""
         while not stop():
-            self.lcm.HandleSubscriptions(10)
-            if self.error is not None:
-                raise self.error
+            self.cycle()
             if (
                 duration is not None
                 and self.first_receipt is not None
@@ -178,220 +303,14 @@ class DirectControllerNode:
             ):
                 break
 
-
-class _StatusSerializer(SerializerInterface):
-    """Decodes statuses for the LcmSubscriberSystem with the bridge's checks: a bad message is
-    counted and the previous one kept. (The subscriber deserializes in its update event, at
-    a simulator step; ``DiagramControllerNode`` stamps arrival in a raw subscription.)"""
-
-    def __init__(self, num_joints, record):
-        SerializerInterface.__init__(self)
-        self.n, self.record = num_joints, record
-
-    def CreateDefaultValue(self):
-        return AbstractValue.Make(None)
-
-    def Deserialize(self, buffer, abstract_value):
-        try:
-            status = decode_status(buffer, self.n)
-        except MessageError:
-            self.record.latency.rejected += 1
-            return
-        abstract_value.set_value(status)
-
-    def Serialize(self, abstract_value):
-        raise NotImplementedError("statuses are only received")
-
-
-class _CommandSerializer(SerializerInterface):
-    """Encodes the command the LcmPublisherSystem publishes and records its publish time."""
-
-    def __init__(self, node):
-        SerializerInterface.__init__(self)
-        self.node = node
-
-    def CreateDefaultValue(self):
-        return AbstractValue.Make(None)
-
-    def Deserialize(self, buffer, abstract_value):
-        raise NotImplementedError("commands are only sent")
-
-    def Serialize(self, abstract_value):
-        return self.node._serialize(abstract_value.get_value())
-
-
-class StatusDecoder(LeafSystem):
-    """The newest Status as vectors.
-
-    ::
-
-                  ┌───────────────┐
-        status ──►│ StatusDecoder ├──► q, v, tau_applied (n each), utime (1: -1 before the
-                  └───────────────┘    first status)
-    """
-
-    def __init__(self, num_joints):
-        LeafSystem.__init__(self)
-        n = num_joints
-        self.status_port = self.DeclareAbstractInputPort("status", AbstractValue.Make(None))
-        self.DeclareVectorOutputPort("q", n, lambda c, out: self._calc(c, out, "q"))
-        self.DeclareVectorOutputPort("v", n, lambda c, out: self._calc(c, out, "v"))
-        self.DeclareVectorOutputPort(
-            "tau_applied", n, lambda c, out: self._calc(c, out, "tau_applied")
+    def summary(self):
+        out = self.record.latency.summary()
+        out.update(self.record.counts)
+        out.update(
+            controller_id=self.id,
+            reinits=[f"t = {t:.3f} s: {why}" for t, why in self.record.reinits],
+            drivers=self.drivers.summary(),
+            other_controllers=sorted(self.others),
+            torque_limit=self.tau_max.tolist(),
         )
-        self.DeclareVectorOutputPort("utime", 1, self._calc_utime)
-        self.n = n
-
-    def _calc(self, context, output, name):
-        status = self.status_port.Eval(context)
-        output.SetFromVector(np.zeros(self.n) if status is None else getattr(status, name))
-
-    def _calc_utime(self, context, output):
-        status = self.status_port.Eval(context)
-        output.SetFromVector([-1.0 if status is None else float(status.utime)])
-
-
-class CommandEncoder(LeafSystem):
-    """Pairs tau_m with the status it answers, for the publisher.
-
-    ::
-
-                 ┌────────────────┐
-        tau_m ──►│                │
-        utime ──►│ CommandEncoder ├──► command  ((utime, tau_m, s) for _CommandSerializer)
-        s     ──►│                │
-                 └────────────────┘
-    """
-
-    def __init__(self, num_joints):
-        LeafSystem.__init__(self)
-        self.tau_port = self.DeclareVectorInputPort("tau_m", num_joints)
-        self.utime_port = self.DeclareVectorInputPort("utime", 1)
-        self.s_port = self.DeclareVectorInputPort("s", num_joints)
-        self.DeclareAbstractOutputPort("command", lambda: AbstractValue.Make(None), self._calc)
-
-    def _calc(self, context, output):
-        output.set_value(
-            (
-                int(self.utime_port.Eval(context)[0]),
-                context.get_time(),
-                self.tau_port.Eval(context).copy(),
-                self.s_port.Eval(context).copy(),
-            )
-        )
-
-
-class LcmPoller(LeafSystem):
-    """No ports: a periodic publish event that does nothing, so that the Simulator ends a step
-    (and LcmInterfaceSystem polls LCM) ``lead`` s before every sample k h."""
-
-    def __init__(self, period, lead):
-        LeafSystem.__init__(self)
-        self.DeclarePeriodicPublishEvent(period, period - lead, lambda context: None)
-
-
-class DiagramControllerNode:
-    """Design ``diagram`` (see the module docstring); same arguments as DirectControllerNode.
-
-    ::
-
-        LcmInterfaceSystem
-        LcmSubscriberSystem ─► StatusDecoder ─q,v─► controller ─tau_m,s─► CommandEncoder ─►
-            (CABLE_ARM_STATUS)       └──────utime──────────────────────────────┘
-        reference ──────────────────────────────► controller   LcmPublisherSystem (k h + lead)
-        LcmPoller (k h - lead)
-    """
-
-    def __init__(
-        self,
-        scenario,
-        controller,
-        lcm,
-        num_joints,
-        status_channel=STATUS_CHANNEL,
-        command_channel=COMMAND_CHANNEL,
-    ):
-        self.lcm, self.n, self.period = lcm, num_joints, scenario.period
-        self.record = _Record(self.period)
-        self.first_receipt = None
-        self.on_first = lambda t: None
-        builder = DiagramBuilder()
-        interface = builder.AddSystem(LcmInterfaceSystem(lcm))
-        self._statuses = _StatusSerializer(num_joints, self.record)
-        sub = builder.AddSystem(LcmSubscriberSystem(status_channel, self._statuses, interface))
-        self.receipts = {}  # utime -> (arrival time, Status), from the raw subscription
-        lcm.Subscribe(status_channel, self._on_arrival)
-        decoder = builder.AddSystem(StatusDecoder(num_joints))
-        ref = reference_factory(scenario.reference)(builder, num_joints)
-        ctrl = builder.AddSystem(controller)
-        encoder = builder.AddSystem(CommandEncoder(num_joints))
-        lead = POLL_LEAD * self.period
-        builder.AddSystem(LcmPoller(self.period, lead))
-        pub = builder.AddSystem(
-            LcmPublisherSystem(
-                command_channel,
-                _CommandSerializer(self),
-                interface,
-                publish_period=self.period,
-                publish_offset=lead,
-            )
-        )
-        builder.Connect(sub.get_output_port(), decoder.GetInputPort("status"))
-        builder.Connect(decoder.GetOutputPort("q"), ctrl.GetInputPort("q"))
-        builder.Connect(decoder.GetOutputPort("v"), ctrl.GetInputPort("v"))
-        builder.Connect(ref.get_output_port(0), ctrl.GetInputPort("reference"))
-        builder.Connect(ctrl.GetOutputPort("tau_m"), encoder.GetInputPort("tau_m"))
-        builder.Connect(ctrl.GetOutputPort("s"), encoder.GetInputPort("s"))
-        builder.Connect(decoder.GetOutputPort("utime"), encoder.GetInputPort("utime"))
-        builder.Connect(encoder.GetOutputPort("command"), pub.get_input_port())
-        self.diagram = builder.Build()
-        self.diagram.set_name("controller_node")
-        self._reference = ReferenceSampler(scenario.reference, num_joints)
-
-    def _on_arrival(self, data):
-        receipt = time.perf_counter()
-        try:
-            status = decode_status(data, self.n)
-        except MessageError:
-            return  # counted once, by _StatusSerializer
-        self.receipts[status.utime] = (receipt, status)
-
-    def _serialize(self, command):
-        utime, _, tau, s = command
-        data = encode_command(max(utime, 0), tau)
-        received = self.receipts.pop(utime, None)
-        for old in [u for u in self.receipts if u < utime]:
-            del self.receipts[old]  # statuses no sample saw (counted as skipped)
-        if utime < 0 or received is None or not self.record.check_order(utime):
-            self.record.latency.repeated += 1 if utime >= 0 else 0
-            return data  # no new status since the last sample: a repeat
-        publish = time.perf_counter()
-        receipt, status = received
-        self.record.latency.add(status.t, receipt, publish)
-        self.record.add(
-            status.t, status.q, status.v, self._reference(status.t)[: self.n].copy(), tau, s
-        )
-        return data
-
-    def run(self, duration=None, stop=lambda: False):
-        """Waits for the first status, then runs the realtime Simulator in 50 ms pieces until
-        ``stop()`` or ``duration`` s after the first status."""
-        while not stop() and not self.receipts:
-            self.lcm.HandleSubscriptions(10)
-        if stop():
-            return
-        utime0, (receipt0, _) = next(iter(self.receipts.items()))
-        self.first_receipt = receipt0
-        self.on_first(utime0 * 1e-6)
-        context = self.diagram.CreateDefaultContext()
-        # Sample k h of this diagram half a period after the driver sent its status k h.
-        h = self.period
-        context.SetTime(utime0 * 1e-6 - 0.5 * h + (time.perf_counter() - receipt0))
-        simulator = Simulator(self.diagram, context)
-        simulator.set_target_realtime_rate(1.0)
-        simulator.Initialize()
-        end = None if duration is None else context.get_time() + duration
-        while not stop() and (end is None or context.get_time() < end):
-            simulator.AdvanceTo(
-                context.get_time() + 0.05 if end is None else min(end, context.get_time() + 0.05)
-            )
+        return out

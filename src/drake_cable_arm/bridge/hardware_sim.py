@@ -1,24 +1,31 @@
 """The simulated robot as a driver presents it: the scenario's plant and sensor model advanced
-in real time, publishing status at every sample and applying the newest command.
+in real time, publishing status at every sample and applying the newest valid command.
 
-One sample, at t_k = k h on the wall clock (t_0 when the run starts):
+Before its first command the robot *waits*, brakes on: the simulation is not advanced (the
+arm stays exactly in the scenario's initial state) and every status says WAITING at utime 0.
+The first command of a controller starts the run's clock: the brakes release over [0, h) (no
+motor torque, as the in-process loop's first sample of delay) and the command is applied from
+t = h. Then one sample, at t_k = k h of the wall clock:
 
-1. handle every message that arrived (the newest valid command is kept);
-2. read the sensors at t_k and publish the status of t_k;
+1. take every message that arrived (``LcmBus``): commands of this run from the followed
+   controller are kept, the newest valid one wins; malformed ones, commands of another run
+   or answering a status not yet sent, and a second controller's (``Peers``) are refused and
+   counted; statuses of another driver on this channel are counted and named;
+2. read the sensors at t_k; check the arm's own state (``StateGuard``): out of bounds, the
+   robot stops safely (one line, a STOPPED status, its log kept, exit 3 from the command);
+   else publish the status of t_k;
 3. choose the torque for [t_k, t_k+1): the newest command, or the watchdog's safe behaviour
-   when that command is older than the timeout; clamp it to ``plant.tau_max`` when the
-   scenario sets one;
-4. advance the plant to t_k+1 with Drake's Simulator (the scenario's integrator settings),
-   then sleep until t_k+1 (a sample begun more than a period late restarts the schedule:
-   the run falls behind real time, and counts it, rather than bursting samples).
+   (a brake hold by default) when that command is older than the timeout or not finite;
+   clamp it to the torque limit (``limits.torque_limit``: always finite unless asked);
+4. advance the plant to t_k+1 with Drake's Simulator, then sleep until t_k+1 (a sample begun
+   more than a period late restarts the schedule: the run falls behind real time, and counts
+   it, rather than bursting samples).
 
-A controller that answers within the period therefore has its command for the status of
-t_k applied on [t_k+1, t_k+2): the in-process loop with one sample of delay
-(``delay_samples = 1``). The age of the applied command is logged at every sample. The
-scenario's own ``delay_samples`` is not added: the bridge's delay stands in for it.
+A controller that answers within the period therefore has its command for the status of t_k
+applied on [t_k+1, t_k+2): the in-process loop with one sample of delay (``delay_samples =
+1``). The scenario's own ``delay_samples`` is not added: the bridge's delay stands in for it.
 """
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -30,25 +37,29 @@ from ..plant.cable_arm import AddCableArmPlant
 from ..scenario.schema import Scenario
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory
+from .limits import StateGuard
 from .messages import (
     COMMAND_CHANNEL,
+    HELD,
+    RUNNING,
     STATUS_CHANNEL,
+    STOPPED,
+    WAITING,
     MessageError,
     decode_command,
+    decode_status,
     encode_status,
+    new_id,
     utime_of,
 )
-from .runtime import ReferenceSampler
+from .peers import Peers
+from .runtime import HANDOVER_SILENCE, ReferenceSampler
 from .watchdog import Watchdog, WatchdogConfig
 
-
-def torque_limits(scenario: Scenario, num_joints):
-    """The scenario's per-joint motor torque limit ``plant.tau_max`` (N m), or None."""
-    tau_max = getattr(scenario.plant, "tau_max", None)
-    if tau_max is None or len(tau_max) == 0:
-        return None
-    arr = np.broadcast_to(np.asarray(tau_max, dtype=float), (num_joints,)).copy()
-    return arr
+LOG_ROWS = (
+    "t", "q_ref", "q", "q_meas", "theta", "tau_m", "watchdog", "clamped", "command_age",
+    "status_wall", "waited",
+)  # fmt: skip
 
 
 def BuildRobotDiagram(scenario: Scenario):
@@ -79,16 +90,24 @@ def BuildRobotDiagram(scenario: Scenario):
 
 @dataclass
 class SimCounters:
-    """What the driver saw: statuses published, commands applied-eligible (``received``),
-    ``rejected`` (malformed, wrong-sized, or answering a status not yet sent), ``stale``
-    (older than the newest held), ``late_samples`` (samples begun more than a period late:
-    the schedule then restarts from that moment, so the run falls behind real time instead of
-    bursting samples to catch up)."""
+    """What the driver saw (see the module docstring): statuses published (``waiting`` of
+    them before the first command), commands ``received`` (valid, of this run, from the
+    followed controller), ``rejected`` (malformed or answering a status not yet sent),
+    ``foreign_run`` (answering another driver's run), ``non_finite`` (refused: safe
+    behaviour), ``stale`` (older than the newest held), ``superseded`` (a newer one came in
+    the same cycle, so never applied), ``clamped_samples`` (the command beyond the limit),
+    ``other_drivers`` (statuses of another run on this channel), ``late_samples``."""
 
     statuses: int = 0
+    waiting: int = 0
     received: int = 0
     rejected: int = 0
+    foreign_run: int = 0
+    non_finite: int = 0
     stale: int = 0
+    superseded: int = 0
+    clamped_samples: int = 0
+    other_drivers: int = 0
     late_samples: int = 0
     waited_samples: int = 0
     wait_time: float = 0.0
@@ -100,24 +119,31 @@ class HardwareSim:
 
     Args:
         scenario: the Scenario (plant, disturbance, sensor, period, simulator settings).
-        lcm: a DrakeLcm (see ``messages.open_lcm``).
+        bus: an LcmBus (see ``transport``).
         watchdog: a WatchdogConfig.
+        tau_max: the per-joint torque limit (N m) or None (``limits.torque_limit``).
         status_channel, command_channel: the channel pair.
+        report: called with each one-line event (watchdog, peers, start, stop).
     """
 
     def __init__(
         self,
         scenario: Scenario,
-        lcm,
+        bus,
         watchdog: WatchdogConfig = None,
+        tau_max=None,
         status_channel=STATUS_CHANNEL,
         command_channel=COMMAND_CHANNEL,
+        report=lambda line: None,
     ):
-        self.scenario, self.lcm, self.period = scenario, lcm, scenario.period
+        self.scenario, self.bus, self.period, self.report = scenario, bus, scenario.period, report
         self.diagram, self.arm, self.sensor = BuildRobotDiagram(scenario)
         n = self.num_joints = self.arm.num_joints
-        self.tau_max = torque_limits(scenario, n)
-        self.watchdog = Watchdog(watchdog or WatchdogConfig(), self.period, self.tau_max)
+        self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
+        self.watchdog = Watchdog(
+            watchdog or WatchdogConfig(), self.period, self.tau_max, self.arm.motor.J
+        )
+        self.guard = StateGuard(self.arm.joints)
         self.reference = ReferenceSampler(scenario.reference, n)
         self.context = self.diagram.CreateDefaultContext()
         self._tau_port = self.diagram.GetInputPort("tau_m")
@@ -129,41 +155,71 @@ class HardwareSim:
             self.sensor.SetInitialState(self.context)
         self.simulator = Simulator(self.diagram, self.context)
         ApplySimulatorConfig(scenario.simulator, self.simulator)
-        self.status_channel = status_channel
+        self.status_channel, self.command_channel = status_channel, command_channel
+        self.run_id = new_id()
         self.counters = SimCounters()
+        self.controllers = Peers("controller", command_channel, HANDOVER_SILENCE)
+        self.drivers = set()
         self.latest = None  # the newest valid Command
-        self._last_status_utime = -1
+        self.started = False
+        self.stopped = None  # the reason of a safety stop
+        self._last_status_utime = 0
         self._patient = True
-        lcm.Subscribe(command_channel, self._on_command)
+        self._commands = bus.subscribe(command_channel)
+        self._statuses = bus.subscribe(status_channel)
         self._ports = {
             name: self.diagram.GetOutputPort(name)
-            for name in ("q_meas", "v_est", "q", "theta", "theta_dot", "tau_s")
+            for name in ("q_meas", "v_est", "q", "v", "theta", "theta_dot", "tau_s")
         }
 
-    def _on_command(self, data):
+    def _reject(self, reason):
         c = self.counters
-        try:
-            command = decode_command(data, self.num_joints)
-            if command.utime > self._last_status_utime:
-                raise MessageError(
-                    f"command answers utime {command.utime}, later than the "
-                    f"newest status {self._last_status_utime}"
-                )
-        except MessageError as err:
-            c.rejected += 1
-            if len(c.rejections) < 5:
-                c.rejections.append(str(err))
-            return
-        if self.latest is not None and command.utime < self.latest.utime:
-            c.stale += 1
-            return
-        c.received += 1
-        self.latest = command
-        self._patient = True
+        c.rejected += 1
+        if len(c.rejections) < 5:
+            c.rejections.append(reason)
 
-    def _handle_pending(self):
-        while self.lcm.HandleSubscriptions(0) > 0:
-            pass
+    def _take_messages(self):
+        c = self.counters
+        for _, data in self._statuses.take():
+            try:
+                run = decode_status(data, self.num_joints).run
+            except MessageError:
+                run = 0
+            if run != self.run_id:
+                c.other_drivers += 1
+                if run not in self.drivers:
+                    self.drivers.add(run)
+                    self.report(
+                        f"another driver (run {run or 'unreadable'}) publishes on "
+                        f"{self.status_channel}: its statuses and their commands are refused"
+                    )
+        applied = None
+        for receipt, data in self._commands.take():
+            try:
+                command = decode_command(data, self.num_joints)
+            except MessageError as err:
+                self._reject(str(err))
+                continue
+            if command.run != self.run_id:
+                c.foreign_run += 1
+                continue
+            if command.utime > self._last_status_utime:
+                self._reject(
+                    f"command answers utime {command.utime}, later than the newest status "
+                    f"{self._last_status_utime}"
+                )
+                continue
+            if not self.controllers.admit(command.controller, receipt, self.report):
+                continue
+            if self.latest is not None and command.utime < self.latest.utime:
+                c.stale += 1
+                continue
+            if not command.finite:
+                c.non_finite += 1
+            c.received += 1
+            c.superseded += applied is not None
+            self.latest = applied = command
+            self._patient = True
 
     def _wait_for_answer(self, utime, wait, stop):
         """Blocks up to ``wait`` s for the command answering the status at ``utime``; after one
@@ -174,7 +230,8 @@ class HardwareSim:
         c.waited_samples += 1
         begin = time.perf_counter()
         while time.perf_counter() - begin < wait and not stop():
-            self.lcm.HandleSubscriptions(1)
+            self.bus.poll(1e-3)
+            self._take_messages()
             if self.latest is not None and self.latest.utime >= utime:
                 waited = time.perf_counter() - begin
                 c.wait_time += waited
@@ -184,118 +241,148 @@ class HardwareSim:
         self._patient = False
         return -waited
 
-    def run(self, duration, stop=lambda: False, report=lambda line: None, wait=0.0):
-        """Runs samples t_0 ... t_N (N = duration / h) in real time, or until ``stop()``;
-        calls ``report(line)`` when the watchdog engages or releases; returns the log (arrays,
-        one row per sample; ``status_wall`` the perf_counter time each status went out,
-        ``waited`` how long the sample waited for its command, negated when in vain).
+    def _publish(self, utime, values, tau_applied, state):
+        self.bus.publish(
+            self.status_channel,
+            encode_status(
+                utime,
+                values["q_meas"],
+                values["v_est"],
+                tau_applied,
+                values["tau_s"],
+                self.run_id,
+                state,
+            ),
+        )
+        self.counters.statuses += 1
+
+    def _values(self):
+        return {name: port.Eval(self.context).copy() for name, port in self._ports.items()}
+
+    def _start(self):
+        """The first command: the clock starts, the brakes release over [0, h)."""
+        self.started = True
+        self.report(
+            f"first command (controller {self.latest.controller}): clock starts, brakes released"
+        )
+        self.simulator.Initialize()
+        self.simulator.AdvanceTo(self.period)
+
+    def run(self, duration, stop=lambda: False, wait=0.0):
+        """Waits for the first command, then runs samples t_1 ... t_N (N = duration / h) in real
+        time, or until ``stop()`` or a safety stop (``self.stopped`` then says why); returns
+        the log (arrays, one row per sample from t_1; ``status_wall`` the perf_counter time
+        each status went out, ``waited`` how long the sample waited for its command, negated
+        when in vain).
 
         ``wait`` > 0 (s) makes the driver wait, before each sample, up to that long for the
         answer to the previous status when it has not come yet: the loop then keeps exactly
         one sample of delay on a machine too loaded for real time, at the price of falling
         behind it (``waited_samples``, ``wait_time``). 0 is the real-time driver."""
-        h, n = self.period, self.num_joints
-        num = round(duration / h) + 1
-        rows = {
-            k: []
-            for k in (
-                "t",
-                "q_ref",
-                "q",
-                "q_meas",
-                "theta",
-                "tau_m",
-                "watchdog",
-                "command_age",
-                "status_wall",
-                "waited",
-            )
-        }
-        ctx, c = self.context, self.counters
-        tau_prev = np.zeros(n)
-        self.simulator.Initialize()
-        start = deadline = time.perf_counter()
-        for k in range(num):
+        h, n, c = self.period, self.num_joints, self.counters
+        num = round(duration / h)
+        rows = {k: [] for k in LOG_ROWS}
+        tau_prev, state_prev = np.zeros(n), RUNNING
+        self.report(
+            f"run {self.run_id}: waiting for the first command (brakes on: the arm held in "
+            "its initial state)"
+        )
+        deadline, k = time.perf_counter(), 0
+        self.wall_time = 0.0
+        while k < num:
             now = time.perf_counter()
             if now < deadline:
                 time.sleep(deadline - now)
             elif now > deadline + h:  # more than a period late: real time is lost, and
-                c.late_samples += 1  # the schedule restarts from now (no burst of samples)
+                c.late_samples += self.started  # the schedule restarts from now
                 deadline = now
             deadline += h
-            self._handle_pending()
+            self.bus.poll()
+            self._take_messages()
             if stop():
                 break
+            if not self.started:
+                if self.latest is None or not self.latest.finite:
+                    self._publish(0, self._values(), tau_prev, WAITING)
+                    c.waiting += 1
+                    continue
+                self._start()
+                start = time.perf_counter()
+            k += 1
             t = k * h
             waited = 0.0
-            if wait > 0 and k > 0:
+            if wait > 0 and k > 1:
                 waited = self._wait_for_answer(utime_of(t - h), wait, stop)
-            values = {name: port.Eval(ctx) for name, port in self._ports.items()}
+            values = self._values()
+            self.stopped = self.guard.violation(values)
+            if self.stopped is not None:
+                self._publish(utime_of(t), values, tau_prev, STOPPED)
+                self.report(f"safety stop at t = {t:.3f} s: {self.stopped}; the robot stopped")
+                break
             self._last_status_utime = utime_of(t)
-            self.lcm.Publish(
-                self.status_channel,
-                encode_status(
-                    self._last_status_utime,
-                    values["q_meas"],
-                    values["v_est"],
-                    tau_prev,
-                    values["tau_s"],
-                ),
-            )
+            self._publish(self._last_status_utime, values, tau_prev, state_prev)
             sent = time.perf_counter()
-            c.statuses += 1
             events = len(self.watchdog.events)
-            tau, engaged = self.watchdog.torque(t, self.latest, values["theta_dot"])
+            tau, engaged = self.watchdog.torque(
+                t, self.latest, values["theta"], values["theta_dot"], values["tau_s"]
+            )
             for event in self.watchdog.events[events:]:
-                report(event.describe())
-            self._tau_port.FixValue(ctx, tau)
-            age = math.nan if self.latest is None else t - self.latest.utime * 1e-6
-            for name, value in (
-                ("t", t),
-                ("q_ref", self.reference(t)[:n].copy()),
-                ("q", values["q"].copy()),
-                ("q_meas", values["q_meas"].copy()),
-                ("theta", values["theta"].copy()),
-                ("tau_m", tau),
-                ("watchdog", engaged),
-                ("command_age", age),
-                ("status_wall", sent),
-                ("waited", waited),
+                self.report(event.describe())
+            clamped = bool(
+                not engaged
+                and self.tau_max is not None
+                and np.any(np.abs(self.latest.tau) > self.tau_max)
+            )
+            c.clamped_samples += clamped
+            self._tau_port.FixValue(self.context, tau)
+            for name, value in zip(
+                LOG_ROWS,
+                (
+                    t,
+                    self.reference(t)[:n].copy(),
+                    values["q"],
+                    values["q_meas"],
+                    values["theta"],
+                    tau,
+                    engaged,
+                    clamped,
+                    t - self.latest.utime * 1e-6,
+                    sent,
+                    waited,
+                ),
+                strict=True,
             ):
                 rows[name].append(value)
-            tau_prev = tau
-            if k + 1 < num:
-                self.simulator.AdvanceTo((k + 1) * h)
-        self.wall_time = time.perf_counter() - start
+            tau_prev, state_prev = tau, HELD if engaged else RUNNING
+            self.simulator.AdvanceTo(t + h)
+        if self.started:
+            self.wall_time = time.perf_counter() - start
         return {name: np.asarray(v, dtype=float) for name, v in rows.items()}
 
     def summary(self, logs):
-        """The run's counters and watchdog events, as a dict. Samples are counted from the
-        first command on: ``samples_on_watchdog`` applied the safe behaviour,
-        ``samples_with_late_command`` a command older than one period (held or watchdog)."""
+        """The run's counters, peers and watchdog events, as a dict: ``samples_on_watchdog``
+        applied the safe behaviour, ``samples_with_late_command`` a command older than one
+        period (held or watchdog); ``safety_stop`` the reason of a safety stop or None."""
         c = self.counters
         age = logs["command_age"]
-        started = np.isfinite(age)
-        on_watchdog = logs["watchdog"].astype(bool) & started
-        applied = started & ~on_watchdog
-        return {
-            "statuses": c.statuses,
-            "commands_received": c.received,
-            "rejected": c.rejected,
-            "rejections": c.rejections,
-            "stale": c.stale,
-            "late_samples": c.late_samples,
-            "waited_samples": c.waited_samples,
-            "wait_time_s": c.wait_time,
-            "realtime_rate": float(logs["t"][-1] / self.wall_time)
+        on_watchdog = logs["watchdog"].astype(bool)
+        applied = ~on_watchdog
+        out = {k: v for k, v in vars(c).items() if k != "wait_time"}
+        out.update(
+            run=self.run_id,
+            torque_limit=None if self.tau_max is None else self.tau_max.tolist(),
+            safety_stop=self.stopped,
+            controllers=self.controllers.summary(),
+            other_driver_runs=sorted(self.drivers),
+            wait_time_s=c.wait_time,
+            realtime_rate=float(logs["t"][-1] / self.wall_time)
             if logs["t"].size > 1 and self.wall_time > 0
             else None,
-            "watchdog_timeout_ms": self.watchdog.config.timeout * 1e3,
-            "watchdog_behaviour": self.watchdog.config.behaviour,
-            "watchdog_events": [e.describe() for e in self.watchdog.events],
-            "samples_on_watchdog": int(np.sum(on_watchdog)),
-            "command_age_ms_median": float(np.median(age[applied]) * 1e3)
-            if applied.any()
-            else None,
-            "samples_with_late_command": int(np.sum(started & (age > self.period * 1.001))),
-        }
+            watchdog_timeout_ms=self.watchdog.config.timeout * 1e3,
+            watchdog_behaviour=self.watchdog.config.behaviour,
+            watchdog_events=[e.describe() for e in self.watchdog.events],
+            samples_on_watchdog=int(np.sum(on_watchdog)),
+            command_age_ms_median=float(np.median(age[applied]) * 1e3) if applied.any() else None,
+            samples_with_late_command=int(np.sum(age > self.period * 1.001)),
+        )
+        return out

@@ -10,10 +10,9 @@ import numpy as np
 class LatencyLog:
     """One row per answered status: its time t_k (s), receipt and publish (wall clock, s).
 
-    ``skipped`` counts statuses never answered (a gap in the status clock), ``rejected``
-    malformed or wrong-sized messages, ``stale`` statuses older than one already answered,
-    ``repeated`` samples that found no new status and re-sent the last command (design
-    ``diagram``).
+    ``skipped`` counts statuses never answered (a gap in the status clock: lost, or
+    superseded by a newer one pending in the same cycle), ``rejected`` malformed or
+    wrong-sized messages, ``stale`` statuses older than one already answered.
     """
 
     period: float = 1e-3
@@ -23,7 +22,6 @@ class LatencyLog:
     skipped: int = 0
     rejected: int = 0
     stale: int = 0
-    repeated: int = 0
 
     def add(self, t, receipt, publish):
         self.t.append(t)
@@ -38,17 +36,15 @@ class LatencyLog:
         """A dict of the reported figures (latencies in microseconds).
 
         A *missed deadline* is a status whose command went out more than one period h after it
-        arrived, a status never answered (skipped), or a sample that found no new status
-        (repeated); the rate is the commands published per
+        arrived, or a status never answered (skipped); the rate is the commands published per
         second of wall clock between the first and the last.
         """
         lat = self.latencies()
         n = lat.size
-        late = self.skipped + self.repeated
+        late = self.skipped
         out = {
             "commands": n,
             "skipped": self.skipped,
-            "repeated": self.repeated,
             "rejected": self.rejected,
             "stale": self.stale,
             "median_us": float("nan"),
@@ -82,7 +78,7 @@ def format_summary(s, period=1e-3):
     """One line of the figures of ``LatencyLog.summary``."""
     if not s["commands"]:
         return f"no status answered; ignored {s['rejected']} malformed, {s['stale']} stale"
-    samples = s["commands"] + s["skipped"] + s["repeated"]
+    samples = s["commands"] + s["skipped"]
     return (
         f"latency status receipt -> command publish: median {s['median_us']:.0f} us, "
         f"p99 {s['p99_us']:.0f} us, max {s['max_us']:.0f} us; missed "

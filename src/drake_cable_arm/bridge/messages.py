@@ -1,36 +1,23 @@
 """The bridge's wire format: Drake's shipped iiwa LCM types on one channel pair, and the LCM URL.
 
-A driver publishes ``lcmt_iiwa_status`` on ``CABLE_ARM_STATUS`` at every sample t_k = k h; a
-controller answers each with one ``lcmt_iiwa_command`` on ``CABLE_ARM_COMMAND`` (the iiwa
-driver's own convention, as drake/examples/hardware_sim and the manipulation station use it):
+A driver publishes ``lcmt_iiwa_status`` on ``CABLE_ARM_STATUS`` at every sample; a controller
+answers the newest with one ``lcmt_iiwa_command`` on ``CABLE_ARM_COMMAND``. docs/hardware.md
+holds the field tables and every deviation from Drake's documented iiwa conventions; in short:
 
-=============================== ============================================================
-lcmt_iiwa_status field          meaning here
-=============================== ============================================================
-utime                           t_k in microseconds of the driver's clock (k h)
-num_joints                      n
-joint_position_measured         q_k as the sensors read it (the scenario's encoder model)
-joint_velocity_estimated        the velocity estimate at t_k (backward difference, or true)
-joint_torque_commanded          tau_m applied on [t_k-1, t_k) (after limits and watchdog)
-joint_torque_measured           the cable torque tau_s at the link at t_k
-joint_position_commanded,       zeros (no position servo: a torque-driven arm)
-joint_position_ipo,
-joint_torque_external
-=============================== ============================================================
+* status ``utime`` is the run's trajectory clock t_k (0 until the first command); the torque
+  fields carry the motor torque tau_m applied and the cable torque tau_s at the link, signed
+  +tau (Drake's iiwa driver reports its own sign convention); ``joint_position_ipo`` carries
+  the header [run id, driver state, 0 ...] instead of interpolated positions;
+* command ``joint_torque`` is the full motor torque (not gravity-compensated as in Drake's iiwa
+  torque mode) and ``joint_position`` the header [run id answered, controller id] instead of
+  positions (``num_joints`` = 2 whatever the arm).
 
-=============================== ============================================================
-lcmt_iiwa_command field         meaning here
-=============================== ============================================================
-utime                           the ``utime`` of the status this command answers
-num_joints, joint_position      0 and empty (torque only)
-num_torques, joint_torque       n and tau_m in N m
-=============================== ============================================================
-
-Decoding checks everything a receiver relies on (LCM fingerprint, sizes, finiteness) and
-raises ``MessageError``; the nodes count such messages and ignore them.
+Decoding checks everything a receiver relies on (LCM fingerprint, sizes, header, finiteness)
+and raises ``MessageError``; the nodes count such messages and refuse them.
 """
 
 import ipaddress
+import random
 import re
 import struct
 from dataclasses import dataclass
@@ -42,13 +29,23 @@ DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 STATUS_CHANNEL = "CABLE_ARM_STATUS"
 COMMAND_CHANNEL = "CABLE_ARM_COMMAND"
 
+# The driver's state over the interval that ends at a status (its joint_position_ipo[1]).
+RUNNING, WAITING, HELD, STOPPED = 0, 1, 2, 3
+STATE_NAMES = {RUNNING: "running", WAITING: "waiting", HELD: "held", STOPPED: "stopped"}
+MAX_ID = 2**31 - 1  # run and controller ids are whole numbers in [1, MAX_ID], exact as doubles
+
 _URL = re.compile(r"^udpm://(?P<group>[^:/?]+):(?P<port>[^?/]+)(\?(?P<options>.*))?$")
 _OPTIONS = {"ttl": (0, 255), "recv_buf_size": (1, 2**31 - 1)}
 URL_FORM = "udpm://GROUP:PORT[?ttl=N] (GROUP an IPv4 multicast address, 224.0.0.0/4)"
 
 
 class MessageError(ValueError):
-    """A received message that cannot be used (foreign type, wrong size, non-finite)."""
+    """A received message that cannot be used (foreign type, wrong size, bad header)."""
+
+
+def new_id():
+    """A random run or controller id in [1, MAX_ID]."""
+    return random.SystemRandom().randint(1, MAX_ID)
 
 
 def check_lcm_url(url, field="--lcm"):
@@ -87,28 +84,19 @@ def check_lcm_url(url, field="--lcm"):
     return str(url)
 
 
-def open_lcm(url=DEFAULT_LCM_URL, field="--lcm"):
-    """A pydrake ``DrakeLcm`` on ``url`` (checked first; a failure to open is a ValueError)."""
-    from pydrake.lcm import DrakeLcm
-
-    check_lcm_url(url, field)
-    try:
-        return DrakeLcm(url)
-    except RuntimeError as err:
-        raise ValueError(
-            f"{field} = {url!r} cannot be opened: {str(err).splitlines()[0]}"
-        ) from None
-
-
 @dataclass
 class Status:
-    """One decoded status: t in s, and per-joint arrays (see the module table)."""
+    """One decoded status: the run's time t_k (``utime``, us), per-joint arrays, and the
+    header: ``run`` (the driver run's id) and ``state`` (over [t_k-1, t_k): RUNNING on the
+    controller's commands, WAITING for the first one, HELD by the safe behaviour, STOPPED)."""
 
     utime: int
     q: np.ndarray
     v: np.ndarray
     tau_applied: np.ndarray
     tau_s: np.ndarray
+    run: int = 1
+    state: int = RUNNING
 
     @property
     def t(self):
@@ -117,10 +105,14 @@ class Status:
 
 @dataclass
 class Command:
-    """One decoded command: the status time it answers and tau_m."""
+    """One decoded command: the run and status time it answers, tau_m, and who sent it.
+    ``finite`` is False for a command whose torques are not all finite (never applied)."""
 
     utime: int
     tau: np.ndarray
+    run: int = 1
+    controller: int = 1
+    finite: bool = True
 
 
 def utime_of(t):
@@ -128,24 +120,29 @@ def utime_of(t):
     return round(t * 1e6)
 
 
-def encode_status(utime, q, v, tau_applied, tau_s):
-    """The bytes of one lcmt_iiwa_status (see the module table)."""
+def encode_status(utime, q, v, tau_applied, tau_s, run=1, state=RUNNING):
+    """The bytes of one lcmt_iiwa_status (see the module docstring); needs 2 joints or more
+    (the header takes two entries of joint_position_ipo)."""
     msg = lcmt_iiwa_status()
     n = len(q)
+    if n < 2:
+        raise ValueError(f"the bridge needs an arm of 2 joints or more, not {n}")
     msg.utime, msg.num_joints = int(utime), n
     msg.joint_position_measured = [float(x) for x in q]
     msg.joint_velocity_estimated = [float(x) for x in v]
     msg.joint_torque_commanded = [float(x) for x in tau_applied]
     msg.joint_torque_measured = [float(x) for x in tau_s]
-    zeros = [0.0] * n
-    msg.joint_position_commanded = msg.joint_position_ipo = msg.joint_torque_external = zeros
+    msg.joint_position_commanded = msg.joint_torque_external = [0.0] * n
+    msg.joint_position_ipo = [float(run), float(state)] + [0.0] * (n - 2)
     return msg.encode()
 
 
-def encode_command(utime, tau):
-    """The bytes of one torque-only lcmt_iiwa_command answering the status at ``utime``."""
+def encode_command(utime, tau, run=1, controller=1):
+    """The bytes of one torque-only lcmt_iiwa_command answering the status of run ``run`` at
+    ``utime``, sent by controller ``controller``."""
     msg = lcmt_iiwa_command()
-    msg.utime, msg.num_joints, msg.joint_position = int(utime), 0, []
+    msg.utime, msg.num_joints = int(utime), 2
+    msg.joint_position = [float(run), float(controller)]
     msg.num_torques = len(tau)
     msg.joint_torque = [float(x) for x in tau]
     return msg.encode()
@@ -167,31 +164,51 @@ def _finite(name, values, n):
     return arr
 
 
+def _identity(name, x):
+    if not (np.isfinite(x) and x == int(x) and 1 <= x <= MAX_ID):
+        raise MessageError(f"{name} = {x!r} is not an id in [1, {MAX_ID}]")
+    return int(x)
+
+
 def decode_status(data, num_joints):
     """A Status from bytes; MessageError unless it is an lcmt_iiwa_status of ``num_joints``
-    finite joints with a non-negative time."""
+    finite joints with a non-negative time and a valid header."""
     msg = _decode(lcmt_iiwa_status, data)
     if msg.num_joints != num_joints:
         raise MessageError(f"status num_joints = {msg.num_joints}, expected {num_joints}")
     if msg.utime < 0:
         raise MessageError(f"status utime = {msg.utime} is negative")
     n = num_joints
+    header = _finite("joint_position_ipo", msg.joint_position_ipo, n)
+    state = header[1]
+    if state not in STATE_NAMES:
+        raise MessageError(f"status state = {state!r} is unknown")
     return Status(
         msg.utime,
         _finite("joint_position_measured", msg.joint_position_measured, n),
         _finite("joint_velocity_estimated", msg.joint_velocity_estimated, n),
         _finite("joint_torque_commanded", msg.joint_torque_commanded, n),
         _finite("joint_torque_measured", msg.joint_torque_measured, n),
+        _identity("status run id", header[0]),
+        int(state),
     )
 
 
 def decode_command(data, num_joints):
-    """A Command from bytes; MessageError unless it is an lcmt_iiwa_command with
-    ``num_joints`` finite torques."""
+    """A Command from bytes; MessageError unless it is an lcmt_iiwa_command with a valid header
+    and ``num_joints`` torques. Non-finite torques decode with ``finite = False`` (and the
+    torques as NaN) so that the driver can count them and apply its safe behaviour."""
     msg = _decode(lcmt_iiwa_command, data)
     if msg.num_torques != num_joints:
         raise MessageError(f"command num_torques = {msg.num_torques}, expected {num_joints}")
-    tau = _finite("joint_torque", msg.joint_torque, num_joints)
+    if msg.num_joints != 2:
+        raise MessageError(f"command num_joints = {msg.num_joints}, expected 2 (the header)")
     if msg.utime < 0:
         raise MessageError(f"command utime = {msg.utime} is negative")
-    return Command(msg.utime, tau)
+    run = _identity("command run id", msg.joint_position[0])
+    controller = _identity("command controller id", msg.joint_position[1])
+    tau = np.asarray(msg.joint_torque, dtype=float)
+    finite = bool(np.all(np.isfinite(tau)))
+    return Command(
+        msg.utime, tau if finite else np.full(num_joints, np.nan), run, controller, finite
+    )

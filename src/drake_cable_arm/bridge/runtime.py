@@ -11,6 +11,9 @@ from pydrake.systems.framework import DiagramBuilder
 from ..files import atomic_write
 from ..scenario.sources import reference_factory
 
+# A peer (driver run or controller) not heard for this long, s, is gone: another may take over.
+HANDOVER_SILENCE = 0.1
+
 
 class StopFlag:
     """A context manager that turns SIGINT and SIGTERM into ``flag.stop = True`` (and the

@@ -1,17 +1,22 @@
-"""The driver's watchdog: what torque reaches the motors when the controller falls silent.
+"""The driver's watchdog: what torque reaches the motors when the controller falls silent or
+sends what cannot be applied.
 
 At every sample t_k the driver holds the newest command it has received; that command answers
 the status of time t_c. Its age is t_k - t_c (one period h when the controller keeps up). While
-the age is at most ``timeout`` the command is applied; beyond it the watchdog *engages* and
-applies the safe behaviour until a fresh command arrives (it then *releases*):
+the age is at most ``timeout`` the command is applied; beyond it, or at once for a command whose
+torques are not finite, the watchdog *engages* and applies the safe behaviour until a fresh
+finite command arrives (it then *releases*, and the arm continues from where it was held):
 
+* ``hold`` (the default): a brake model, the motor held at its angle theta_h at engagement:
+  tau_m = tau_s + K (theta_h - theta) - D theta_dot with K = J w^2, D = 2 J w
+  (w = 2 pi ``HOLD_HZ``, J the motor inertia): the cable torque is carried and the motor
+  servoed stiffly to theta_h (critically damped), within the torque limit;
 * ``zero``: tau_m = 0 (the motor drives disabled: the arm coasts and falls under gravity);
 * ``damping``: tau_m = -b theta_dot (a damping hold on the motor velocity, b in N m s/rad:
   the arm sinks slowly instead of swinging).
 
-Before the first command arrives the safe behaviour holds too, but that is not an engagement.
 The age is counted on the status clock, not by arrival time, so a controller that answers old
-statuses is caught as surely as a silent one.
+statuses is caught as surely as a silent one. Every torque is clamped to tau_max.
 """
 
 import math
@@ -21,7 +26,8 @@ import numpy as np
 
 from .._validation import check_scalar
 
-SAFE_BEHAVIOURS = ("zero", "damping")
+SAFE_BEHAVIOURS = ("hold", "zero", "damping")
+HOLD_HZ = 20.0
 
 
 @dataclass
@@ -29,11 +35,11 @@ class WatchdogConfig:
     """timeout in s (5 ms by default), the safe ``behaviour`` and its damping b (N m s/rad)."""
 
     timeout: float = 5e-3
-    behaviour: str = "zero"
+    behaviour: str = "hold"
     damping: float = 1.0
 
     def validate(self, period):
-        check_scalar("watchdog timeout", self.timeout, low=period, low_open=False)
+        check_scalar("watchdog timeout", self.timeout, low=period, low_open=False, high=1.0)
         if self.behaviour not in SAFE_BEHAVIOURS:
             raise ValueError(
                 f"watchdog behaviour = {self.behaviour!r} is unknown: choose one "
@@ -45,19 +51,24 @@ class WatchdogConfig:
 
 @dataclass
 class WatchdogEvent:
-    """The watchdog engaged or released at time t; age: the newest command's age then, s."""
+    """The watchdog engaged or released at time t; age: the newest command's age then, s;
+    ``why`` what engaged it."""
 
     t: float
     kind: str
     age: float
+    why: str = ""
 
     def describe(self):
         if self.kind == "engaged":
-            return (
-                f"watchdog engaged at t = {self.t:.3f} s: newest command {self.age * 1e3:.1f}"
-                f" ms old"
-            )
+            return f"watchdog engaged at t = {self.t:.3f} s: {self.why}"
         return f"watchdog released at t = {self.t:.3f} s: fresh command"
+
+
+def hold_torque(theta_hold, theta, theta_dot, tau_s, inertia, hz=HOLD_HZ):
+    """The brake model of the module docstring (per joint arrays)."""
+    w = 2 * math.pi * hz
+    return tau_s + inertia * w * w * (theta_hold - theta) - 2 * inertia * w * theta_dot
 
 
 class Watchdog:
@@ -67,34 +78,48 @@ class Watchdog:
         config: a WatchdogConfig.
         period: the driver's sample period h, s (the timeout must be at least h).
         tau_max: per-joint torque limit (N m) or None; the chosen torque is clamped to it.
+        inertia: the motor inertias J (kg m^2), for ``hold``.
     """
 
-    def __init__(self, config: WatchdogConfig, period, tau_max=None):
+    def __init__(self, config: WatchdogConfig, period, tau_max=None, inertia=None):
         self.config = config.validate(period)
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
-        self.engaged = True  # nothing received yet: safe torque, not an engagement
-        self.started = False
+        self.inertia = None if inertia is None else np.asarray(inertia, dtype=float)
+        self.engaged = False
         self.events = []
+        self.theta_hold = None
         self._tolerance = 1e-3 * period
 
-    def torque(self, t, command, theta_dot):
+    def torque(self, t, command, theta, theta_dot, tau_s):
         """(tau to apply at t, whether the safe behaviour is applied) given the newest Command
-        (or None) and the motor velocities."""
+        (or None) and the motor's angle, velocity and cable torque."""
         age = math.inf if command is None else t - command.utime * 1e-6
-        fresh = age <= self.config.timeout + self._tolerance
+        fresh = command is not None and command.finite
+        fresh = fresh and age <= self.config.timeout + self._tolerance
         if fresh:
-            if self.engaged and self.started:
+            if self.engaged:
                 self.events.append(WatchdogEvent(t, "released", age))
-            self.engaged, self.started = False, True
+            self.engaged = False
             tau = command.tau
         else:
             if not self.engaged:
-                self.events.append(WatchdogEvent(t, "engaged", age))
+                why = (
+                    "command not finite: refused"
+                    if command is not None and not command.finite
+                    else f"newest command {age * 1e3:.1f} ms old"
+                )
+                self.events.append(WatchdogEvent(t, "engaged", age, why))
+                self.theta_hold = np.array(theta, dtype=float)
             self.engaged = True
-            if self.config.behaviour == "zero":
-                tau = np.zeros(len(theta_dot))
-            else:
-                tau = -self.config.damping * np.asarray(theta_dot, dtype=float)
+            tau = self.safe_torque(theta, theta_dot, tau_s)
         if self.tau_max is not None:
             tau = np.clip(tau, -self.tau_max, self.tau_max)
         return tau, self.engaged
+
+    def safe_torque(self, theta, theta_dot, tau_s):
+        behaviour = self.config.behaviour
+        if behaviour == "zero":
+            return np.zeros(len(theta_dot))
+        if behaviour == "damping":
+            return -self.config.damping * np.asarray(theta_dot, dtype=float)
+        return hold_torque(self.theta_hold, theta, theta_dot, tau_s, self.inertia)

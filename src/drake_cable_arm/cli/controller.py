@@ -1,20 +1,21 @@
 """``drake-cable-arm controller``: one controller answering a driver's LCM statuses with torque
-commands in real time (pair with ``hardware-sim``); latency figures printed and saved."""
+commands in real time (pair with ``hardware-sim``); latency figures printed and saved. Exit 0
+when it ends, 3 when it stopped on an unsafe output or a diverged loop (its log kept)."""
 
-from .arguments import positive
+from .arguments import duration as duration_type
 
 
 def add_parser(sub, name, common):
-    from ..bridge.controller_node import DESIGNS
     from ..bridge.messages import COMMAND_CHANNEL, STATUS_CHANNEL
     from .hardware_sim import add_bridge_options
 
     p = sub.add_parser(
         name,
         help="a controller answering LCM statuses in real time (pair with hardware-sim)",
-        description=f"Answers every lcmt_iiwa_status on {STATUS_CHANNEL} with one "
-        f"lcmt_iiwa_command on {COMMAND_CHANNEL}; SIGINT or SIGTERM stops it and "
-        "saves its log and latency figures.",
+        description=f"Answers the newest lcmt_iiwa_status on {STATUS_CHANNEL} with one "
+        f"lcmt_iiwa_command on {COMMAND_CHANNEL}, within the torque limit; follows a restarted "
+        "driver, re-initialises bumplessly after a hold; SIGINT or SIGTERM stops it and saves "
+        "its log and latency figures. See docs/hardware.md.",
         **common,
     )
     p.add_argument("--controller", required=True, help="controller name")
@@ -27,34 +28,28 @@ def add_parser(sub, name, common):
     add_bridge_options(p, "controller")
     p.add_argument(
         "--duration",
-        type=positive,
+        type=duration_type,
         default=None,
         help="stop this many s after the first status (default: run until SIGINT)",
-    )
-    p.add_argument(
-        "--design",
-        choices=DESIGNS,
-        default="direct",
-        help="direct: our own loop, answers on arrival (default); diagram: Drake's "
-        "LCM systems in a realtime Simulator",
     )
     return p
 
 
 def run(args) -> int:
-    from ..bridge.controller_node import DiagramControllerNode, DirectControllerNode
+    from ..bridge.controller_node import ControllerNode
     from ..bridge.latency import format_summary
-    from ..bridge.messages import check_lcm_url, open_lcm
+    from ..bridge.limits import describe_limit, parse_torque_limit, torque_limit
+    from ..bridge.messages import check_lcm_url
+    from ..bridge.realtime import describe, request_realtime
     from ..bridge.runtime import StopFlag, save_log
+    from ..bridge.transport import LcmBus
     from ..controllers import make_controller
-    from ..controllers.gains import (
-        describe_source,
-        scenario_gains,
-        scenario_gains_source,
-    )
+    from ..controllers.gains import describe_source, scenario_gains, scenario_gains_source
+    from ..errors import SimulationDiverged
     from ..files import writable_dir
     from ..plant.cable_arm import CableArmPlant
     from ..scenario import load_scenario
+    from .hardware_sim import SAFETY_STOP
 
     check_lcm_url(args.lcm)
     scenario = load_scenario(args.scenario)
@@ -67,28 +62,43 @@ def run(args) -> int:
         else scenario_gains_source(scenario.gains, args.controller)
     )
     n = CableArmPlant(scenario.plant).num_joints
+    option = None if args.torque_limit is None else parse_torque_limit(args.torque_limit)
+    tau_max, source = torque_limit(scenario, n, option, allow_none=False)
     controller = make_controller(args.controller, gains, n, scenario.period)
     writable_dir(args.out, "--out")
-    lcm = open_lcm(args.lcm)
-    node_type = DirectControllerNode if args.design == "direct" else DiagramControllerNode
-    node = node_type(scenario, controller, lcm, n)
+    bus = LcmBus(args.lcm)
+    node = ControllerNode(
+        scenario,
+        controller,
+        bus,
+        n,
+        tau_max,
+        args.status_channel,
+        args.command_channel,
+        report=lambda s: print(s, flush=True),
+    )
     node.on_first = lambda t: print(f"first status: t = {t:.3f} s", flush=True)
     print(
-        f"controller {args.controller} (gains {label}, design {args.design}) on {args.lcm}: "
-        f"waiting for statuses",
+        f"controller {args.controller} {node.id} (gains {label}) on {args.lcm} "
+        f"({args.status_channel} / {args.command_channel}); torque limit "
+        f"{describe_limit(tau_max)} ({source}): waiting for statuses",
         flush=True,
     )
+    if args.realtime:
+        print(describe(request_realtime()), flush=True)
+    code = 0
     with StopFlag() as flag:
         try:
             node.run(args.duration, stop=lambda: flag.stop)
-        finally:  # a diverged run still leaves the log of what it saw
-            summary = node.record.latency.summary()
-            summary.update(
-                controller=args.controller, gains=label, design=args.design, scenario=scenario.name
-            )
+        except SimulationDiverged as err:  # the law's output unsafe, or the loop diverged
+            print(f"controller stopped: {err}", flush=True)
+            code = SAFETY_STOP
+        finally:  # the log of what it saw is kept in every case
+            summary = node.summary()
+            summary.update(controller=args.controller, gains=label, scenario=scenario.name)
             if flag.stop:
                 print(f"stopped by {flag.signal}")
             print(format_summary(summary, scenario.period))
             paths = save_log(args.out, "controller", node.record.arrays(), summary)
             print(f"saved {paths[0]} and {paths[1]}", flush=True)
-    return 0
+    return code

@@ -1,18 +1,64 @@
 """``drake-cable-arm hardware-sim``: the scenario's arm as a real-time LCM driver (status out at
-every sample, torque commands in, a watchdog); its log is saved when it ends."""
+every sample, torque commands in, a watchdog, a torque limit, its own state checked); its log
+is saved when it ends. Exit 0 when the run ends, 3 after a safety stop (its log kept)."""
 
+import argparse
+import re
+
+from .arguments import duration as duration_type
 from .arguments import positive
+
+DEFAULT_OUT = "bridge-logs"
+SAFETY_STOP = 3  # the exit code of a run that stopped safely on a fault
+
+
+def bounded_ms(high):
+    """An argparse type: a number of ms in [0, high]."""
+
+    def parse(text):
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not 0 <= x <= high:  # also refuses nan and inf
+            raise argparse.ArgumentTypeError(f"{text} is outside the allowed range [0, {high:g}]")
+        return x
+
+    return parse
+
+
+def channel(text):
+    """An LCM channel name (argparse type): letters, digits and _ . -, at most 63."""
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]{1,63}", text):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not allowed: 1 to 63 letters, digits, '_', '.' or '-'"
+        )
+    return text
 
 
 def add_bridge_options(p, log_name):
-    """--lcm and --out, as both sides of the bridge take them."""
-    from ..bridge.messages import DEFAULT_LCM_URL
+    """--lcm, --out, the channel pair, --torque-limit and --realtime, as both sides take them."""
+    from ..bridge.limits import DEFAULT_TAU_MAX
+    from ..bridge.messages import COMMAND_CHANNEL, DEFAULT_LCM_URL, STATUS_CHANNEL
 
     p.add_argument("--lcm", default=DEFAULT_LCM_URL, help=f"LCM URL (default {DEFAULT_LCM_URL})")
     p.add_argument(
         "--out",
-        default="results/bridge",
-        help=f"output folder for {log_name}.npz and .json (default results/bridge)",
+        default=DEFAULT_OUT,
+        help=f"output folder for {log_name}.npz and .json (default {DEFAULT_OUT})",
+    )
+    p.add_argument("--status-channel", type=channel, default=STATUS_CHANNEL)
+    p.add_argument("--command-channel", type=channel, default=COMMAND_CHANNEL)
+    p.add_argument(
+        "--torque-limit",
+        default=None,
+        help="motor torque limit, N m: one value or one per joint (default: the scenario's "
+        f"plant.tau_max, else {DEFAULT_TAU_MAX:g})",
+    )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="ask for SCHED_FIFO priority, locked memory and one CPU (reports what it got)",
     )
 
 
@@ -24,66 +70,80 @@ def add_parser(sub, name, common):
         name,
         help="the simulated arm as a real-time LCM driver (pair with `controller`)",
         description=f"Publishes lcmt_iiwa_status on {STATUS_CHANNEL} every sample and applies "
-        f"the newest lcmt_iiwa_command from {COMMAND_CHANNEL}; SIGINT or SIGTERM "
-        "stops it and saves the log.",
+        f"the newest lcmt_iiwa_command from {COMMAND_CHANNEL}, within the torque limit; waits "
+        "with the brakes on for the first command; SIGINT or SIGTERM stops it and saves the "
+        "log. Exit 3: a safety stop. See docs/hardware.md.",
         **common,
     )
     p.add_argument("--scenario", required=True, help="built-in name or a .yaml file")
     add_bridge_options(p, "hardware_sim")
     p.add_argument(
-        "--duration", type=positive, default=None, help="run time in s (default: the scenario's)"
+        "--duration",
+        type=duration_type,
+        default=None,
+        help="run time in s from the first command (default: the scenario's)",
     )
     p.add_argument(
         "--watchdog-ms",
         type=positive,
         default=5.0,
-        help="command age in ms beyond which the safe behaviour applies (default 5)",
+        help="command age in ms beyond which the safe behaviour applies (default 5, at most 1000)",
     )
     p.add_argument(
         "--safe",
         choices=SAFE_BEHAVIOURS,
-        default="zero",
-        help="safe behaviour: zero torque, or a damping hold -b theta_dot (default zero)",
+        default="hold",
+        help="safe behaviour: hold (a brake at the motor angle, the default), zero torque, or "
+        "a damping hold -b theta_dot",
     )
     p.add_argument(
         "--damping", type=positive, default=1.0, help="b of the damping hold, N m s/rad (default 1)"
     )
     p.add_argument(
         "--wait-ms",
-        type=float,
+        type=bounded_ms(1000.0),
         default=0.0,
-        help="wait up to this long at a sample for the answer to the previous "
-        "status (default 0: strict real time; > 0 keeps one sample of delay "
-        "on a loaded machine, falling behind real time)",
+        help="wait up to this long at a sample for the answer to the previous status (default "
+        "0: strict real time; > 0 keeps one sample of delay on a loaded machine, falling behind "
+        "real time; at most 1000)",
     )
     return p
 
 
 def run(args) -> int:
     from ..bridge.hardware_sim import HardwareSim
-    from ..bridge.messages import check_lcm_url, open_lcm
+    from ..bridge.limits import describe_limit, parse_torque_limit, torque_limit
+    from ..bridge.realtime import describe, request_realtime
     from ..bridge.runtime import StopFlag, save_log
+    from ..bridge.transport import LcmBus
     from ..bridge.watchdog import WatchdogConfig
     from ..files import writable_dir
+    from ..plant.cable_arm import CableArmPlant
     from ..scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
     watchdog = WatchdogConfig(args.watchdog_ms * 1e-3, args.safe, args.damping)
     watchdog.validate(scenario.period)
-    if not args.wait_ms >= 0:
-        raise ValueError(f"--wait-ms = {args.wait_ms:g} is outside the allowed range [0, inf)")
-    check_lcm_url(args.lcm)
+    n = CableArmPlant(scenario.plant).num_joints
+    option = None if args.torque_limit is None else parse_torque_limit(args.torque_limit)
+    tau_max, source = torque_limit(scenario, n, option)
     writable_dir(args.out, "--out")
-    lcm = open_lcm(args.lcm)
-    sim = HardwareSim(scenario, lcm, watchdog)
-    duration = args.duration if args.duration is not None else scenario.duration
-    limits = (
-        "none" if sim.tau_max is None else "[" + ", ".join(f"{x:g}" for x in sim.tau_max) + "] N m"
+    bus = LcmBus(args.lcm)
+    sim = HardwareSim(
+        scenario,
+        bus,
+        watchdog,
+        tau_max,
+        args.status_channel,
+        args.command_channel,
+        report=lambda s: print(s, flush=True),
     )
+    duration = args.duration if args.duration is not None else scenario.duration
     print(
-        f"hardware-sim {scenario.name}: {1 / scenario.period:g} Hz on {args.lcm} for "
-        f"{duration:g} s; watchdog {args.watchdog_ms:g} ms -> {args.safe}; torque limits "
-        f"{limits}"
+        f"hardware-sim {scenario.name}: {1 / scenario.period:g} Hz on {args.lcm} "
+        f"({args.status_channel} / {args.command_channel}) for {duration:g} s; watchdog "
+        f"{args.watchdog_ms:g} ms -> {args.safe}; torque limit {describe_limit(tau_max)} "
+        f"({source})"
         + (
             f"; the scenario's delay_samples = {scenario.delay_samples} is not "
             "added (the bridge's own delay stands in)"
@@ -92,23 +152,24 @@ def run(args) -> int:
         ),
         flush=True,
     )
+    if args.realtime:
+        print(describe(request_realtime()), flush=True)
     with StopFlag() as flag:
-        logs = sim.run(
-            duration,
-            stop=lambda: flag.stop,
-            report=lambda s: print(s, flush=True),
-            wait=args.wait_ms * 1e-3,
-        )
+        logs = sim.run(duration, stop=lambda: flag.stop, wait=args.wait_ms * 1e-3)
     summary = sim.summary(logs)
     if flag.stop:
         print(f"stopped by {flag.signal} at t = {logs['t'][-1] if logs['t'].size else 0:.3f} s")
     paths = save_log(args.out, "hardware_sim", logs, summary)
+    c = summary
     print(
-        f"{summary['statuses']} statuses sent, {summary['commands_received']} commands "
-        f"received, {summary['rejected']} malformed ignored, {summary['stale']} stale; "
-        f"{summary['samples_on_watchdog']} samples on the watchdog, "
-        f"{summary['samples_with_late_command']} with a command older than one period, "
-        f"{summary['late_samples']} samples begun late, {summary['waited_samples']} waited "
-        f"for (real-time rate {summary['realtime_rate'] or 0:.2f}); saved {paths[0]}"
+        f"{c['statuses']} statuses sent ({c['waiting']} waiting), {c['received']} commands "
+        f"received; refused: {c['rejected']} malformed or early, {c['non_finite']} non-finite, "
+        f"{c['foreign_run']} of another run, {c['controllers']['refused']} of a second "
+        f"controller; {c['stale']} stale, {c['superseded']} superseded; {c['clamped_samples']} "
+        f"samples clamped, {c['samples_on_watchdog']} on the watchdog, "
+        f"{c['samples_with_late_command']} with a command older than one period, "
+        f"{c['late_samples']} begun late, {c['waited_samples']} waited for (real-time rate "
+        f"{c['realtime_rate'] or 0:.2f}); saved {paths[0]}",
+        flush=True,
     )
-    return 0
+    return SAFETY_STOP if sim.stopped is not None else 0

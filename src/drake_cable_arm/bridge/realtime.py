@@ -1,0 +1,51 @@
+"""``--realtime``: what a bridge process asks of Linux to keep its 1 kHz deadline, and what it
+was granted: SCHED_FIFO priority (``os.sched_setscheduler``), all memory locked
+(``mlockall(MCL_CURRENT | MCL_FUTURE)`` through ctypes: no page fault in the loop) and one CPU
+(``os.sched_setaffinity``). Each request that the system refuses (no CAP_SYS_NICE, a memlock
+limit, a single CPU) is reported as refused, with the reason, and the process runs on."""
+
+import ctypes
+import ctypes.util
+import os
+
+FIFO_PRIORITY = 50  # of 1..99: above every normal process, below the kernel's threads
+MCL_CURRENT, MCL_FUTURE = 1, 2
+
+
+def _mlockall():
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+        raise OSError(ctypes.get_errno(), os.strerror(ctypes.get_errno()))
+
+
+def request_realtime(cpu=None, priority=FIFO_PRIORITY):
+    """Asks for the three; returns {request: what was granted, or 'refused: why'}.
+
+    Args:
+        cpu: the CPU to pin to (None: the last one this process may use).
+        priority: the SCHED_FIFO priority.
+    """
+    granted = {}
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        granted["scheduler"] = f"SCHED_FIFO priority {os.sched_getparam(0).sched_priority}"
+    except (OSError, AttributeError) as err:
+        granted["scheduler"] = f"refused: {err}"
+    try:
+        _mlockall()
+        granted["memory"] = "locked (mlockall current and future)"
+    except OSError as err:
+        granted["memory"] = f"refused: {err}"
+    try:
+        allowed = sorted(os.sched_getaffinity(0))
+        target = allowed[-1] if cpu is None else cpu
+        os.sched_setaffinity(0, {target})
+        granted["cpu"] = f"pinned to CPU {sorted(os.sched_getaffinity(0))} of {allowed}"
+    except (OSError, AttributeError) as err:
+        granted["cpu"] = f"refused: {err}"
+    return granted
+
+
+def describe(granted):
+    """One line of ``request_realtime``'s answer."""
+    return "realtime: " + "; ".join(f"{k} {v}" for k, v in granted.items())
