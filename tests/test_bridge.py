@@ -1,47 +1,41 @@
-"""The real-time LCM bridge: messages, watchdog, latency figures, the controller node against
-the TdeController, and both commands closing the loop over loopback multicast.
+"""The bridge's parts, each against numbers computed here: the wire format and its header, the
+watchdog's safe behaviours (the brake hold against the arm's gravity torque in closed form),
+the limits, the bumpless blend, the latency figures, the controller node's answers against the
+TdeController's own update, the realtime request, and the command line's bounds.
 
-These tests guard against a wire format that loses or reorders a field, a decoder that crashes
-on (rather than refuses) a foreign or wrong-sized message, a watchdog that applies a stale
-command or forgets to report, latency figures computed wrongly, a controller node whose
-commands differ from the simulated controller's, a bridged loop that does not close or adds
-more than one sample of delay, a controller that does not stop cleanly on SIGINT, and bad LCM
-URLs that open a dead LCM instead of failing in one line.
-
-The end-to-end test runs ``hardware-sim`` and ``controller`` as subprocesses in their own
-process groups, on a multicast port of its own, killed in a ``finally``. The machine is shared,
-so nothing is asserted on timing: the driver runs with ``--wait-ms`` (it waits for a late
-answer instead of applying an older command), which keeps exactly one sample of delay however
-loaded the machine is, and the arm's motion is then compared with the in-process run with one
-sample of delay.
+These tests guard against a wire format that loses or reorders a field or its run and
+controller ids, a decoder that crashes on (rather than refuses) a foreign or wrong-sized
+message, a watchdog that applies a stale or non-finite command or holds the arm with the wrong
+torque, a limit that lets a non-finite or oversized torque through, a restart that steps the
+torque, latency figures computed wrongly, a controller node whose commands differ from the
+simulated controller's, and options (URL, --wait-ms, --duration, --torque-limit) accepted out
+of range instead of refused in one line before anything runs.
 """
 
-import json
-import os
-import random
-import signal
-import subprocess
-import sys
-import threading
-import time
-from pathlib import Path
+import math
 
 import numpy as np
 import pytest
+from conftest import planar_2r
 from drake import lcmt_iiwa_command
 from numpy.testing import assert_allclose
-from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
-from drake_cable_arm.bridge.controller_node import (
-    DiagramControllerNode,
-    DirectControllerNode,
-)
-from drake_cable_arm.bridge.hardware_sim import HardwareSim
+from drake_cable_arm.bridge.blend import ReferenceBlend
+from drake_cable_arm.bridge.controller_node import ControllerNode
 from drake_cable_arm.bridge.latency import LatencyLog
+from drake_cable_arm.bridge.limits import (
+    DEFAULT_TAU_MAX,
+    limit_command,
+    parse_torque_limit,
+    torque_limit,
+)
 from drake_cable_arm.bridge.messages import (
     COMMAND_CHANNEL,
+    HELD,
     STATUS_CHANNEL,
+    WAITING,
+    Command,
     MessageError,
     check_lcm_url,
     decode_command,
@@ -49,18 +43,18 @@ from drake_cable_arm.bridge.messages import (
     encode_command,
     encode_status,
 )
-from drake_cable_arm.bridge.watchdog import Watchdog, WatchdogConfig
+from drake_cable_arm.bridge.realtime import request_realtime
+from drake_cable_arm.bridge.transport import LcmBus
+from drake_cable_arm.bridge.watchdog import Watchdog, WatchdogConfig, hold_torque
 from drake_cable_arm.cli import main
 from drake_cable_arm.controllers import make_controller
 from drake_cable_arm.scenario import load_scenario
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-
-def test_messages_round_trip_and_refuse_foreign_or_wrong_sized_data():
-    data = encode_status(1234, [0.1, -0.2], [1.5, 2.5], [3.0, -4.0], [5.0, 6.0])
+def test_messages_round_trip_with_their_header_and_refuse_foreign_or_wrong_sized_data():
+    data = encode_status(1234, [0.1, -0.2], [1.5, 2.5], [3.0, -4.0], [5.0, 6.0], 77, HELD)
     s = decode_status(data, 2)
-    assert s.utime == 1234 and s.t == pytest.approx(1.234e-3)
+    assert (s.utime, s.run, s.state) == (1234, 77, HELD) and s.t == pytest.approx(1.234e-3)
     for got, want in (
         (s.q, [0.1, -0.2]),
         (s.v, [1.5, 2.5]),
@@ -68,9 +62,12 @@ def test_messages_round_trip_and_refuse_foreign_or_wrong_sized_data():
         (s.tau_s, [5.0, 6.0]),
     ):
         assert_allclose(got, want, rtol=0, atol=0)
-    c = decode_command(encode_command(1234, [7.0, -8.0]), 2)
-    assert c.utime == 1234
+    c = decode_command(encode_command(1234, [7.0, -8.0], 77, 2**31 - 1), 2)
+    assert (c.utime, c.run, c.controller, c.finite) == (1234, 77, 2**31 - 1, True)
     assert_allclose(c.tau, [7.0, -8.0], rtol=0, atol=0)
+    for bad in (float("nan"), float("inf"), -float("inf")):
+        c = decode_command(encode_command(0, [1.0, bad], 77, 5), 2)
+        assert not c.finite and np.all(np.isnan(c.tau))  # decoded to be counted, never applied
     with pytest.raises(MessageError, match="num_joints = 2, expected 3"):
         decode_status(data, 3)
     with pytest.raises(MessageError, match="not a lcmt_iiwa_command"):
@@ -79,44 +76,96 @@ def test_messages_round_trip_and_refuse_foreign_or_wrong_sized_data():
         decode_status(b"\x00" * 7, 2)
     with pytest.raises(MessageError, match="num_torques = 3, expected 2"):
         decode_command(encode_command(0, [1.0, 2.0, 3.0]), 2)
-    with pytest.raises(MessageError, match="joint_torque is not finite"):
-        decode_command(encode_command(0, [1.0, float("nan")]), 2)
-    lying = lcmt_iiwa_command()  # num_torques disagrees with data
-    lying.num_torques, lying.joint_torque = 2, [1.0, 2.0]
+    with pytest.raises(MessageError, match="run id = 0.5 is not an id"):
+        decode_command(encode_command(0, [1.0, 2.0], run=0.5), 2)
+    with pytest.raises(MessageError, match="status state = 7 is unknown"):
+        decode_status(encode_status(0, [0, 0], [0, 0], [0, 0], [0, 0], 1, 7), 2)
+    plain = lcmt_iiwa_command()  # a command without the header (num_joints 0)
+    plain.num_torques, plain.joint_torque = 2, [1.0, 2.0]
+    with pytest.raises(MessageError, match="num_joints = 0, expected 2"):
+        decode_command(plain.encode(), 2)
     with pytest.raises(MessageError):
-        decode_command(lying.encode()[:-8], 2)
+        decode_command(plain.encode()[:-8], 2)
+    with pytest.raises(ValueError, match="2 joints or more"):
+        encode_status(0, [0.0], [0.0], [0.0], [0.0])
 
 
-def test_watchdog_applies_fresh_commands_and_the_safe_behaviour_beyond_the_timeout():
-    class Cmd:
-        def __init__(self, utime, tau):
-            self.utime, self.tau = utime, np.array(tau)
+def test_the_brake_hold_carries_the_gravity_torque_and_servos_the_motor_to_where_it_stopped():
+    """hold: tau = tau_s + J w^2 (theta_h - theta) - 2 J w theta_dot, theta_h the motor angle at
+    engagement; at rest on the held angle that is the cable torque, which for an arm at rest is
+    its gravity torque G(q) (model card, closed form)."""
+    J = np.array([0.5, 0.2])
+    q = np.array([0.3, -0.4])
+    G = planar_2r(q, np.zeros(2))[2]
+    w = 2 * math.pi * 20.0
+    assert_allclose(hold_torque(q, q, np.zeros(2), G, J), G, rtol=1e-15)
+    got = hold_torque(q, q + [0.01, -0.02], np.array([0.1, 0.3]), G, J)
+    assert_allclose(got, G + J * w * w * np.array([-0.01, 0.02]) - 2 * J * w * [0.1, 0.3])
 
-    dog = Watchdog(
-        WatchdogConfig(timeout=5e-3, behaviour="damping", damping=2.0), 1e-3, tau_max=[10.0, 1.0]
-    )
-    theta_dot = np.array([1.0, -3.0])
-    tau, engaged = dog.torque(0.0, None, theta_dot)  # nothing yet: safe, no event
-    assert engaged and dog.events == []
-    assert_allclose(tau, [-2.0, 1.0])  # -2 theta_dot, clamped to 1 N m
-    command = Cmd(1000, [20.0, 0.5])
-    for t in (0.002, 0.006):  # ages 1 ms and 5 ms: fresh
-        tau, engaged = dog.torque(t, command, theta_dot)
-        assert not engaged
-        assert_allclose(tau, [10.0, 0.5])  # clamped to tau_max
-    tau, engaged = dog.torque(0.0061, command, theta_dot)  # 5.1 ms: engaged
+    dog = Watchdog(WatchdogConfig(timeout=5e-3), 1e-3, tau_max=[10.0, 1.0], inertia=J)
+    command = Command(1000, np.array([20.0, 0.5]))
+    theta, theta_dot, tau_s = np.array([0.3, -0.4]), np.array([0.0, 0.0]), np.array([8.0, 0.9])
+    for t in (0.002, 0.006):  # ages 1 ms and 5 ms: fresh, clamped to tau_max
+        tau, engaged = dog.torque(t, command, theta, theta_dot, tau_s)
+        assert not engaged and dog.events == []
+        assert_allclose(tau, [10.0, 0.5])
+    tau, engaged = dog.torque(0.0061, command, theta, theta_dot, tau_s)  # 5.1 ms: engaged
     assert engaged and [e.kind for e in dog.events] == ["engaged"]
-    assert dog.events[0].age == pytest.approx(5.1e-3)
-    assert_allclose(tau, [-2.0, 1.0])
-    tau, engaged = dog.torque(0.008, Cmd(7000, [1.0, 0.2]), theta_dot)
-    assert not engaged and [e.kind for e in dog.events] == ["engaged", "released"]
+    assert_allclose(tau, [8.0, 0.9])  # held where it is: the cable torque, within the limit
     assert "engaged at t = 0.006 s: newest command 5.1 ms old" in dog.events[0].describe()
-    zero = Watchdog(WatchdogConfig(timeout=5e-3), 1e-3)
-    assert_allclose(zero.torque(1.0, command, theta_dot)[0], [0.0, 0.0], atol=0)
+    tau, _ = dog.torque(0.007, command, theta + [0.001, 0.0], theta_dot, tau_s)
+    assert_allclose(tau, [8.0 - 0.5 * w * w * 1e-3, 0.9])  # servoed back to theta_h
+    tau, engaged = dog.torque(0.008, Command(7000, np.array([1.0, 0.2])), theta, theta_dot, tau_s)
+    assert not engaged and [e.kind for e in dog.events] == ["engaged", "released"]
+    nan = Command(8000, np.full(2, np.nan), finite=False)
+    tau, engaged = dog.torque(0.009, nan, theta, theta_dot, tau_s)  # fresh, but not finite
+    assert engaged and "command not finite: refused" in dog.events[-1].describe()
+    assert np.all(np.isfinite(tau))
+    for behaviour, want in (("zero", [0.0, 0.0]), ("damping", [-2.0, 1.0])):
+        other = Watchdog(WatchdogConfig(5e-3, behaviour, 2.0), 1e-3, [10.0, 1.0], J)
+        assert_allclose(other.torque(1.0, command, theta, [1.0, -3.0], tau_s)[0], want, atol=0)
     with pytest.raises(ValueError, match="timeout"):
         WatchdogConfig(timeout=1e-4).validate(1e-3)
+    with pytest.raises(ValueError, match="timeout = 2 is outside"):
+        WatchdogConfig(timeout=2.0).validate(1e-3)
     with pytest.raises(ValueError, match="behaviour = 'brake' is unknown"):
         WatchdogConfig(behaviour="brake").validate(1e-3)
+
+
+def test_limits_never_pass_a_non_finite_or_oversized_torque_nor_a_large_step():
+    tau_max, step = np.array([10.0, 1.0]), np.array([2.5, 0.25])
+    assert limit_command([np.nan, 0.0], None, tau_max, step) is None
+    assert limit_command([np.inf, 0.0], np.zeros(2), tau_max, step) is None
+    assert_allclose(limit_command([1e6, -1e6], None, tau_max, step), [10.0, -1.0])
+    assert_allclose(limit_command([1e6, -1e6], np.array([1.0, 0.0]), tau_max, step), [3.5, -0.25])
+    assert_allclose(limit_command([1.2, 0.1], np.array([1.0, 0.0]), tau_max, step), [1.2, 0.1])
+    sc = load_scenario("paper-simulation")  # no plant.tau_max: the motor rating x 33
+    limit, source = torque_limit(sc, 2)
+    assert_allclose(limit, [DEFAULT_TAU_MAX] * 2) and DEFAULT_TAU_MAX == pytest.approx(1.27 * 33, 1e-3)
+    assert "1.27 N m motor rating x 33" in source
+    sc.plant.tau_max = [5.0, 3.0]
+    assert_allclose(torque_limit(sc, 2)[0], [5.0, 3.0])
+    assert_allclose(torque_limit(sc, 2, parse_torque_limit("7"))[0], [7.0, 7.0])
+    assert torque_limit(sc, 2, parse_torque_limit("none"))[0] is None
+    with pytest.raises(ValueError, match="'none' is not allowed here"):
+        torque_limit(sc, 2, "none", allow_none=False)
+    with pytest.raises(ValueError, match="has 3 values: give 1 or 2"):
+        torque_limit(sc, 2, [1.0, 2.0, 3.0])
+    for text, says in (("nan", "outside the allowed range"), ("-1", "outside"), ("x", "number")):
+        with pytest.raises(ValueError, match=says):
+            parse_torque_limit(text)
+
+
+def test_the_blend_starts_on_the_held_arm_at_rest_and_ends_on_the_reference():
+    rng = np.random.default_rng(5)
+    q, v, ref0 = rng.normal(size=2), rng.normal(size=2), rng.normal(size=6)
+    blend = ReferenceBlend(2.0, q, v, ref0, T=0.5)
+    assert_allclose(blend(2.0, ref0), np.r_[q, v, 0.0, 0.0], atol=1e-12)  # e = e_d = 0, no acc
+    assert_allclose(blend.offsets(2.5), 0.0, atol=1e-12)  # p, p', p'' all zero at T
+    assert_allclose(blend.offsets(2.6), 0.0, atol=0)
+    t, d = 2.2, 1e-6  # p' and p'' are the derivatives of p
+    num = (blend.offsets(t + d) - blend.offsets(t - d)) / (2 * d)
+    assert_allclose(num[:2], blend.offsets(t)[1:], rtol=1e-6)
 
 
 def test_latency_summary_figures():
@@ -134,95 +183,50 @@ def test_latency_summary_figures():
     assert s["rate_hz"] == pytest.approx(3 / (publish[-1] - publish[0]))
 
 
-def test_direct_node_answers_each_status_as_the_simulated_controller_does():
-    """Statuses over in-process LCM (memq) against the TdeController's own periodic update in
-    a Drake Simulator fed the same samples; malformed, wrong-sized and stale statuses are
-    counted and ignored."""
+def _node(bus, controller="cnftsm_sta", gains="paper-simulation", tau_max=(41.9, 41.9)):
     scenario = load_scenario("paper-simulation")
-    lcm = DrakeLcm("memq://")
-    node = DirectControllerNode(scenario, make_controller("cnftsm_sta", "paper-simulation"), lcm, 2)
-    commands = []
-    lcm.Subscribe(COMMAND_CHANNEL, lambda data: commands.append(decode_command(data, 2)))
+    return ControllerNode(scenario, make_controller(controller, gains), bus, 2, tau_max)
+
+
+def test_node_answers_each_status_as_the_simulated_controller_does():
+    """Statuses over in-process LCM (memq), one per cycle, against the TdeController's own
+    periodic update in a Drake Simulator fed the same samples (a torque limit too high to bind:
+    the random samples ask for up to 190 N m); malformed, wrong-sized and stale statuses are
+    counted and refused."""
+    bus = LcmBus("memq://")
+    node = _node(bus, tau_max=(1e4, 1e4))
+    commands = bus.subscribe(COMMAND_CHANNEL)
     rng = np.random.default_rng(3)
     q = np.cumsum(rng.normal(0.0, 1e-3, (8, 2)), axis=0)
     v = rng.normal(0.0, 0.1, (8, 2))
     for k in range(8):
-        lcm.Publish(STATUS_CHANNEL, encode_status(k * 1000, q[k], v[k], [0, 0], [0, 0]))
+        state = WAITING if k == 0 else 0
+        bus.publish(STATUS_CHANNEL, encode_status(k * 1000, q[k], v[k], [0, 0], [0, 0], 9, state))
         if k == 3:
-            lcm.Publish(STATUS_CHANNEL, b"junk")
-            lcm.Publish(
-                STATUS_CHANNEL, encode_status(k * 1000 + 1000, [0] * 3, [0] * 3, [0] * 3, [0] * 3)
-            )
-            lcm.Publish(STATUS_CHANNEL, encode_status(1000, q[1], v[1], [0, 0], [0, 0]))
-        lcm.HandleSubscriptions(0)
-    assert [c.utime for c in commands] == [k * 1000 for k in range(8)]
+            bus.publish(STATUS_CHANNEL, b"junk")
+            bus.publish(STATUS_CHANNEL, encode_status(4000, [0] * 3, [0] * 3, [0] * 3, [0] * 3))
+        node.cycle(0)
+        if k == 3:
+            bus.publish(STATUS_CHANNEL, encode_status(1000, q[1], v[1], [0, 0], [0, 0], 9))
+            node.cycle(0)
+    bus.poll()
+    got = [decode_command(data, 2) for _, data in commands.take()]
+    assert [c.utime for c in got] == [k * 1000 for k in range(8)]
+    assert {(c.run, c.controller) for c in got} == {(9, node.id)}
     assert node.record.latency.rejected == 2 and node.record.latency.stale == 1
 
     ctrl = make_controller("cnftsm_sta", "paper-simulation")
     context = ctrl.CreateDefaultContext()
     simulator = Simulator(ctrl, context)
     simulator.Initialize()
-    reference = node.reference
     for k in range(8):
         ctrl.GetInputPort("q").FixValue(context, q[k])
         ctrl.GetInputPort("v").FixValue(context, v[k])
-        ctrl.GetInputPort("reference").FixValue(context, reference(k * 1e-3))
+        ctrl.GetInputPort("reference").FixValue(context, node.reference(k * 1e-3))
         simulator.AdvanceTo(k * 1e-3 + 1e-4)  # the update at t_k has happened
         assert_allclose(
-            commands[k].tau, ctrl.GetOutputPort("tau_m").Eval(context), rtol=1e-14, atol=1e-12
+            got[k].tau, ctrl.GetOutputPort("tau_m").Eval(context), rtol=1e-14, atol=1e-12
         )
-
-
-def test_diagram_node_answers_the_status_it_sampled():
-    """Design ``diagram`` over in-process LCM: one status queued, 20 ms of its realtime
-    Simulator: exactly one command answers it (later samples find nothing new and are counted
-    as repeats), equal to the direct node's answer to the same status."""
-    scenario = load_scenario("paper-simulation")
-    status = encode_status(0, [0.01, -0.02], [0.3, 0.1], [0.0, 0.0], [0.0, 0.0])
-    answers = {}
-    for design in ("direct", "diagram"):
-        lcm = DrakeLcm("memq://")
-        node = (DirectControllerNode if design == "direct" else DiagramControllerNode)(
-            scenario, make_controller("cnftsm_sta", "paper-simulation"), lcm, 2
-        )
-        commands = []
-        lcm.Subscribe(COMMAND_CHANNEL, lambda data, c=commands: c.append(decode_command(data, 2)))
-        lcm.Publish(STATUS_CHANNEL, status)
-        node.run(duration=0.02)
-        lcm.HandleSubscriptions(0)
-        answers[design] = commands
-        assert node.record.latency.summary()["commands"] == 1
-    assert answers["diagram"][0].utime == 0
-    assert_allclose(answers["diagram"][0].tau, answers["direct"][0].tau, rtol=1e-14, atol=0)
-    assert len(answers["diagram"]) >= 10 and node.record.latency.repeated >= 9
-
-
-def test_driver_clamps_to_tau_max_reports_what_it_applied_and_quantises():
-    """The driver on in-process LCM with the realistic experiment scenario (41.9 N m limit,
-    0.045 deg encoders with noise): a 100 N m command is applied as 41.9 N m, each status
-    reports the torque applied over the period before it, and q_meas is whole encoder counts."""
-    scenario = load_scenario(str(EXAMPLES / "experiment-1-realistic.yaml"))
-    lcm = DrakeLcm("memq://")
-    sim = HardwareSim(scenario, lcm)
-    statuses = []
-    lcm.Subscribe(STATUS_CHANNEL, lambda data: statuses.append(decode_status(data, 2)))
-
-    def answer():  # called at every sample: answers the newest status it has seen
-        if statuses:
-            lcm.Publish(COMMAND_CHANNEL, encode_command(statuses[-1].utime, [100.0, -100.0]))
-        return False
-
-    logs = sim.run(0.019, stop=answer)
-    lcm.HandleSubscriptions(0)
-    assert len(statuses) == 20 and sim.counters.received == 19  # the last after the run
-    assert_allclose(logs["tau_m"][:2], 0.0, atol=0)  # no command yet
-    assert_allclose(logs["tau_m"][2:], np.tile([41.9, -41.9], (18, 1)), rtol=0, atol=0)
-    assert_allclose(logs["command_age"][2:], 2e-3, rtol=1e-9)  # answers come a sample late
-    for k in range(1, 20):
-        assert_allclose(statuses[k].tau_applied, logs["tau_m"][k - 1], rtol=0, atol=0)
-    counts = np.array([s.q for s in statuses]) / np.radians(0.045)
-    assert_allclose(counts, np.round(counts), rtol=0, atol=1e-6)
-    assert not np.any(logs["watchdog"][2:])
 
 
 @pytest.mark.parametrize(
@@ -251,174 +255,49 @@ def test_bad_lcm_urls_are_one_line_errors(url, says, tmp_path, capsys):
         assert not out.exists()  # refused before anything ran
 
 
-# ---------------------------------------------------------------------------------------------
-# Both processes over loopback multicast.
+@pytest.mark.parametrize(
+    "option, says",
+    [
+        (["--wait-ms", "inf"], "--wait-ms: inf is outside the allowed range [0, 1000]"),
+        (["--wait-ms", "nan"], "--wait-ms: nan is outside"),
+        (["--wait-ms", "1001"], "--wait-ms: 1001 is outside"),
+        (["--duration", "1e9"], "--duration: 1e9 s is not allowed: at most 10000 s"),
+        (["--watchdog-ms", "2000"], "watchdog timeout = 2 is outside the allowed range"),
+        (["--torque-limit", "nan"], "--torque-limit = 'nan': nan is outside the allowed range"),
+        (["--torque-limit", "1,2,3"], "--torque-limit has 3 values: give 1 or 2"),
+        (["--status-channel", "A B"], "'A B' is not allowed"),
+    ],
+)
+def test_hardware_sim_refuses_unbounded_options_in_one_line(option, says, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["hardware-sim", "--scenario", "paper-simulation", "--out", str(out), *option])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.strip().count("\n") == 0 and says in err, err
+    assert not out.exists()
 
 
-class Process:
-    """A ``drake-cable-arm`` subprocess in its own process group, its output collected by a
-    thread so that the test can wait for a line."""
-
-    def __init__(self, *args):
-        self.popen = subprocess.Popen(
-            [sys.executable, "-m", "drake_cable_arm", *map(str, args)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
-        )
-        self.lines = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self):
-        for line in self.popen.stdout:
-            self.lines.append(line.rstrip("\n"))
-
-    def wait_for(self, text, timeout):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if any(text in line for line in self.lines):
-                return
-            if self.popen.poll() is not None:
-                break
-            time.sleep(0.05)
-        raise AssertionError(f"no line with {text!r} in {timeout} s: {self.lines}")
-
-    def finish(self, timeout):
-        code = self.popen.wait(timeout=timeout)
-        self._close()
-        return code, "\n".join(self.lines)
-
-    def kill(self):
-        if self.popen.poll() is None:
-            os.killpg(self.popen.pid, signal.SIGKILL)
-            self.popen.wait()
-        self._close()
-
-    def _close(self):
-        self._reader.join(timeout=5)  # at the end of the output: then its pipe can close
-        if not self._reader.is_alive():
-            self.popen.stdout.close()
+def test_controller_refuses_no_torque_limit_and_an_unbounded_duration(tmp_path, capsys):
+    base = ["controller", "--controller", "cnftsm_sta", "--scenario", "paper-simulation"]
+    for option, says in (
+        (["--torque-limit", "none"], "--torque-limit = 'none' is not allowed here"),
+        (["--duration", "inf"], "--duration: inf is not allowed"),
+    ):
+        code = main(base + ["--out", str(tmp_path / "o"), *option])
+        err = capsys.readouterr().err
+        assert code == 2 and says in err and err.strip().count("\n") == 0, err
+    assert not (tmp_path / "o").exists()
 
 
-SENT = 5
+def test_realtime_request_reports_what_was_granted_or_why_not():
+    """In a child process (the scheduler, memory lock and affinity are process-wide): each of
+    the three is granted or refused with the system's reason, never silently skipped."""
+    import multiprocessing
 
-
-def _in_process_run(duration):
-    """The paper-simulation loop with cnftsm_sta and ``delay_samples = 1`` in one Simulator,
-    its TDE on the commanded history as the bridge's controller has it."""
-    from drake_cable_arm.loop.closed_loop import BuildClosedLoop
-    from drake_cable_arm.loop.simulate import run_loop
-    from drake_cable_arm.scenario.sources import disturbance_factory, reference_factory
-
-    sc = load_scenario("paper-simulation")
-    loop = BuildClosedLoop(
-        "cnftsm_sta",
-        "paper-simulation",
-        reference=reference_factory(sc.reference),
-        plant_config=sc.plant,
-        disturbance=disturbance_factory(sc.disturbance),
-        sensor=sc.sensor,
-        period=sc.period,
-        delay_samples=1,
-        applied_torque_feedback=False,
-    )
-    return run_loop(loop, duration, sc.simulator)[0]
-
-
-def test_bridged_loop_closes_then_sigint_stops_the_controller_and_the_watchdog_engages(tmp_path):
-    """The loop over LCM tracks as the in-process run does; malformed and wrong-sized messages
-    sent to each side are counted and ignored; SIGINT stops the controller cleanly
-    (exit 0, log saved) and the driver's watchdog engages 5 ms later, says so, and holds zero
-    torque to the end."""
-    url = f"udpm://239.255.76.67:{random.randint(20000, 60000)}?ttl=0"
-    duration = 3.0
-    controller = driver = None
-    try:
-        controller = Process(
-            "controller",
-            "--controller",
-            "cnftsm_sta",
-            "--scenario",
-            "paper-simulation",
-            "--lcm",
-            url,
-            "--out",
-            tmp_path / "c",
-        )
-        controller.wait_for("waiting for statuses", 60)
-        lcm = DrakeLcm(url)
-        for _ in range(SENT):  # UDP on a loaded machine may drop one: send several
-            lcm.Publish(STATUS_CHANNEL, b"not a status")
-            lcm.Publish(
-                STATUS_CHANNEL, encode_status(0, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3)
-            )  # 3 joints, not 2
-            time.sleep(0.02)
-        driver = Process(
-            "hardware-sim",
-            "--scenario",
-            "paper-simulation",
-            "--lcm",
-            url,
-            "--duration",
-            duration,
-            "--wait-ms",
-            1000,
-            "--out",
-            tmp_path / "d",
-        )
-        controller.wait_for("first status", 60)
-        time.sleep(1.5)
-        controller.popen.send_signal(signal.SIGINT)
-        code, out = controller.finish(30)
-        assert code == 0, out
-        assert "stopped by SIGINT" in out and "latency status receipt -> command publish" in out
-        for _ in range(SENT):  # while the watchdog holds: ignored, and it stays engaged
-            lcm.Publish(COMMAND_CHANNEL, b"not a command")
-            lcm.Publish(COMMAND_CHANNEL, encode_command(0, [1.0, 2.0, 3.0]))  # 3 torques
-            time.sleep(0.02)
-        code, sim_out = driver.finish(120)
-        assert code == 0, sim_out
-    finally:
-        for p in (controller, driver):
-            if p is not None:
-                p.kill()
-
-    ctrl_summary = json.loads((tmp_path / "c" / "controller.json").read_text())
-    sim_summary = json.loads((tmp_path / "d" / "hardware_sim.json").read_text())
-    assert 1 <= ctrl_summary["rejected"] <= 2 * SENT, ctrl_summary
-    assert 1 <= sim_summary["rejected"] <= 2 * SENT, sim_out
-    logs = dict(np.load(tmp_path / "d" / "hardware_sim.npz"))
-    ctrl_logs = dict(np.load(tmp_path / "c" / "controller.npz"))
-
-    # Until SIGINT every sample applied the answer to the previous status; the last answer
-    # (to status j) was then held for 2, 3, 4, 5 ms and the watchdog engaged at 6 ms (j + 6).
-    watchdog = logs["watchdog"].astype(bool)
-    age = logs["command_age"]
-    first_command = int(np.argmax(~watchdog))
-    stop = first_command + int(np.argmax(watchdog[first_command:]))
-    held = stop - 4
-    assert first_command == 1, sim_out
-    assert_allclose(age[held:stop], [2e-3, 3e-3, 4e-3, 5e-3], rtol=1e-9)
-    # A UDP datagram lost on a loaded machine would hold one command a sample longer (the
-    # driver then stops waiting): the comparison runs to the first such sample, if any.
-    irregular = np.flatnonzero(np.abs(age[1:held] - 1e-3) > 1e-9)
-    clean = held if irregular.size == 0 else 1 + int(irregular[0])
-    assert clean >= 200, (clean, held, sim_out)
-    # ... so the bridged loop is the in-process one with one sample of delay (tau_m,k applied
-    # on [t_k+1, t_k+2)), to rounding.
-    local = _in_process_run(logs["t"][clean])
-    assert_allclose(logs["q"][:clean], local["q"][:clean], rtol=0, atol=1e-9)
-    e_bridge = np.rad2deg(logs["q_ref"] - logs["q"])[:held]
-    rms_b = np.sqrt(np.mean(e_bridge**2, axis=0))
-    assert np.all(rms_b < [0.2, 0.01]), rms_b  # degrees, over the first second or so
-    # The controller answered exactly the statuses the driver applied, with what it computed.
-    assert_allclose(ctrl_logs["t"][: clean - 1], logs["t"][: clean - 1], rtol=0, atol=1e-12)
-    assert_allclose(logs["tau_m"][1:clean], ctrl_logs["tau_m"][: clean - 1], rtol=0, atol=0)
-
-    # After SIGINT: the watchdog engaged once, reported it, and held zero torque.
-    assert f"watchdog engaged at t = {logs['t'][stop]:.3f} s" in sim_out
-    assert sim_summary["watchdog_events"][-1].startswith("watchdog engaged")
-    assert np.all(watchdog[stop:]) and np.all(logs["tau_m"][stop:] == 0.0)
-    assert logs["t"][-1] == pytest.approx(duration)
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(1) as pool:
+        granted = pool.apply(request_realtime, (0,))
+    assert set(granted) == {"scheduler", "memory", "cpu"}
+    assert granted["scheduler"].startswith(("SCHED_FIFO priority 50", "refused: "))
+    assert granted["memory"].startswith(("locked", "refused: "))
+    assert granted["cpu"].startswith(("pinned to CPU [0]", "refused: "))

@@ -166,7 +166,7 @@ def _finite(name, values, n):
 
 def _identity(name, x):
     if not (np.isfinite(x) and x == int(x) and 1 <= x <= MAX_ID):
-        raise MessageError(f"{name} = {x!r} is not an id in [1, {MAX_ID}]")
+        raise MessageError(f"{name} = {float(x):g} is not an id in [1, {MAX_ID}]")
     return int(x)
 
 
@@ -182,7 +182,7 @@ def decode_status(data, num_joints):
     header = _finite("joint_position_ipo", msg.joint_position_ipo, n)
     state = header[1]
     if state not in STATE_NAMES:
-        raise MessageError(f"status state = {state!r} is unknown")
+        raise MessageError(f"status state = {float(state):g} is unknown")
     return Status(
         msg.utime,
         _finite("joint_position_measured", msg.joint_position_measured, n),

@@ -113,6 +113,7 @@ def add_parser(sub, name, common):
 def run(args) -> int:
     from ..bridge.hardware_sim import HardwareSim
     from ..bridge.limits import describe_limit, parse_torque_limit, torque_limit
+    from ..bridge.messages import check_lcm_url
     from ..bridge.realtime import describe, request_realtime
     from ..bridge.runtime import StopFlag, save_log
     from ..bridge.transport import LcmBus
@@ -121,6 +122,7 @@ def run(args) -> int:
     from ..plant.cable_arm import CableArmPlant
     from ..scenario import load_scenario
 
+    check_lcm_url(args.lcm)
     scenario = load_scenario(args.scenario)
     watchdog = WatchdogConfig(args.watchdog_ms * 1e-3, args.safe, args.damping)
     watchdog.validate(scenario.period)
