@@ -141,7 +141,9 @@ def test_limits_never_pass_a_non_finite_or_oversized_torque_nor_a_large_step():
     assert_allclose(limit_command([1.2, 0.1], np.array([1.0, 0.0]), tau_max, step), [1.2, 0.1])
     sc = load_scenario("paper-simulation")  # no plant.tau_max: the motor rating x 33
     limit, source = torque_limit(sc, 2)
-    assert_allclose(limit, [DEFAULT_TAU_MAX] * 2) and DEFAULT_TAU_MAX == pytest.approx(1.27 * 33, 1e-3)
+    assert_allclose(limit, [DEFAULT_TAU_MAX] * 2) and DEFAULT_TAU_MAX == pytest.approx(
+        1.27 * 33, 1e-3
+    )
     assert "1.27 N m motor rating x 33" in source
     sc.plant.tau_max = [5.0, 3.0]
     assert_allclose(torque_limit(sc, 2)[0], [5.0, 3.0])
