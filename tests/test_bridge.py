@@ -16,11 +16,11 @@ import math
 
 import numpy as np
 import pytest
-from conftest import planar_2r
 from drake import lcmt_iiwa_command
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 
+from conftest import planar_2r
 from drake_cable_arm.bridge.blend import ReferenceBlend
 from drake_cable_arm.bridge.controller_node import ControllerNode
 from drake_cable_arm.bridge.latency import LatencyLog

@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 import pytest
-from conftest import planar_2r
 from numpy.testing import assert_allclose
 
+from conftest import planar_2r
 from drake_cable_arm.bridge.controller_node import ControllerNode, UnsafeOutput
 from drake_cable_arm.bridge.hardware_sim import HardwareSim
 from drake_cable_arm.bridge.limits import DEFAULT_TAU_MAX, STEP_FRACTION
