@@ -97,7 +97,7 @@ def test_the_brake_hold_carries_the_gravity_torque_and_servos_the_motor_to_where
     J = np.array([0.5, 0.2])
     q = np.array([0.3, -0.4])
     G = planar_2r(q, np.zeros(2))[2]
-    w = 2 * math.pi * 20.0
+    w = 2 * math.pi * 10.0
     assert_allclose(hold_torque(q, q, np.zeros(2), G, J), G, rtol=1e-15)
     got = hold_torque(q, q + [0.01, -0.02], np.array([0.1, 0.3]), G, J)
     assert_allclose(got, G + J * w * w * np.array([-0.01, 0.02]) - 2 * J * w * [0.1, 0.3])
@@ -113,6 +113,10 @@ def test_the_brake_hold_carries_the_gravity_torque_and_servos_the_motor_to_where
     assert engaged and [e.kind for e in dog.events] == ["engaged"]
     assert_allclose(tau, [8.0, 0.9])  # held where it is: the cable torque, within the limit
     assert "engaged at t = 0.006 s: newest command 5.1 ms old" in dog.events[0].describe()
+    stepped = Watchdog(WatchdogConfig(), 1e-3, [10.0, 1.0], J, step=[2.5, 0.25])
+    stepped.previous = np.zeros(2)
+    assert_allclose(stepped.torque(0.002, command, theta, theta_dot, tau_s)[0], [2.5, 0.25])
+    assert_allclose(stepped.torque(0.003, command, theta, theta_dot, tau_s)[0], [5.0, 0.5])
     tau, _ = dog.torque(0.007, command, theta + [0.001, 0.0], theta_dot, tau_s)
     assert_allclose(tau, [8.0 - 0.5 * w * w * 1e-3, 0.9])  # servoed back to theta_h
     tau, engaged = dog.torque(0.008, Command(7000, np.array([1.0, 0.2])), theta, theta_dot, tau_s)

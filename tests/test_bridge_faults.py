@@ -67,7 +67,8 @@ def _driver(bus, tau_max=TAU_MAX, scenario="paper-simulation"):
 def test_nan_inf_and_1e6_commands_never_reach_the_motors_and_the_state_stays_finite():
     """Answers carry the cable torque (the arm roughly holds itself) except NaN at answer 40,
     inf at 60 and 1e6 N m at 80: the non-finite two are refused and counted and the brake
-    holds at once; 1e6 is clamped to 41.9 N m for the sample it is the newest."""
+    holds at once; 1e6 is clamped to 41.9 N m and reached by at most one step of 10.5 N m for
+    the sample it is the newest."""
     bus = LcmBus("memq://")
     sim, lines = _driver(bus)
     bad = {40: np.nan, 60: np.inf, 80: 1e6}
@@ -76,7 +77,8 @@ def test_nan_inf_and_1e6_commands_never_reach_the_motors_and_the_state_stays_fin
     s = sim.summary(logs)
     assert s["non_finite"] == 2 and s["clamped_samples"] == 1, s
     assert np.all(np.isfinite(logs["tau_m"])) and np.all(np.abs(logs["tau_m"]) <= TAU_MAX)
-    assert np.abs(logs["tau_m"][:, 0]).max() == pytest.approx(DEFAULT_TAU_MAX)
+    steps = np.abs(np.diff(logs["tau_m"], axis=0))
+    assert np.all(steps <= STEP_FRACTION * TAU_MAX + 1e-12)  # 1e6 N m: one step up, no more
     assert sum("command not finite: refused" in line for line in lines) == 2, lines
     held = logs["watchdog"].astype(bool)
     assert held.sum() == 2  # each NaN / inf held one sample, until the next finite command

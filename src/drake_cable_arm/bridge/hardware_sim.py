@@ -16,7 +16,8 @@ t = h. Then one sample, at t_k = k h of the wall clock:
    else publish the status of t_k;
 3. choose the torque for [t_k, t_k+1): the newest command, or the watchdog's safe behaviour
    (a brake hold by default) when that command is older than the timeout or not finite;
-   clamp it to the torque limit (``limits.torque_limit``: always finite unless asked);
+   clamp it to the torque limit (``limits.torque_limit``: always finite unless asked) and
+   move it at most STEP_FRACTION of that limit from the last sample's;
 4. advance the plant to t_k+1 with Drake's Simulator, then sleep until t_k+1 (a sample begun
    more than a period late restarts the schedule: the run falls behind real time, and counts
    it, rather than bursting samples).
@@ -37,7 +38,7 @@ from ..plant.cable_arm import AddCableArmPlant
 from ..scenario.schema import Scenario
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory
-from .limits import StateGuard
+from .limits import STEP_FRACTION, StateGuard
 from .messages import (
     COMMAND_CHANNEL,
     HELD,
@@ -141,8 +142,13 @@ class HardwareSim:
         n = self.num_joints = self.arm.num_joints
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self.watchdog = Watchdog(
-            watchdog or WatchdogConfig(), self.period, self.tau_max, self.arm.motor.J
+            watchdog or WatchdogConfig(),
+            self.period,
+            self.tau_max,
+            self.arm.motor.J,
+            None if tau_max is None else STEP_FRACTION * self.tau_max,
         )
+        self.watchdog.previous = np.zeros(n)  # no torque before the first command
         self.guard = StateGuard(self.arm.joints)
         self.reference = ReferenceSampler(scenario.reference, n)
         self.context = self.diagram.CreateDefaultContext()

@@ -44,10 +44,13 @@ class LcmBus:
         """Handles every pending message; when none is pending, waits up to ``timeout`` s for
         one first. Returns the number handled."""
         count = 0
-        if timeout > 0 and self.lcm.handle_timeout(max(int(timeout * 1e3), 1)) > 0:
-            count += 1
-        while self.lcm.handle_timeout(0) > 0:
-            count += 1
+        try:
+            if timeout > 0 and self.lcm.handle_timeout(max(int(timeout * 1e3), 1)) > 0:
+                count += 1
+            while self.lcm.handle_timeout(0) > 0:
+                count += 1
+        except OSError:  # the wait was interrupted by a signal (SIGINT, SIGTERM): stop asks
+            pass
         return count
 
 

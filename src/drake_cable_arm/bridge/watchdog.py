@@ -16,7 +16,9 @@ finite command arrives (it then *releases*, and the arm continues from where it 
   the arm sinks slowly instead of swinging).
 
 The age is counted on the status clock, not by arrival time, so a controller that answers old
-statuses is caught as surely as a silent one. Every torque is clamped to tau_max.
+statuses is caught as surely as a silent one. Every torque is clamped to tau_max and, where a
+``step`` is given, moves at most that much per sample (commands, engagement and release alike:
+``limits.limit_command``).
 """
 
 import math
@@ -25,9 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_scalar
+from .limits import limit_command
 
 SAFE_BEHAVIOURS = ("hold", "zero", "damping")
-HOLD_HZ = 20.0
+HOLD_HZ = 10.0
 
 
 @dataclass
@@ -79,15 +82,18 @@ class Watchdog:
         period: the driver's sample period h, s (the timeout must be at least h).
         tau_max: per-joint torque limit (N m) or None; the chosen torque is clamped to it.
         inertia: the motor inertias J (kg m^2), for ``hold``.
+        step: the largest change of torque per sample, per joint (N m), or None.
     """
 
-    def __init__(self, config: WatchdogConfig, period, tau_max=None, inertia=None):
+    def __init__(self, config: WatchdogConfig, period, tau_max=None, inertia=None, step=None):
         self.config = config.validate(period)
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self.inertia = None if inertia is None else np.asarray(inertia, dtype=float)
         self.engaged = False
         self.events = []
         self.theta_hold = None
+        self.step = None if step is None else np.asarray(step, dtype=float)
+        self.previous = None  # the torque chosen at the previous sample
         self._tolerance = 1e-3 * period
 
     def torque(self, t, command, theta, theta_dot, tau_s):
@@ -112,8 +118,8 @@ class Watchdog:
                 self.theta_hold = np.array(theta, dtype=float)
             self.engaged = True
             tau = self.safe_torque(theta, theta_dot, tau_s)
-        if self.tau_max is not None:
-            tau = np.clip(tau, -self.tau_max, self.tau_max)
+        tau = limit_command(tau, self.previous, self.tau_max, self.step)
+        self.previous = tau
         return tau, self.engaged
 
     def safe_torque(self, theta, theta_dot, tau_s):

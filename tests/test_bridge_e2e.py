@@ -1,0 +1,354 @@
+"""Both bridge commands as a user runs them, over loopback multicast LCM (ttl=0, a port and a
+channel pair of each test's own), with the faults of issue 19 done to them: a robot started
+before its controller, a controller paused for 150 ms, a controller replaced 0.3 s after it
+stopped, bad commands, no torque limit, a second driver and a second controller on the
+channels, a status from the future, a restarted driver.
+
+These tests guard against an arm that falls before its controller connects or while it is
+replaced, a watchdog that does not engage and release, a restart that steps the torque or does
+not track again, a torque beyond its limit or non-finite reaching the arm, a state out of bounds
+that does not stop the robot, and a stray driver, controller or clock mixed into the loop.
+
+Each process runs in its own process group and is killed in a ``finally``; every wait is
+bounded. The machine is shared, so nothing is asserted on timing: the driver runs with
+``--wait-ms`` (it waits for a late answer rather than apply an older one), which keeps one
+sample of delay however loaded the machine is; the motion is then compared with the in-process
+loop with one sample of delay, to the first sample (if any) where a datagram was late anyway.
+"""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from drake_cable_arm.bridge.limits import DEFAULT_TAU_MAX, STEP_FRACTION
+from drake_cable_arm.bridge.messages import decode_status, encode_command, encode_status
+from drake_cable_arm.bridge.transport import LcmBus
+from drake_cable_arm.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
+TRACKING_DEG = 0.3  # max |e| of the in-process loop after its first 0.2 s: 0.21 deg (joint 1)
+
+
+class Process:
+    """A ``drake-cable-arm`` subprocess in its own process group, its output collected by a
+    thread so that the test can wait for a line."""
+
+    def __init__(self, *args):
+        self.popen = subprocess.Popen(
+            [sys.executable, "-m", "drake_cable_arm", *map(str, args)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        self.lines = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.popen.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    def wait_for(self, text, timeout=90):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for line in list(self.lines):
+                if text in line:
+                    return line
+            if self.popen.poll() is not None:
+                break
+            time.sleep(0.02)
+        raise AssertionError(f"no line with {text!r} in {timeout} s: {self.lines}")
+
+    def signal(self, sig):
+        self.popen.send_signal(sig)
+
+    def finish(self, timeout=60):
+        code = self.popen.wait(timeout=timeout)
+        self._reader.join(timeout=5)
+        return code, "\n".join(self.lines)
+
+    def kill(self):
+        if self.popen.poll() is None:
+            os.killpg(self.popen.pid, signal.SIGKILL)
+            self.popen.wait()
+
+
+class Bridge:
+    """A port and a channel pair of one test's own, and the processes it started."""
+
+    def __init__(self, tmp_path):
+        tag = f"T{os.getpid()}_{random.randint(0, 10**9)}"
+        self.url = f"udpm://239.255.76.67:{random.randint(20000, 60000)}?ttl=0"
+        self.channels = ["--status-channel", f"{tag}_STATUS", "--command-channel", f"{tag}_CMD"]
+        self.status, self.command = f"{tag}_STATUS", f"{tag}_CMD"
+        self.tmp, self.processes = tmp_path, []
+
+    def start(self, kind, out, *extra):
+        common = ["--scenario", "paper-simulation", "--lcm", self.url, *self.channels]
+        args = ["controller", "--controller", "cnftsm_sta"] if kind == "controller" else [kind]
+        p = Process(*args, *common, "--out", self.tmp / out, *extra)
+        self.processes.append(p)
+        return p
+
+    def wait_for_time(self, t, timeout=120):
+        """Blocks until a driver's status reports its run clock at t s or later (the driver
+        may run slower than real time on a loaded machine)."""
+        if not hasattr(self, "_bus"):
+            self._bus = LcmBus(self.url)
+            self._inbox = self._bus.subscribe(self.status)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self._bus.poll(0.01)
+            if any(decode_status(d, 2).utime >= t * 1e6 for _, d in self._inbox.take()):
+                return
+        raise AssertionError(f"no status of t >= {t} s in {timeout} s")
+
+    def kill_all(self):
+        for p in self.processes:
+            p.kill()
+
+    def logs(self, out, name):
+        arrays = dict(np.load(self.tmp / out / f"{name}.npz"))
+        return arrays, json.loads((self.tmp / out / f"{name}.json").read_text())
+
+
+def _in_process(duration):
+    """The paper-simulation loop with cnftsm_sta and ``delay_samples = 1`` in one Simulator,
+    its TDE on the commanded history as the bridge's controller has it."""
+    from drake_cable_arm.loop.closed_loop import BuildClosedLoop
+    from drake_cable_arm.loop.simulate import run_loop
+    from drake_cable_arm.scenario.sources import disturbance_factory, reference_factory
+
+    sc = load_scenario("paper-simulation")
+    loop = BuildClosedLoop(
+        "cnftsm_sta",
+        "paper-simulation",
+        reference=reference_factory(sc.reference),
+        plant_config=sc.plant,
+        disturbance=disturbance_factory(sc.disturbance),
+        sensor=sc.sensor,
+        period=sc.period,
+        delay_samples=1,
+        applied_torque_feedback=False,
+    )
+    return run_loop(loop, duration, sc.simulator)[0]
+
+
+def _error_deg(logs, mask):
+    return np.abs(np.rad2deg(logs["q_ref"] - logs["q"]))[mask].max(axis=0)
+
+
+def _holds(logs):
+    """(engage, release) sample indices of each watchdog hold."""
+    w = logs["watchdog"].astype(bool)
+    edges = np.flatnonzero(np.diff(w.astype(int)))
+    starts = [i + 1 for i in edges if not w[i]]
+    ends = [i + 1 for i in edges if w[i]]
+    return list(zip(starts, ends + [len(w)] * (len(starts) - len(ends))))
+
+
+def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
+    """The driver waits 1 s (and a controller's start-up) brakes on; the controller then
+    tracks as the in-process loop does, is stopped (SIGSTOP) for 150 ms (the watchdog holds
+    the arm and releases it on its first fresh command, within a bounded step of the hold
+    torque; tracking is back within a second), is stopped for good (SIGTERM) and another
+    started 0.3 s later (the arm held meanwhile; tracking back within a second)."""
+    bridge = Bridge(tmp_path)
+    try:
+        driver = bridge.start("hardware-sim", "d", "--duration", 60, "--wait-ms", 20)
+        driver.wait_for("waiting for the first command")
+        time.sleep(1.0)
+        first = bridge.start("controller", "c1")
+        first.wait_for("first status")
+        bridge.wait_for_time(1.0)
+        first.signal(signal.SIGSTOP)
+        time.sleep(0.15)
+        first.signal(signal.SIGCONT)
+        bridge.wait_for_time(3.0)
+        first.signal(signal.SIGTERM)
+        code, out1 = first.finish()
+        assert code == 0, out1
+        time.sleep(0.3)
+        second = bridge.start("controller", "c2")
+        second.wait_for("first status")
+        time.sleep(0.2)
+        bridge.wait_for_time(float(second.wait_for("first status").split()[-2]) + 1.5)
+        second.signal(signal.SIGINT)
+        driver.signal(signal.SIGINT)
+        code, out2 = second.finish()
+        assert code == 0, out2
+        code, out = driver.finish()
+        assert code == 0, out
+    finally:
+        bridge.kill_all()
+    logs, summary = bridge.logs("d", "hardware_sim")
+    t, tau = logs["t"], logs["tau_m"]
+    holds = _holds(logs)
+    assert len(holds) >= 2, (holds, out)
+    (pause, release), (stop, handover) = holds[0], holds[-1]
+
+    # Until the pause: the in-process loop with one sample of delay, from the initial state
+    # the arm was held in (no fall while it waited), to the first late datagram if any.
+    age = logs["command_age"]
+    irregular = np.flatnonzero(np.abs(age[:pause] - 1e-3) > 1e-9)
+    clean = pause if irregular.size == 0 else int(irregular[0])
+    assert clean >= 200, (clean, pause, out)
+    local = _in_process(t[clean])
+    assert_allclose(logs["q"][:clean], local["q"][1 : clean + 1], rtol=0, atol=1e-9)
+    assert summary["waiting"] >= 900, summary  # 1 s and the controller's start-up
+
+    # The pause: engaged, held where it was, released bumplessly, tracking again in 1 s.
+    assert "watchdog engaged" in out and "watchdog released" in out
+    drift = np.rad2deg(np.abs(logs["q"][pause:release] - logs["q"][pause])).max()
+    assert drift < 1.0, drift  # degrees, the motor braked while the link moved on
+    step = np.abs(tau[release] - tau[release - 1])
+    assert np.all(np.abs(tau[release]) <= DEFAULT_TAU_MAX)
+    assert np.all(step <= STEP_FRACTION * DEFAULT_TAU_MAX), step
+    back = (t > t[release] + 1.0) & (t < min(t[release] + 1.5, t[stop]))
+    assert back.sum() >= 400, ([(t[a], t[min(b, len(t) - 1)]) for a, b in holds], out)
+    assert np.all(_error_deg(logs, back) < TRACKING_DEG)
+    assert "re-initialised" in out1 and "bumpless restart" in out1
+
+    # The replacement: held from the stop to the new controller's first command, then back.
+    assert handover < len(t), out
+    assert np.all(np.abs(tau[handover] - tau[handover - 1]) <= STEP_FRACTION * DEFAULT_TAU_MAX)
+    back = t > t[handover] + 1.0
+    assert back.sum() >= 300 and np.all(_error_deg(logs, back) < TRACKING_DEG)
+    assert np.all(np.abs(tau) <= DEFAULT_TAU_MAX) and np.all(np.isfinite(logs["q"]))
+    print(
+        f"pause: held {t[release] - t[pause]:.3f} s, drift {drift:.3f} deg, release step "
+        f"{step.round(3)} N m; replaced: held {t[handover] - t[stop]:.3f} s; tracking after "
+        f"1 s {_error_deg(logs, back).round(3)} deg"
+    )
+
+
+class ScriptedController:
+    """The test itself answering the driver's statuses over LCM in a thread, with
+    ``torque(status, k)``."""
+
+    def __init__(self, bridge, torque):
+        self.bus = LcmBus(bridge.url)
+        self.inbox = self.bus.subscribe(bridge.status)
+        self.channel, self.torque, self.k, self.done = bridge.command, torque, 0, False
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        while not self.done:
+            self.bus.poll(0.01)
+            pending = [decode_status(d, 2) for _, d in self.inbox.take()]
+            if pending:
+                s = pending[-1]
+                data = encode_command(s.utime, self.torque(s, self.k), s.run, 4242)
+                self.bus.publish(self.channel, data)
+                self.k += 1
+
+    def stop(self):
+        self.done = True
+        self.thread.join(timeout=5)
+
+
+def test_bad_commands_never_reach_the_arm_and_without_a_limit_the_robot_stops_safely(tmp_path):
+    bad = {300: np.nan, 400: np.inf, 500: 1e6}
+    bridge = Bridge(tmp_path)
+    try:
+        driver = bridge.start("hardware-sim", "d", "--duration", 0.8, "--wait-ms", 50)
+        driver.wait_for("waiting for the first command")
+        script = ScriptedController(bridge, lambda s, k: s.tau_s + [bad.get(k, 0.0), 0.0])
+        code, out = driver.finish(120)
+        script.stop()
+        assert code == 0, out
+        unlimited = bridge.start(
+            "hardware-sim", "u", "--torque-limit", "none", "--duration", 5, "--wait-ms", 50
+        )
+        unlimited.wait_for("waiting for the first command")
+        script = ScriptedController(bridge, lambda s, k: np.array([1e6 if k > 100 else 0, 0]))
+        code_u, out_u = unlimited.finish(120)
+        script.stop()
+    finally:
+        bridge.kill_all()
+    logs, summary = bridge.logs("d", "hardware_sim")
+    assert "torque limit [41.9, 41.9] N m (the default: 1.27 N m motor rating x 33" in out
+    assert summary["non_finite"] == 2 and summary["clamped_samples"] >= 1, summary
+    assert out.count("command not finite: refused") == 2, out
+    assert np.all(np.isfinite(logs["tau_m"])) and np.abs(logs["tau_m"]).max() <= DEFAULT_TAU_MAX
+    assert np.abs(np.diff(logs["tau_m"], axis=0)).max() <= STEP_FRACTION * DEFAULT_TAU_MAX
+    assert np.all(np.isfinite(logs["q"])) and np.all(np.isfinite(logs["theta"]))
+    assert code_u == 3, out_u  # a safety stop, its log kept
+    assert "torque limit none (asked for with --torque-limit none)" in out_u
+    assert "safety stop at t = " in out_u and "the robot stopped" in out_u, out_u
+    logs_u, summary_u = bridge.logs("u", "hardware_sim")
+    assert summary_u["safety_stop"] and np.all(np.isfinite(logs_u["q"]))
+    assert logs_u["t"][-1] < 1.0
+
+
+def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp_path):
+    bridge = Bridge(tmp_path)
+    try:
+        first = bridge.start("hardware-sim", "d1", "--duration", 60, "--wait-ms", 200)
+        control = bridge.start("controller", "c")
+        run1 = int(first.wait_for("waiting for the first command").split()[1].rstrip(":"))
+        control.wait_for("first status")
+        second = bridge.start("hardware-sim", "d2", "--duration", 60)
+        rival = bridge.start("controller", "c2")
+        second.wait_for("another driver (run ")
+        rival.wait_for(": yielding")
+        control.wait_for("second driver run ")
+        first.wait_for("another driver (run ")
+        bus = LcmBus(bridge.url)  # a status from the future in run 1, a foreign command
+        for _ in range(3):
+            bus.publish(bridge.status, encode_status(10**12, [0, 0], [0, 0], [0, 0], [0, 0], run1))
+            bus.publish(bridge.command, encode_command(0, [30.0, 30.0], run1, 777))
+            time.sleep(0.01)
+        control.wait_for("status from the future refused")
+        first.wait_for("second controller 777 on")
+        for p in (second, rival):
+            p.signal(signal.SIGINT)
+            assert p.finish()[0] == 0
+        time.sleep(0.5)
+        first.signal(signal.SIGTERM)
+        code, out1 = first.finish()
+        assert code == 0, out1
+        time.sleep(0.3)
+        third = bridge.start("hardware-sim", "d3", "--duration", 1.5, "--wait-ms", 200)
+        code, out3 = third.finish(120)
+        assert code == 0, out3
+        control.signal(signal.SIGINT)
+        code, out_c = control.finish()
+        assert code == 0, out_c
+    finally:
+        bridge.kill_all()
+    logs1, s1 = bridge.logs("d1", "hardware_sim")
+    logs2, s2 = bridge.logs("d2", "hardware_sim")
+    logs3, s3 = bridge.logs("d3", "hardware_sim")
+    _, sc = bridge.logs("c", "controller")
+    _, sc2 = bridge.logs("c2", "controller")
+    # The second driver: refused by the controller, its arm held (never a command).
+    assert s2["received"] == 0 and s2["statuses"] == s2["waiting"] > 0 and logs2["t"].size == 0
+    assert sc["drivers"]["refused"] > 0 and str(s2["run"]) in sc["drivers"]["intruders"]
+    # The second controller yielded; the foreign command was refused; neither reached arm 1.
+    assert sc2["commands"] == 0 and sc2["yielded"] > 0
+    assert s1["controllers"]["intruders"].get("777", 0) >= 1
+    assert not np.any(np.isclose(logs1["tau_m"], 30.0))
+    assert sc["future"] >= 1
+    steady = logs1["t"] > 0.2
+    assert np.all(_error_deg(logs1, steady) < TRACKING_DEG), _error_deg(logs1, steady)
+    # The restarted driver: followed as a new run from its initial state, tracking.
+    assert f"new driver run {s3['run']} on" in out_c
+    local = _in_process(0.2)
+    age = logs3["command_age"]
+    irregular = np.flatnonzero(np.abs(age - 1e-3) > 1e-9)
+    clean = 199 if irregular.size == 0 else min(199, int(irregular[0]))
+    assert_allclose(logs3["q"][:clean], local["q"][1 : clean + 1], rtol=0, atol=1e-9)
+    steady = logs3["t"] > 0.2
+    assert np.all(_error_deg(logs3, steady) < TRACKING_DEG)
