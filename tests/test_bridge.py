@@ -191,7 +191,7 @@ def test_latency_summary_figures():
 
 def _node(bus, controller="cnftsm_sta", gains="paper-simulation", tau_max=(41.9, 41.9)):
     scenario = load_scenario("paper-simulation")
-    return ControllerNode(scenario, make_controller(controller, gains), bus, 2, tau_max)
+    return ControllerNode(scenario, make_controller(controller, gains), bus, 2, tau_max, listen=0)
 
 
 def test_node_answers_each_status_as_the_simulated_controller_does():

@@ -74,13 +74,19 @@ class Process:
 
     def finish(self, timeout=60):
         code = self.popen.wait(timeout=timeout)
-        self._reader.join(timeout=5)
+        self._close()
         return code, "\n".join(self.lines)
 
     def kill(self):
         if self.popen.poll() is None:
             os.killpg(self.popen.pid, signal.SIGKILL)
             self.popen.wait()
+        self._close()
+
+    def _close(self):
+        self._reader.join(timeout=5)  # at the end of the output: then its pipe can close
+        if not self._reader.is_alive():
+            self.popen.stdout.close()
 
 
 class Bridge:

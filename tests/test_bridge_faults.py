@@ -157,7 +157,7 @@ def test_each_node_acts_on_the_newest_of_several_pending_messages():
     bus = LcmBus("memq://")
     node = ControllerNode(
         load_scenario("paper-simulation"), make_controller("cnftsm_sta", "paper-simulation"),
-        bus, 2, TAU_MAX,
+        bus, 2, TAU_MAX, listen=0.0,
     )  # fmt: skip
     commands = bus.subscribe(COMMAND_CHANNEL)
     for u in range(5):
@@ -178,6 +178,7 @@ def _controller_node(bus, controller="cnftsm_sta", gains="paper-simulation"):
         2,
         TAU_MAX,
         report=lines.append,
+        listen=0.0,
     )
     return node, lines, bus.subscribe(COMMAND_CHANNEL)
 
@@ -268,7 +269,9 @@ def test_a_controller_yields_to_another_that_is_commanding_the_run():
         node.cycle(0)
     mine = [c for c in _answers(bus, commands) if c.controller == node.id]
     assert mine == [] and node.record.counts["yielded"] >= 4
-    assert any("controller 99 is commanding run 7: yielding" in x for x in lines)
+    assert any(
+        "controller 99 is commanding run 7 on CABLE_ARM_COMMAND: yielding" in x for x in lines
+    )
     time.sleep(0.15)  # the other one is gone
     _status(bus, 200_000, run=7, state=HELD, tau=(8.0, 1.0))
     node.cycle(0)

@@ -9,7 +9,9 @@ Each cycle it takes every pending message (``LcmBus``), and:
   and of the rest only the newest is answered (the others counted as superseded); a new run
   after the followed one fell silent is a restarted driver, followed;
 * commands: another controller's on the channel are counted and named; while one is alive
-  this node does not take over a run it is not yet commanding (it yields);
+  this node does not take over a run it is not yet commanding (it yields). It listens
+  ``listen`` s (HANDOVER_SILENCE) before its first command, so that a controller already
+  commanding is heard first;
 * it answers with ``TdeStep`` (``controllers.tde.tde_step``, the function the TdeController's
   update calls, so the same numbers), its output limited (``limits.limit_command``: never
   beyond the torque limit, never a step beyond STEP_FRACTION of it, never non-finite: a law
@@ -106,7 +108,9 @@ class _Record:
     def __init__(self, period):
         self.latency = LatencyLog(period)
         self.rows = {k: [] for k in self.NAMES}
-        self.counts = dict(superseded=0, future=0, repeated=0, yielded=0, other_controller=0)
+        self.counts = dict(
+            superseded=0, future=0, repeated=0, listened=0, yielded=0, other_controller=0
+        )
         self.reinits = []  # (t, why)
 
     def add(self, *values):
@@ -129,6 +133,7 @@ class ControllerNode:
         num_joints: n.
         tau_max: the per-joint torque limit, N m (an array).
         report: called with each one-line event.
+        listen: s to listen before the first command (see the module docstring).
     """
 
     def __init__(
@@ -141,6 +146,7 @@ class ControllerNode:
         status_channel=STATUS_CHANNEL,
         command_channel=COMMAND_CHANNEL,
         report=lambda line: None,
+        listen=HANDOVER_SILENCE,
     ):
         self.bus, self.n, self.period, self.report = bus, num_joints, scenario.period, report
         self.id = new_id()
@@ -150,7 +156,8 @@ class ControllerNode:
         self.reference = ReferenceSampler(scenario.reference, num_joints)
         self.record = _Record(self.period)
         self.drivers = Peers("driver run", status_channel, HANDOVER_SILENCE)
-        self.others = {}  # controller id -> wall time last heard
+        self.others = {}  # controller id -> (wall time last heard, run it commands)
+        self.listen, self._listen_from = listen, None
         self.status_channel, self.command_channel = status_channel, command_channel
         self.first_receipt = None
         self.on_first = lambda t: None  # called with the first answered status's time
@@ -169,9 +176,10 @@ class ControllerNode:
     def _take_commands(self):
         for receipt, data in self._commands.take():
             try:
-                other = decode_command(data, self.n).controller
+                command = decode_command(data, self.n)
             except MessageError:
                 continue  # the driver counts what it cannot use
+            other = command.controller
             if other == self.id:
                 continue
             if other not in self.others:
@@ -179,7 +187,7 @@ class ControllerNode:
                     f"another controller ({other}) publishes on {self.command_channel}: "
                     f"{'the driver refuses it' if self._commanding else 'not taking over'}"
                 )
-            self.others[other] = receipt
+            self.others[other] = (receipt, command.run)
             self.record.counts["other_controller"] += 1
 
     def _newest_status(self):
@@ -228,11 +236,21 @@ class ControllerNode:
             return
         if status.run != self._run:
             self._commanding = False
-        alive = [c for c, heard in self.others.items() if receipt - heard <= HANDOVER_SILENCE]
+        if self.listen > 0 and receipt - self._listen_from < self.listen:
+            self.record.counts["listened"] += 1
+            return
+        alive = [
+            (c, run)
+            for c, (heard, run) in self.others.items()
+            if receipt - heard <= HANDOVER_SILENCE
+        ]
         if not self._commanding and alive:
             self.record.counts["yielded"] += 1
             if not self._yielding:
-                self.report(f"controller {alive[0]} is commanding run {status.run}: yielding")
+                self.report(
+                    f"controller {alive[0][0]} is commanding run {alive[0][1]} on "
+                    f"{self.command_channel}: yielding"
+                )
             self._yielding = True
             return
         self._yielding = False
@@ -285,6 +303,8 @@ class ControllerNode:
     def cycle(self, timeout=0.01):
         """Takes every pending message (waiting up to ``timeout`` s for one) and answers the
         newest status, if any."""
+        if self._listen_from is None:
+            self._listen_from = time.perf_counter()
         self.bus.poll(timeout)
         self._take_commands()
         newest = self._newest_status()

@@ -47,7 +47,7 @@ def torque_limit(scenario, num_joints, option=None, allow_none=True):
     if option == "none":
         if not allow_none:
             raise ValueError("--torque-limit = 'none' is not allowed here: give a limit in N m")
-        return None, "none (asked for with --torque-limit none)"
+        return None, "asked for with --torque-limit none"
     if option is not None:
         values, source = option, "--torque-limit"
     elif len(getattr(scenario.plant, "tau_max", []) or []) > 0:
