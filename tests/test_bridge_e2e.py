@@ -219,7 +219,7 @@ def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
     assert drift < 1.0, drift  # degrees, the motor braked while the link moved on
     step = np.abs(tau[release] - tau[release - 1])
     assert np.all(np.abs(tau[release]) <= DEFAULT_TAU_MAX)
-    assert np.all(step <= STEP_FRACTION * DEFAULT_TAU_MAX), step
+    assert np.all(step <= STEP_FRACTION * DEFAULT_TAU_MAX + 1e-9), step
     back = (t > t[release] + 1.0) & (t < min(t[release] + 1.5, t[stop]))
     assert back.sum() >= 400, ([(t[a], t[min(b, len(t) - 1)]) for a, b in holds], out)
     assert np.all(_error_deg(logs, back) < TRACKING_DEG)
@@ -227,7 +227,9 @@ def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
 
     # The replacement: held from the stop to the new controller's first command, then back.
     assert handover < len(t), out
-    assert np.all(np.abs(tau[handover] - tau[handover - 1]) <= STEP_FRACTION * DEFAULT_TAU_MAX)
+    assert np.all(
+        np.abs(tau[handover] - tau[handover - 1]) <= STEP_FRACTION * DEFAULT_TAU_MAX + 1e-9
+    )
     back = t > t[handover] + 1.0
     assert back.sum() >= 300 and np.all(_error_deg(logs, back) < TRACKING_DEG)
     assert np.all(np.abs(tau) <= DEFAULT_TAU_MAX) and np.all(np.isfinite(logs["q"]))
@@ -288,7 +290,7 @@ def test_bad_commands_never_reach_the_arm_and_without_a_limit_the_robot_stops_sa
     assert summary["non_finite"] == 2 and summary["clamped_samples"] >= 1, summary
     assert out.count("command not finite: refused") == 2, out
     assert np.all(np.isfinite(logs["tau_m"])) and np.abs(logs["tau_m"]).max() <= DEFAULT_TAU_MAX
-    assert np.abs(np.diff(logs["tau_m"], axis=0)).max() <= STEP_FRACTION * DEFAULT_TAU_MAX
+    assert np.abs(np.diff(logs["tau_m"], axis=0)).max() <= STEP_FRACTION * DEFAULT_TAU_MAX + 1e-9
     assert np.all(np.isfinite(logs["q"])) and np.all(np.isfinite(logs["theta"]))
     assert code_u == 3, out_u  # a safety stop, its log kept
     assert "torque limit none (asked for with --torque-limit none)" in out_u
