@@ -191,7 +191,9 @@ def test_latency_summary_figures():
 
 def _node(bus, controller="cnftsm_sta", gains="paper-simulation", tau_max=(41.9, 41.9)):
     scenario = load_scenario("paper-simulation")
-    return ControllerNode(scenario, make_controller(controller, gains), bus, 2, tau_max, listen=0)
+    return ControllerNode(
+        scenario, make_controller(controller, gains, 2), bus, 2, tau_max, listen=0
+    )
 
 
 def test_node_answers_each_status_as_the_simulated_controller_does():
@@ -221,17 +223,18 @@ def test_node_answers_each_status_as_the_simulated_controller_does():
     assert {(c.run, c.controller) for c in got} == {(9, node.id)}
     assert node.record.latency.rejected == 2 and node.record.latency.stale == 1
 
-    ctrl = make_controller("cnftsm_sta", "paper-simulation")
+    ctrl = make_controller("cnftsm_sta", "paper-simulation", 2)
     context = ctrl.CreateDefaultContext()
     simulator = Simulator(ctrl, context)
     simulator.Initialize()
     for k in range(8):
-        ctrl.GetInputPort("q").FixValue(context, q[k])
-        ctrl.GetInputPort("v").FixValue(context, v[k])
-        ctrl.GetInputPort("reference").FixValue(context, node.reference(k * 1e-3))
+        ctrl.GetInputPort("estimated_state").FixValue(context, np.concatenate([q[k], v[k]]))
+        ref = node.reference(k * 1e-3)
+        ctrl.GetInputPort("desired_state").FixValue(context, ref[:4])
+        ctrl.GetInputPort("desired_acceleration").FixValue(context, ref[4:])
         simulator.AdvanceTo(k * 1e-3 + 1e-4)  # the update at t_k has happened
         assert_allclose(
-            got[k].tau, ctrl.GetOutputPort("tau_m").Eval(context), rtol=1e-14, atol=1e-12
+            got[k].tau, ctrl.GetOutputPort("control").Eval(context), rtol=1e-14, atol=1e-12
         )
 
 

@@ -156,7 +156,7 @@ def test_each_node_acts_on_the_newest_of_several_pending_messages():
 
     bus = LcmBus("memq://")
     node = ControllerNode(
-        load_scenario("paper-simulation"), make_controller("cnftsm_sta", "paper-simulation"),
+        load_scenario("paper-simulation"), make_controller("cnftsm_sta", "paper-simulation", 2),
         bus, 2, TAU_MAX, listen=0.0,
     )  # fmt: skip
     commands = bus.subscribe(COMMAND_CHANNEL)
@@ -173,7 +173,7 @@ def _controller_node(bus, controller="cnftsm_sta", gains="paper-simulation"):
     lines = []
     node = ControllerNode(
         load_scenario("paper-simulation"),
-        make_controller(controller, gains),
+        make_controller(controller, gains, 2),
         bus,
         2,
         TAU_MAX,

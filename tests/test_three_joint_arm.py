@@ -26,7 +26,7 @@ from drake_cable_arm.loop.simulate import run_scenario
 from drake_cable_arm.plant.arm_model import AddArmModel
 from drake_cable_arm.plant.cable_arm import CableArmPlant
 from drake_cable_arm.plant.params import FrictionParams, MotorCableParams, PlantConfig
-from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario import load_scenario, resolve_run
 
 URDF = os.path.join(os.path.dirname(__file__), os.pardir, "models", "cable_arm_3dof.urdf")
 G = 9.81
@@ -137,7 +137,7 @@ def test_free_run_without_damping_conserves_energy():
         simulator,
     )
     context = simulator.get_mutable_context()
-    arm.GetInputPort("tau_m").FixValue(context, np.zeros(3))
+    arm.GetInputPort("actuation").FixValue(context, np.zeros(3))
     arm.GetInputPort("tau_d").FixValue(context, np.zeros(3))
     q0 = np.array([0.3, 0.6, -0.9])
     arm.SetInitialState(
@@ -236,7 +236,7 @@ MEASURED_MAX_ERROR_DEG = {
 def test_three_joint_demo_closed_loop_stays_on_its_reference(controller):
     assert controller in CONTROLLERS
     scenario = load_scenario("three-joint-demo")
-    result = run_scenario(scenario, controller, duration=1.0)
+    result = run_scenario(resolve_run(scenario, controller, duration=1.0))
     e = np.degrees(np.abs(result.logs["q_ref"] - result.logs["q"]))
     assert result.logs["q"].shape[1] == 3
     assert np.all(e.max(axis=0) < 1.5 * np.array(MEASURED_MAX_ERROR_DEG[controller]))
@@ -249,7 +249,10 @@ def test_gain_lists_broadcast_and_a_two_joint_list_is_refused_on_three_joints():
     from drake_cable_arm.controllers import make_controller
 
     ctrl = make_controller("cnftsm_sta", "paper-simulation", num_joints=3)  # one value each
-    assert ctrl.GetOutputPort("tau_m").size() == 3 and ctrl.GetInputPort("q").size() == 3
+    assert (
+        ctrl.GetOutputPort("control").size() == 3
+        and ctrl.GetInputPort("estimated_state").size() == 6
+    )
     with pytest.raises(
         ValueError,
         match=r"cnftsm_sta\.mu has 2 values .* but the arm has 3 "

@@ -66,12 +66,12 @@ LOG_ROWS = (
 def BuildRobotDiagram(scenario: Scenario):
     """The plant of ``scenario`` (with its disturbance) and its sensor model (noise seeded from
     ``scenario.seed``, encoders, velocity estimate: ``scenario.sensors.AddSensor``), as a Diagram
-    with input ``tau_m`` and outputs q_meas, v_est (what the sensors give), q, v, theta,
+    with input ``actuation`` (tau_m) and outputs q_meas, v_est (what the sensors give), q, v, theta,
     theta_dot, tau_s (the truth). Returns (diagram, arm, sensor or None)."""
     builder = DiagramBuilder()
     arm = AddCableArmPlant(builder, scenario.plant, disturbance_factory(scenario.disturbance))
     n = arm.num_joints
-    builder.ExportInput(arm.GetInputPort("tau_m"), "tau_m")
+    builder.ExportInput(arm.GetInputPort("actuation"), "actuation")
     sensor = AddSensor(builder, scenario.sensor, n, scenario.period)
     if sensor is not None:
         builder.Connect(arm.GetOutputPort("q"), sensor.GetInputPort("q"))
@@ -152,7 +152,7 @@ class HardwareSim:
         self.guard = StateGuard(self.arm.joints)
         self.reference = ReferenceSampler(scenario.reference, n)
         self.context = self.diagram.CreateDefaultContext()
-        self._tau_port = self.diagram.GetInputPort("tau_m")
+        self._tau_port = self.diagram.GetInputPort("actuation")
         self._tau_port.FixValue(self.context, np.zeros(n))  # outputs may depend on it
         self.arm.SetInitialState(self.context)
         if self.sensor is not None:

@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from ..errors import ConfigError
+
 DEFAULT_TAU_MAX = 41.9  # N m at the joint: 1.27 N m motor rating x 33 (the paper's robot)
 STEP_FRACTION = 0.25  # of tau_max, per sample
 ANGLE_LIMIT = 2 * math.pi  # rad, q and theta, where the URDF gives no finite limit
@@ -31,9 +33,9 @@ def parse_torque_limit(text):
         try:
             x = float(item)
         except ValueError:
-            raise ValueError(f"--torque-limit = {text!r}: {item!r} is not a number") from None
+            raise ConfigError(f"--torque-limit = {text!r}: {item!r} is not a number") from None
         if not (math.isfinite(x) and x > 0):
-            raise ValueError(
+            raise ConfigError(
                 f"--torque-limit = {text!r}: {item.strip()} is outside the allowed range (0, inf)"
             )
         values.append(x)
@@ -46,7 +48,7 @@ def torque_limit(scenario, num_joints, option=None, allow_none=True):
     allowed only where ``allow_none``; a list of values: those)."""
     if option == "none":
         if not allow_none:
-            raise ValueError("--torque-limit = 'none' is not allowed here: give a limit in N m")
+            raise ConfigError("--torque-limit = 'none' is not allowed here: give a limit in N m")
         return None, "asked for with --torque-limit none"
     if option is not None:
         values, source = option, "--torque-limit"
@@ -56,7 +58,7 @@ def torque_limit(scenario, num_joints, option=None, allow_none=True):
         values = [DEFAULT_TAU_MAX]
         source = "the default: 1.27 N m motor rating x 33 reduction"
     if len(values) not in (1, num_joints):
-        raise ValueError(
+        raise ConfigError(
             f"--torque-limit has {len(values)} values: give 1 or {num_joints} (one per joint)"
         )
     return np.broadcast_to(np.asarray(values, dtype=float), (num_joints,)).copy(), source

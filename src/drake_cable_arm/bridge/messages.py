@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 
+from ..errors import ConfigError
+
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 STATUS_CHANNEL = "CABLE_ARM_STATUS"
 COMMAND_CHANNEL = "CABLE_ARM_COMMAND"
@@ -49,36 +51,36 @@ def new_id():
 
 
 def check_lcm_url(url, field="--lcm"):
-    """Returns ``url`` when it is a UDP multicast LCM URL this bridge can open; ValueError
+    """Returns ``url`` when it is a UDP multicast LCM URL this bridge can open; ConfigError
     naming ``field``, the value and what is allowed otherwise. (The LCM C library only prints
     its complaint and hands back a dead instance, so the URL is checked before it is opened.)
     """
     match = _URL.match(str(url))
     if match is None:
-        raise ValueError(f"{field} = {url!r} is not allowed: give {URL_FORM}")
+        raise ConfigError(f"{field} = {url!r} is not allowed: give {URL_FORM}")
     try:
         group = ipaddress.IPv4Address(match["group"])
     except ValueError:
         group = None
     if group is None or not group.is_multicast:
-        raise ValueError(
+        raise ConfigError(
             f"{field} = {url!r}: group {match['group']!r} is not an IPv4 "
             "multicast address (224.0.0.0 to 239.255.255.255)"
         )
     port = match["port"]
     if not port.isdigit() or not 1 <= int(port) <= 65535:
-        raise ValueError(
+        raise ConfigError(
             f"{field} = {url!r}: port {port!r} is outside the allowed range [1, 65535]"
         )
     for option in filter(None, (match["options"] or "").split("&")):
         key, _, value = option.partition("=")
         if key not in _OPTIONS:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} = {url!r}: option {key!r} is unknown: choose one of {', '.join(_OPTIONS)}"
             )
         low, high = _OPTIONS[key]
         if not value.isdigit() or not low <= int(value) <= high:
-            raise ValueError(
+            raise ConfigError(
                 f"{field} = {url!r}: {key} = {value!r} is outside the allowed range [{low}, {high}]"
             )
     return str(url)
@@ -126,7 +128,7 @@ def encode_status(utime, q, v, tau_applied, tau_s, run=1, state=RUNNING):
     msg = lcmt_iiwa_status()
     n = len(q)
     if n < 2:
-        raise ValueError(f"the bridge needs an arm of 2 joints or more, not {n}")
+        raise ConfigError(f"the bridge needs an arm of 2 joints or more, not {n}")
     msg.utime, msg.num_joints = int(utime), n
     msg.joint_position_measured = [float(x) for x in q]
     msg.joint_velocity_estimated = [float(x) for x in v]

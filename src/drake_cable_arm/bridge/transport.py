@@ -7,6 +7,7 @@ import time
 
 import lcm
 
+from ..errors import ConfigError
 from .messages import DEFAULT_LCM_URL, check_lcm_url
 
 QUEUE_CAPACITY = 10000  # messages held per channel between two cycles (LCM's default is 30)
@@ -27,7 +28,7 @@ class LcmBus:
         try:
             self.lcm = lcm.LCM(url)
         except (OSError, RuntimeError) as err:
-            raise ValueError(f"{field} = {url!r} cannot be opened: {err}") from None
+            raise ConfigError(f"{field} = {url!r} cannot be opened: {err}") from None
         self.url = url
 
     def subscribe(self, channel):

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_scalar
+from ..errors import ConfigError
 from .limits import limit_command
 
 SAFE_BEHAVIOURS = ("hold", "zero", "damping")
@@ -44,7 +45,7 @@ class WatchdogConfig:
     def validate(self, period):
         check_scalar("watchdog timeout", self.timeout, low=period, low_open=False, high=1.0)
         if self.behaviour not in SAFE_BEHAVIOURS:
-            raise ValueError(
+            raise ConfigError(
                 f"watchdog behaviour = {self.behaviour!r} is unknown: choose one "
                 f"of {', '.join(SAFE_BEHAVIOURS)}"
             )

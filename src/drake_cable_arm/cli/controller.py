@@ -43,28 +43,21 @@ def run(args) -> int:
     from ..bridge.realtime import describe, request_realtime
     from ..bridge.runtime import StopFlag, save_log
     from ..bridge.transport import LcmBus
-    from ..controllers import make_controller
-    from ..controllers.gains import describe_source, scenario_gains, scenario_gains_source
+    from ..controllers import TdeController, controller_spec
     from ..errors import SimulationDiverged
     from ..files import writable_dir
-    from ..plant.cable_arm import CableArmPlant
-    from ..scenario import load_scenario
+    from ..scenario import load_scenario, resolve_run
     from .hardware_sim import SAFETY_STOP
 
     check_lcm_url(args.lcm)
-    scenario = load_scenario(args.scenario)
-    gains = (
-        args.gains if args.gains is not None else scenario_gains(scenario.gains, args.controller)
-    )
-    label = describe_source(
-        args.gains
-        if args.gains is not None
-        else scenario_gains_source(scenario.gains, args.controller)
-    )
-    n = CableArmPlant(scenario.plant).num_joints
+    run = resolve_run(load_scenario(args.scenario), args.controller, args.gains)
+    for note in run.notes:
+        print(f"note: {note}", flush=True)
+    scenario, n, label = run.scenario, run.num_joints, run.gains_source
     option = None if args.torque_limit is None else parse_torque_limit(args.torque_limit)
     tau_max, source = torque_limit(scenario, n, option, allow_none=False)
-    controller = make_controller(args.controller, gains, n, scenario.period)
+    spec = controller_spec(args.controller)
+    controller = TdeController(spec.law, run.gains, n, period=scenario.period)
     writable_dir(args.out, "--out")
     bus = LcmBus(args.lcm)
     node = ControllerNode(
