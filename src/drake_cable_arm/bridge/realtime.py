@@ -18,11 +18,12 @@ def _mlockall():
         raise OSError(ctypes.get_errno(), os.strerror(ctypes.get_errno()))
 
 
-def request_realtime(cpu=None, priority=FIFO_PRIORITY):
+def request_realtime(which=-1, priority=FIFO_PRIORITY):
     """Asks for the three; returns {request: what was granted, or 'refused: why'}.
 
     Args:
-        cpu: the CPU to pin to (None: the last one this process may use).
+        which: the CPU to pin to, as an index into the CPUs this process may use
+            (``hardware-sim`` takes the last, ``controller`` the first: two CPUs, two nodes).
         priority: the SCHED_FIFO priority.
     """
     granted = {}
@@ -38,7 +39,7 @@ def request_realtime(cpu=None, priority=FIFO_PRIORITY):
         granted["memory"] = f"refused: {err}"
     try:
         allowed = sorted(os.sched_getaffinity(0))
-        target = allowed[-1] if cpu is None else cpu
+        target = allowed[which]
         os.sched_setaffinity(0, {target})
         granted["cpu"] = f"pinned to CPU {sorted(os.sched_getaffinity(0))} of {allowed}"
     except (OSError, AttributeError) as err:

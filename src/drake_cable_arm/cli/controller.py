@@ -78,7 +78,7 @@ def run(args) -> int:
         flush=True,
     )
     if args.realtime:
-        print(describe(request_realtime()), flush=True)
+        print(describe(request_realtime(0)), flush=True)
     code = 0
     with StopFlag() as flag:
         try:

@@ -155,7 +155,7 @@ def run(args) -> int:
         flush=True,
     )
     if args.realtime:
-        print(describe(request_realtime()), flush=True)
+        print(describe(request_realtime(-1)), flush=True)
     with StopFlag() as flag:
         logs = sim.run(duration, stop=lambda: flag.stop, wait=args.wait_ms * 1e-3)
     summary = sim.summary(logs)
