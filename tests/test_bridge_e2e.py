@@ -298,6 +298,12 @@ def test_bad_commands_never_reach_the_arm_and_without_a_limit_the_robot_stops_sa
     logs_u, summary_u = bridge.logs("u", "hardware_sim")
     assert summary_u["safety_stop"] and np.all(np.isfinite(logs_u["q"]))
     assert logs_u["t"][-1] < 1.0
+    print(
+        f"limited: non-finite refused {summary['non_finite']}, clamped samples "
+        f"{summary['clamped_samples']}, max |tau| {np.abs(logs['tau_m']).max(axis=0)} N m, "
+        f"max |q| {np.abs(logs['q']).max(axis=0)} rad; unlimited: exit {code_u}, "
+        f"{[x for x in out_u.splitlines() if 'safety stop' in x]}"
+    )
 
 
 def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp_path):
@@ -360,3 +366,11 @@ def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp
     assert_allclose(logs3["q"][:clean], local["q"][1 : clean + 1], rtol=0, atol=1e-9)
     steady = logs3["t"] > 0.2
     assert np.all(_error_deg(logs3, steady) < TRACKING_DEG)
+    print(
+        f"second driver: {s2['statuses']} statuses all waiting, {s2['received']} commands; "
+        f"controller refused {sc['drivers']['refused']} of its statuses; second controller "
+        f"yielded {sc2['yielded']} times, sent {sc2['commands']}; foreign command refused "
+        f"{s1['controllers']['intruders'].get('777')} times; future statuses refused "
+        f"{sc['future']}; driver 1 max |e| after 0.2 s {_error_deg(logs1, logs1['t'] > 0.2)} "
+        f"deg; restarted driver max |e| after 0.2 s {_error_deg(logs3, steady)} deg"
+    )

@@ -169,12 +169,15 @@ class ControllerNode:
         self._data = None  # the bytes last published
         self._commanding = False
         self._yielding = False
+        self._stopped_run = None
         self._statuses = bus.subscribe(status_channel)
         self._commands = bus.subscribe(command_channel)
 
     # -- messages ------------------------------------------------------------------------
     def _take_commands(self):
         for receipt, data in self._commands.take():
+            if data == self._data:
+                continue  # our own, back through multicast loopback
             try:
                 command = decode_command(data, self.n)
             except MessageError:
@@ -233,6 +236,9 @@ class ControllerNode:
 
     def _answer(self, receipt, status):
         if status.state == STOPPED:
+            if status.run != self._stopped_run:
+                self.report(f"driver run {status.run} stopped safely at t = {status.t:.3f} s")
+                self._stopped_run = status.run
             return
         if status.run != self._run:
             self._commanding = False
@@ -261,7 +267,7 @@ class ControllerNode:
             return
         why = self._reinit_reason(status)
         t = status.t
-        ref = self.reference(t)
+        ref = reference = np.array(self.reference(t))
         if why is not None:
             self._restart(why, status, ref)
         if self._blend is not None and self._blend.active(t):
@@ -284,9 +290,7 @@ class ControllerNode:
             lat.skipped += max(round((status.utime - self._last[0]) * 1e-6 / self.period) - 1, 0)
         self._last = (status.utime, receipt)
         lat.add(t, receipt, publish)
-        self.record.add(
-            t, status.q, status.v, self.reference(t)[: self.n], sent, s, why is not None
-        )
+        self.record.add(t, status.q, status.v, reference[: self.n], sent, s, why is not None)
 
     def _restart(self, why, status, ref):
         self._run, self._reinit_utime = status.run, status.utime

@@ -27,6 +27,7 @@ applied on [t_k+1, t_k+2): the in-process loop with one sample of delay (``delay
 1``). The scenario's own ``delay_samples`` is not added: the bridge's delay stands in for it.
 """
 
+import collections
 import time
 from dataclasses import dataclass, field
 
@@ -171,6 +172,7 @@ class HardwareSim:
         self.stopped = None  # the reason of a safety stop
         self._last_status_utime = 0
         self._patient = True
+        self._sent = collections.deque(maxlen=64)
         self._commands = bus.subscribe(command_channel)
         self._statuses = bus.subscribe(status_channel)
         self._ports = {
@@ -187,6 +189,8 @@ class HardwareSim:
     def _take_messages(self):
         c = self.counters
         for _, data in self._statuses.take():
+            if data in self._sent:
+                continue  # ours, back through multicast loopback
             try:
                 run = decode_status(data, self.num_joints).run
             except MessageError:
@@ -248,18 +252,17 @@ class HardwareSim:
         return -waited
 
     def _publish(self, utime, values, tau_applied, state):
-        self.bus.publish(
-            self.status_channel,
-            encode_status(
-                utime,
-                values["q_meas"],
-                values["v_est"],
-                tau_applied,
-                values["tau_s"],
-                self.run_id,
-                state,
-            ),
+        data = encode_status(
+            utime,
+            values["q_meas"],
+            values["v_est"],
+            tau_applied,
+            values["tau_s"],
+            self.run_id,
+            state,
         )
+        self.bus.publish(self.status_channel, data)
+        self._sent.append(data)  # the last few, to know ours when they come back
         self.counters.statuses += 1
 
     def _values(self):
