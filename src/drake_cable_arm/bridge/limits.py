@@ -72,7 +72,7 @@ def limit_command(tau, previous, tau_max, step):
     """tau moved at most ``step`` (per joint) from ``previous`` and clipped to +-tau_max;
     None for a torque that is not finite (never to be published)."""
     tau = np.asarray(tau, dtype=float)
-    if not np.all(np.isfinite(tau)):
+    if not all(map(math.isfinite, tau.tolist())):
         return None
     if previous is not None and step is not None:
         tau = np.clip(tau, previous - step, previous + step)

@@ -17,6 +17,7 @@ and raises ``MessageError``; the nodes count such messages and refuse them.
 """
 
 import ipaddress
+import math
 import random
 import re
 import struct
@@ -160,10 +161,9 @@ def _decode(lcm_type, data):
 def _finite(name, values, n):
     if len(values) != n:
         raise MessageError(f"{name} has {len(values)} values, expected {n}")
-    arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise MessageError(f"{name} is not finite: {arr.tolist()}")
-    return arr
+    if not all(map(math.isfinite, values)):  # plain floats: faster than numpy for a few
+        raise MessageError(f"{name} is not finite: {list(values)}")
+    return np.array(values, dtype=float)
 
 
 def _identity(name, x):
@@ -209,8 +209,8 @@ def decode_command(data, num_joints):
         raise MessageError(f"command utime = {msg.utime} is negative")
     run = _identity("command run id", msg.joint_position[0])
     controller = _identity("command controller id", msg.joint_position[1])
-    tau = np.asarray(msg.joint_torque, dtype=float)
-    finite = bool(np.all(np.isfinite(tau)))
+    tau = np.array(msg.joint_torque, dtype=float)
+    finite = all(map(math.isfinite, msg.joint_torque))
     return Command(
         msg.utime, tau if finite else np.full(num_joints, np.nan), run, controller, finite
     )
