@@ -328,3 +328,27 @@ def test_a_law_that_gives_nan_never_publishes(tmp_path):
     with pytest.raises(UnsafeOutput, match="controller output not finite at t = 0.0000 s"):
         node.cycle(0)
     assert _answers(bus, commands) == []
+
+
+def test_statuses_report_the_torque_applied_before_them_and_whole_encoder_counts():
+    """The realistic experiment scenario (41.9 N m limit, 0.045 deg encoders with noise): a
+    100 N m answer reaches the motor clamped and stepped (10.5 N m per sample at most), each
+    status reports the torque applied over the period before it, and q_meas is whole counts."""
+    from pathlib import Path
+
+    bus = LcmBus("memq://")
+    example = Path(__file__).resolve().parents[1] / "examples" / "experiment-1-realistic.yaml"
+    sim, _ = _driver(bus, scenario=str(example))
+    seen = bus.subscribe(STATUS_CHANNEL)
+    logs = sim.run(0.03, stop=Script(bus, lambda s, k: np.array([100.0, -100.0])))
+    bus.poll()
+    statuses = [s for s in (decode_status(d, 2) for _, d in seen.take()) if s.state != WAITING]
+    step = STEP_FRACTION * 41.9
+    want = np.minimum(step * np.arange(1, 29), 41.9)  # from 0, one step per sample
+    assert_allclose(logs["tau_m"][:28, 0], want, rtol=0, atol=1e-9)
+    assert_allclose(logs["tau_m"][:28, 1], -want, rtol=0, atol=1e-9)
+    for k in range(1, len(statuses)):
+        assert_allclose(statuses[k].tau_applied, logs["tau_m"][k - 1], rtol=0, atol=0)
+    counts = np.array([s.q for s in statuses]) / np.radians(0.045)
+    assert_allclose(counts, np.round(counts), rtol=0, atol=1e-6)
+    assert sim.counters.clamped_samples >= 25
