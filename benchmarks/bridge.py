@@ -11,10 +11,12 @@ both commands, each reporting what it was granted) buy the loop's deadline. For 
 paper's simulation study) run DURATION s as two processes over loopback multicast, on a port
 of their own; the load, where there is one, is one busy-loop process per CPU at normal
 priority for a fixed time (killed after the row in any case). Reported per row: the
-controller's missed 1 ms deadlines (a command out more than 1 ms after its status arrived,
-or a status never answered) and its latency (median / p99 / max), the driver's samples begun
-more than a period late, samples applying a command older than one period, samples on the
-watchdog (a command more than 5 ms old: the brake holds), and the driver's real-time rate.
+controller's own misses (a command out more than 1 ms after its status arrived, or a status
+never answered) and its latency (median / p99 / max); a status's transit from the driver's
+publish to the controller's receipt; the driver's samples begun more than a period late,
+samples applying a command older than one period (the loop's own deadline miss: the round
+trip took more than 1 ms), samples on the watchdog (a command more than 5 ms old: the brake
+holds), and the driver's real-time rate.
 The load average before each row is recorded: the machine is shared.
 """
 
@@ -27,6 +29,8 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 SCENARIO, CONTROLLER = "paper-simulation", "cnftsm_sta"
 CLI = [sys.executable, "-m", "drake_cable_arm"]
 BUSY = "import time\nend = time.time() + {t}\nwhile time.time() < end:\n    pass\n"
@@ -38,6 +42,16 @@ def start_load(seconds):
         subprocess.Popen([sys.executable, "-c", BUSY.format(t=seconds)])
         for _ in range(os.cpu_count() or 1)
     ]
+
+
+def status_transit(out, h=1e-3):
+    """Median and p99 (us) of a status's trip from the driver's publish to the controller's
+    receipt (one machine: both logs on the same monotonic clock)."""
+    d, c = (np.load(os.path.join(out, f"{n}.npz")) for n in ("hardware_sim", "controller"))
+    k = np.rint(c["latency_t"] / h).astype(int) - 1  # the driver's rows start at t_1
+    ok = (k >= 0) & (k < d["status_wall"].size)
+    trip = (c["latency_receipt"][ok] - d["status_wall"][k[ok]]) * 1e6
+    return [float(np.median(trip)), float(np.percentile(trip, 99))]
 
 
 def one_row(duration, realtime, load):
@@ -77,6 +91,7 @@ def one_row(duration, realtime, load):
             if ctrl.poll() is None:
                 os.killpg(ctrl.pid, 9)
                 ctrl.wait()
+        transit = status_transit(out)
         with open(os.path.join(out, "hardware_sim.json")) as f:
             driver = json.load(f)
         with open(os.path.join(out, "controller.json")) as f:
@@ -91,6 +106,7 @@ def one_row(duration, realtime, load):
         "load_average_before": loadavg,
         "granted": granted,
         "sim_exit": sim.returncode,
+        "status_transit_us": transit,
         "controller": {
             k: controller[k]
             for k in (
@@ -133,10 +149,11 @@ def main():
         f"{os.cpu_count()} CPUs\n"
     )
     print(
-        "| load | --realtime | load avg | missed 1 ms (controller) | latency median / p99 / max "
-        "us | samples begun late | late command | on watchdog | real-time rate |"
+        "| load | --realtime | load avg | controller over 1 ms | latency median / p99 / max us "
+        "| status transit median / p99 us | samples begun late | command older than 1 ms | on "
+        "watchdog | real-time rate |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         c, d = r["controller"], r["driver"]
         samples = c["commands"] + c["skipped"]
@@ -144,7 +161,8 @@ def main():
             f"| {'busy loop per CPU' if r['load'] else 'none'} | {'yes' if r['realtime'] else 'no'}"
             f" | {r['load_average_before']:.1f} | {c['missed_deadlines']} of {samples} | "
             f"{c['median_us']:.0f} / {c['p99_us']:.0f} / {c['max_us']:.0f} | "
-            f"{d['late_samples']} | {d['samples_with_late_command']} | "
+            "{:.0f} / {:.0f} | ".format(*r["status_transit_us"])
+            + f"{d['late_samples']} | {d['samples_with_late_command']} of {d['statuses']} | "
             f"{d['samples_on_watchdog']} | {d['realtime_rate']:.3f} |"
         )
     for r in rows:
