@@ -36,6 +36,11 @@ CLI = [sys.executable, "-m", "drake_cable_arm"]
 BUSY = "import time\nend = time.time() + {t}\nwhile time.time() < end:\n    pass\n"
 
 
+def read(path):
+    with open(path) as f:
+        return f.read()
+
+
 def start_load(seconds):
     """One busy loop per CPU, each ending by itself after ``seconds``."""
     return [
@@ -61,20 +66,20 @@ def one_row(duration, realtime, load):
     common += ["--command-channel", f"{tag}_C"] + (["--realtime"] if realtime else [])
     loadavg = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as out:
+        log = open(os.path.join(out, "controller.out"), "w+")  # a pipe unread would block it
         ctrl = subprocess.Popen(
             CLI + ["controller", "--controller", CONTROLLER, *common, "--out", out],
-            stdout=subprocess.PIPE,
+            stdout=log,
             stderr=subprocess.STDOUT,
             text=True,
             start_new_session=True,
         )
         busy = []
         try:
-            ctrl_lines = []
-            for line in ctrl.stdout:
-                ctrl_lines.append(line.strip())
-                if "waiting for statuses" in line:
-                    break
+            while "waiting for statuses" not in read(log.name):
+                if ctrl.poll() is not None:
+                    raise RuntimeError(read(log.name))
+                time.sleep(0.05)
             busy = start_load(duration + 20) if load else []
             sim = subprocess.run(
                 CLI + ["hardware-sim", *common, "--duration", str(duration), "--out", out],
@@ -83,8 +88,10 @@ def one_row(duration, realtime, load):
                 timeout=20 * duration + 120,
             )
             ctrl.send_signal(2)
-            ctrl_lines += ctrl.communicate(timeout=60)[0].strip().splitlines()
+            ctrl.wait(timeout=60)
+            ctrl_lines = read(log.name).strip().splitlines()
         finally:
+            log.close()
             for p in busy:
                 p.kill()
                 p.wait()

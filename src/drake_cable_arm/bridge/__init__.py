@@ -1,2 +1,5 @@
-"""Run the controllers against hardware: a real-time LCM bridge (see messages.py for the wire
-format, hardware_sim.py for the simulated driver, controller_node.py for the controller side)."""
+"""Run the controllers against hardware: a real-time LCM bridge (docs/hardware.md). messages.py
+holds the wire format, transport.py the LCM binding that keeps every message, hardware_sim.py
+the simulated driver (robot_diagram.py its arm, watchdog.py its safe behaviours, limits.py the
+limits both sides keep), controller_node.py the controller side (blend.py its bumpless
+restart), peers.py whom each side follows, realtime.py what ``--realtime`` asks for."""

@@ -53,7 +53,7 @@ from .messages import (
     new_id,
 )
 from .peers import Peers
-from .runtime import HANDOVER_SILENCE, ReferenceSampler
+from .runtime import HANDOVER_SILENCE, LimitedReport, ReferenceSampler
 
 REINIT_GAP = 5e-3  # s between answered statuses beyond which the controller re-initialises
 FUTURE_SLACK = 0.1  # s a status may run ahead of the wall clock
@@ -150,6 +150,7 @@ class ControllerNode:
     ):
         self.bus, self.n, self.period, self.report = bus, num_joints, scenario.period, report
         self.id = new_id()
+        self._limited = LimitedReport(report)
         self.step = TdeStep(controller)
         self.tau_max = np.asarray(tau_max, dtype=float)
         self.max_step = STEP_FRACTION * self.tau_max
@@ -301,7 +302,10 @@ class ControllerNode:
             self.step.reset(status.q, status.tau_applied)
             self._sent = status.tau_applied.copy()
             self._blend = ReferenceBlend(status.t, status.q, status.v, ref)
-            self.report(f"re-initialised at t = {status.t:.3f} s ({why}): bumpless restart")
+            self._limited(
+                "re-initialised",
+                f"re-initialised at t = {status.t:.3f} s ({why}): bumpless restart",
+            )
         self.record.reinits.append((status.t, why))
 
     def cycle(self, timeout=0.01):

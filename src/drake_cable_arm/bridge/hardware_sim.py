@@ -33,12 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder
 
-from ..plant.cable_arm import AddCableArmPlant
 from ..scenario.schema import Scenario
-from ..scenario.sensors import AddSensor
-from ..scenario.sources import disturbance_factory
 from .limits import STEP_FRACTION, StateGuard
 from .messages import (
     COMMAND_CHANNEL,
@@ -55,39 +51,14 @@ from .messages import (
     utime_of,
 )
 from .peers import Peers
-from .runtime import HANDOVER_SILENCE, ReferenceSampler
+from .robot_diagram import BuildRobotDiagram
+from .runtime import HANDOVER_SILENCE, LimitedReport, ReferenceSampler
 from .watchdog import Watchdog, WatchdogConfig
 
 LOG_ROWS = (
     "t", "q_ref", "q", "q_meas", "theta", "tau_m", "watchdog", "clamped", "command_age",
     "status_wall", "waited",
 )  # fmt: skip
-
-
-def BuildRobotDiagram(scenario: Scenario):
-    """The plant of ``scenario`` (with its disturbance) and its sensor model (noise seeded from
-    ``scenario.seed``, encoders, velocity estimate: ``scenario.sensors.AddSensor``), as a Diagram
-    with input ``actuation`` (tau_m) and outputs q_meas, v_est (what the sensors give), q, v, theta,
-    theta_dot, tau_s (the truth). Returns (diagram, arm, sensor or None)."""
-    builder = DiagramBuilder()
-    arm = AddCableArmPlant(builder, scenario.plant, disturbance_factory(scenario.disturbance))
-    n = arm.num_joints
-    builder.ExportInput(arm.GetInputPort("actuation"), "actuation")
-    sensor = AddSensor(builder, scenario.sensor, n, scenario.period)
-    if sensor is not None:
-        builder.Connect(arm.GetOutputPort("q"), sensor.GetInputPort("q"))
-    builder.ExportOutput(
-        (sensor or arm).GetOutputPort("q" if sensor is None else "q_meas"), "q_meas"
-    )
-    has_v = sensor is not None and sensor.HasOutputPort("v_est")
-    builder.ExportOutput(
-        sensor.GetOutputPort("v_est") if has_v else arm.GetOutputPort("v"), "v_est"
-    )
-    for name in ("q", "v", "theta", "theta_dot", "tau_s"):
-        builder.ExportOutput(arm.GetOutputPort(name), name)
-    diagram = builder.Build()
-    diagram.set_name("hardware_sim")
-    return diagram, arm, sensor
 
 
 @dataclass
@@ -164,6 +135,7 @@ class HardwareSim:
         ApplySimulatorConfig(scenario.simulator, self.simulator)
         self.status_channel, self.command_channel = status_channel, command_channel
         self.run_id = new_id()
+        self._limited = LimitedReport(report)
         self.counters = SimCounters()
         self.controllers = Peers("controller", command_channel, HANDOVER_SILENCE)
         self.drivers = set()
@@ -336,7 +308,7 @@ class HardwareSim:
                 t, self.latest, values["theta"], values["theta_dot"], values["tau_s"]
             )
             for event in self.watchdog.events[events:]:
-                self.report(event.describe())
+                self._limited("watchdog " + event.kind, event.describe())
             clamped = bool(
                 not engaged
                 and self.tau_max is not None

@@ -39,6 +39,22 @@ class StopFlag:
         return False
 
 
+class LimitedReport:
+    """``report`` for the first ``limit`` lines of each kind, then one line saying that the
+    rest are only counted (a loaded machine can hold and release the arm thousands of times;
+    a pipe nobody reads must not block the loop)."""
+
+    def __init__(self, report, limit=20):
+        self.report, self.limit, self.counts = report, limit, {}
+
+    def __call__(self, kind, line):
+        n = self.counts[kind] = self.counts.get(kind, 0) + 1
+        if n <= self.limit:
+            self.report(line)
+        elif n == self.limit + 1:
+            self.report(f"(more '{kind}' lines are counted in the log, not printed)")
+
+
 class ReferenceSampler:
     """[q_r; q_r_d; q_r_dd] of a scenario's reference at any time, from the same Drake source
     the in-process loop uses (``scenario.sources.reference_factory``)."""
