@@ -301,8 +301,8 @@ class HardwareSim:
                 self.report(f"safety stop at t = {t:.3f} s: {self.stopped}; the robot stopped")
                 break
             self._last_status_utime = utime_of(t)
+            sent = time.perf_counter()  # just before it goes out
             self._publish(self._last_status_utime, values, tau_prev, state_prev)
-            sent = time.perf_counter()
             events = len(self.watchdog.events)
             tau, engaged = self.watchdog.torque(
                 t, self.latest, values["theta"], values["theta_dot"], values["tau_s"]
