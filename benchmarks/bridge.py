@@ -175,6 +175,12 @@ def main():
     for r in rows:
         if r["realtime"]:
             print(f"granted ({'load' if r['load'] else 'idle'}): {r['granted']}")
+    loaded = rows[-1]["driver"]  # --realtime under the load
+    late = loaded["samples_with_late_command"] / max(loaded["statuses"], 1)
+    print(
+        f"claim: with --realtime under a busy loop per CPU the loop meets its 1 kHz deadline in "
+        f">= 99 % of samples: {100 * (1 - late):.1f} % -> {'MET' if late <= 0.01 else 'NOT MET'}"
+    )
     if args.out:
         with open(args.out, "w") as f:
             json.dump({"duration": args.duration, "rows": rows}, f, indent=1)
