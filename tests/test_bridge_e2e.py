@@ -171,7 +171,7 @@ def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
     started 0.3 s later (the arm held meanwhile; tracking back within a second)."""
     bridge = Bridge(tmp_path)
     try:
-        driver = bridge.start("hardware-sim", "d", "--duration", 60, "--wait-ms", 20)
+        driver = bridge.start("hardware-sim", "d", "--duration", 60, "--wait-ms", 50)
         driver.wait_for("waiting for the first command")
         time.sleep(1.0)
         first = bridge.start("controller", "c1")
