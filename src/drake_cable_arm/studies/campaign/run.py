@@ -5,7 +5,7 @@ import os
 import sys
 import time
 
-from ...errors import ConfigError
+from ...errors import FAILURE_CAUSES, ConfigError
 from ...files import atomic_write
 from ...plant.arm_model import count_joints
 from .sampling import columns, make_sample
@@ -80,15 +80,23 @@ def run_campaign(
     figures=True,
     figure_format="png",
     dpi=300,
+    first_run_check=False,
 ):
     """Runs ``campaign`` into ``out_dir`` (resuming what is there); returns the rows. Figures
-    as ``figure_format`` (png, svg, pdf) at ``dpi``."""
+    as ``figure_format`` (png, svg, pdf) at ``dpi``. ``first_run_check``: check the
+    integrator on the base scenario first when its arm or simulator block is new
+    (``loop.first_run``)."""
     from .summary import write_summary
 
     start = time.perf_counter()
     samples = plan(campaign)  # every draw checked before anything is written
     store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name)
     resumed = store.open()
+    if first_run_check:
+        from ...loop.first_run import first_run_check as check
+        from ...scenario import resolve_run
+
+        check(resolve_run(campaign.scenario, campaign.controllers[0]), log=log)
     template = columns(samples[0].values) if samples else {}
     n = max([count_joints(s.scenario.plant.urdf) for s in samples] or [1])
     windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
@@ -98,6 +106,8 @@ def run_campaign(
             "controller": "",
             "diverged": False,
             "diverged_at": 0.0,
+            "failure": "",
+            "failure_error": "",
             **template,
             **metric_columns(None, windows, n),
             "wall_time": 0.0,
@@ -142,6 +152,14 @@ def run_campaign(
             f"wrote {', '.join(os.path.relpath(p, out_dir) for p in paths)} in {out_dir}",
             flush=True,
         )
+    failed = {c: sum(r.get("failure") == c for r in rows) for c in FAILURE_CAUSES}
+    if any(failed.values()):
+        log(
+            "failed runs by verified cause: "
+            + ", ".join(f"{c} {k}" for c, k in failed.items() if k)
+            + " (summary.md gives an example of each)",
+            flush=True,
+        )
     log(f"campaign {campaign.name}: {total} runs in {wall:.1f} s wall", flush=True)
     return rows
 
@@ -167,7 +185,7 @@ def _run_tasks(store, tasks, already, total, workers, scheduler, log):
             rate = ran / max(now - start, 1e-9)
             eta = (total - state["done"]) / rate if rate > 0 else float("inf")
             diverged = (
-                f"  (diverged: sample {row['sample']} {row['controller']})"
+                f"  ({row['failure'] or 'diverged'}: sample {row['sample']} {row['controller']})"
                 if row["diverged"]
                 else ""
             )
