@@ -17,7 +17,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from conftest import planar_2r
-from drake_cable_arm.bridge.controller_node import ControllerNode, UnsafeOutput
+from drake_cable_arm.bridge.controller_node import ControllerNode
 from drake_cable_arm.bridge.hardware_sim import HardwareSim
 from drake_cable_arm.bridge.limits import DEFAULT_TAU_MAX, STEP_FRACTION
 from drake_cable_arm.bridge.messages import (
@@ -33,6 +33,7 @@ from drake_cable_arm.bridge.messages import (
 )
 from drake_cable_arm.bridge.transport import LcmBus
 from drake_cable_arm.controllers import make_controller
+from drake_cable_arm.errors import SimulationDiverged
 from drake_cable_arm.scenario import load_scenario
 
 TAU_MAX = np.array([DEFAULT_TAU_MAX] * 2)
@@ -325,7 +326,9 @@ def test_a_law_that_gives_nan_never_publishes(tmp_path):
     bus = LcmBus("memq://")
     node, _, commands = _controller_node(bus, f"{plugin}:NAN")
     _status(bus, 0, run=7, state=WAITING)
-    with pytest.raises(UnsafeOutput, match="controller output not finite at t = 0.0000 s"):
+    # The law's own check (ControllerError) or the node's (UnsafeOutput): both stop the node
+    # (the command line: one line, its log kept, exit 3) before anything is published.
+    with pytest.raises(SimulationDiverged, match=r"(non-finite|not finite).* at t = 0.0000 s"):
         node.cycle(0)
     assert _answers(bus, commands) == []
 
