@@ -120,6 +120,7 @@ def run(args) -> int:
     from ..bridge.watchdog import WatchdogConfig
     from ..files import writable_dir
     from ..plant.cable_arm import CableArmPlant
+    from ..errors import ConfigError
     from ..scenario import load_scenario
 
     check_lcm_url(args.lcm)
