@@ -21,6 +21,10 @@
   (horizontal); joint2 and joint3 turn about base -y, so positive q2, q3 raise the arm; q3 is
   relative to the upper arm.
 
+  Visual geometry only (nothing collides): cylinders for the links, the three motors on the
+  base plate, joint 3's cable as two strands along the upper arm. Every link that is a
+  joint's child carries an explicit <inertial>, zero where massless (base, tip).
+
   The transmissions mark the cable-driven joints. The cable torque enters the MultibodyPlant
   through applied_generalized_force, which Drake does not clamp: the effort limits below never
   limit the simulation. MultibodyPlant ignores URDF joint friction; the package models it
@@ -29,7 +33,35 @@
 -->
 <robot name="cable_arm_3dof">
   <link name="world"/>
-  <link name="base"/>
+  <link name="base">
+    <inertial>
+      <!-- massless: an explicit zero, so that no tool gives it a default mass -->
+      <mass value="0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>
+    </inertial>
+    <!-- The base plate and the three motors on it, around the turret (all motors at the base;
+         the cables run up through the turret). -->
+    <visual name="base_plate">
+      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.14" length="0.02"/></geometry>
+      <material name="aluminium"><color rgba="0.72 0.74 0.78 1"/></material>
+    </visual>
+    <visual name="motor1">
+      <origin xyz="-0.10 0 0.03" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.03" length="0.06"/></geometry>
+      <material name="motor"><color rgba="0.15 0.15 0.17 1"/></material>
+    </visual>
+    <visual name="motor2">
+      <origin xyz="0.05 0.087 0.03" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.025" length="0.06"/></geometry>
+      <material name="motor"><color rgba="0.15 0.15 0.17 1"/></material>
+    </visual>
+    <visual name="motor3">
+      <origin xyz="0.05 -0.087 0.03" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.025" length="0.06"/></geometry>
+      <material name="motor"><color rgba="0.15 0.15 0.17 1"/></material>
+    </visual>
+  </link>
   <joint name="base_weld" type="fixed">
     <parent link="world"/>
     <child link="base"/>
@@ -42,6 +74,11 @@
       <mass value="3.0"/>
       <inertia ixx="0.0063" ixy="0" ixz="0" iyy="0.0063" iyz="0" izz="0.0054"/>
     </inertial>
+    <visual name="turret">
+      <origin xyz="0 0 0.06" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.12"/></geometry>
+      <material name="aluminium"><color rgba="0.72 0.74 0.78 1"/></material>
+    </visual>
   </link>
   <joint name="joint1" type="continuous">
     <parent link="base"/>
@@ -57,6 +94,27 @@
       <mass value="2.5"/>
       <inertia ixx="0.001125" ixy="0" ixz="0" iyy="0.0193125" iyz="0" izz="0.0193125"/>
     </inertial>
+    <visual name="upper_arm">
+      <origin xyz="0.15 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.03" length="0.30"/></geometry>
+      <material name="link"><color rgba="0.25 0.45 0.75 1"/></material>
+    </visual>
+    <visual name="shoulder">
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.035" length="0.08"/></geometry>
+      <material name="aluminium"><color rgba="0.72 0.74 0.78 1"/></material>
+    </visual>
+    <visual name="cable_upper">
+      <!-- joint 3's cable, both strands along the upper arm from the shoulder to the elbow -->
+      <origin xyz="0.15 0 0.036" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.0015" length="0.30"/></geometry>
+      <material name="cable"><color rgba="0.85 0.45 0.1 1"/></material>
+    </visual>
+    <visual name="cable_lower">
+      <origin xyz="0.15 0 -0.036" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.0015" length="0.30"/></geometry>
+      <material name="cable"><color rgba="0.85 0.45 0.1 1"/></material>
+    </visual>
   </link>
   <joint name="joint2" type="continuous">
     <parent link="turret"/>
@@ -72,6 +130,16 @@
       <mass value="1.2"/>
       <inertia ixx="0.000375" ixy="0" ixz="0" iyy="0.0064375" iyz="0" izz="0.0064375"/>
     </inertial>
+    <visual name="forearm">
+      <origin xyz="0.125 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.025" length="0.25"/></geometry>
+      <material name="link"><color rgba="0.25 0.45 0.75 1"/></material>
+    </visual>
+    <visual name="elbow">
+      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.036" length="0.07"/></geometry>
+      <material name="aluminium"><color rgba="0.72 0.74 0.78 1"/></material>
+    </visual>
   </link>
   <joint name="joint3" type="continuous">
     <parent link="upper_arm"/>
@@ -81,7 +149,17 @@
     <limit effort="1e6" velocity="1e6"/>
   </joint>
 
-  <link name="tip"/>
+  <link name="tip">
+    <inertial>
+      <!-- massless: an explicit zero, so that no tool gives it a default mass -->
+      <mass value="0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>
+    </inertial>
+    <visual name="tip">
+      <geometry><sphere radius="0.03"/></geometry>
+      <material name="motor"><color rgba="0.15 0.15 0.17 1"/></material>
+    </visual>
+  </link>
   <joint name="tip_weld" type="fixed">
     <parent link="forearm"/>
     <child link="tip"/>

@@ -53,7 +53,7 @@ def test_closed_form_plant_equals_multibody_plant(config):
     velocities inside and outside the friction's tanh width."""
     from dataclasses import replace
 
-    multibody = CableArmPlant(config)
+    multibody = CableArmPlant(replace(config, link_model="multibody"))
     closed = CableArmPlant(replace(config, link_model="closed_form"))
     contexts = [arm.CreateDefaultContext() for arm in (multibody, closed)]
     rng = np.random.default_rng(7)
@@ -81,6 +81,14 @@ def test_closed_form_plant_equals_multibody_plant(config):
                 multibody.GetOutputPort(name).Eval(contexts[0]),
                 rtol=1e-12,
                 atol=1e-12,
+            )
+        # The qdd output is the links' acceleration of the derivatives, in both models.
+        for arm, context in zip((multibody, closed), contexts, strict=True):
+            assert_allclose(
+                arm.GetOutputPort("qdd").Eval(context),
+                expected[2:4],
+                rtol=1e-11,
+                atol=1e-11 * np.max(np.abs(expected)),
             )
 
 

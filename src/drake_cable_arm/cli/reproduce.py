@@ -38,6 +38,11 @@ def add_parser(sub, name, common):
         "--jobs", type=jobs, default=None, help="parallel processes (default: the number of CPUs)"
     )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument(
+        "--csv",
+        action="store_true",
+        help="also write each run's log as a .csv (units in its header) beside its .npz",
+    )
     add_figure_options(p)
     return p
 
@@ -59,6 +64,7 @@ def run(args) -> int:
         controllers=controllers,
         figure_format=args.figure_format,
         dpi=args.dpi,
+        csv=args.csv,
     )
     print()
     print(text)

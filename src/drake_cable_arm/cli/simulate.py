@@ -89,8 +89,8 @@ def run(args) -> int:
     table = os.path.join(args.out, scenario.name, f"{name}.metrics.md")
     print(
         f"built in {result.build_time:.2f} s, simulated in {result.wall_time:.2f} s "
-        f"({duration / result.wall_time:.1f}x real time); saved {result.paths[0]}, "
-        f"{result.paths[1]} and {table}"
+        f"({duration / result.wall_time:.1f}x real time); saved "
+        f"{', '.join(result.paths)} and {table}"
     )
     if args.check_integrator is not None:
         from ..loop.integrator_check import check_integrator

@@ -39,6 +39,7 @@ BUILTIN = {
         nftsm_fast.PRESETS,
         "Controller 3 (TDE + NFTSM + fast TSM)",
         "tab:green",
+        sliding_unit="rad",
     ),
 }
 
@@ -78,6 +79,7 @@ def _as_spec(obj, ref):
         obj.title,
         getattr(obj, "color", None),
         getattr(obj, "name", None),
+        getattr(obj, "sliding_unit", "rad/s"),
     )
 
 

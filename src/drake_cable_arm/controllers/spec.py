@@ -20,6 +20,8 @@ class ControllerSpec:
         title: its name in figures and tables (as the paper names it).
         color: its matplotlib colour in every figure (None: the figures assign one).
         name: its name in file names and tables (None: ``law.name``).
+        sliding_unit: the unit of its sliding variable s (figures and CSV headers): "rad/s"
+            for s = e_d + ... (eqs. 10, 12), "rad" for s = e + ... (eq. 35).
     """
 
     law: ControlLaw
@@ -28,6 +30,7 @@ class ControllerSpec:
     title: str
     color: str | None = None
     name: str | None = None
+    sliding_unit: str = "rad/s"
 
     @property
     def key(self) -> str:

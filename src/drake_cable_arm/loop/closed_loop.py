@@ -29,14 +29,16 @@ from ..scenario.schema import Scenario, SensorConfig
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory, reference_factory
 from .actuation import AddActuation
+from .signals import measured_signal_ports
 
 
 @dataclass
 class ClosedLoop:
     """The built diagram and handles to its parts.
 
-    ``loggers`` maps a signal name (reference, q, theta, tau_m, tau_applied, s, H_hat) to the
-    VectorLogSink that samples it every controller period (see ``loop.simulate.aligned_logs``;
+    ``loggers`` maps a signal name (reference, q, theta, tau_m, tau_applied, s, H_hat, and
+    q_meas, v_hat, v, qdd of ``loop.signals``) to the VectorLogSink that samples it every
+    controller period (see ``loop.simulate.aligned_logs``;
     tau_applied only with an actuation). ``actuation`` is the loop's delay and torque limit
     (None: tau_m reaches the plant as computed).
     """
@@ -162,6 +164,7 @@ def BuildClosedLoop(
             "q": arm.GetOutputPort("q"),
             "theta": arm.GetOutputPort("theta"),
         }
+        ports.update(measured_signal_ports(arm, sensor_system))
         for name in ("tau_m", "s", "H_hat"):
             if ctrl.HasOutputPort(name):
                 ports[name] = ctrl.GetOutputPort(name)

@@ -16,7 +16,6 @@ controller that diverged.
 
 import dataclasses
 import hashlib
-import io
 import json
 import math
 import numbers
@@ -29,15 +28,20 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Context
 
-from ..controllers import controller_name, gains_to_mapping
+from ..controllers import controller_name, find_spec, gains_to_mapping
 from ..controllers.gains import describe_source, scenario_gains_source
 from ..errors import IntegratorFailed, SimulationDiverged
-from ..files import check_outputs, write_together
+from ..files import check_outputs
 from ..scenario.schema import MAX_DURATION, MetricsConfig, Scenario
 from .closed_loop import ClosedLoop, build_scenario_loop
+from .run_files import run_file_names, write_run_files
+from .signals import PLANT_SIDE, add_lumped_dynamics, controller_mbar
 
-# The arrays of every saved run, N x n.
-SIGNALS = ("q_ref", "q", "tau_m", "s", "H_hat", "theta", "tau_applied")
+# The arrays of every saved run, N x n (units: loop.signals.SIGNAL_UNITS).
+SIGNALS = (
+    "q_ref", "q", "q_meas", "v", "v_hat", "qdd", "theta",
+    "tau_m", "tau_applied", "s", "H_hat", "H_true",
+)  # fmt: skip
 # Plant states beyond these are no motion a controller produced (the controller stops a run
 # at |e| > 2 pi, checked every sample): the integrator has failed.
 ANGLE_BOUND = 1e4  # rad, q and theta
@@ -46,7 +50,7 @@ VELOCITY_BOUND = 1e3  # rad/s, v and theta_dot (~10,000 rpm)
 
 def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[str, np.ndarray]:
     """Arrays of ``num_samples`` rows at t_k = k h: t (N,), q_ref, q, theta, tau_m,
-    tau_applied, s, H_hat."""
+    tau_applied, s, H_hat, the ``loop.signals`` (q_meas, v_hat, v, qdd at t_k; H_true)."""
     n = loop.arm.num_joints
     logs = {name: sink.FindLog(context) for name, sink in loop.loggers.items()}
     times = logs["q"].sample_times()
@@ -55,14 +59,15 @@ def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[s
     out = {"t": times[:num_samples].copy()}
     out["q_ref"] = logs["reference"].data()[:n, :num_samples].T.copy()
     out["q_ref_d"] = logs["reference"].data()[n : 2 * n, :num_samples].T.copy()
-    for name in ("q", "theta"):
-        out[name] = logs[name].data()[:, :num_samples].T.copy()
+    for name in ("q", "theta", *PLANT_SIDE):
+        if name in logs:
+            out[name] = logs[name].data()[:, :num_samples].T.copy()
     for name in ("tau_m", "tau_applied", "s", "H_hat"):
         if name in logs:
             out[name] = logs[name].data()[:, 1 : num_samples + 1].T.copy()
     if "tau_applied" not in out and "tau_m" in out:
         out["tau_applied"] = out["tau_m"].copy()
-    return out
+    return add_lumped_dynamics(out, controller_mbar(loop.controller, n))
 
 
 def describe_simulator(config) -> str:
@@ -203,27 +208,31 @@ def run_key(scenario: Scenario, controller: str, gains, duration: float) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def output_names(controller):
-    """The files of one run in its scenario's folder, in the order they are committed."""
-    return (f"{controller}.csv", f"{controller}.npz")
+def output_names(controller, csv=True):
+    """The files of one run in its scenario's folder, in the order they are committed (the
+    .csv only with ``csv``)."""
+    return run_file_names(controller, csv)
 
 
-def load_saved_run(out_dir, scenario_name, controller, key):
-    """The RunResult (``skipped``) of a run saved in ``out_dir`` with the same ``run_key``,
-    else None."""
-    csv, npz = (os.path.join(out_dir, scenario_name, n) for n in output_names(controller))
-    if not (os.path.isfile(csv) and os.path.isfile(npz)):
+def load_saved_run(out_dir, scenario_name, controller, key, csv=False):
+    """The RunResult (``skipped``) of a run saved in ``out_dir`` with the same ``run_key``
+    (and its .csv, with ``csv``), else None."""
+    folder = os.path.join(out_dir, scenario_name)
+    paths = tuple(os.path.join(folder, n) for n in output_names(controller, csv))
+    if not all(os.path.isfile(p) for p in paths):
         return None
     try:
-        with np.load(npz) as data:
+        with np.load(paths[-1]) as data:
             if "run_key" not in data.files or str(data["run_key"]) != key:
                 return None
-            logs = {name: data[name] for name in ("t",) + SIGNALS}
+            if "q_meas" not in data.files:  # saved before the signals of loop.signals
+                return None
+            logs = {name: data[name] for name in ("t",) + SIGNALS if name in data.files}
             gains, source = json.loads(str(data["gains"])), str(data["gains_source"])
     except (OSError, ValueError, KeyError):
         return None
     return RunResult(
-        scenario_name, controller, logs, 0.0, 0.0, (npz, csv), gains, source, key, True
+        scenario_name, controller, logs, 0.0, 0.0, paths[::-1], gains, source, key, True
     )
 
 
@@ -236,7 +245,7 @@ class RunResult:
     logs: dict
     wall_time: float
     build_time: float
-    paths: tuple = ()  # the saved .npz and .csv, once saved
+    paths: tuple = ()  # the saved .npz (and .csv), once saved
     # The gains the run used (validated, per joint) as {field: list | float}, and where they
     # came from (a preset name, a file, "defaults", ...).
     gains: dict = field(default_factory=dict)
@@ -244,37 +253,28 @@ class RunResult:
     key: str = ""  # run_key, saved in the .npz
     skipped: bool = False  # True: found already saved by an earlier run, not simulated
 
-    def save(self, out_dir, field="out_dir"):
-        """Writes ``<out_dir>/<scenario>/<controller>.npz`` and ``.csv`` as a unit (both or
-        neither; the .npz, which holds ``run_key``, last); returns their paths. The npz also
-        holds ``gains`` (JSON of the gains mapping, see ``saved_gains``) and
-        ``gains_source``."""
-        folder = os.path.join(out_dir, self.scenario)
-        csv, npz = check_outputs(folder, output_names(self.controller), field)
-        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS}}
+    def save(self, out_dir, field="out_dir", csv=True):
+        """Writes ``<out_dir>/<scenario>/<controller>.npz`` (compressed) and, with ``csv``,
+        ``.csv`` (a header with units) as a unit (both or neither; the .npz, which holds
+        ``run_key``, last); returns their paths (npz first). The npz also holds ``gains``
+        (JSON of the gains mapping, see ``saved_gains``) and ``gains_source``."""
+        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS if k in self.logs}}
         recorded = {
             "gains": np.array(json.dumps(self.gains)),
             "gains_source": np.array(self.gains_source),
             "run_key": np.array(self.key),
         }
-        n = arrays["q"].shape[1]
-        header = ["t"] + [f"{k}_{i + 1}" for k in SIGNALS for i in range(n)]
-        table = np.column_stack([arrays["t"]] + [arrays[k] for k in SIGNALS])
-        buffer = io.BytesIO()  # np.savez seeks, so it writes to memory first
-        np.savez(buffer, **arrays, **recorded)
-        write_together(
-            [
-                (
-                    csv,
-                    lambda f: np.savetxt(
-                        f, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
-                    ),
-                    False,
-                ),
-                (npz, lambda f: f.write(buffer.getbuffer()), True),
-            ]
+        spec = find_spec(self.controller)
+        npz, csv_path = write_run_files(
+            os.path.join(out_dir, self.scenario),
+            self.controller,
+            arrays,
+            recorded,
+            csv=csv,
+            sliding_unit=getattr(spec, "sliding_unit", "rad/s"),
+            field=field,
         )
-        return npz, csv
+        return (npz, csv_path) if csv else (npz,)
 
 
 def run_scenario(
@@ -285,6 +285,7 @@ def run_scenario(
     out_dir: str | None = None,
     out_field: str = "out_dir",
     skip_saved: bool = False,
+    csv: bool = True,
 ) -> RunResult:
     """Builds and runs one controller on one scenario.
 
@@ -292,21 +293,22 @@ def run_scenario(
     every value) and before anything is simulated, and the logs are saved there as a unit
     after the run (``RunResult.paths``); ``out_field`` is the name an error gives the folder.
     With ``skip_saved`` as well, a run already saved there with the same ``run_key`` is
-    loaded instead of simulated (``RunResult.skipped``).
+    loaded instead of simulated (``RunResult.skipped``). ``csv``: write the .csv beside the
+    .npz.
     """
     duration = scenario.duration if duration is None else duration
     check_duration("duration", duration, scenario.period)
     key = run_key(scenario, controller, gains, duration)
     name = controller_name(controller)
     if out_dir is not None and skip_saved:
-        saved = load_saved_run(out_dir, scenario.name, name, key)
+        saved = load_saved_run(out_dir, scenario.name, name, key, csv)
         if saved is not None:
             return saved
     start = time.perf_counter()
     loop = build_scenario_loop(scenario, controller, gains)
     build = time.perf_counter() - start
     if out_dir is not None:
-        check_outputs(os.path.join(out_dir, scenario.name), output_names(name), out_field)
+        check_outputs(os.path.join(out_dir, scenario.name), output_names(name, csv), out_field)
     logs, wall = run_loop(loop, duration, scenario.simulator, scenario.seed)
     result = RunResult(
         scenario.name,
@@ -321,7 +323,7 @@ def run_scenario(
         key=key,
     )
     if out_dir is not None:
-        result.paths = result.save(out_dir, out_field)
+        result.paths = result.save(out_dir, out_field, csv)
     return result
 
 

@@ -22,6 +22,7 @@ class CableArmPlant(Diagram):
                    │                      ├──► theta_dot
                    │                      ├──► tau_s
                    │                      ├──► link_state  ([q; v])
+                   │                      ├──► qdd  (the link acceleration q_dd of (2))
                    └──────────────────────┘
 
     Inside, with ``config.link_model = "multibody"``: ``cable_drive``
@@ -95,6 +96,7 @@ class CableArmPlant(Diagram):
         builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
         builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
         builder.ExportOutput(state, "link_state")
+        builder.ExportOutput(plant.get_generalized_acceleration_output_port(), "qdd")
         self.cable_drive = drive
         self._state_systems = [(plant, 0, 2 * n), (drive, 2 * n, 4 * n)]
 
@@ -102,14 +104,14 @@ class CableArmPlant(Diagram):
         n = self.num_joints
         arm = builder.AddSystem(MakeClosedFormArm(self.link_parameters, self.motor, self.friction))
         inputs = builder.AddNamedSystem("arm_input", Multiplexer([n, n]))
-        split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 5))
-        link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 3 * n]))
+        split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 6))
+        link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 4 * n]))
         builder.ExportInput(inputs.get_input_port(0), "tau_m")
         builder.ExportInput(inputs.get_input_port(1), "tau_d")
         builder.Connect(inputs.get_output_port(), arm.get_input_port())
         builder.Connect(arm.get_output_port(), split.get_input_port())
         builder.Connect(arm.get_output_port(), link_state.get_input_port())
-        for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
+        for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s", "qdd")):
             builder.ExportOutput(split.get_output_port(i), name)
         builder.ExportOutput(link_state.get_output_port(0), "link_state")
         self.cable_drive = arm

@@ -110,14 +110,15 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
     ::
 
                         ┌──────────────────┐
-        [tau_m; tau_d] ─►│ closed_form_arm  ├─► [q; v; theta; theta_dot; tau_s]
+        [tau_m; tau_d] ─►│ closed_form_arm  ├─► [q; v; theta; theta_dot; tau_s; q_dd]
                         └──────────────────┘
 
     Args:
         model: the identified Planar2R.
         motor, friction: validated MotorCableParams and FrictionParams (2 joints).
 
-    Continuous state: [q, v, theta, theta_dot] (8).
+    Continuous state: [q, v, theta, theta_dot] (8). The output's q_dd (the link acceleration
+    of (2), for the true lumped dynamics H a run logs) feeds tau_d through directly.
     """
     n = 2
     q, v, theta, theta_dot = (MakeVectorVariable(n, s) for s in ("q", "v", "theta", "theta_dot"))
@@ -131,7 +132,7 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
         state=np.concatenate([q, v, theta, theta_dot]),
         input=np.concatenate([tau_m, tau_d]),
         dynamics=np.concatenate([v, q_dd, theta_dot, theta_dd]),
-        output=np.concatenate([q, v, theta, theta_dot, tau_s]),
+        output=np.concatenate([q, v, theta, theta_dot, tau_s, q_dd]),
     )
     system.set_name("closed_form_arm")
     return system

@@ -23,7 +23,7 @@ from ..scenario import PAPER_SCENARIOS, load_scenario
 from .execution import Interrupted, TaskPool
 
 
-def _run(scenario_ref, controller, duration, out_dir):
+def _run(scenario_ref, controller, duration, out_dir, csv=False):
     """One run in a worker: simulate (unless already saved for the same inputs), save its
     logs, return the RunResult."""
     return run_scenario(
@@ -33,6 +33,7 @@ def _run(scenario_ref, controller, duration, out_dir):
         out_dir=out_dir,
         out_field="--out",
         skip_saved=out_dir is not None,
+        csv=csv,
     )
 
 
@@ -78,7 +79,7 @@ def plan_study(scenarios, controllers):
     return loaded, refs
 
 
-def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print):
+def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print, csv=False):
     """Runs every (scenario, controller) pair on ``pool`` (a TaskPool), saving each log into
     ``out_dir`` (if given; a run already saved there for the same inputs is loaded, not run
     again); returns {scenario name: {controller name: RunResult}} in the given order.
@@ -107,7 +108,7 @@ def run_all(pool, scenarios, controllers, duration=None, out_dir=None, log=print
         )
 
     try:
-        pool.map(_run, [(s, c, duration, out_dir) for s, c in order], on_result=progress)
+        pool.map(_run, [(s, c, duration, out_dir, csv) for s, c in order], on_result=progress)
     except Interrupted as err:
         label = [f"{scenarios[s].name}/{controller_name(c)}" for s, c in order]
         done, missing = [label[i] for i in err.finished], [label[i] for i in err.unfinished]
@@ -139,6 +140,7 @@ def reproduce(
     controllers: Sequence[str] | None = None,
     figure_format: str = "png",
     dpi: float = DEFAULT_DPI,
+    csv: bool = False,
 ) -> str:
     """Runs ``scenarios`` (built-in names or YAML paths; default: the paper's three) x
     ``controllers`` (names or plug-in references; default: the built-ins and the installed
@@ -147,9 +149,10 @@ def reproduce(
     its log, ``tables.md``) and figures (``figure_format`` png, svg or pdf; ``dpi`` for png);
     returns tables.md's text.
 
-    ``duration`` shortens every run (s). Every input and output location is checked before
-    anything runs (ValueError); SIGINT/SIGTERM raise ``execution.Interrupted`` (see
-    ``run_all``); calling it again with the same arguments completes an interrupted study.
+    ``duration`` shortens every run (s); ``csv`` writes each run's .csv beside its .npz.
+    Every input and output location is checked before anything runs (ValueError);
+    SIGINT/SIGTERM raise ``execution.Interrupted`` (see ``run_all``); calling it again with
+    the same arguments completes an interrupted study.
     """
     start = time.perf_counter()
     check_format(figure_format, dpi)
@@ -164,7 +167,9 @@ def reproduce(
         for s in scenarios.values():
             for c in controllers:
                 check_outputs(
-                    os.path.join(out_dir, s.name), output_names(controller_name(c)), "--out"
+                    os.path.join(out_dir, s.name),
+                    output_names(controller_name(c), csv),
+                    "--out",
                 )
         if figures:
             writable_dir(os.path.join(out_dir, "figures"), "--out: the figures' folder")
@@ -176,7 +181,7 @@ def reproduce(
     )
     with TaskPool(jobs) as pool:
         all_runs = run_all(
-            pool, scenarios, controllers, duration=duration, out_dir=out_dir, log=log
+            pool, scenarios, controllers, duration=duration, out_dir=out_dir, log=log, csv=csv
         )
         for scenario in scenarios.values():
             for result in all_runs[scenario.name].values():

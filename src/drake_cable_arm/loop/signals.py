@@ -1,0 +1,94 @@
+"""The signals every run logs beyond the paper's, and their units.
+
+What the controller received and what the plant did, so that an encoder, filter or TDE study
+needs no re-run:
+
+- ``q_meas``: the angle the controller received at t_k (after the sensor: noise, encoder
+  quantisation; the plant's q with a perfect sensor);
+- ``v_hat``: the velocity it received (the sensor's estimate, or the plant's v);
+- ``v``: the plant's true joint velocity;
+- ``qdd``: the plant's true link acceleration at t_k (from the link model (2), which the motor
+  command reaches only through the cable state, so it is continuous at the sample);
+- ``H_true``: the lumped dynamics of eq. (5), ``Mbar qdd + H = tau``, evaluated with the
+  plant's true acceleration: H_true_k = tau_applied_k - Mbar qdd_k (Mbar the controller's).
+  H_hat_k of eqs. (7)-(8) estimates it, so the TDE error is H_true - H_hat.
+
+Units are part of the CSV header: ``q_1_rad``, ``tau_m_1_Nm``, ``s_1_rad_per_s``.
+"""
+
+import numpy as np
+
+# Unit of each saved signal, as written in a CSV header (s: the controller's own, see
+# ControllerSpec.sliding_unit).
+SIGNAL_UNITS = {
+    "t": "s",
+    "q_ref": "rad",
+    "q": "rad",
+    "q_meas": "rad",
+    "v": "rad/s",
+    "v_hat": "rad/s",
+    "qdd": "rad/s^2",
+    "theta": "rad",
+    "tau_m": "N m",
+    "tau_applied": "N m",
+    "s": None,
+    "H_hat": "N m",
+    "H_true": "N m",
+}
+# Logged at t_k itself (no controller output: no shift in ``aligned_logs``).
+PLANT_SIDE = ("q_meas", "v_hat", "v", "qdd")
+
+
+def measured_signal_ports(arm, sensor):
+    """{name: output port} of ``PLANT_SIDE``: what the controller's q and v inputs receive
+    (the sensor's outputs where there is one) and the plant's v and qdd."""
+    q_meas = arm.GetOutputPort("q")
+    v_hat = arm.GetOutputPort("v")
+    if sensor is not None:
+        q_meas = sensor.GetOutputPort("q_meas")
+        if sensor.HasOutputPort("v_est"):
+            v_hat = sensor.GetOutputPort("v_est")
+    return {
+        "q_meas": q_meas,
+        "v_hat": v_hat,
+        "v": arm.GetOutputPort("v"),
+        "qdd": arm.GetOutputPort("qdd"),
+    }
+
+
+def lumped_dynamics(tau_applied, qdd, Mbar):
+    """H_true = tau_applied - Mbar qdd (eq. 5), row by row; ``Mbar`` per joint (n,)."""
+    return np.asarray(tau_applied) - np.asarray(Mbar, dtype=float)[None, :] * np.asarray(qdd)
+
+
+def unit_token(unit):
+    """A unit as a header token: "N m" -> "Nm", "rad/s" -> "rad_per_s", "rad/s^2" ->
+    "rad_per_s2"."""
+    return unit.replace(" ", "").replace("/", "_per_").replace("^", "")
+
+
+def csv_header(signals, num_joints, sliding_unit="rad/s"):
+    """The CSV header of ``signals`` (after ``t``), e.g. ``t_s,q_1_rad,...,tau_m_1_Nm``."""
+    columns = ["t_s"]
+    for name in signals:
+        unit = SIGNAL_UNITS.get(name, "") if name != "s" else sliding_unit
+        suffix = f"_{unit_token(unit)}" if unit else ""
+        columns += [f"{name}_{i + 1}{suffix}" for i in range(num_joints)]
+    return ",".join(columns)
+
+
+def add_lumped_dynamics(logs, Mbar):
+    """Adds ``H_true`` to ``logs`` (aligned, with tau_applied and qdd) when ``Mbar`` is known
+    and the controller estimates H; returns ``logs``."""
+    if Mbar is not None and "H_hat" in logs and "qdd" in logs and "tau_applied" in logs:
+        logs["H_true"] = lumped_dynamics(logs["tau_applied"], logs["qdd"], Mbar)
+    return logs
+
+
+def controller_mbar(controller, num_joints):
+    """Mbar per joint of a built controller (its validated gains), or None."""
+    gains = getattr(controller, "gains", None)
+    mbar = getattr(gains, "Mbar", None)
+    if mbar is None:
+        return None
+    return np.broadcast_to(np.asarray(mbar, dtype=float), (num_joints,)).copy()
