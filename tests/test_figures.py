@@ -36,6 +36,7 @@ def _logs(duration=2.0, h=0.01, n=2, offset=0.0):
         "s": e,
         "theta": q_ref,
         "H_hat": 0.9 * tau,
+        "H_true": 0.9 * tau + 0.01 * np.sin(50 * t)[:, None],
     }
 
 
@@ -79,7 +80,9 @@ def test_a_plugin_spec_given_to_the_figure_names_and_colours_its_curves():
         plt.close(fig)
 
 
-@pytest.mark.parametrize("kind", ["tracking", "inputs", "tde_estimate", "sliding", "errors"])
+@pytest.mark.parametrize(
+    "kind", ["tracking", "inputs", "tde_estimate", "tde_error", "sliding", "errors"]
+)
 def test_legend_lies_outside_every_panel(kind):
     fig = draw_figure(kind, _runs(), title="t")
     try:
@@ -92,26 +95,78 @@ def test_legend_lies_outside_every_panel(kind):
         assert {t.get_text() for t in legend.get_texts()} >= {
             CONTROLLERS[c].title for c in CONTROLLERS
         }
-        # A detail column (2 x joints panels) where curves overlap; none for the errors.
-        assert len(axes) == (2 if kind == "errors" else 4)
+        # A detail column (2 x joints panels) where curves overlap; none for the errors; a
+        # row per joint and controller (3 x 2, each with its detail) for inputs and s.
+        expected = {"errors": 2, "inputs": 12, "sliding": 12}.get(kind, 4)
+        assert len(axes) == expected
     finally:
         plt.close(fig)
 
 
-def test_detail_column_shows_where_the_curves_differ_most():
+@pytest.mark.parametrize("kind, signal", [("inputs", "tau_m"), ("tde_estimate", "H_hat")])
+def test_detail_column_shows_where_the_curves_differ_most(kind, signal):
     runs = _runs()
     for logs in runs.values():
-        logs["tau_m"] = logs["tau_m"].copy()
-    runs["sm_sta"]["tau_m"][120:124, :] += 1.0  # they differ at t = 1.2 s only
-    fig = draw_figure("inputs", runs, title="t")
+        logs[signal] = logs[signal].copy()
+    runs["sm_sta"][signal][120:124, :] += 1.0  # they differ at t = 1.2 s only
+    fig = draw_figure(kind, runs, title="t")
     try:
-        details = [ax for ax in fig.axes if ax.get_title().startswith("detail")]
-        assert len(details) == 2
-        for ax in details:
-            lo, hi = ax.get_xlim()
-            assert lo < 1.2 < hi and hi - lo < 0.6
+        details = fig.axes[1::2]  # each row: its full run, then its detail
+        assert len(details) == (6 if kind == "inputs" else 2)
+        windows = {ax.get_xlim() for ax in details}
+        assert len(windows) == 1  # one rule, one window for every joint and row
+        ((lo, hi),) = windows
+        assert lo < 1.2 < hi and hi - lo < 0.6
     finally:
         plt.close(fig)
+
+
+def test_inputs_give_every_controller_its_own_row_on_one_scale_per_joint():
+    fig = draw_figure("inputs", _runs(), title="t")
+    try:
+        main = fig.axes[0::2]
+        colours = [[line.get_color() for line in ax.get_lines()] for ax in main]
+        assert all(len(c) == 1 for c in colours)  # one controller per row: none covered
+        expected = [CONTROLLERS[c].color for c in CONTROLLERS] * 2
+        assert [c[0] for c in colours] == expected
+        assert len({ax.get_ylim() for ax in main[:3]}) == 1  # joint 1's rows share a scale
+        assert all("(N m)" in ax.get_ylabel() for ax in main)
+    finally:
+        plt.close(fig)
+
+
+def test_every_axis_names_its_unit():
+    for kind in ("tracking", "errors", "inputs", "sliding", "tde_estimate", "tde_error"):
+        fig = draw_figure(kind, _runs(), title="t")
+        try:
+            labels = [ax.get_ylabel() for ax in fig.axes[0::2] if ax.get_ylabel()]
+            assert labels and all(
+                any(u in lab for u in ("(deg)", "(N m)", "(rad/s)", "(rad)")) for lab in labels
+            ), (kind, labels)
+            assert "time $t$ (s)" in [ax.get_xlabel() for ax in fig.axes]
+        finally:
+            plt.close(fig)
+
+
+def test_figures_have_captions_and_are_redrawn_only_when_their_data_change(tmp_path):
+    import json
+
+    scenario = load_scenario("paper-simulation")
+    runs = _runs()
+    out = tmp_path / "figures"
+    paths = plot_scenario(scenario, runs, str(out), dpi=60)
+    record = json.loads((out / "sim_captions.json").read_text())["figures"]
+    assert [e["file"] for e in record] == [os.path.basename(p) for p in paths]
+    assert len(paths) == 9 and all(len(e["caption"]) > 60 for e in record)
+    tde = next(e for e in record if e["kind"] == "tde_error")
+    assert "H_true = tau_applied - Mbar qdd" in tde["caption"]
+    stamps = {p: os.stat(p).st_mtime_ns for p in paths}
+    plot_scenario(scenario, runs, str(out), dpi=60)
+    assert {p: os.stat(p).st_mtime_ns for p in paths} == stamps  # nothing redrawn
+    runs["sm_sta"]["tau_m"] = runs["sm_sta"]["tau_m"] + 0.5
+    plot_scenario(scenario, runs, str(out), dpi=60)
+    changed = sorted(os.path.basename(p) for p in paths if os.stat(p).st_mtime_ns != stamps[p])
+    assert changed == ["sim_fig3_inputs.png"]  # only the figure that shows tau_m
 
 
 def test_no_h_hat_logged_means_no_figure(tmp_path):
@@ -151,9 +206,9 @@ def test_formats_and_dpi(tmp_path, fmt, magic):
     scenario.figures = scenario.figures[:1]
     runs = _runs(n=3, duration=10.0)
     (path,) = plot_scenario(scenario, runs, str(tmp_path), fmt=fmt, dpi=100)
-    assert path.endswith(f"three_tracking.{fmt}") and os.listdir(tmp_path) == [
-        os.path.basename(path)
-    ]
+    assert path.endswith(f"three_tracking.{fmt}") and sorted(os.listdir(tmp_path)) == sorted(
+        [os.path.basename(path), "three_captions.json"]
+    )
     with open(path, "rb") as f:
         assert f.read(5).startswith(magic)
     if fmt == "png":

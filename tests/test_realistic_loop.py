@@ -341,4 +341,4 @@ def test_saved_logs_hold_commanded_and_applied_torque(tmp_path):
     assert_array_equal(applied[1:], np.clip(tau_m[:-1], [-3.0, -1.0], [3.0, 1.0]))
     assert np.any(np.abs(tau_m) > [3.0, 1.0])
     header = (tmp_path / "out" / "limited" / "sm_sta.csv").read_text().splitlines()[0]
-    assert header.endswith("tau_applied_1,tau_applied_2")
+    assert "tau_applied_1_Nm,tau_applied_2_Nm" in header

@@ -42,6 +42,7 @@ def _synthetic_logs(duration, h, e0_deg, tau_s, ripple_deg):
         "s": np.zeros_like(q_ref),
         "theta": q_ref - e,
         "H_hat": 0.9 * tau_m,
+        "H_true": 0.9 * tau_m + 0.01 * np.cos(5 * t)[:, None],
     }
 
 
@@ -110,6 +111,7 @@ def test_write_tables(tmp_path, synthetic_runs):
                 "sim_fig6_errors_steady.png",
                 "sim_sliding.png",
                 "sim_tde_estimate.png",
+                "sim_tde_error.png",
             ],
         ),
         (
@@ -120,6 +122,7 @@ def test_write_tables(tmp_path, synthetic_runs):
                 "exp2_fig14_errors_peak.png",
                 "exp2_sliding.png",
                 "exp2_tde_estimate.png",
+                "exp2_tde_error.png",
             ],
         ),
     ],
@@ -141,7 +144,8 @@ def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
     paths = plot_scenario(scenario, runs, str(out))
     assert [os.path.basename(p) for p in paths] == files
     # Exactly these files, no hidden temporaries.
-    assert sorted(os.listdir(out)) == sorted(files)
+    prefix = files[0].split("_")[0]
+    assert sorted(os.listdir(out)) == sorted(files + [f"{prefix}_captions.json"])
     for p in paths:
         data = Path(p).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
@@ -165,7 +169,14 @@ def _check_reproduced(folder, text):
         "20-40 s." in text
     )
     figures = sorted(p.name for p in (folder / "figures").iterdir())
-    assert len(figures) == 19 and all(
+    figures = [f for f in figures if f.endswith(".png")]
+    captions = sorted((folder / "figures").glob("*_captions.json"))
+    assert [p.name for p in captions] == [
+        "exp1_captions.json",
+        "exp2_captions.json",
+        "sim_captions.json",
+    ]
+    assert len(figures) == 22 and all(
         (folder / "figures" / f).stat().st_size > 10_000 for f in figures
     )
     assert not [p for p in folder.rglob(".*")]  # no temporary file left behind

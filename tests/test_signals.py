@@ -34,8 +34,8 @@ def assert_no_partial_file(out):
     assert not hidden, hidden
     for name in PAPER_SCENARIOS:
         folder = out / name
-        for c in CONTROLLERS:  # both files of a run, or neither
-            assert (folder / f"{c}.npz").is_file() == (folder / f"{c}.csv").is_file()
+        for c in CONTROLLERS:  # reproduce writes no CSV unless asked (--csv)
+            assert not (folder / f"{c}.csv").exists()
 
 
 @pytest.mark.parametrize(

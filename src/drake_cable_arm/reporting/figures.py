@@ -2,26 +2,29 @@
 
 Simulation study: Figs. 1-6 (tracking, errors, control inputs, errors in the initial, peak and
 steady phases); emulated experiments: Figs. 8-11 and 12-14; for every scenario also the
-sliding variable s and the TDE estimate H_hat (eqs. 7-8). One row per joint, every controller
-on each, one legend above the panels. Where the curves lie on top of each other at full scale
-(tracking, inputs, H_hat) a second column shows each joint's detail around the instant where
-they differ most, marked in grey on the full run; for s, the detail is the steady phase.
+sliding variable s, the TDE estimate H_hat (eqs. 7-8) and its error H_true - H_hat. The
+layouts and the one detail-window rule are figure_panels'; every figure has a caption
+(``figure_caption``), kept beside the figures in ``<prefix>_captions.json``, and is redrawn
+only when what it is drawn from changed.
 
 A figure claims a paper figure in its title only when the scenario reproduces a paper result
 (``scenario.paper_table`` set); a phase window cut by a shortened run says so in the title.
 Formats: png (``dpi``), svg, pdf, written atomically (figure_style.save).
 """
 
+import hashlib
+import json
 import os
 
 import numpy as np
 
-from ..controllers import CONTROLLERS
+from ..controllers import CONTROLLERS, find_spec
+from ..files import atomic_write
 from ..scenario.schema import FIGURE_KINDS
+from .figure_panels import detail_window, draw_overlaid, draw_stacked
 from .figure_style import (
     DEFAULT_DPI,
     HEADER_IN,
-    REFERENCE_STYLE,
     ROW_IN,
     WIDTH_IN,
     check_format,
@@ -41,6 +44,7 @@ TITLES = {
     "errors_steady": "tracking errors, steady phase",
     "sliding": "sliding variables s (each controller's own manifold: eqs. 10, 12, 35)",
     "tde_estimate": r"TDE estimates $\hat{H}$ (eqs. 7-8)",
+    "tde_error": r"TDE estimation error $H - \hat{H}$ (eqs. 5, 7-8)",
 }
 assert set(TITLES) == set(FIGURE_KINDS)
 PHASES = {
@@ -48,41 +52,44 @@ PHASES = {
     "errors_peak": "peak_phase",
     "errors_steady": "steady_phase",
 }
-DETAIL_AT_MAX_SPREAD = ("tracking", "inputs", "tde_estimate")
+WITH_DETAIL = ("tracking", "inputs", "sliding", "tde_estimate", "tde_error")
+STACKED = ("inputs", "sliding")  # one row per controller: chattering hides nothing
+# What each figure shows, for its caption (figure_caption adds the scenario and the detail).
+CAPTIONS = {
+    "tracking": "Joint angles q of every controller and the reference q_r (dashed), in degrees.",
+    "errors": "Tracking errors e = q_r - q of every controller, in degrees.",
+    "inputs": "Motor torque commands tau_m, N m: one row per joint and controller on one "
+    "scale per joint, so that no controller's chattering covers another's.",
+    "errors_phase": "Tracking errors e = q_r - q, degrees, over the {phase} {a:g}-{b:g} s.",
+    "sliding": "Sliding variables s, one row per joint and controller (each controller has its "
+    "own manifold and unit: rad/s for s = e_d + ..., rad for eq. 35's s = e + ...).",
+    "tde_estimate": "TDE estimates H_hat of eqs. (7)-(8) of every controller, N m.",
+    "tde_error": "TDE estimation error H_true - H_hat, N m: H_true = tau_applied - Mbar qdd "
+    "(eq. 5) with the plant's true acceleration at each sample, H_hat the controller's "
+    "estimate (7)-(8) at the same sample.",
+}
+DETAIL_RULE = (
+    "Right column and grey band: the detail window, {w:.3g} s around the instant where the "
+    "controllers differ most (the same rule for every figure: docs/results.md)."
+)
 
 
-def _signal(kind, logs):
+def _signal(kind, logs, name=""):
     """(N x n array, axis label with %d for the joint) of ``kind``, or None if not logged."""
     if kind == "tracking":
         return np.rad2deg(logs["q"]), "$q_{%d}$ (deg)"
     if kind == "inputs":
         return logs["tau_m"], r"$\tau_{m,%d}$ (N m)"
     if kind == "sliding":
-        return (logs["s"], "$s_{%d}$") if "s" in logs else None
+        unit = getattr(find_spec(name), "sliding_unit", "rad/s")
+        return (logs["s"], f"$s_{{%d}}$ ({unit})") if "s" in logs else None
     if kind == "tde_estimate":
         return (logs["H_hat"], r"$\hat{H}_{%d}$ (N m)") if "H_hat" in logs else None
+    if kind == "tde_error":
+        if "H_hat" not in logs or "H_true" not in logs:
+            return None
+        return logs["H_true"] - logs["H_hat"], r"$(H - \hat{H})_{%d}$ (N m)"
     return np.rad2deg(logs["q_ref"] - logs["q"]), "$e_{%d}$ (deg)"
-
-
-def _detail_window(t, curves, frac=0.04, min_samples=25, visible=10.0):
-    """[lo, hi] around the instant where ``curves`` (list of N arrays), averaged over
-    ``min_samples`` samples (so that sample-to-sample chatter does not choose it), spread the
-    most: the widest window up to ``frac`` of the run (at least ``min_samples``) in which the
-    curves span at most ``visible`` times that spread, so that the spread shows."""
-    stack = np.column_stack(curves)
-    box = np.ones(min(min_samples, stack.shape[0])) / min(min_samples, stack.shape[0])
-    smooth = np.column_stack([np.convolve(c, box, mode="same") for c in stack.T])
-    spread = smooth.max(axis=1) - smooth.min(axis=1)
-    k = int(np.argmax(spread))
-    h = t[1] - t[0]
-    widest = max(int(frac * (t[-1] - t[0]) / (2.0 * h)), min_samples)
-    half = min_samples
-    for candidate in np.geomspace(widest, min_samples, 12).astype(int):
-        part = stack[max(0, k - candidate) : k + candidate + 1]
-        if part.max() - part.min() <= visible * spread[k]:
-            half = candidate
-            break
-    return t[max(0, k - half)], t[min(t.size - 1, k + half)]
 
 
 def plot_figure(
@@ -90,11 +97,10 @@ def plot_figure(
 ):
     """Draws one figure of ``kind`` from ``runs`` ({controller: aligned logs}) into ``path``.
 
-    ``window`` [start, end] limits the time axis (the error phases); ``metrics`` (a
-    MetricsConfig) gives the steady phase that the s figure details; ``specs`` ({name:
-    ControllerSpec}) names and colours controllers that are not built-ins (plug-ins). Returns
-    ``path``, or None when no run logged the signal (e.g. H_hat of a controller without that
-    output).
+    ``window`` [start, end] limits the time axis (the error phases); ``metrics`` is unused
+    (kept for callers); ``specs`` ({name: ControllerSpec}) names and colours controllers that
+    are not built-ins (plug-ins). Returns ``path``, or None when no run logged the signal
+    (e.g. H_hat of a controller without that output).
     """
     check_format(fmt, dpi)
     with journal_style():  # saving reads the style too (tight bounding box, svg ids)
@@ -102,10 +108,33 @@ def plot_figure(
         return None if fig is None else save(fig, path, fmt, dpi)
 
 
+def figure_data(kind, runs):
+    """{controller: (N x n array, axis label)} of the runs that logged ``kind``'s signal."""
+    data = {name: _signal(kind, logs, name) for name, logs in runs.items()}
+    return {name: d for name, d in data.items() if d is not None}
+
+
+def figure_detail(kind, runs, window=None):
+    """The detail window [lo, hi] of ``kind`` (the rule of figure_panels), or None."""
+    data = figure_data(kind, runs)
+    if kind not in WITH_DETAIL or not data:
+        return None
+    first = runs[next(iter(data))]
+    t, n = first["t"], first["q"].shape[1]
+    if len(data) < 2 and kind not in STACKED:
+        return None
+    curves = []
+    for i in range(n):
+        joint = [y[:, i] for y, _ in data.values()]
+        if kind == "tracking":
+            joint.append(np.rad2deg(first["q_ref"][:, i]))
+        curves.append(joint)
+    return detail_window(t, curves)
+
+
 def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
     """The matplotlib Figure of ``plot_figure`` (the caller closes it), or None."""
-    data = {name: _signal(kind, logs) for name, logs in runs.items()}
-    data = {name: d for name, d in data.items() if d is not None}
+    data = figure_data(kind, runs)
     if not data:
         return None
     first = runs[next(iter(data))]
@@ -116,45 +145,26 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
         else ((t >= window[0] - 1e-9) & (t <= window[1] + 1e-9))
     )
     styles = controller_styles(list(data), {**CONTROLLERS, **(specs or {})})
-    detail = len(data) > 1 and (kind in DETAIL_AT_MAX_SPREAD or kind == "sliding")
+    detail = figure_detail(kind, runs) if window is None else None
+    stacked = kind in STACKED
+    rows = n * len(data) if stacked else n
     with journal_style():
-        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + ROW_IN * n), layout="constrained")
-        grid = fig.add_gridspec(n, 2 if detail else 1, width_ratios=[3, 1] if detail else [1])
-        main = [fig.add_subplot(grid[i, 0]) for i in range(n)]
-        for ax in main[1:]:
-            ax.sharex(main[0])
-        for i, ax in enumerate(main):
-            curves = []
-            if kind == "tracking":
-                ref = np.rad2deg(first["q_ref"][:, i])
-                ax.plot(t[mask], ref[mask], label="reference $q_r$", **REFERENCE_STYLE)
-                curves.append(ref)
-            for name, (y, unit) in data.items():  # noqa: B007 - the last unit labels the axis
-                label, color, dash = styles[name]
-                ax.plot(t[mask], y[mask, i], color=color, ls=dash, label=label)
-                curves.append(y[:, i])
-            ax.set_ylabel(f"joint {i + 1}\n{unit % (i + 1)}")
-            if i < n - 1:
-                ax.tick_params(labelbottom=False)
-            if detail:
-                _draw_detail(
-                    fig.add_subplot(grid[i, 1]),
-                    ax,
-                    kind,
-                    t,
-                    curves,
-                    metrics,
-                    first,
-                    i,
-                    data,
-                    styles,
-                    last=i == n - 1,
-                )
+        row_in = ROW_IN * (0.62 if stacked else 1.0)
+        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows), layout="constrained")
+        if stacked:
+            main = draw_stacked(fig, t, mask, data, styles, n, detail)
+        else:
+            main = draw_overlaid(fig, t, mask, data, styles, first, kind, detail)
         main[-1].set_xlabel("time $t$ (s)")
         fig.align_ylabels(main)
         main[0].set_xlim(t[mask][0], t[mask][-1])
         # Above the panels, outside the data: one legend for every row, under the title.
-        handles, labels = main[0].get_legend_handles_labels()
+        handles, labels = [], []
+        for ax in main:
+            for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+                if lab not in labels:
+                    handles.append(h)
+                    labels.append(lab)
         fig.legend(
             handles,
             labels,
@@ -168,27 +178,18 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
     return fig
 
 
-def _draw_detail(ax, main_ax, kind, t, curves, metrics, first, i, data, styles, last):
-    """The second column: the same curves over a short window, marked on the full run."""
-    if kind == "sliding":
-        steady = metrics.steady_phase if metrics is not None else [0.8 * t[-1], t[-1]]
-        lo, hi = clip_windows([steady], t[-1])[0]
-        if hi - lo < 10 * (t[1] - t[0]):
-            lo = 0.8 * t[-1]
-            hi = t[-1]
+def figure_caption(scenario, kind, detail=None, window=None):
+    """What a figure shows, in words (the caption index and the study page use it)."""
+    if kind in PHASES:
+        phase = PHASES[kind].replace("_", " ")
+        text = CAPTIONS["errors_phase"].format(phase=phase, a=window[0], b=window[1])
     else:
-        lo, hi = _detail_window(t, curves)
-    sel = (t >= lo - 1e-9) & (t <= hi + 1e-9)
-    if kind == "tracking":
-        ax.plot(t[sel], np.rad2deg(first["q_ref"][sel, i]), **REFERENCE_STYLE)
-    for name, (y, _) in data.items():
-        _, color, dash = styles[name]
-        ax.plot(t[sel], y[sel, i], color=color, ls=dash)
-    ax.set_xlim(lo, hi)
-    ax.set_title(f"detail {lo:.3g}-{hi:.3g} s", fontsize=7, pad=2)
-    main_ax.axvspan(lo, hi, color="0.85", zorder=0, lw=0)
-    if last:
-        ax.set_xlabel("time $t$ (s)")
+        text = CAPTIONS[kind]
+    text = f"{scenario.name} ({scenario.description}). {text}"
+    if detail is not None:
+        text += " " + DETAIL_RULE.format(w=detail[1] - detail[0])
+        text += f" Here {detail[0]:.4g}-{detail[1]:.4g} s."
+    return text
 
 
 def figure_title(scenario, kind, number, run_duration, window=None):
@@ -217,29 +218,93 @@ def figure_path(scenario, spec, out_dir, fmt="png"):
 
 def plot_scenario(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, specs=None):
     """All figures the scenario lists, from ``runs`` ({controller: aligned logs}); returns the
-    paths written (a figure of a signal no run logged is skipped). ``specs``: as in
-    plot_figure."""
+    paths (a figure of a signal no run logged is skipped). ``specs``: as in plot_figure.
+
+    A figure whose inputs (its data, title, window, format and the figure code) are those it
+    was drawn from is not redrawn; ``<prefix>_captions.json`` beside the figures records each
+    figure's caption and that key (see ``scenario_figures``)."""
+    return [entry["path"] for entry in scenario_figures(scenario, runs, out_dir, fmt=fmt,
+                                                         dpi=dpi, specs=specs)]  # fmt: skip
+
+
+def captions_path(scenario, out_dir):
+    """The caption file of ``scenario``'s figures in ``out_dir``."""
+    return os.path.join(out_dir, f"{scenario.figure_prefix}_captions.json")
+
+
+def scenario_figures(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, specs=None):
+    """plot_scenario's work: a list of {path, file, kind, title, caption, key, drawn}."""
     check_format(fmt, dpi)
     os.makedirs(out_dir, exist_ok=True)
     run_duration = float(next(iter(runs.values()))["t"][-1])
-    paths = []
+    previous = _read_captions(captions_path(scenario, out_dir))
+    entries = []
     for spec in scenario.figures:
         window = None
         if spec.kind in PHASES:
             window = list(getattr(scenario.metrics, PHASES[spec.kind]))
         title = figure_title(scenario, spec.kind, spec.number, run_duration, window)
         shown = clip_windows([window], run_duration)[0] if window is not None else None
-        path = plot_figure(
-            spec.kind,
-            runs,
-            figure_path(scenario, spec, out_dir, fmt),
-            title=title,
-            metrics=scenario.metrics,
-            window=shown,
-            fmt=fmt,
-            dpi=dpi,
-            specs=specs,
-        )
-        if path is not None:
-            paths.append(path)
-    return paths
+        data = figure_data(spec.kind, runs)
+        if not data:
+            continue
+        path = figure_path(scenario, spec, out_dir, fmt)
+        key = _figure_key(spec.kind, runs, data, title, shown, fmt, dpi, specs)
+        detail = figure_detail(spec.kind, runs) if shown is None else None
+        caption = figure_caption(scenario, spec.kind, detail, shown)
+        old = previous.get(os.path.basename(path), {})
+        drawn = not (old.get("key") == key and os.path.isfile(path))
+        if drawn:
+            plot_figure(spec.kind, runs, path, title=title, window=shown, fmt=fmt, dpi=dpi,
+                        specs=specs)  # fmt: skip
+        entries.append(dict(path=path, file=os.path.basename(path), kind=spec.kind,
+                            title=title, caption=caption, key=key, drawn=drawn))  # fmt: skip
+    record = [{k: e[k] for k in ("file", "kind", "title", "caption", "key")} for e in entries]
+    text = json.dumps({"scenario": scenario.name, "figures": record}, indent=1)
+    if _captions_text(scenario, out_dir) != text:  # unchanged: the file is left as it is
+        atomic_write(captions_path(scenario, out_dir), lambda f: f.write(text))
+    return entries
+
+
+def _captions_text(scenario, out_dir):
+    try:
+        with open(captions_path(scenario, out_dir)) as f:
+            return f.read()
+    except OSError:
+        return None
+
+
+def _read_captions(path):
+    try:
+        with open(path) as f:
+            return {e["file"]: e for e in json.load(f)["figures"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
+_CODE_DIGEST = []
+
+
+def _code_digest():
+    """A digest of the code that draws a figure (this module, its panels and its style)."""
+    if not _CODE_DIGEST:
+        digest = hashlib.sha256()
+        here = os.path.dirname(os.path.abspath(__file__))
+        for name in ("figures.py", "figure_panels.py", "figure_style.py"):
+            with open(os.path.join(here, name), "rb") as f:
+                digest.update(f.read())
+        _CODE_DIGEST.append(digest.hexdigest())
+    return _CODE_DIGEST[0]
+
+
+def _figure_key(kind, runs, data, title, window, fmt, dpi, specs):
+    """A digest of everything a figure is drawn from."""
+    digest = hashlib.sha256(_code_digest().encode())
+    styles = controller_styles(list(data), {**CONTROLLERS, **(specs or {})})
+    digest.update(json.dumps([kind, title, window, fmt, float(dpi), styles], default=str).encode())
+    for name, (y, label) in data.items():
+        logs = runs[name]
+        digest.update(f"{name}|{label}".encode())
+        for arr in (logs["t"], y, logs["q_ref"] if kind == "tracking" else np.zeros(0)):
+            digest.update(np.ascontiguousarray(arr, dtype=float).tobytes())
+    return digest.hexdigest()

@@ -168,7 +168,8 @@ PAPER_FIGURE_KINDS = (
     "errors_peak",
     "errors_steady",
 )  # the simulation study's Figs. 1-6, in order
-FIGURE_KINDS = PAPER_FIGURE_KINDS + ("sliding", "tde_estimate")  # s, and H_hat of eqs. 7-8
+# s, H_hat of eqs. 7-8, and the TDE error H_true - H_hat
+FIGURE_KINDS = PAPER_FIGURE_KINDS + ("sliding", "tde_estimate", "tde_error")
 
 
 @dataclass
@@ -184,6 +185,7 @@ def _paper_simulation_figures():
     return [FigureSpec(kind, number) for number, kind in enumerate(PAPER_FIGURE_KINDS, start=1)] + [
         FigureSpec("sliding"),
         FigureSpec("tde_estimate"),
+        FigureSpec("tde_error"),
     ]
 
 

@@ -30,4 +30,5 @@ figures:
   - {kind: errors_peak, number: 11}
   - {kind: sliding}
   - {kind: tde_estimate}
+  - {kind: tde_error}
 paper_table: table2

@@ -12,4 +12,5 @@ figures:
   - {kind: errors_peak, number: 14}
   - {kind: sliding}
   - {kind: tde_estimate}
+  - {kind: tde_error}
 paper_table: table3

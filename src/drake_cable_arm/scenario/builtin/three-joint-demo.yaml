@@ -37,6 +37,7 @@ figures:
   - {kind: errors_initial}
   - {kind: sliding}
   - {kind: tde_estimate}
+  - {kind: tde_error}
 # Fixed-step RK3 at 0.25 ms: within 2e-4 deg of an error-controlled RK5 run at accuracy 1e-9
 # on this arm (benchmarks/integrator_accuracy.py); the default RK2 at 0.25 ms comes within
 # 8e-4 deg, too close to the 1e-3 deg goal.

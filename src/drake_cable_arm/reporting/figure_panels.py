@@ -1,0 +1,143 @@
+"""The two panel layouts of a run figure and the one rule that picks its detail window.
+
+Overlaid (tracking, errors, H_hat, TDE error): one row per joint, every controller on it; a
+second column with the detail window where the curves lie on each other at full scale.
+
+Stacked (control inputs, sliding variables: signals that chatter, or whose manifolds differ
+per controller): one row per joint and controller, the rows of one joint on one shared scale,
+so that no controller is drawn over another; the detail column shows the chattering itself.
+
+The detail rule (``detail_window``), the same for every figure and every joint of it: a
+window of ``DETAIL_FRACTION`` of the run (at least ``DETAIL_MIN_SAMPLES`` samples), centred on
+the sample where the controllers' curves (smoothed over ``SMOOTH_SAMPLES`` samples so that
+chatter does not choose it) differ most, the spread of each joint divided by that joint's
+range over the run and summed over the joints. With one controller: the sample where the
+curve varies most (largest running standard deviation).
+"""
+
+import numpy as np
+
+from .figure_style import REFERENCE_STYLE
+
+DETAIL_FRACTION = 0.02
+DETAIL_MIN_SAMPLES = 50
+SMOOTH_SAMPLES = 25
+
+
+def _running_mean(x, width):
+    width = max(1, min(width, x.shape[0]))
+    box = np.ones(width) / width
+    return np.column_stack([np.convolve(c, box, mode="same") for c in x.T])
+
+
+def detail_window(t, per_joint_curves):
+    """[lo, hi] of the detail rule; ``per_joint_curves`` is, per joint, the list of (N,)
+    curves to compare (controllers, and the reference where it is drawn)."""
+    score = np.zeros(t.size)
+    for curves in per_joint_curves:
+        stack = np.column_stack(curves)
+        span = float(np.ptp(stack)) or 1.0
+        if stack.shape[1] > 1:
+            smooth = _running_mean(stack, SMOOTH_SAMPLES)
+            score += (smooth.max(axis=1) - smooth.min(axis=1)) / span
+        else:
+            mean = _running_mean(stack, SMOOTH_SAMPLES)
+            var = _running_mean((stack - mean) ** 2, SMOOTH_SAMPLES)
+            score += np.sqrt(np.maximum(var[:, 0], 0.0)) / span
+    k = int(np.argmax(score))
+    h = t[1] - t[0] if t.size > 1 else 1.0
+    half = max(int(round(DETAIL_FRACTION * (t[-1] - t[0]) / (2.0 * h))), DETAIL_MIN_SAMPLES // 2)
+    lo, hi = max(0, k - half), min(t.size - 1, k + half)
+    return float(t[lo]), float(t[hi])
+
+
+def draw_overlaid(fig, t, mask, data, styles, first, kind, window):
+    """Rows per joint, every controller on each; returns the main axes."""
+    n = first["q"].shape[1]
+    detail = window is not None
+    grid = fig.add_gridspec(n, 2 if detail else 1, width_ratios=[3, 1] if detail else [1])
+    main = []
+    for i in range(n):  # row by row: each joint's full run, then its detail
+        ax = fig.add_subplot(grid[i, 0], sharex=main[0] if main else None)
+        main.append(ax)
+        unit = ""
+        if kind == "tracking":
+            ax.plot(t[mask], np.rad2deg(first["q_ref"][mask, i]), label="reference $q_r$",
+                    **REFERENCE_STYLE)  # fmt: skip
+        for name, (y, label_fmt) in data.items():
+            label, color, dash = styles[name]
+            ax.plot(t[mask], y[mask, i], color=color, ls=dash, label=label)
+            unit = label_fmt
+        ax.set_ylabel(f"joint {i + 1}\n{unit % (i + 1)}")
+        if i < n - 1:
+            ax.tick_params(labelbottom=False)
+        if detail:
+            sub = fig.add_subplot(grid[i, 1])
+            sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+            if kind == "tracking":
+                sub.plot(t[sel], np.rad2deg(first["q_ref"][sel, i]), **REFERENCE_STYLE)
+            for name, (y, _) in data.items():
+                _, color, dash = styles[name]
+                sub.plot(t[sel], y[sel, i], color=color, ls=dash)
+            _mark_detail(sub, ax, window, last=i == n - 1, titled=i == 0)
+    return main
+
+
+def draw_stacked(fig, t, mask, data, styles, n, window):
+    """Rows per joint and controller (one shared scale per joint); returns the main axes."""
+    names = list(data)
+    rows = n * len(names)
+    detail = window is not None
+    grid = fig.add_gridspec(rows, 2 if detail else 1, width_ratios=[3, 1] if detail else [1])
+    main, details = [], []
+    for i in range(n):
+        for c, name in enumerate(names):
+            r = i * len(names) + c
+            ax = fig.add_subplot(grid[r, 0], sharex=main[0] if main else None)
+            y, label_fmt = data[name]
+            label, color, dash = styles[name]
+            ax.plot(t[mask], y[mask, i], color=color, lw=0.6, label=label)
+            ax.set_ylabel(label_fmt % (i + 1), fontsize=7)
+            ax.text(0.005, 0.94, f"joint {i + 1}: {label}", transform=ax.transAxes, fontsize=6.5,
+                    va="top", ha="left", color=color, zorder=5,
+                    bbox=dict(facecolor="white", alpha=0.8, lw=0, pad=1.0))  # fmt: skip
+            if r < rows - 1:
+                ax.tick_params(labelbottom=False)
+            main.append(ax)
+            if detail:
+                sub = fig.add_subplot(grid[r, 1])
+                sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+                sub.plot(t[sel], y[sel, i], color=color, lw=0.8, marker=".", ms=1.5)
+                _mark_detail(sub, ax, window, last=r == rows - 1, titled=r == 0)
+                details.append(sub)
+        group = main[i * len(names) :]
+        _share_y(group, data, names, i, mask)
+        if detail:
+            _share_y(details[i * len(names) :], data, names, i, (t >= window[0] - 1e-9)
+                     & (t <= window[1] + 1e-9))  # fmt: skip
+    return main
+
+
+def _share_y(axes, data, names, i, mask):
+    """One scale for the rows of joint i (the signals may have different units: only where
+    they share one)."""
+    units = {data[n][1] for n in names}
+    if len(units) != 1:
+        return
+    lo = min(float(np.min(data[n][0][mask, i])) for n in names)
+    hi = max(float(np.max(data[n][0][mask, i])) for n in names)
+    pad = 0.05 * (hi - lo or 1.0)
+    for ax in axes:
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def _mark_detail(ax, main_ax, window, last, titled=True):
+    lo, hi = window
+    ax.set_xlim(lo, hi)
+    if titled:
+        ax.set_title(f"detail {lo:.4g}-{hi:.4g} s", fontsize=7, pad=2)
+    main_ax.axvspan(lo, hi, color="0.85", zorder=0, lw=0)
+    if last:
+        ax.set_xlabel("time $t$ (s)")
+    else:
+        ax.tick_params(labelbottom=False)
