@@ -279,8 +279,8 @@ def test_campaign_figures_take_the_format_and_the_package_colours(tmp_path):
     ]
     paths = plot_campaign(campaign, rows, str(tmp_path), fmt="pdf", dpi=100)
     assert sorted(os.path.basename(p) for p in paths) == [
+        "metrics_vs_plant_payload_mass.pdf",
         "rmse_distribution.pdf",
-        "rmse_sensitivity.pdf",
     ]
     assert all(Path(p).read_bytes()[:4] == b"%PDF" for p in paths)
     assert _color("cnftsm_sta") == CONTROLLERS["cnftsm_sta"].color

@@ -1,14 +1,32 @@
-"""Figures of a campaign's rows: the RMSE distribution per controller (box plot, per joint),
-the RMSE against each varied parameter (the sensitivity), and for a grid the median RMSE over
-it. Reads rows (dicts) and the campaign's controllers, vary and grid only."""
+"""Figures of a campaign's rows, each with its caption (``captions.json`` beside them):
 
+- ``rmse_distribution``: the RMSE distribution per controller (box plot, per joint);
+- ``metrics_vs_<parameter>``: every error metric against each gridded or varied scalar
+  parameter, all controllers on one axes, the median and its interquartile band (a varied
+  parameter is binned into ``BINS`` equal-width bins);
+- ``rmse_grid`` (two grid paths): the median RMSE per controller and joint as heat maps on one
+  colour scale per joint across the controllers, so that they compare; a cell's significant
+  winner (``verdicts``: the paired test of the campaign's summary) is framed and starred on
+  its own panel;
+- ``winners_grid`` (two grid paths): per cell the significant winner, or "no significant
+  winner".
+
+Reads rows (dicts) and the campaign's controllers, vary and grid only. Axes are named with
+words and units (``parameter_labels``), never YAML paths.
+"""
+
+import json
 import math
 import os
 
 import numpy as np
 
+from ..files import atomic_write
 from .figure_style import DEFAULT_DPI, check_format, controller_styles
 from .figure_style import save as _save
+from .parameter_labels import metric_label, parameter_label
+
+BINS = 8
 
 
 def _joints(rows, metric="rmse_deg_w0_j"):
@@ -31,9 +49,22 @@ def _ok(rows, c, key):
     ]
 
 
-def plot_campaign(campaign, rows, folder, fmt="png", dpi=DEFAULT_DPI):
-    """Writes the figures into ``folder`` (``fmt`` png, svg or pdf; ``dpi`` for png); returns
-    their paths."""
+def _windows(campaign):
+    return campaign.scenario.metrics.windows
+
+
+def _window(campaign):
+    start, end = _windows(campaign)[0]
+    return f"{start:g}-{end:g} s"
+
+
+def plot_campaign(campaign, rows, folder, fmt="png", dpi=DEFAULT_DPI, verdicts=None):
+    """Writes the figures and ``captions.json`` into ``folder`` (``fmt`` png, svg or pdf;
+    ``dpi`` for png); returns the figures' paths.
+
+    ``verdicts``: {(metric, grid point tuple): the controller that is significantly best
+    there, or None}; see ``cell_winners``. None: no test was made, and no cell claims a
+    winner."""
     check_format(fmt, dpi)
     import matplotlib
 
@@ -41,85 +72,121 @@ def plot_campaign(campaign, rows, folder, fmt="png", dpi=DEFAULT_DPI):
     import matplotlib.pyplot as plt
 
     os.makedirs(folder, exist_ok=True)
-    paths = []
     joints = _joints(rows)
     if not joints:
-        return paths
-    controllers = list(campaign.controllers)
+        return []
+    figures = []  # (path, caption)
+    figures.append(_plot_distribution(plt, campaign, rows, joints, folder, fmt, dpi))
+    for p in scalar_parameters(campaign, rows):
+        figures.append(_plot_metric_lines(plt, campaign, rows, p, folder, fmt, dpi))
+    if campaign.grid and len(campaign.grid) == 2:
+        figures.append(_plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts))
+        figures.append(_plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts))
+    record = [{"file": os.path.basename(p), "caption": c} for p, c in figures]
+    atomic_write(
+        os.path.join(folder, "captions.json"), lambda f: f.write(json.dumps(record, indent=1))
+    )
+    return [p for p, _ in figures]
 
+
+def scalar_parameters(campaign, rows):
+    """The gridded and varied columns of ``rows`` that hold numbers (at least two values)."""
+    paths = list(campaign.grid or {}) + list(campaign.vary or {})
+    found = []
+    for k in rows[0]:
+        if not any(k == p or k.startswith(p + "[") for p in paths):
+            continue
+        values = {r.get(k) for r in rows}
+        numbers = {v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        if len(numbers) >= 2:
+            found.append(k)
+    return found
+
+
+def _plot_distribution(plt, campaign, rows, joints, folder, fmt, dpi):
+    controllers = list(campaign.controllers)
     fig, axes = plt.subplots(1, len(joints), figsize=(4.2 * len(joints), 3.6), squeeze=False)
-    for ax, j in zip(axes[0], joints):
+    for ax, j in zip(axes[0], joints, strict=True):
         key = f"rmse_deg_w0_j{j}"
         data = [[r[key] for r in _ok(rows, c, key)] or [math.nan] for c in controllers]
         box = ax.boxplot(data, whis=(5, 95), patch_artist=True, showfliers=True)
-        for patch, c in zip(box["boxes"], controllers):
+        for patch, c in zip(box["boxes"], controllers, strict=True):
             patch.set_facecolor(_color(c) or "0.7")
             patch.set_alpha(0.5)
         ax.set_xticks(range(1, len(controllers) + 1), controllers, fontsize=8)
-        ax.set_title(f"joint {j}: RMSE over {_window(campaign)}")
+        ax.set_title(f"joint {j}: RMSE over {_window(campaign)}", fontsize=9)
         ax.set_ylabel("RMSE (deg)")
         ax.grid(alpha=0.3)
-    fig.suptitle(
-        f"{campaign.name}: RMSE over {campaign.num_samples} samples "
-        "(box: quartiles, whiskers: 5-95 %)",
-        fontsize=9,
-    )
+    fig.suptitle(f"{campaign.name}: RMSE over {campaign.num_samples} samples", fontsize=9)
     fig.tight_layout()
     path = os.path.join(folder, f"rmse_distribution.{fmt}")
     _save(fig, path, fmt, dpi)
-    plt.close(fig)
-    paths.append(path)
-
-    varied = [k for k in rows[0] if any(k == p or k.startswith(p + "[") for p in campaign.vary)]
-    if varied:
-        cols = min(3, len(varied))
-        nrows = len(joints) * math.ceil(len(varied) / cols)
-        fig, axes = plt.subplots(nrows, cols, figsize=(4.0 * cols, 2.8 * nrows), squeeze=False)
-        for ax in axes.flat:
-            ax.set_visible(False)
-        k = 0
-        for j in joints:
-            key = f"rmse_deg_w0_j{j}"
-            for p in varied:
-                ax = axes.flat[k]
-                ax.set_visible(True)
-                k += 1
-                for c in controllers:
-                    ok = _ok(rows, c, key)
-                    ax.scatter(
-                        [r[p] for r in ok],
-                        [r[key] for r in ok],
-                        s=8,
-                        alpha=0.6,
-                        color=_color(c),
-                        label=c,
-                    )
-                ax.set_xlabel(p, fontsize=8)
-                ax.set_ylabel(f"RMSE j{j} (deg)", fontsize=8)
-                ax.grid(alpha=0.3)
-            while k % cols:
-                k += 1
-        axes.flat[0].legend(fontsize=7)
-        fig.tight_layout()
-        path = os.path.join(folder, f"rmse_sensitivity.{fmt}")
-        _save(fig, path, fmt, dpi)
-        plt.close(fig)
-        paths.append(path)
-
-    if campaign.grid:
-        path = os.path.join(folder, f"rmse_grid.{fmt}")
-        _plot_grid(plt, campaign, rows, joints, path, fmt, dpi)
-        paths.append(path)
-        if len(campaign.grid) == 2:
-            path = os.path.join(folder, "winners_grid.png")
-            _plot_winners(plt, campaign, rows, joints, path)
-            paths.append(path)
-    return paths
+    caption = (
+        f"RMSE of each controller over {_window(campaign)}, per joint, across the campaign's "
+        "runs that did not diverge: box = quartiles, line = median, whiskers = 5th-95th "
+        "percentile, points beyond them drawn."
+    )
+    return path, caption
 
 
-def _window(campaign):
-    start, end = campaign.scenario.metrics.windows[0]
-    return f"{start:g}-{end:g} s"
+def _bins(x_all):
+    """Bin centres and a function mapping a value to its bin: the distinct values of a
+    gridded parameter, or ``BINS`` equal-width bins of a varied one (centre: the median of
+    the values in it; an empty bin is not drawn)."""
+    distinct = sorted(set(x_all))
+    if len(distinct) <= BINS:
+        return distinct, distinct.index, False
+    edges = np.linspace(min(x_all), max(x_all), BINS + 1)
+
+    def bin_of(x):
+        return int(np.clip(np.searchsorted(edges, x, side="right") - 1, 0, BINS - 1))
+
+    members = [[x for x in x_all if bin_of(x) == i] for i in range(BINS)]
+    centres = [float(np.median(m)) if m else math.nan for m in members]
+    return centres, bin_of, True
+
+
+def _plot_metric_lines(plt, campaign, rows, p, folder, fmt, dpi):
+    """Every error metric against parameter ``p``: one panel per metric, every controller."""
+    metrics = [k for k in rows[0] if k.startswith(("rmse_deg_w", "max_deg_w"))]
+    cols = min(2, len(metrics))
+    nrows = math.ceil(len(metrics) / cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 2.9 * nrows), squeeze=False)
+    for ax in axes.flat[len(metrics) :]:
+        ax.set_visible(False)
+    x_all = [r[p] for r in rows if isinstance(r.get(p), (int, float))]
+    centres, bin_of, binned = _bins(x_all)
+    for ax, m in zip(axes.flat, metrics, strict=False):
+        for c in campaign.controllers:
+            groups = [[] for _ in centres]
+            for r in _ok(rows, c, m):
+                if isinstance(r.get(p), (int, float)):
+                    groups[bin_of(r[p])].append(r[m])
+            xs = [x for x, g in zip(centres, groups, strict=True) if g]
+            med = [float(np.median(g)) for g in groups if g]
+            lo = [float(np.percentile(g, 25)) for g in groups if g]
+            hi = [float(np.percentile(g, 75)) for g in groups if g]
+            ax.plot(xs, med, "o-", ms=3, color=_color(c), label=c)
+            ax.fill_between(xs, lo, hi, color=_color(c), alpha=0.18, lw=0)
+        ax.set_xlabel(parameter_label(p), fontsize=8)
+        ax.set_ylabel(metric_label(m, _windows(campaign)), fontsize=8)
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"{campaign.name}: error metrics against {parameter_label(p)}", fontsize=9)
+    fig.tight_layout()
+    safe = p.replace(".", "_").replace("[", "_").replace("]", "")
+    path = os.path.join(folder, f"metrics_vs_{safe}.{fmt}")
+    _save(fig, path, fmt, dpi)
+    how = (
+        f"in {BINS} equal-width bins of the varied parameter (x: the median of each bin)"
+        if binned
+        else "at each of its values"
+    )
+    caption = (
+        f"Every error metric against {parameter_label(p)} ({p}), {how}: per controller the "
+        "median over the runs that did not diverge (line) and its interquartile range (band)."
+    )
+    return path, caption
 
 
 def _median(rows, c, key, match):
@@ -129,117 +196,119 @@ def _median(rows, c, key, match):
     return float(np.median(vals))
 
 
-def _plot_winners(plt, campaign, rows, joints, path):
-    """The controller with the lowest median RMSE (summed over the joints) in each cell of a
-    two-path grid (a controller with a diverged run in a cell cannot win it)."""
-    (p0, v0), (p1, v1) = campaign.grid.items()
-    controllers = list(campaign.controllers)
-    fig, ax = plt.subplots(figsize=(1.3 * len(v1) + 2.2, 0.6 * len(v0) + 1.6))
-    for a, x in enumerate(v0):
-        for b, y in enumerate(v1):
-            score = {
-                c: sum(
-                    _median(
-                        rows,
-                        c,
-                        f"rmse_deg_w0_j{j}",
-                        lambda r, x=x, y=y: r.get(p0) == x and r.get(p1) == y,
-                    )
-                    for j in joints
-                )
-                for c in controllers
-            }
-            finite = {c: v for c, v in score.items() if math.isfinite(v)}
-            best = min(finite, key=finite.get) if finite else None
-            ax.add_patch(
-                plt.Rectangle(
-                    (b - 0.5, a - 0.5), 1, 1, alpha=0.45, color=_color(best) if best else "0.8"
-                )
-            )
-            ax.text(
-                b,
-                a,
-                f"{best or 'none'}\n{finite.get(best, math.nan):.2g}",
-                ha="center",
-                va="center",
-                fontsize=7,
-            )
-    ax.set_xlim(-0.5, len(v1) - 0.5)
-    ax.set_ylim(-0.5, len(v0) - 0.5)
-    ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=8)
-    ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=8)
-    ax.set_xlabel(p1, fontsize=8)
-    ax.set_ylabel(p0, fontsize=8)
-    ax.set_title(f"lowest median RMSE (j1 + j2) over {_window(campaign)}, deg", fontsize=9)
-    fig.tight_layout()
-    _save(fig, path)
-    plt.close(fig)
-
-
 def _label(v):
     return "off" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
 
 
-def _plot_grid(plt, campaign, rows, joints, path, fmt="png", dpi=DEFAULT_DPI):
-    """One panel per controller and joint: median RMSE over the grid (heat map for two grid
-    paths, lines against the first path otherwise)."""
-    grid = list(campaign.grid.items())
+def cell_winners(paired, grid_paths, controllers):
+    """{(metric, point): winner or None} from a paired-comparison table (rows with the grid
+    columns, ``metric``, ``a``, ``b`` and a Holm-adjusted ``verdict``): a controller wins a
+    cell when it is the verdict of every pair it is in there."""
+    cells = {}
+    for row in paired:
+        point = tuple(row.get(p) for p in grid_paths)
+        cells.setdefault((row["metric"], point), []).append(row)
+    out = {}
+    for key, pairs in cells.items():
+        winner = None
+        for c in controllers:
+            mine = [r for r in pairs if c in (r["a"], r["b"])]
+            if mine and len(mine) == len(controllers) - 1 and all(r["verdict"] == c for r in mine):
+                winner = c
+        out[key] = winner
+    return out
+
+
+def _grid_values(campaign, rows, c, key):
+    (p0, v0), (p1, v1) = campaign.grid.items()
+    return np.array(
+        [
+            [
+                _median(rows, c, key, lambda r, x=x, y=y: r.get(p0) == x and r.get(p1) == y)
+                for y in v1
+            ]
+            for x in v0
+        ]
+    )
+
+
+def _plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
+    """Median RMSE heat maps, one row per joint on one colour scale across the controllers."""
+    (p0, v0), (p1, v1) = campaign.grid.items()
     controllers = list(campaign.controllers)
     fig, axes = plt.subplots(
-        len(joints),
-        len(controllers),
-        figsize=(3.8 * len(controllers), 3.2 * len(joints)),
-        squeeze=False,
-    )
-    (p0, v0), rest = grid[0], grid[1:]
+        len(joints), len(controllers), figsize=(3.6 * len(controllers) + 0.8, 3.0 * len(joints)),
+        squeeze=False, layout="constrained",
+    )  # fmt: skip
     for a, j in enumerate(joints):
         key = f"rmse_deg_w0_j{j}"
+        z = {c: _grid_values(campaign, rows, c, key) for c in controllers}
+        finite = np.concatenate([v[np.isfinite(v)] for v in z.values()])
+        vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
         for b, c in enumerate(controllers):
             ax = axes[a][b]
-            if len(rest) == 1:
-                p1, v1 = rest[0]
-                z = np.array(
-                    [
-                        [
-                            _median(
-                                rows,
-                                c,
-                                key,
-                                lambda r, x=x, y=y, p1=p1: r.get(p0) == x and r.get(p1) == y,
-                            )
-                            for y in v1
-                        ]
-                        for x in v0
-                    ]
-                )
-                im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis")
-                ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=7)
-                ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=7)
-                ax.set_xlabel(p1, fontsize=8)
-                ax.set_ylabel(p0, fontsize=8)
-                for (x, y), val in np.ndenumerate(z):
-                    ax.text(
-                        y,
-                        x,
-                        "div." if math.isnan(val) else f"{val:.2g}",
-                        ha="center",
-                        va="center",
-                        fontsize=6,
-                        color="w",
-                    )
-                fig.colorbar(im, ax=ax, fraction=0.046)
-            else:
-                xs = range(len(v0))
-                ax.plot(
-                    xs,
-                    [_median(rows, c, key, lambda r, x=x: r.get(p0) == x) for x in v0],
-                    "o-",
-                    color=_color(c),
-                )
-                ax.set_xticks(list(xs), [_label(x) for x in v0], fontsize=7)
-                ax.set_xlabel(p0, fontsize=8)
-                ax.grid(alpha=0.3)
-            ax.set_title(f"{c}: median RMSE j{j} over {_window(campaign)} (deg)", fontsize=8)
-    fig.tight_layout()
+            im = ax.imshow(
+                z[c], origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax
+            )
+            for (x, y), val in np.ndenumerate(z[c]):
+                won = verdicts is not None and verdicts.get((key, (v0[x], v1[y]))) == c
+                text = "div." if math.isnan(val) else f"{val:.2g}" + (" *" if won else "")
+                ax.text(y, x, text, ha="center", va="center", fontsize=6.5, color="w",
+                        fontweight="bold" if won else "normal")  # fmt: skip
+                if won:
+                    ax.add_patch(plt.Rectangle((y - 0.48, x - 0.48), 0.96, 0.96, fill=False,
+                                               ec="red", lw=1.6))  # fmt: skip
+            ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=7)
+            ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=7)
+            ax.set_xlabel(parameter_label(p1), fontsize=8)
+            ax.set_ylabel(parameter_label(p0), fontsize=8)
+            ax.set_title(f"{c}: joint {j}", fontsize=8)
+        fig.colorbar(im, ax=list(axes[a]), fraction=0.03, label=f"median RMSE j{j} (deg)")
+    fig.suptitle(f"{campaign.name}: median RMSE over {_window(campaign)}", fontsize=9)
+    path = os.path.join(folder, f"rmse_grid.{fmt}")
     _save(fig, path, fmt, dpi)
-    plt.close(fig)
+    marked = (
+        "A framed, starred cell: that controller is significantly best there (paired Wilcoxon "
+        "signed-rank test over the cell's samples, Holm-adjusted, 5 %)."
+        if verdicts is not None
+        else "No significance test was made for this campaign, so no cell is marked."
+    )
+    caption = (
+        f"Median RMSE over {_window(campaign)} of each controller (columns) and joint (rows) "
+        f"over the grid of {parameter_label(p0)} and {parameter_label(p1)}; one colour scale "
+        f"per joint for every controller, so colours compare across panels; 'div.': a run "
+        f"diverged there. {marked}"
+    )
+    return path, caption
+
+
+def _plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
+    """Per cell, the significant winner of the RMSE summed over the joints' verdicts."""
+    (p0, v0), (p1, v1) = campaign.grid.items()
+    fig, ax = plt.subplots(figsize=(1.5 * len(v1) + 2.4, 0.7 * len(v0) + 1.8), layout="constrained")
+    for a, x in enumerate(v0):
+        for b, y in enumerate(v1):
+            names = [
+                (verdicts or {}).get((f"rmse_deg_w0_j{j}", (x, y))) for j in joints
+            ]  # fmt: skip
+            best = names[0] if names and all(n == names[0] for n in names) else None
+            label = best if best else "no significant\nwinner"
+            ax.add_patch(plt.Rectangle((b - 0.5, a - 0.5), 1, 1, alpha=0.45,
+                                       color=_color(best) if best else "0.85"))  # fmt: skip
+            ax.text(b, a, label, ha="center", va="center", fontsize=7)
+    ax.set_xlim(-0.5, len(v1) - 0.5)
+    ax.set_ylim(-0.5, len(v0) - 0.5)
+    ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=8)
+    ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=8)
+    ax.set_xlabel(parameter_label(p1), fontsize=8)
+    ax.set_ylabel(parameter_label(p0), fontsize=8)
+    ax.set_title(f"{campaign.name}: significantly lowest RMSE, {_window(campaign)}", fontsize=9)
+    path = os.path.join(folder, f"winners_grid.{fmt}")
+    _save(fig, path, fmt, dpi)
+    caption = (
+        "Per grid cell, the controller whose RMSE is significantly lowest on every joint "
+        "(paired Wilcoxon signed-rank tests against each other controller over the cell's "
+        "samples, Holm-adjusted, 5 %), else 'no significant winner'."
+        + ("" if verdicts is not None else " No test was made for this campaign.")
+    )
+    return path, caption

@@ -160,7 +160,7 @@ def _margin(row):
 
 
 def plot_objective(result, path):
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     best = math.inf
     xs, ys, best_line = [], [], []
     for g, values in result.history:
@@ -176,10 +176,12 @@ def plot_objective(result, path):
     ax.set_ylabel("objective")
     if ys and min(ys) > 0:
         ax.set_yscale("log")
-    ax.set_title(f"{result.problem.spec.controller}: objective per generation")
+    ax.set_title(f"{result.problem.spec.controller}: objective per generation", fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    fig.tight_layout()
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
+    # The legend and the title lie outside the axes: a tight box keeps them whole.
+    atomic_write(
+        path, lambda f: fig.savefig(f, format="png", dpi=120, bbox_inches="tight"), binary=True
+    )
     plt.close(fig)
 
 
@@ -187,7 +189,9 @@ def plot_errors(result, path):
     if not result.traces:
         return None
     n = next(iter(result.traces.values()))[1].shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False, layout="constrained"
+    )
     styles = {"start": dict(color="0.45", lw=0.9), "tuned": dict(color="tab:red", lw=0.9)}
     for name, (t, e) in result.traces.items():
         for j, ax in enumerate(axes[:, 0]):
@@ -196,14 +200,16 @@ def plot_errors(result, path):
         ax.set_ylabel(f"$e_{j + 1}$ (deg)")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 0].set_xlabel("time $t$ (s)")
     shown = "unmodified" if result.problem.spec.compare_unmodified else "nominal"
-    axes[0, 0].set_title(
+    fig.suptitle(
         f"{result.problem.spec.controller} on {result.problem.scenario.name} "
-        f"({shown}): tracking error, start vs tuned"
+        f"({shown}):\ntracking error, start vs tuned gains",
+        fontsize=10,
     )
-    fig.tight_layout()
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
+    atomic_write(
+        path, lambda f: fig.savefig(f, format="png", dpi=120, bbox_inches="tight"), binary=True
+    )
     plt.close(fig)
     return path
 

@@ -1,0 +1,137 @@
+"""Campaign figures that compare: one colour scale across controllers, the significant winner
+marked from the paired test's verdicts, metric-against-parameter lines with intervals, axes in
+words and units, and a caption for every figure."""
+
+import json
+import os
+from types import SimpleNamespace
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from drake_cable_arm.reporting import campaign_figures
+from drake_cable_arm.reporting.campaign_figures import cell_winners, plot_campaign
+from drake_cable_arm.reporting.parameter_labels import metric_label, parameter_label
+from drake_cable_arm.scenario import load_scenario
+
+CONTROLLERS = ["cnftsm_sta", "sm_sta"]
+MASSES, NOISES = [0.0, 0.5], [0.01, 0.05, 0.1]
+
+
+@pytest.fixture
+def grid_campaign():
+    campaign = SimpleNamespace(
+        controllers=CONTROLLERS,
+        name="grid",
+        num_samples=4,
+        vary={"plant.motor.Ks[0]": None},
+        grid={"plant.payload_mass": MASSES, "sensor.noise_std_deg": NOISES},
+        scenario=load_scenario("paper-experiment-1"),
+    )
+    rng = np.random.default_rng(3)
+    rows = []
+    for m in MASSES:
+        for s in NOISES:
+            for k in range(4):
+                for c in CONTROLLERS:
+                    base = (1.0 if c == "cnftsm_sta" else 3.0) * (1 + m) * (1 + 10 * s)
+                    rows.append(
+                        {
+                            "sample": (m, s, k),
+                            "controller": c,
+                            "diverged": False,
+                            "plant.payload_mass": m,
+                            "sensor.noise_std_deg": s,
+                            "plant.motor.Ks[0]": 1.5e4 + 1e3 * k + rng.uniform(),
+                            "rmse_deg_w0_j1": base + 0.01 * k,
+                            "rmse_deg_w0_j2": 0.5 * base,
+                            "max_deg_w0_j1": 3 * base,
+                            "max_deg_w0_j2": 2 * base,
+                        }
+                    )
+    return campaign, rows
+
+
+def test_heat_maps_share_one_scale_and_mark_the_significant_winner(
+    grid_campaign, tmp_path, monkeypatch
+):
+    campaign, rows = grid_campaign
+    paired = [
+        {
+            "plant.payload_mass": m,
+            "sensor.noise_std_deg": s,
+            "metric": f"rmse_deg_w0_j{j}",
+            "a": "cnftsm_sta",
+            "b": "sm_sta",
+            "verdict": "cnftsm_sta" if s < 0.1 else "none",
+        }
+        for m in MASSES
+        for s in NOISES
+        for j in (1, 2)
+    ]
+    verdicts = cell_winners(paired, list(campaign.grid), CONTROLLERS)
+    assert verdicts[("rmse_deg_w0_j1", (0.5, 0.01))] == "cnftsm_sta"
+    assert verdicts[("rmse_deg_w0_j1", (0.5, 0.1))] is None
+    figures = {}
+    real_save = campaign_figures._save
+
+    def keep(fig, path, fmt="png", dpi=300):
+        figures[os.path.basename(path)] = fig
+        fig.canvas.draw()
+        images = [ax.images[0] for ax in fig.axes if ax.images]
+        figures[os.path.basename(path) + ":clims"] = {im.get_clim() for im in images[:2]}
+        figures[os.path.basename(path) + ":labels"] = [
+            (ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes if ax.get_xlabel()
+        ]
+        figures[os.path.basename(path) + ":texts"] = [
+            t.get_text() for ax in fig.axes for t in ax.texts
+        ]
+        return real_save(fig, path, fmt, dpi)
+
+    monkeypatch.setattr(campaign_figures, "_save", keep)
+    paths = plot_campaign(campaign, rows, str(tmp_path), dpi=60, verdicts=verdicts)
+    names = sorted(os.path.basename(p) for p in paths)
+    assert names == [
+        "metrics_vs_plant_motor_Ks_0.png",
+        "metrics_vs_plant_payload_mass.png",
+        "metrics_vs_sensor_noise_std_deg.png",
+        "rmse_distribution.png",
+        "rmse_grid.png",
+        "winners_grid.png",
+    ]
+    # Joint 1's two controllers on one colour scale (sm_sta's errors are three times higher).
+    assert len(figures["rmse_grid.png:clims"]) == 1
+    # The winner starred in 4 cells of each joint on its own panel, never on the loser's.
+    texts = figures["rmse_grid.png:texts"]
+    assert sum(t.endswith(" *") for t in texts) == 2 * 4
+    # Axes in words and units, never a YAML path.
+    labels = [lab for pair in figures["rmse_grid.png:labels"] for lab in pair]
+    assert "payload mass (kg)" in labels and "angle noise sigma (deg)" in labels
+    line_labels = figures["metrics_vs_plant_payload_mass.png:labels"]
+    assert line_labels[0] == ("payload mass (kg)", "RMSE, joint 1, 20-40 s (deg)")
+    assert not any("plant." in lab for pair in line_labels for lab in pair)
+    winners = figures["winners_grid.png:texts"]
+    assert winners.count("cnftsm_sta") == 4 and winners.count("no significant\nwinner") == 2
+    # Every figure has its caption.
+    captions = json.loads((tmp_path / "captions.json").read_text())
+    assert sorted(e["file"] for e in captions) == names
+    assert all(len(e["caption"]) > 80 for e in captions)
+    plt.close("all")
+
+
+def test_without_a_test_no_cell_claims_a_winner(grid_campaign, tmp_path):
+    campaign, rows = grid_campaign
+    plot_campaign(campaign, rows, str(tmp_path), dpi=60)
+    captions = {
+        e["file"]: e["caption"] for e in json.loads((tmp_path / "captions.json").read_text())
+    }
+    assert "no cell is marked" in captions["rmse_grid.png"]
+
+
+def test_labels_name_words_and_units():
+    assert parameter_label("plant.payload_mass") == "payload mass (kg)"
+    assert parameter_label("plant.motor.Ks[1]") == "cable stiffness K_s, joint 2 (N m/rad)"
+    assert parameter_label("gains.cnftsm_sta.k1") == "gain k1 of cnftsm_sta"
+    assert parameter_label("sensor.velocity_cutoff_hz") == "velocity filter cut-off (Hz)"
+    assert metric_label("max_deg_w0_j2", [[20.0, 40.0]]) == "max |e|, joint 2, 20-40 s (deg)"
