@@ -84,3 +84,35 @@ def asymmetric_cnftsm_gains(L=1e-3):
         Mbar=[0.12, 0.011],
         L=L,
     )
+
+
+def chromium_screenshot(page, png, width=900, height=700, budget_ms=3000):
+    """Renders ``page`` (a file) in headless Chromium (WebGL in software) into ``png`` and
+    returns the image as an H x W x 3 float array; skips the test, saying why, only when no
+    Chromium can be had (``.ci/run`` installs it where missing)."""
+    import shutil
+
+    import matplotlib.image
+    import pytest
+
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        pytest.skip("chromium is not installed (.ci/run installs it: apt-get install chromium)")
+    proc = subprocess.run(
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader",
+            f"--window-size={width},{height}",
+            f"--virtual-time-budget={budget_ms}",
+            f"--screenshot={png}",
+            Path(page).resolve().as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert proc.returncode == 0 and Path(png).is_file(), proc.stderr[-2000:]
+    return matplotlib.image.imread(str(png))[:, :, :3]

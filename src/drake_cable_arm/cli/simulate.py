@@ -31,6 +31,14 @@ def add_parser(sub, name, common):
     )
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument(
+        "--animation",
+        default=None,
+        metavar="FILE.html",
+        help="also write the run as a self-contained Meshcat page (the arm and a ghost of the "
+        "reference; opens without a network); for a campaign's sample, simulate "
+        "--scenario <campaign>/samples/N.yaml --animation FILE.html replays it",
+    )
+    p.add_argument(
         "--check-integrator",
         type=duration_type,
         nargs="?",
@@ -76,6 +84,10 @@ def run(args) -> int:
         load_gains(args.controller, args.gains, where="--gains")
     check_not_a_study(args.out, scenario.name)
     writable_dir(args.out, "--out")
+    if args.animation is not None:
+        from ..reporting.animation import check_animation_path
+
+        check_animation_path(args.animation)
     duration = args.duration if args.duration is not None else scenario.duration
     print(
         f"simulating {scenario.name} / {name} (gains {describe_source(source)}) for {duration:g} s",
@@ -92,6 +104,11 @@ def run(args) -> int:
         f"({duration / result.wall_time:.1f}x real time); saved "
         f"{', '.join(result.paths)} and {table}"
     )
+    if args.animation is not None:
+        from ..reporting.animation import write_animation
+
+        write_animation(args.animation, result.logs, scenario.plant)
+        print(f"animation (the arm and a ghost of the reference) saved as {args.animation}")
     if args.check_integrator is not None:
         from ..loop.integrator_check import check_integrator
 
