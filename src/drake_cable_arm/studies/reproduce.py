@@ -17,8 +17,9 @@ from ..controllers.gains import scenario_gains
 from ..files import check_outputs, writable_dir
 from ..loop.simulate import check_duration, output_names, run_scenario
 from ..reporting.figure_style import DEFAULT_DPI, check_format
-from ..reporting.figures import plot_scenario
+from ..reporting.figures import scenario_figures
 from ..reporting.report import write_run_tables, write_study_tables
+from ..reporting.study_pages import write_reproduce_page
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from .execution import Interrupted, TaskPool
 
@@ -40,7 +41,8 @@ def _run(scenario_ref, controller, duration, out_dir, csv=False):
 def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
     for ref in controllers:  # the worker finds plug-ins by their references, not by names
         controller_spec(ref)
-    return plot_scenario(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
+    entries = scenario_figures(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
+    return [(e["path"], e["drawn"]) for e in entries]
 
 
 def plan_study(scenarios, controllers):
@@ -212,10 +214,15 @@ def reproduce(
                     "make them"
                 )
                 raise
-            paths = [p for ps in plots for p in ps]
+            made = [drawn for ps in plots for _, drawn in ps]
             log(
-                f"{len(paths)} figures in {folder} ({time.perf_counter() - fig_start:.1f} s)",
+                f"{len(made)} figures in {folder} ({sum(made)} drawn, "
+                f"{len(made) - sum(made)} unchanged since they were drawn; "
+                f"{time.perf_counter() - fig_start:.1f} s)",
                 flush=True,
             )
+        if out_dir is not None:
+            page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs)
+            log(f"study page: {page}", flush=True)
     log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text

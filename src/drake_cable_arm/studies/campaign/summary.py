@@ -173,4 +173,7 @@ def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dp
         from ...reporting.campaign_figures import plot_campaign
 
         paths += plot_campaign(campaign, rows, os.path.join(out_dir, "figures"), figure_format, dpi)
+    from ...reporting.study_pages import write_campaign_page
+
+    paths.append(write_campaign_page(out_dir, campaign))
     return paths

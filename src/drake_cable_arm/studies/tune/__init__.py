@@ -22,6 +22,7 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
     and its table in ``out_dir/comparison.md``. ``budget`` replaces every tune's budget (a
     different SPEC for the stored hash). Returns the TuneResults."""
+    from ...reporting.study_pages import write_tune_page
     from .report import write_outputs, write_study
     from .run import prepare, tune
 
@@ -44,6 +45,7 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
         folder = os.path.join(out_dir, t.controller) if isinstance(spec, StudySpec) else out_dir
         result = tune(t, folder, workers, scheduler, log, problem)
         write_outputs(result, folder)
+        write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
         log(
             f"{t.controller}: objective {result.start_objective:.6g} (start) -> "
             f"{result.best_objective:.6g} (tuned) in {result.wall_time:.0f} s; "
@@ -53,5 +55,6 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
         results.append(result)
     if isinstance(spec, StudySpec):
         text = write_study(spec, results, out_dir, time.perf_counter() - start)
+        write_tune_page(out_dir, f"tune study {spec.name}")
         log(text, flush=True)
     return results

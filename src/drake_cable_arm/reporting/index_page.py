@@ -1,0 +1,171 @@
+"""A study folder's ``index.html``: its tables, its figures with their captions, and links to
+the logs and the scenario that made them, in one page that opens from the folder (relative
+links, no network).
+
+Generic, so that every study writes one the same way (reproduce, campaign, tune, margin)::
+
+    write_index_page(folder, "reproduce: the paper's study",
+                     tables=[("Tables", markdown_text)],
+                     figures=[("figures/sim_fig1_tracking.png", "Joint angles ...")],
+                     links=[("cnftsm_sta log", "paper-simulation/cnftsm_sta.npz")])
+
+Tables are given as Markdown (the studies' own ``.md`` reports: headings, paragraphs, lists
+and pipe tables are rendered); figures and links as paths relative to ``folder``.
+"""
+
+import html
+import json
+import os
+import re
+
+from ..files import atomic_write
+
+STYLE = """
+body { font-family: Georgia, 'DejaVu Serif', serif; max-width: 1100px; margin: 1.5em auto;
+       padding: 0 1em; color: #222; line-height: 1.4; }
+h1 { font-size: 1.6em; border-bottom: 2px solid #444; padding-bottom: 0.2em; }
+h2 { font-size: 1.25em; margin-top: 1.6em; border-bottom: 1px solid #bbb; }
+h3 { font-size: 1.05em; }
+table { border-collapse: collapse; margin: 0.6em 0 1em; font-size: 0.85em; }
+th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
+th { background: #eef1f6; } td:first-child, th:first-child { text-align: left; }
+figure { margin: 1.2em 0 2em; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; color: #333; margin-top: 0.3em; }
+figcaption b { color: #000; } code { background: #f3f3f3; padding: 0 0.2em; }
+ul.links { columns: 2; font-size: 0.9em; } .muted { color: #666; font-size: 0.9em; }
+"""
+
+
+def _inline(text):
+    """Escapes ``text`` and renders `code` and **bold**."""
+    out = html.escape(text)
+    out = re.sub(r"`([^`]+)`", r"<code>\1</code>", out)
+    return re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", out)
+
+
+def markdown_to_html(text):
+    """The Markdown of the studies' reports as HTML: #-headings (one level down), pipe
+    tables, "- " lists and paragraphs."""
+    out, para, items, table = [], [], [], []
+
+    def flush():
+        if para:
+            out.append(f"<p>{_inline(' '.join(para))}</p>")
+            para.clear()
+        if items:
+            out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>")
+            items.clear()
+        if table:
+            rows = [r for r in table if not re.fullmatch(r"\|?[\s:|-]+\|?", r)]
+            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
+            head = "".join(f"<th>{_inline(c)}</th>" for c in cells[0])
+            body = "".join(
+                "<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in cells[1:]
+            )
+            out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+            table.clear()
+
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("|"):
+            if not table:
+                flush()
+            table.append(stripped)
+            continue
+        if table:
+            flush()
+        m = re.match(r"^(#{1,5})\s+(.*)$", stripped)
+        if m:
+            flush()
+            level = min(len(m.group(1)) + 1, 6)
+            out.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
+        elif stripped.startswith("- "):
+            if para:
+                flush()
+            items.append(stripped[2:])
+        elif not stripped:
+            flush()
+        elif items:
+            items[-1] += " " + stripped
+        else:
+            para.append(stripped)
+    flush()
+    return "\n".join(out)
+
+
+def write_index_page(folder, title, *, intro="", tables=(), figures=(), links=()):
+    """Writes ``folder``/index.html; returns its path.
+
+    Args:
+        folder: the study folder (every path below is relative to it).
+        title: the page's title.
+        intro: a paragraph of plain text under the title (what made the folder).
+        tables: (heading, Markdown text) pairs.
+        figures: (path, caption) pairs, in order; a missing file is listed as missing.
+        links: (label, path) pairs: logs, the scenario, the specification.
+    """
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+    ]
+    if intro:
+        parts.append(f'<p class="muted">{_inline(intro)}</p>')
+    for heading, text in tables:
+        parts.append(f"<h2>{html.escape(heading)}</h2>")
+        parts.append(markdown_to_html(text))
+    if figures:
+        parts.append("<h2>Figures</h2>")
+        for number, (path, caption) in enumerate(figures, start=1):
+            src = html.escape(path.replace(os.sep, "/"))
+            if os.path.isfile(os.path.join(folder, path)):
+                img = f'<a href="{src}"><img src="{src}" alt="{src}" loading="lazy"></a>'
+            else:
+                img = f"<p class='muted'>({src} is missing)</p>"
+            parts.append(
+                f'<figure id="figure-{number}">{img}<figcaption><b>Figure {number}</b> '
+                f"(<code>{src}</code>). {_inline(caption)}</figcaption></figure>"
+            )
+    if links:
+        parts.append("<h2>Files</h2><ul class='links'>")
+        for label, path in links:
+            href = html.escape(path.replace(os.sep, "/"))
+            parts.append(f'<li><a href="{href}">{html.escape(label)}</a></li>')
+        parts.append("</ul>")
+    parts.append("</body></html>\n")
+    page = "\n".join(parts)
+    path = os.path.join(folder, "index.html")
+    atomic_write(path, lambda f: f.write(page))
+    return path
+
+
+def captions_from(folder, pattern=r".*captions\.json$"):
+    """(path relative to the study folder, caption) of every figure the caption files in
+    ``folder`` (a study's figures folder) list: ``<prefix>_captions.json`` of reproduce
+    ({"figures": [...]}) and ``captions.json`` of a campaign ([...])."""
+    found = []
+    if not os.path.isdir(folder):
+        return found
+    base = os.path.basename(os.path.normpath(folder))
+    for name in sorted(os.listdir(folder)):
+        if not re.match(pattern, name):
+            continue
+        try:
+            with open(os.path.join(folder, name)) as f:
+                data = json.load(f)
+        except (OSError, ValueError):
+            continue
+        entries = data["figures"] if isinstance(data, dict) else data
+        for e in entries:
+            found.append((f"{base}/{e['file']}", e["caption"]))
+    return found
+
+
+def read_text(path):
+    """The file's text, or "" when it is not there."""
+    try:
+        with open(path) as f:
+            return f.read()
+    except OSError:
+        return ""
