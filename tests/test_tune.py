@@ -96,6 +96,11 @@ def test_tuning_lowers_the_objective_below_the_start(tuned):
         assert os.path.getsize(os.path.join(out, name)) > 0
     summary = Path(out, "summary.md").read_text()
     assert "Gain condition (21)-(22)" in summary and "FAILS" in summary  # the start's k4
+    # The tune's page: its summary, both figures with captions, the best gains linked.
+    page = Path(out, "index.html").read_text()
+    assert '<img src="figures/objective.png"' in page and '<img src="figures/errors.png"' in page
+    assert page.count("<figcaption>") == 2 and 'href="best_gains.yaml"' in page
+    assert "Gain condition (21)-(22)" in page
 
 
 def test_no_evaluated_candidate_violates_the_gain_condition(tuned):
