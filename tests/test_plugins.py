@@ -162,11 +162,11 @@ def test_plugin_and_user_scenario_through_reproduce_on_two_workers(outside, caps
     for scenario in ("mine", "paper-simulation"):
         files = sorted(os.listdir(study / scenario))
         assert files == sorted(
-            ["metrics.md", "metrics.csv"]
+            ["metrics.md", "metrics.csv", "scenario.yaml"]
             + [
                 f"{c}.{ext}"
                 for c in ("cnftsm_sta", "tde_pd")
-                for ext in ("npz", "csv", "metrics.md", "metrics.csv")
+                for ext in ("npz", "metrics.md", "metrics.csv")  # no .csv without --csv
             ]
         ), files
         md = (study / scenario / "metrics.md").read_text()
@@ -177,7 +177,7 @@ def test_plugin_and_user_scenario_through_reproduce_on_two_workers(outside, caps
         "`tde_pd` (defaults with Kp, Kd): Kp = [64, 64]"
         in (study / "mine" / "metrics.md").read_text()
     )
-    figures = sorted(os.listdir(study / "figures"))
+    figures = sorted(f for f in os.listdir(study / "figures") if f.endswith(".png"))
     expected = 1 + len(load_scenario("paper-simulation").figures)
     assert "mine_errors.png" in figures and len(figures) == expected, figures
     assert "reproduce: 2 scenarios x 2 controllers on 2 processes" in out
