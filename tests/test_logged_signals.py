@@ -10,19 +10,23 @@ from numpy.testing import assert_allclose
 
 from drake_cable_arm.loop.signals import csv_header
 from drake_cable_arm.loop.simulate import run_scenario
-from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario import load_scenario, resolve_run
 
 H = 1e-3
 
 
 @pytest.fixture(scope="module")
 def simulation_logs():
-    return run_scenario(load_scenario("paper-simulation"), "cnftsm_sta", duration=2.0).logs
+    return run_scenario(
+        resolve_run(load_scenario("paper-simulation"), "cnftsm_sta", duration=2.0)
+    ).logs
 
 
 @pytest.fixture(scope="module")
 def experiment_logs():
-    return run_scenario(load_scenario("paper-experiment-1"), "sm_sta", duration=1.0).logs
+    return run_scenario(
+        resolve_run(load_scenario("paper-experiment-1"), "sm_sta", duration=1.0)
+    ).logs
 
 
 def test_true_lumped_dynamics_on_the_simulation_study(simulation_logs):

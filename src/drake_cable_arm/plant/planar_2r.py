@@ -22,7 +22,8 @@ import numpy as np
 from pydrake.symbolic import MakeVectorVariable, cos, sin
 from pydrake.systems.primitives import SymbolicVectorSystem
 
-from .cable_drive import drive_expressions
+from ..errors import ConfigError
+from .cable_drive import drive_expressions, offset_state
 
 
 @dataclass(frozen=True)
@@ -65,7 +66,7 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
     Raises ValueError when the plant is not a planar 2R arm of the form above.
     """
     if plant.num_positions() != 2 or plant.num_velocities() != 2:
-        raise ValueError(
+        raise ConfigError(
             f"link_model = 'closed_form' needs a 2-joint arm, this one has "
             f"{plant.num_positions()} positions"
         )
@@ -96,7 +97,7 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
         ):
             scale = max(1.0, float(np.max(np.abs(theirs))))
             if not np.allclose(ours, theirs, rtol=rtol, atol=rtol * scale):
-                raise ValueError(
+                raise ConfigError(
                     f"link_model = 'closed_form' does not fit this URDF: {name} differs from "
                     f"the MultibodyPlant's at q = {q.round(3).tolist()} (it needs two revolute "
                     "joints about +z with gravity in the plane); use link_model: multibody"
@@ -104,8 +105,9 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
     return model
 
 
-def MakeClosedFormArm(model: Planar2R, motor, friction):
-    """The whole plant as one SymbolicVectorSystem.
+def MakeClosedFormArm(model: Planar2R, motor, friction, initial_state=None):
+    """The whole plant as one SymbolicVectorSystem, its default state ``initial_state`` =
+    [q0; v0; theta0; theta_dot0] (zero by default; see ``cable_drive.offset_state``).
 
     ::
 
@@ -121,7 +123,11 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
     of (2), for the true lumped dynamics H a run logs) feeds tau_d through directly.
     """
     n = 2
-    q, v, theta, theta_dot = (MakeVectorVariable(n, s) for s in ("q", "v", "theta", "theta_dot"))
+    state, x = offset_state(
+        np.concatenate([MakeVectorVariable(n, s) for s in ("q", "v", "theta", "theta_dot")]),
+        initial_state,
+    )
+    q, v, theta, theta_dot = np.split(x, 4)
     tau_m, tau_d = MakeVectorVariable(n, "tau_m"), MakeVectorVariable(n, "tau_d")
     tau_s, theta_dd, tau_link = drive_expressions(
         theta, theta_dot, q, v, tau_m, tau_d, motor, friction
@@ -129,7 +135,7 @@ def MakeClosedFormArm(model: Planar2R, motor, friction):
     with np.errstate(invalid="ignore"):  # see cable_drive.drive_expressions
         q_dd = model.acceleration(q, v, tau_link, cos=cos, sin=sin)
     system = SymbolicVectorSystem(
-        state=np.concatenate([q, v, theta, theta_dot]),
+        state=state,
         input=np.concatenate([tau_m, tau_d]),
         dynamics=np.concatenate([v, q_dd, theta_dot, theta_dd]),
         output=np.concatenate([q, v, theta, theta_dot, tau_s, q_dd]),

@@ -30,6 +30,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
+from ..errors import ConfigError
 from ..files import atomic_write
 from ..plant.arm_model import PAYLOAD_FRAME, default_urdf_path
 
@@ -114,15 +115,15 @@ def write_animation(path, logs, plant_config=None, fps=DEFAULT_FPS):
 
 
 def check_animation_path(path, field="--animation"):
-    """ValueError naming ``field`` unless ``path`` ends in .html and its folder can be
-    written (it is created if missing); returns the path."""
+    """ConfigError naming ``field`` unless ``path`` ends in .html and its folder can be written
+    (it is created if missing); returns the path."""
     import os
 
     from ..files import writable_dir
 
     if not str(path).endswith(".html"):
-        raise ValueError(f"{field} {path}: the page must be a .html file")
+        raise ConfigError(f"{field} {path}: the page must be a .html file", path=field)
     if os.path.isdir(path):
-        raise ValueError(f"{field} {path} is a folder: name a .html file")
+        raise ConfigError(f"{field} {path} is a folder: name a .html file", path=field)
     writable_dir(os.path.dirname(os.path.abspath(path)), field)
     return path

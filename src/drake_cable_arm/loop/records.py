@@ -1,0 +1,97 @@
+"""A run's record: its aligned logs, the gains it used and its key (``RunResult``), saved as
+``<out>/<scenario>/<controller>.npz`` (and, on request, ``.csv``) as a unit and loaded back.
+
+The npz is the record (arrays ``t`` and SIGNALS, N x n, compressed; the gains as JSON, their
+source and the run's key); the csv holds the same arrays for a spreadsheet, a unit in each
+column's name (``loop.run_files``).
+"""
+
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..controllers import find_spec
+from .run_files import run_file_names, write_run_files
+
+# The arrays of every saved run, N x n (units: loop.signals.SIGNAL_UNITS).
+SIGNALS = (
+    "q_ref", "q", "q_meas", "v", "v_hat", "qdd", "theta",
+    "tau_m", "tau_applied", "s", "H_hat", "H_true",
+)  # fmt: skip
+
+
+def output_names(controller, csv=True):
+    """The files of one run in its scenario's folder, in the order they are committed (the
+    .csv only with ``csv``)."""
+    return run_file_names(controller, csv)
+
+
+def load_saved_run(out_dir, scenario_name, controller, key, csv=False):
+    """The RunResult (``skipped``) of a run saved in ``out_dir`` with the same ``run_key``
+    (and its .csv, with ``csv``), else None."""
+    folder = os.path.join(out_dir, scenario_name)
+    paths = tuple(os.path.join(folder, n) for n in output_names(controller, csv))
+    if not all(os.path.isfile(p) for p in paths):
+        return None
+    try:
+        with np.load(paths[-1]) as data:
+            if "run_key" not in data.files or str(data["run_key"]) != key:
+                return None
+            if "q_meas" not in data.files:  # saved before the signals of loop.signals
+                return None
+            logs = {name: data[name] for name in ("t",) + SIGNALS if name in data.files}
+            gains, source = json.loads(str(data["gains"])), str(data["gains_source"])
+    except (OSError, ValueError, KeyError):
+        return None
+    return RunResult(
+        scenario_name, controller, logs, 0.0, 0.0, paths[::-1], gains, source, key, True
+    )
+
+
+@dataclass
+class RunResult:
+    """One controller on one scenario: the aligned logs and how long it took."""
+
+    scenario: str
+    controller: str
+    logs: dict
+    wall_time: float
+    build_time: float
+    paths: tuple = ()  # the saved .npz and .csv, once saved
+    # The gains the run used (validated, per joint) as {field: list | float}, and where they
+    # came from (a preset name, a file, "defaults", ...).
+    gains: dict = field(default_factory=dict)
+    gains_source: str = ""
+    key: str = ""  # run_key, saved in the .npz
+    skipped: bool = False  # True: found already saved by an earlier run, not simulated
+
+    def save(self, out_dir, field="out_dir", csv=True):
+        """Writes ``<out_dir>/<scenario>/<controller>.npz`` (compressed) and, with ``csv``,
+        ``.csv`` (a header with units) as a unit (both or neither; the .npz, which holds
+        ``run_key``, last); returns their paths (npz first). The npz also holds ``gains``
+        (JSON of the gains mapping, see ``saved_gains``) and ``gains_source``."""
+        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS if k in self.logs}}
+        recorded = {
+            "gains": np.array(json.dumps(self.gains)),
+            "gains_source": np.array(self.gains_source),
+            "run_key": np.array(self.key),
+        }
+        spec = find_spec(self.controller)
+        npz, csv_path = write_run_files(
+            os.path.join(out_dir, self.scenario),
+            self.controller,
+            arrays,
+            recorded,
+            csv=csv,
+            sliding_unit=getattr(spec, "sliding_unit", "rad/s"),
+            field=field,
+        )
+        return (npz, csv_path) if csv else (npz,)
+
+
+def saved_gains(npz_path):
+    """The gains mapping a saved run recorded ({field: list | float}; ``load_gains`` reads it)."""
+    with np.load(npz_path) as data:
+        return json.loads(str(data["gains"]))
