@@ -38,7 +38,7 @@ from drake_cable_arm.scenario import BUILTIN
 CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
 PRESETS = ("paper-simulation", "paper-experiment")
 SIGNALS = (
-    "q_ref", "q", "q_meas", "v", "v_hat", "qdd", "theta",
+    "q_ref", "q", "q_meas", "v_hat", "theta",
     "tau_m", "tau_applied", "s", "H_hat", "H_true",
 )  # fmt: skip
 
@@ -181,13 +181,12 @@ def test_simulate_csv_matches_npz(simulated):
     s_unit = "rad" if controller == "nftsm_fast" else "rad_per_s"
     assert header == (
         "t_s,q_ref_1_rad,q_ref_2_rad,q_1_rad,q_2_rad,q_meas_1_rad,q_meas_2_rad,"
-        "v_1_rad_per_s,v_2_rad_per_s,v_hat_1_rad_per_s,v_hat_2_rad_per_s,"
-        "qdd_1_rad_per_s2,qdd_2_rad_per_s2,theta_1_rad,theta_2_rad,tau_m_1_Nm,tau_m_2_Nm,"
+        "v_hat_1_rad_per_s,v_hat_2_rad_per_s,theta_1_rad,theta_2_rad,tau_m_1_Nm,tau_m_2_Nm,"
         f"tau_applied_1_Nm,tau_applied_2_Nm,s_1_{s_unit},s_2_{s_unit},H_hat_1_Nm,H_hat_2_Nm,"
         "H_true_1_Nm,H_true_2_Nm"
     )
     table = np.loadtxt(folder / f"{controller}.csv", delimiter=",", skiprows=1)
-    assert table.shape == (N, 25)
+    assert table.shape == (N, 21)
     with np.load(folder / f"{controller}.npz") as data:
         expected = np.column_stack([data["t"]] + [data[k] for k in SIGNALS])
     # Written with 10 significant digits.

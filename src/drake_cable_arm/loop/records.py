@@ -15,9 +15,11 @@ import numpy as np
 from ..controllers import find_spec
 from .run_files import run_file_names, write_run_files
 
-# The arrays of every saved run, N x n (units: loop.signals.SIGNAL_UNITS).
+# The arrays of every saved run, N x n (units: loop.signals.SIGNAL_UNITS). The plant's v and
+# qdd are in a run's logs but not saved (the default study stays under 40 MB): qdd is
+# (tau_applied - H_true) / Mbar.
 SIGNALS = (
-    "q_ref", "q", "q_meas", "v", "v_hat", "qdd", "theta",
+    "q_ref", "q", "q_meas", "v_hat", "theta",
     "tau_m", "tau_applied", "s", "H_hat", "H_true",
 )  # fmt: skip
 

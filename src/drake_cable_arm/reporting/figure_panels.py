@@ -8,7 +8,8 @@ per controller): one row per joint and controller, the rows of one joint on one 
 so that no controller is drawn over another; the detail column shows the chattering itself.
 
 The detail rule (``detail_window``), the same for every figure and every joint of it: a
-window of ``DETAIL_FRACTION`` of the run (at least ``DETAIL_MIN_SAMPLES`` samples), centred on
+window of ``DETAIL_FRACTION`` of the run, but at most ``DETAIL_MAX_SAMPLES`` samples (so that
+single samples of chattering show) and at least ``DETAIL_MIN_SAMPLES``, centred on
 the sample where the controllers' curves (smoothed over ``SMOOTH_SAMPLES`` samples so that
 chatter does not choose it) differ most, the spread of each joint divided by that joint's
 range over the run and summed over the joints. With one controller: the sample where the
@@ -21,6 +22,7 @@ from .figure_style import REFERENCE_STYLE
 
 DETAIL_FRACTION = 0.02
 DETAIL_MIN_SAMPLES = 50
+DETAIL_MAX_SAMPLES = 100  # 0.1 s at 1 kHz
 SMOOTH_SAMPLES = 25
 
 
@@ -46,7 +48,8 @@ def detail_window(t, per_joint_curves):
             score += np.sqrt(np.maximum(var[:, 0], 0.0)) / span
     k = int(np.argmax(score))
     h = t[1] - t[0] if t.size > 1 else 1.0
-    half = max(int(round(DETAIL_FRACTION * (t[-1] - t[0]) / (2.0 * h))), DETAIL_MIN_SAMPLES // 2)
+    half = int(round(DETAIL_FRACTION * (t[-1] - t[0]) / (2.0 * h)))
+    half = max(min(half, DETAIL_MAX_SAMPLES // 2), DETAIL_MIN_SAMPLES // 2)
     lo, hi = max(0, k - half), min(t.size - 1, k + half)
     return float(t[lo]), float(t[hi])
 
