@@ -150,9 +150,12 @@ def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
         data = Path(p).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
         image = matplotlib.image.imread(p)
-        # About 7 x 4.25 inches (tight bounding box) at the default 300 dpi: a row per joint.
+        # About 7 x 4.25 inches (tight bounding box) at the default 300 dpi: a row per joint;
+        # inputs and s a row per joint and controller (6 rows, about 7 x 7.3 inches).
         height, width = image.shape[:2]
-        assert 6.5 * 300 < width < 7.3 * 300 and 3.6 * 300 < height < 4.6 * 300, image.shape
+        stacked = p.endswith(("_inputs.png", "_sliding.png"))
+        low, high = (6.5, 7.8) if stacked else (3.6, 4.6)
+        assert 6.5 * 300 < width < 7.3 * 300 and low * 300 < height < high * 300, image.shape
 
 
 def _check_reproduced(folder, text):
