@@ -34,10 +34,10 @@ def _run(run: RunSpec, out_dir, csv=False):
     )
 
 
-def _plot(scenario, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
+def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
     for ref in controllers:  # the worker finds plug-ins by their references, not by names
         controller_spec(ref)
-    entries = scenario_figures(scenario, runs, folder, fmt=fmt, dpi=dpi)
+    entries = scenario_figures(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
     return [(e["path"], e["drawn"]) for e in entries]
 
 
@@ -192,14 +192,14 @@ def reproduce(
                     _plot,
                     [
                         (
-                            scenario,
+                            ref,
                             {c: r.logs for c, r in all_runs[scenario.name].items()},
                             folder,
                             controllers,
                             figure_format,
                             dpi,
                         )
-                        for scenario in scenarios.values()
+                        for ref, scenario in scenarios.items()
                     ],
                 )
             except Interrupted as err:
