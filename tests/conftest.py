@@ -86,7 +86,7 @@ def asymmetric_cnftsm_gains(L=1e-3):
     )
 
 
-def chromium_screenshot(page, png, width=900, height=700, budget_ms=3000):
+def chromium_screenshot(page, png, width=900, height=700, budget_ms=1000):
     """Renders ``page`` (a file) in headless Chromium (WebGL in software) into ``png`` and
     returns the image as an H x W x 3 float array; skips the test, saying why, only when no
     Chromium can be had (``.ci/run`` installs it where missing)."""
@@ -112,7 +112,7 @@ def chromium_screenshot(page, png, width=900, height=700, budget_ms=3000):
         ],
         capture_output=True,
         text=True,
-        timeout=180,
+        timeout=600,  # software WebGL on a loaded machine
     )
     assert proc.returncode == 0 and Path(png).is_file(), proc.stderr[-2000:]
     return matplotlib.image.imread(str(png))[:, :, :3]

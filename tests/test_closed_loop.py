@@ -139,7 +139,10 @@ def test_all_controllers_swap_behind_one_interface():
     for name, loop in loops.items():
         assert interfaces[name] == interfaces["cnftsm_sta"]
         assert loop.controller.get_name() == name
-        assert sorted(loop.loggers) == ["H_hat", "q", "reference", "s", "tau_m", "theta"]
+        assert sorted(loop.loggers) == sorted(
+            ["H_hat", "q", "reference", "s", "tau_m", "theta", "q_meas", "v_hat", "v"]
+            + ["theta_dot", "drive_input"]  # the closed form's qdd is computed from them
+        )
         # The diagrams differ in the controller only.
         assert _ports(loop.diagram) == _ports(loops["cnftsm_sta"].diagram)
     # A controller built outside the loop is accepted in place of a name.

@@ -198,13 +198,13 @@ def test_plant_derivatives_and_outputs_match_coupled_system(case):
             ("theta_dot", theta_dot),
             ("tau_s", tau_s),
             ("state", np.concatenate([q, v])),
-            ("qdd", expected[2:4]),  # the link acceleration, the true H's input
+            ("drive_input", np.concatenate([tau_m, tau_d])),
         ]:
             assert_allclose(
                 arm.GetOutputPort(name).Eval(context),
                 value,
-                rtol=1e-9 if name == "qdd" else 1e-12,
-                atol=1e-9 * max(1.0, np.max(np.abs(value))) if name == "qdd" else 1e-9,
+                rtol=1e-12,
+                atol=1e-9,
                 err_msg=name,
             )
     assert arm.num_output_ports() == 7

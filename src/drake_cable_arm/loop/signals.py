@@ -41,19 +41,49 @@ PLANT_SIDE = ("q_meas", "v_hat", "v", "qdd")
 
 def measured_signal_ports(arm, sensor):
     """{name: output port} of ``PLANT_SIDE``: what the controller's q and v inputs receive
-    (the sensor's outputs where there is one) and the plant's v and qdd."""
+    (the sensor's outputs where there is one) and the plant's v and, with the multibody link
+    model, qdd (the closed form logs theta_dot and its drive input instead, from which
+    ``add_closed_form_qdd`` computes qdd after the run)."""
     q_meas = arm.GetOutputPort("q")
     v_hat = arm.GetOutputPort("v")
     if sensor is not None:
         q_meas = sensor.GetOutputPort("q_meas")
         if sensor.HasOutputPort("v_est"):
             v_hat = sensor.GetOutputPort("v_est")
-    return {
-        "q_meas": q_meas,
-        "v_hat": v_hat,
-        "v": arm.GetOutputPort("v"),
-        "qdd": arm.GetOutputPort("qdd"),
-    }
+    ports = {"q_meas": q_meas, "v_hat": v_hat, "v": arm.GetOutputPort("v")}
+    if arm.HasOutputPort("qdd"):
+        ports["qdd"] = arm.GetOutputPort("qdd")
+    else:
+        ports["theta_dot"] = arm.GetOutputPort("theta_dot")
+        ports["drive_input"] = arm.GetOutputPort("drive_input")
+    return ports
+
+
+def add_closed_form_qdd(logs, arm, raw):
+    """Adds ``qdd`` to ``logs`` for a closed-form plant, from the logged state and
+    disturbance at each t_k (``raw``: {name: N x n}) and the plant's own equations
+    (planar_2r.Planar2R.acceleration of the link torque of eqs. 3 and 2), vectorised."""
+    from ..plant.motor_cable import cable_torque, link_torque
+
+    model = getattr(arm, "link_parameters", None)
+    if model is None or "drive_input" not in raw or "qdd" in logs:
+        return logs
+    n = arm.num_joints
+    q, v, theta = logs["q"].T, logs["v"].T, logs["theta"].T
+    theta_dot, tau_d = raw["theta_dot"].T, raw["drive_input"][:, n:].T
+    m, f = arm.motor, arm.friction
+    col = lambda x: np.asarray(x, dtype=float)[:, None]  # noqa: E731 - per joint, broadcast
+    tau_s = cable_torque(theta, theta_dot, q, v, col(m.Ks), col(m.Ds))
+    tau_link = link_torque(tau_s, v, tau_d, col(f.Fv), col(f.Fc), f.v_smooth)
+    # Planar2R.acceleration written out over all samples at once (M's entries as arrays).
+    c2 = np.cos(q[1])
+    m11, m12, m22 = model.a + 2 * model.b * c2, model.c + model.b * c2, model.c
+    r = tau_link - model.bias(q, v) - model.gravity(q)
+    det = m11 * m22 - m12 * m12
+    logs["qdd"] = np.column_stack(
+        [(m22 * r[0] - m12 * r[1]) / det, (m11 * r[1] - m12 * r[0]) / det]
+    )
+    return logs
 
 
 def lumped_dynamics(tau_applied, qdd, Mbar):

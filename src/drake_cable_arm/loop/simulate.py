@@ -27,7 +27,7 @@ from ..files import check_outputs
 from ..scenario.run_spec import RunSpec, check_duration
 from .closed_loop import ClosedLoop, MakeClosedLoop
 from .records import RunResult, load_saved_run, output_names
-from .signals import PLANT_SIDE, add_lumped_dynamics, controller_mbar
+from .signals import PLANT_SIDE, add_closed_form_qdd, add_lumped_dynamics, controller_mbar
 
 # Plant states beyond these are no motion a controller produced (the controller stops a run
 # at |e| > 2 pi, checked every sample): the integrator has failed.
@@ -49,6 +49,8 @@ def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[s
     for name in ("q", "theta", *PLANT_SIDE):
         if name in logs:
             out[name] = logs[name].data()[:, :num_samples].T.copy()
+    raw = {k: logs[k].data()[:, :num_samples].T for k in ("theta_dot", "drive_input") if k in logs}
+    add_closed_form_qdd(out, loop.arm, raw)
     for name in ("tau_m", "tau_applied", "s", "H_hat"):
         if name in logs:
             out[name] = logs[name].data()[:, 1 : num_samples + 1].T.copy()

@@ -23,7 +23,8 @@ class CableArmPlant(Diagram):
                    │                      ├──► theta
                    │                      ├──► theta_dot
                    │                      ├──► tau_s
-                   │                      ├──► qdd        (the link acceleration q_dd of (2))
+                   │                      ├──► qdd          (multibody: the link acceleration)
+                   │                      ├──► drive_input  (closed form: [tau_m; tau_d])
                    └──────────────────────┘
 
     ``actuation`` is the motor torque tau_m (n, N m), named as Drake's MultibodyPlant names
@@ -120,16 +121,19 @@ class CableArmPlant(Diagram):
             MakeClosedFormArm(self.link_parameters, self.motor, self.friction, x0)
         )
         inputs = builder.AddNamedSystem("arm_input", Multiplexer([n, n]))
-        split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 6))
-        link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 4 * n]))
+        split = builder.AddNamedSystem("arm_output_split", Demultiplexer([n] * 5))
+        link_state = builder.AddNamedSystem("link_state_split", Demultiplexer([2 * n, 3 * n]))
         builder.ExportInput(inputs.get_input_port(0), "actuation")
         builder.ExportInput(inputs.get_input_port(1), "tau_d")
         builder.Connect(inputs.get_output_port(), arm.get_input_port())
         builder.Connect(arm.get_output_port(), split.get_input_port())
         builder.Connect(arm.get_output_port(), link_state.get_input_port())
         builder.ExportOutput(link_state.get_output_port(0), "state")
-        for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s", "qdd")):
+        for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
             builder.ExportOutput(split.get_output_port(i), name)
+        # [tau_m; tau_d] as the arm receives them: with the state, what the link acceleration
+        # of a run's log is computed from (loop.signals.closed_form_qdd).
+        builder.ExportOutput(inputs.get_output_port(), "drive_input")
         self.cable_drive = arm
         self._state_systems = [(arm, 0, 4 * n, x0)]
 

@@ -112,15 +112,15 @@ def MakeClosedFormArm(model: Planar2R, motor, friction, initial_state=None):
     ::
 
                         ┌──────────────────┐
-        [tau_m; tau_d] ─►│ closed_form_arm  ├─► [q; v; theta; theta_dot; tau_s; q_dd]
+        [tau_m; tau_d] ─►│ closed_form_arm  ├─► [q; v; theta; theta_dot; tau_s]
                         └──────────────────┘
 
     Args:
         model: the identified Planar2R.
         motor, friction: validated MotorCableParams and FrictionParams (2 joints).
 
-    Continuous state: [q, v, theta, theta_dot] (8). The output's q_dd (the link acceleration
-    of (2), for the true lumped dynamics H a run logs) feeds tau_d through directly.
+    Continuous state: [q, v, theta, theta_dot] (8). The output depends on the state only (no
+    direct feedthrough: a feedthrough controller closes no algebraic loop through it).
     """
     n = 2
     state, x = offset_state(
@@ -138,7 +138,7 @@ def MakeClosedFormArm(model: Planar2R, motor, friction, initial_state=None):
         state=state,
         input=np.concatenate([tau_m, tau_d]),
         dynamics=np.concatenate([v, q_dd, theta_dot, theta_dd]),
-        output=np.concatenate([q, v, theta, theta_dot, tau_s, q_dd]),
+        output=np.concatenate([q, v, theta, theta_dot, tau_s]),
     )
     system.set_name("closed_form_arm")
     return system
