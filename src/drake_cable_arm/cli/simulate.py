@@ -86,6 +86,10 @@ def run(args) -> int:
     )
     for note in run_spec.notes:
         print(f"note: {note}", flush=True)
+    if args.check_integrator is None:
+        from ..loop.first_run import first_run_check
+
+        first_run_check(run_spec)
     result = run_scenario(run_spec, out_dir=args.out, out_field="--out")
     _, metrics = write_run_tables(scenario, result, args.out)
     print(rows_to_markdown(metrics_rows(scenario.name, metrics, run_spec.metrics)))
