@@ -164,6 +164,9 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
     }
     assert (out / "summary.md").read_text().count("| sm_sta | delay_samples | 1 | 2 |") == 1
     assert (out / "figures" / "margins.png").stat().st_size > 1000
+    page = (out / "index.html").read_text()  # the study page: summary, figure, files
+    assert '<img src="figures/margins.png"' in page and 'href="margins.csv"' in page
+    assert "<figcaption>" in page and "| sm_sta |" not in page and "<td>sm_sta</td>" in page
     again = run_subprocess("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert "5 runs (5 reused)" in again.stdout

@@ -116,4 +116,29 @@ def write_report(spec, margins, rows, out_dir, wall, figures=True, fmt="png", dp
                 dpi,
             )
         )
+    paths.append(write_margin_page(spec, out_dir, figures, fmt))
     return [os.path.relpath(p, out_dir) for p in paths]
+
+
+def write_margin_page(spec, out_dir, figures=True, fmt="png"):
+    """index.html of a margin folder: summary.md, the margins figure with its caption and the
+    files (``reporting.index_page``)."""
+    from ...reporting.index_page import read_text, write_index_page
+
+    figure = f"figures/margins.{fmt}"
+    caption = (
+        f"Each controller's stability boundary in {spec.parameter} (bisection between "
+        f"{spec.low:g} and {spec.high:g}), per grid point where the study has a grid; "
+        "see summary.md for how each boundary was bracketed and verified."
+    )
+    return write_index_page(
+        out_dir,
+        f"margin {getattr(spec, 'name', '') or spec.parameter}",
+        tables=[("Summary", read_text(os.path.join(out_dir, "summary.md")))],
+        figures=[(figure, caption)] if figures else [],
+        links=[
+            (name, name)
+            for name in ("margins.csv", "summary.md", "runs.parquet", "spec.yaml")
+            if os.path.exists(os.path.join(out_dir, name))
+        ],
+    )
