@@ -96,7 +96,7 @@ def asymmetric_cnftsm_gains(L=1e-3):
     )
 
 
-def chromium_screenshot(page, png, width=900, height=700, budget_ms=1000):
+def chromium_screenshot(page, png, width=900, height=700, budget_ms=20000):
     """Renders ``page`` (a file) in headless Chromium (WebGL in software) into ``png`` and
     returns the image as an H x W x 3 float array; skips the test, saying why, only when no
     Chromium can be had (``.ci/run`` installs it where missing)."""
@@ -116,13 +116,15 @@ def chromium_screenshot(page, png, width=900, height=700, budget_ms=1000):
             "--use-gl=swiftshader",
             "--enable-unsafe-swiftshader",
             f"--window-size={width},{height}",
-            f"--virtual-time-budget={budget_ms}",
+            # A wall-clock cap on the page load: a virtual-time budget can wait for ever on
+            # a page that keeps animating (measured: hung 600 s under a full test run).
+            f"--timeout={budget_ms}",
             f"--screenshot={png}",
             Path(page).resolve().as_uri(),
         ],
         capture_output=True,
         text=True,
-        timeout=600,  # software WebGL on a loaded machine
+        timeout=300,
     )
     assert proc.returncode == 0 and Path(png).is_file(), proc.stderr[-2000:]
     return matplotlib.image.imread(str(png))[:, :, :3]
