@@ -120,3 +120,9 @@ def _rebuild_controller(message, time, joint, detail, controller, inputs):
 class OutputError(OSError):
     """A run's outputs could not be written (disk full, permissions); the message, one line,
     names the file, and the files that were there are unchanged."""
+
+
+class RunStopped(RuntimeError):
+    """A job that could not go on (a worker process killed, every Dask worker lost) or a study
+    that found no answer it can stand by (a tune with no feasible candidate). The message, one
+    line, says what happened and what was kept; the command line exits 3."""
