@@ -40,6 +40,7 @@ BUILTIN = {
         nftsm_fast.PRESETS,
         "Controller 3 (TDE + NFTSM + fast TSM)",
         "tab:green",
+        sliding_unit="rad",
     ),
 }
 
@@ -81,6 +82,7 @@ def _as_spec(obj, ref):
                 obj.title,
                 getattr(obj, "color", None),
                 getattr(obj, "name", None),
+                getattr(obj, "sliding_unit", "rad/s"),
             )
         except Exception as err:  # noqa: BLE001 - a duck-typed object is named, not a traceback
             raise ConfigError(

@@ -29,14 +29,16 @@ from ..scenario.schema import SensorConfig
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory, reference_factory
 from .actuation import AddActuation
+from .signals import measured_signal_ports
 
 
 @dataclass
 class ClosedLoop:
     """The built diagram and handles to its parts.
 
-    ``loggers`` maps a signal name (reference, q, theta, tau_m, tau_applied, s, H_hat) to the
-    VectorLogSink that samples it every controller period (see ``loop.simulate.aligned_logs``;
+    ``loggers`` maps a signal name (reference, q, theta, tau_m, tau_applied, s, H_hat, and
+    q_meas, v_hat, v, qdd of ``loop.signals``) to the VectorLogSink that samples it every
+    controller period (see ``loop.simulate.aligned_logs``;
     tau_applied only with an actuation). ``actuation`` is the loop's delay and torque limit
     (None: tau_m reaches the plant as computed); ``sensor_config`` the SensorConfig the
     sensor was built from (None: perfect measurements).
@@ -160,6 +162,7 @@ def BuildClosedLoop(
             "q": arm.GetOutputPort("q"),
             "theta": arm.GetOutputPort("theta"),
         }
+        ports.update(measured_signal_ports(arm, sensor_system))
         ports["tau_m"] = ctrl.GetOutputPort(_control_port_name(ctrl))
         for name in ("s", "H_hat"):
             if ctrl.HasOutputPort(name):

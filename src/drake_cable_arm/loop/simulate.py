@@ -29,11 +29,12 @@ from . import failure
 from .closed_loop import ClosedLoop, MakeClosedLoop
 from .failure import Checkpoints, Failure, advance, describe_simulator, observe, state_failure
 from .records import RunResult, load_saved_run, output_names
+from .signals import PLANT_SIDE, add_closed_form_qdd, add_lumped_dynamics, controller_mbar
 
 
 def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[str, np.ndarray]:
     """Arrays of ``num_samples`` rows at t_k = k h: t (N,), q_ref, q, theta, tau_m,
-    tau_applied, s, H_hat."""
+    tau_applied, s, H_hat, the ``loop.signals`` (q_meas, v_hat, v, qdd at t_k; H_true)."""
     n = loop.arm.num_joints
     logs = {name: sink.FindLog(context) for name, sink in loop.loggers.items()}
     times = logs["q"].sample_times()
@@ -42,14 +43,17 @@ def aligned_logs(loop: ClosedLoop, context: Context, num_samples: int) -> dict[s
     out = {"t": times[:num_samples].copy()}
     out["q_ref"] = logs["reference"].data()[:n, :num_samples].T.copy()
     out["q_ref_d"] = logs["reference"].data()[n : 2 * n, :num_samples].T.copy()
-    for name in ("q", "theta"):
-        out[name] = logs[name].data()[:, :num_samples].T.copy()
+    for name in ("q", "theta", *PLANT_SIDE):
+        if name in logs:
+            out[name] = logs[name].data()[:, :num_samples].T.copy()
+    raw = {k: logs[k].data()[:, :num_samples].T for k in ("theta_dot", "drive_input") if k in logs}
+    add_closed_form_qdd(out, loop.arm, raw)
     for name in ("tau_m", "tau_applied", "s", "H_hat"):
         if name in logs:
             out[name] = logs[name].data()[:, 1 : num_samples + 1].T.copy()
     if "tau_applied" not in out and "tau_m" in out:
         out["tau_applied"] = out["tau_m"].copy()
-    return out
+    return add_lumped_dynamics(out, controller_mbar(loop.controller, n))
 
 
 def run_loop(
@@ -112,26 +116,28 @@ def run_scenario(
     out_dir: str | None = None,
     out_field: str = "out_dir",
     skip_saved: bool = False,
+    csv: bool = True,
 ) -> RunResult:
     """Builds and runs one resolved run (``scenario.resolve_run``).
 
     With ``out_dir``, the output files are checked before anything is simulated, and the logs
     are saved there as a unit after the run (``RunResult.paths``); ``out_field`` is the name an
     error gives the folder. With ``skip_saved`` as well, a run already saved there with the
-    same key is loaded instead of simulated (``RunResult.skipped``).
+    same key is loaded instead of simulated (``RunResult.skipped``). ``csv``: write the .csv
+    beside the .npz.
     """
     if not isinstance(run, RunSpec):
         raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
     name = run.scenario.name
     if out_dir is not None and skip_saved:
-        saved = load_saved_run(out_dir, name, run.name, run.key)
+        saved = load_saved_run(out_dir, name, run.name, run.key, csv)
         if saved is not None:
             return saved
     start = time.perf_counter()
     loop = MakeClosedLoop(run)
     build = time.perf_counter() - start
     if out_dir is not None:
-        check_outputs(os.path.join(out_dir, name), output_names(run.name), out_field)
+        check_outputs(os.path.join(out_dir, name), output_names(run.name, csv), out_field)
     logs, wall = run_loop(loop, run.duration, run.scenario.simulator, run.seed)
     result = RunResult(
         name,
@@ -144,5 +150,5 @@ def run_scenario(
         key=run.key,
     )
     if out_dir is not None:
-        result.paths = result.save(out_dir, out_field)
+        result.paths = result.save(out_dir, out_field, csv)
     return result

@@ -23,6 +23,8 @@ class CableArmPlant(Diagram):
                    │                      ├──► theta
                    │                      ├──► theta_dot
                    │                      ├──► tau_s
+                   │                      ├──► qdd          (multibody: the link acceleration)
+                   │                      ├──► drive_input  (closed form: [tau_m; tau_d])
                    └──────────────────────┘
 
     ``actuation`` is the motor torque tau_m (n, N m), named as Drake's MultibodyPlant names
@@ -107,6 +109,7 @@ class CableArmPlant(Diagram):
         builder.ExportOutput(drive_out.get_output_port(0), "theta")
         builder.ExportOutput(drive_out.get_output_port(1), "theta_dot")
         builder.ExportOutput(drive_out.get_output_port(2), "tau_s")
+        builder.ExportOutput(plant.get_generalized_acceleration_output_port(), "qdd")
         self.cable_drive = drive
         # (system, start, stop, the offset its state is stored against)
         self._state_systems = [(plant, 0, 2 * n, 0.0), (drive, 2 * n, 4 * n, drive_x0)]
@@ -128,6 +131,9 @@ class CableArmPlant(Diagram):
         builder.ExportOutput(link_state.get_output_port(0), "state")
         for i, name in enumerate(("q", "v", "theta", "theta_dot", "tau_s")):
             builder.ExportOutput(split.get_output_port(i), name)
+        # [tau_m; tau_d] as the arm receives them: with the state, what the link acceleration
+        # of a run's log is computed from (loop.signals.closed_form_qdd).
+        builder.ExportOutput(inputs.get_output_port(), "drive_input")
         self.cable_drive = arm
         self._state_systems = [(arm, 0, 4 * n, x0)]
 

@@ -3,7 +3,7 @@ registered controller; any scenario file and plug-in reference too), then the me
 (Markdown and CSV, with the paper's numbers beside ours) and the figures.
 
 Interruptible and resumable: SIGINT or SIGTERM stops it within seconds (``execution.
-TaskPool``) with every finished run saved as its npz+csv pair and nothing partial; a re-run
+TaskPool``) with every finished run saved (its npz, and csv if asked) and nothing partial; a re-run
 into the same folder loads the runs already saved for the same inputs (``run_key``, kept in
 the .npz) and simulates only the rest.
 """
@@ -18,23 +18,27 @@ from ..files import check_outputs, writable_dir
 from ..loop.records import output_names
 from ..loop.simulate import run_scenario
 from ..reporting.figure_style import DEFAULT_DPI, check_format
-from ..reporting.figures import plot_scenario
+from ..reporting.figures import scenario_figures
 from ..reporting.report import write_run_tables, write_study_tables
+from ..reporting.study_pages import write_reproduce_page
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import RunSpec, resolve_run
 from .execution import Interrupted, TaskPool
 
 
-def _run(run: RunSpec, out_dir):
+def _run(run: RunSpec, out_dir, csv=False):
     """One run in a worker: simulate (unless already saved for the same inputs), save its
-    logs, return the RunResult."""
-    return run_scenario(run, out_dir=out_dir, out_field="--out", skip_saved=out_dir is not None)
+    logs (the .csv too with ``csv``), return the RunResult."""
+    return run_scenario(
+        run, out_dir=out_dir, out_field="--out", skip_saved=out_dir is not None, csv=csv
+    )
 
 
 def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
     for ref in controllers:  # the worker finds plug-ins by their references, not by names
         controller_spec(ref)
-    return plot_scenario(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
+    entries = scenario_figures(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
+    return [(e["path"], e["drawn"]) for e in entries]
 
 
 def plan_study(scenarios, controllers, duration=None):
@@ -75,7 +79,7 @@ def plan_study(scenarios, controllers, duration=None):
     return loaded, refs, runs
 
 
-def run_all(pool, runs, out_dir=None, log=print):
+def run_all(pool, runs, out_dir=None, log=print, csv=False):
     """Runs every RunSpec of ``runs`` on ``pool`` (a TaskPool), saving each log into
     ``out_dir`` (if given; a run already saved there for the same inputs is loaded, not run
     again); returns {scenario name: {controller name: RunResult}} in the given order.
@@ -103,7 +107,7 @@ def run_all(pool, runs, out_dir=None, log=print):
         )
 
     try:
-        pool.map(_run, [(run, out_dir) for run in order], on_result=progress)
+        pool.map(_run, [(run, out_dir, csv) for run in order], on_result=progress)
     except Interrupted as err:
         label = [f"{run.scenario.name}/{run.name}" for run in order]
         done, missing = [label[i] for i in err.finished], [label[i] for i in err.unfinished]
@@ -135,6 +139,7 @@ def reproduce(
     controllers: Sequence[str] | None = None,
     figure_format: str = "png",
     dpi: float = DEFAULT_DPI,
+    csv: bool = False,
 ) -> str:
     """Runs ``scenarios`` (built-in names or YAML paths; default: the paper's three) x
     ``controllers`` (names or plug-in references; default: the built-ins and the installed
@@ -143,9 +148,10 @@ def reproduce(
     its log, ``tables.md``) and figures (``figure_format`` png, svg or pdf; ``dpi`` for png);
     returns tables.md's text.
 
-    ``duration`` shortens every run (s). Every input and output location is checked before
-    anything runs (ValueError); SIGINT/SIGTERM raise ``execution.Interrupted`` (see
-    ``run_all``); calling it again with the same arguments completes an interrupted study.
+    ``duration`` shortens every run (s); ``csv`` writes each run's .csv beside its .npz.
+    Every input and output location is checked before anything runs (ValueError);
+    SIGINT/SIGTERM raise ``execution.Interrupted`` (see ``run_all``); calling it again with
+    the same arguments completes an interrupted study.
     """
     start = time.perf_counter()
     check_format(figure_format, dpi)
@@ -160,7 +166,9 @@ def reproduce(
         for s in scenarios.values():
             for c in controllers:
                 check_outputs(
-                    os.path.join(out_dir, s.name), output_names(controller_name(c)), "--out"
+                    os.path.join(out_dir, s.name),
+                    output_names(controller_name(c), csv),
+                    "--out",
                 )
         if figures:
             writable_dir(os.path.join(out_dir, "figures"), "--out: the figures' folder")
@@ -175,7 +183,7 @@ def reproduce(
         flush=True,
     )
     with TaskPool(jobs) as pool:
-        all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log)
+        all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log, csv=csv)
         for scenario in scenarios.values():
             for result in all_runs[scenario.name].values():
                 write_run_tables(scenario, result, out_dir)
@@ -205,10 +213,15 @@ def reproduce(
                     "make them"
                 )
                 raise
-            paths = [p for ps in plots for p in ps]
+            made = [drawn for ps in plots for _, drawn in ps]
             log(
-                f"{len(paths)} figures in {folder} ({time.perf_counter() - fig_start:.1f} s)",
+                f"{len(made)} figures in {folder} ({sum(made)} drawn, "
+                f"{len(made) - sum(made)} unchanged since they were drawn; "
+                f"{time.perf_counter() - fig_start:.1f} s)",
                 flush=True,
             )
+        if out_dir is not None:
+            page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs)
+            log(f"study page: {page}", flush=True)
     log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text

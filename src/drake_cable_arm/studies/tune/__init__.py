@@ -50,6 +50,7 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
 
 
 def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):
+    from ...reporting.study_pages import write_tune_page
     from .report import write_outputs, write_study
     from .run import tune
 
@@ -71,6 +72,7 @@ def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):
         )
         result = tune(t, folder, workers, scheduler, log, problem)
         write_outputs(result, folder)
+        write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
         log(
             f"{t.controller}: objective {result.start_objective:.6g} (start) -> "
             f"{result.best_objective:.6g} (tuned) in {result.wall_time:.0f} s; "
@@ -80,5 +82,6 @@ def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):
         results.append(result)
     if isinstance(spec, StudySpec):
         text = write_study(spec, results, out_dir, time.perf_counter() - start)
+        write_tune_page(out_dir, f"tune study {spec.name}")
         log(text, flush=True)
     return results
