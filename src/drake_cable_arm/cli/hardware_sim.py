@@ -118,9 +118,9 @@ def run(args) -> int:
     from ..bridge.runtime import StopFlag, save_log
     from ..bridge.transport import LcmBus
     from ..bridge.watchdog import WatchdogConfig
+    from ..errors import ConfigError
     from ..files import writable_dir
     from ..plant.cable_arm import CableArmPlant
-    from ..errors import ConfigError
     from ..scenario import load_scenario
 
     check_lcm_url(args.lcm)
