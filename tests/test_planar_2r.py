@@ -53,7 +53,7 @@ def test_closed_form_plant_equals_multibody_plant(config):
     velocities inside and outside the friction's tanh width."""
     from dataclasses import replace
 
-    multibody = CableArmPlant(config)
+    multibody = CableArmPlant(replace(config, link_model="multibody"))
     closed = CableArmPlant(replace(config, link_model="closed_form"))
     contexts = [arm.CreateDefaultContext() for arm in (multibody, closed)]
     rng = np.random.default_rng(7)
@@ -82,6 +82,13 @@ def test_closed_form_plant_equals_multibody_plant(config):
                 rtol=1e-12,
                 atol=1e-12,
             )
+        # The multibody plant's qdd output is the links' acceleration of the derivatives.
+        assert_allclose(
+            multibody.GetOutputPort("qdd").Eval(contexts[0]),
+            expected[2:4],
+            rtol=1e-11,
+            atol=1e-11 * np.max(np.abs(expected)),
+        )
 
 
 def test_arm_that_is_not_planar_2r_is_refused(tmp_path):

@@ -198,11 +198,16 @@ def test_plant_derivatives_and_outputs_match_coupled_system(case):
             ("theta_dot", theta_dot),
             ("tau_s", tau_s),
             ("state", np.concatenate([q, v])),
+            ("drive_input", np.concatenate([tau_m, tau_d])),
         ]:
             assert_allclose(
-                arm.GetOutputPort(name).Eval(context), value, rtol=1e-12, atol=1e-9, err_msg=name
+                arm.GetOutputPort(name).Eval(context),
+                value,
+                rtol=1e-12,
+                atol=1e-9,
+                err_msg=name,
             )
-    assert arm.num_output_ports() == 6
+    assert arm.num_output_ports() == 7
 
 
 def test_plant_derivatives_feel_friction_and_disturbance():

@@ -11,6 +11,9 @@ from pydrake.systems.framework import DiagramBuilder
 from ..files import atomic_write
 from ..scenario.sources import reference_factory
 
+# A peer (driver run or controller) not heard for this long, s, is gone: another may take over.
+HANDOVER_SILENCE = 0.1
+
 
 class StopFlag:
     """A context manager that turns SIGINT and SIGTERM into ``flag.stop = True`` (and the
@@ -34,6 +37,22 @@ class StopFlag:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
         return False
+
+
+class LimitedReport:
+    """``report`` for the first ``limit`` lines of each kind, then one line saying that the
+    rest are only counted (a loaded machine can hold and release the arm thousands of times;
+    a pipe nobody reads must not block the loop)."""
+
+    def __init__(self, report, limit=20):
+        self.report, self.limit, self.counts = report, limit, {}
+
+    def __call__(self, kind, line):
+        n = self.counts[kind] = self.counts.get(kind, 0) + 1
+        if n <= self.limit:
+            self.report(line)
+        elif n == self.limit + 1:
+            self.report(f"(more '{kind}' lines are counted in the log, not printed)")
 
 
 class ReferenceSampler:

@@ -1,44 +1,54 @@
 """A run's record: its aligned logs, the gains it used and its key (``RunResult``), saved as
-``<out>/<scenario>/<controller>.npz`` and ``.csv`` as a unit and loaded back.
+``<out>/<scenario>/<controller>.npz`` (and, on request, ``.csv``) as a unit and loaded back.
 
-The npz is the record (arrays ``t`` and SIGNALS, N x n; the gains as JSON, their source and the
-run's key); the csv holds the same arrays for a spreadsheet.
+The npz is the record (arrays ``t`` and SIGNALS, N x n, compressed; the gains as JSON, their
+source and the run's key); the csv holds the same arrays for a spreadsheet, a unit in each
+column's name (``loop.run_files``).
 """
 
-import io
 import json
 import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..files import check_outputs, write_together
+from ..controllers import find_spec
+from .run_files import run_file_names, write_run_files
 
-# The arrays of every saved run, N x n.
-SIGNALS = ("q_ref", "q", "tau_m", "s", "H_hat", "theta", "tau_applied")
+# The arrays of every saved run, N x n (units: loop.signals.SIGNAL_UNITS). The plant's v and
+# qdd are in a run's logs but not saved (the default study stays under 40 MB): qdd is
+# (tau_applied - H_true) / Mbar.
+SIGNALS = (
+    "q_ref", "q", "q_meas", "v_hat", "theta",
+    "tau_m", "tau_applied", "s", "H_hat", "H_true",
+)  # fmt: skip
 
 
-def output_names(controller):
-    """The files of one run in its scenario's folder, in the order they are committed."""
-    return (f"{controller}.csv", f"{controller}.npz")
+def output_names(controller, csv=True):
+    """The files of one run in its scenario's folder, in the order they are committed (the
+    .csv only with ``csv``)."""
+    return run_file_names(controller, csv)
 
 
-def load_saved_run(out_dir, scenario_name, controller, key):
-    """The RunResult (``skipped``) of a run saved in ``out_dir`` with the same ``run_key``,
-    else None."""
-    csv, npz = (os.path.join(out_dir, scenario_name, n) for n in output_names(controller))
-    if not (os.path.isfile(csv) and os.path.isfile(npz)):
+def load_saved_run(out_dir, scenario_name, controller, key, csv=False):
+    """The RunResult (``skipped``) of a run saved in ``out_dir`` with the same ``run_key``
+    (and its .csv, with ``csv``), else None."""
+    folder = os.path.join(out_dir, scenario_name)
+    paths = tuple(os.path.join(folder, n) for n in output_names(controller, csv))
+    if not all(os.path.isfile(p) for p in paths):
         return None
     try:
-        with np.load(npz) as data:
+        with np.load(paths[-1]) as data:
             if "run_key" not in data.files or str(data["run_key"]) != key:
                 return None
-            logs = {name: data[name] for name in ("t",) + SIGNALS}
+            if "q_meas" not in data.files:  # saved before the signals of loop.signals
+                return None
+            logs = {name: data[name] for name in ("t",) + SIGNALS if name in data.files}
             gains, source = json.loads(str(data["gains"])), str(data["gains_source"])
     except (OSError, ValueError, KeyError):
         return None
     return RunResult(
-        scenario_name, controller, logs, 0.0, 0.0, (npz, csv), gains, source, key, True
+        scenario_name, controller, logs, 0.0, 0.0, paths[::-1], gains, source, key, True
     )
 
 
@@ -59,37 +69,28 @@ class RunResult:
     key: str = ""  # run_key, saved in the .npz
     skipped: bool = False  # True: found already saved by an earlier run, not simulated
 
-    def save(self, out_dir, field="out_dir"):
-        """Writes ``<out_dir>/<scenario>/<controller>.npz`` and ``.csv`` as a unit (both or
-        neither; the .npz, which holds ``run_key``, last); returns their paths. The npz also
-        holds ``gains`` (JSON of the gains mapping, see ``saved_gains``) and
-        ``gains_source``."""
-        folder = os.path.join(out_dir, self.scenario)
-        csv, npz = check_outputs(folder, output_names(self.controller), field)
-        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS}}
+    def save(self, out_dir, field="out_dir", csv=True):
+        """Writes ``<out_dir>/<scenario>/<controller>.npz`` (compressed) and, with ``csv``,
+        ``.csv`` (a header with units) as a unit (both or neither; the .npz, which holds
+        ``run_key``, last); returns their paths (npz first). The npz also holds ``gains``
+        (JSON of the gains mapping, see ``saved_gains``) and ``gains_source``."""
+        arrays = {"t": self.logs["t"], **{k: self.logs[k] for k in SIGNALS if k in self.logs}}
         recorded = {
             "gains": np.array(json.dumps(self.gains)),
             "gains_source": np.array(self.gains_source),
             "run_key": np.array(self.key),
         }
-        n = arrays["q"].shape[1]
-        header = ["t"] + [f"{k}_{i + 1}" for k in SIGNALS for i in range(n)]
-        table = np.column_stack([arrays["t"]] + [arrays[k] for k in SIGNALS])
-        buffer = io.BytesIO()  # np.savez seeks, so it writes to memory first
-        np.savez(buffer, **arrays, **recorded)
-        write_together(
-            [
-                (
-                    csv,
-                    lambda f: np.savetxt(
-                        f, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
-                    ),
-                    False,
-                ),
-                (npz, lambda f: f.write(buffer.getbuffer()), True),
-            ]
+        spec = find_spec(self.controller)
+        npz, csv_path = write_run_files(
+            os.path.join(out_dir, self.scenario),
+            self.controller,
+            arrays,
+            recorded,
+            csv=csv,
+            sliding_unit=getattr(spec, "sliding_unit", "rad/s"),
+            field=field,
         )
-        return npz, csv
+        return (npz, csv_path) if csv else (npz,)
 
 
 def saved_gains(npz_path):

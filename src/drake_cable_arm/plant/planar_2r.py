@@ -119,7 +119,8 @@ def MakeClosedFormArm(model: Planar2R, motor, friction, initial_state=None):
         model: the identified Planar2R.
         motor, friction: validated MotorCableParams and FrictionParams (2 joints).
 
-    Continuous state: [q, v, theta, theta_dot] (8).
+    Continuous state: [q, v, theta, theta_dot] (8). The output depends on the state only (no
+    direct feedthrough: a feedthrough controller closes no algebraic loop through it).
     """
     n = 2
     state, x = offset_state(
