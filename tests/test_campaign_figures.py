@@ -135,3 +135,40 @@ def test_labels_name_words_and_units():
     assert parameter_label("gains.cnftsm_sta.k1") == "gain k1 of cnftsm_sta"
     assert parameter_label("sensor.velocity_cutoff_hz") == "velocity filter cut-off (Hz)"
     assert metric_label("max_deg_w0_j2", [[20.0, 40.0]]) == "max |e|, joint 2, 20-40 s (deg)"
+
+
+def test_the_summary_paired_table_gives_the_figures_their_winners():
+    """The campaign summary's paired table (Wilcoxon + Holm, issue 'Answers that stand') and the
+    figures' cell_winners read the same rows: with 14 arms per cell where cnftsm_sta is lower
+    on every arm, it is the significant winner of every cell; where their differences
+    alternate in sign (ranks 1..14, W = 49 of 105), no cell has a winner."""
+    from drake_cable_arm.studies.campaign.summary import paired_table
+
+    for separated in (True, False):
+        campaign = SimpleNamespace(
+            controllers=CONTROLLERS,
+            grid={"plant.payload_mass": MASSES},
+            seed=1,
+            paired_metrics=["rmse_deg_w0_j1"],
+        )
+        rows = []
+        for m in MASSES:
+            for k in range(14):
+                arm = 1.0 + 0.1 * k
+                for c in CONTROLLERS:
+                    if c == "cnftsm_sta":
+                        gap = 0.0
+                    else:
+                        gap = 0.5 if separated else (-1) ** k * (k + 1) * 1e-3
+                    rows.append(
+                        {
+                            "sample": k,
+                            "controller": c,
+                            "diverged": False,
+                            "plant.payload_mass": m,
+                            "rmse_deg_w0_j1": arm + gap,
+                        }
+                    )
+        verdicts = cell_winners(paired_table(campaign, rows), ["plant.payload_mass"], CONTROLLERS)
+        expected = "cnftsm_sta" if separated else None
+        assert verdicts == {("rmse_deg_w0_j1", (m,)): expected for m in MASSES}

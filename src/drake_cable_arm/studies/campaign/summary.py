@@ -322,9 +322,14 @@ def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dp
     atomic_write(pcsv, lambda f: f.write(rows_to_csv(paired)))
     paths = [md, csv, pcsv]
     if figures:
-        from ...reporting.campaign_figures import plot_campaign
+        from ...reporting.campaign_figures import cell_winners, plot_campaign
 
-        paths += plot_campaign(campaign, rows, os.path.join(out_dir, "figures"), figure_format, dpi)
+        # The heat maps and the winner map mark a cell's winner only where the paired test
+        # (Holm-adjusted) says so.
+        verdicts = cell_winners(paired, list(campaign.grid), list(campaign.controllers))
+        paths += plot_campaign(
+            campaign, rows, os.path.join(out_dir, "figures"), figure_format, dpi, verdicts=verdicts
+        )
     from ...reporting.study_pages import write_campaign_page
 
     paths.append(write_campaign_page(out_dir, campaign))
