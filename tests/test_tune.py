@@ -276,3 +276,22 @@ def test_start_and_tuned_are_rerun_on_held_out_samples_and_the_unmodified_scenar
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "Held-out: 2 samples drawn with seed 11" in summary
     assert "duration 1 s" in summary
+
+
+def test_a_damaged_evaluations_part_is_refused_by_name(tuned, tmp_path, capsys):
+    """A truncated evaluations part (a disk full, a copy cut short): resuming names the file
+    in one line, exit 2, and touches nothing; removing it lets the tune run again."""
+    import shutil
+
+    from drake_cable_arm.cli import main
+
+    spec, out, _ = tuned
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    part = copy / "evaluations.parquet" / "part-00000.parquet"
+    part.write_bytes(part.read_bytes()[:100])
+    before = sorted(p.name for p in copy.iterdir())
+    assert main(["tune", spec, "--out", str(copy), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "evaluations.parquet/part-00000.parquet is damaged" in err[0]
+    assert sorted(p.name for p in copy.iterdir()) == before

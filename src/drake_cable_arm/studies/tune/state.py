@@ -71,7 +71,17 @@ class TuneState:
         atomic_write(self.part(generation), lambda f: pq.write_table(table, f), binary=True)
 
     def generation_rows(self, generation):
-        return pq.read_table(self.part(generation)).to_pylist()
+        path = self.part(generation)
+        try:
+            return pq.read_table(path).to_pylist()
+        except (OSError, pa.ArrowException) as err:  # truncated, not Parquet, unreadable
+            folder = os.path.dirname(self.parts)
+            raise ConfigError(
+                f"--out {folder!r}: {os.path.relpath(path, folder)} "
+                f"is damaged ({' '.join(str(err).split())[:120]}): remove it and run again to "
+                "redo that generation and the ones after it",
+                "--out",
+            ) from None
 
     def rows(self, generations):
         """Every row of generations [0, generations), in order."""
