@@ -19,7 +19,13 @@ from drake_cable_arm.cli import main
 from drake_cable_arm.loop.records import saved_gains
 from drake_cable_arm.reporting.metrics import compute_metrics
 from drake_cable_arm.scenario import load_scenario, resolve_run
-from drake_cable_arm.studies.campaign import evaluate, load_campaign, run_campaign, scenario_text
+from drake_cable_arm.studies.campaign import (
+    evaluate,
+    evaluate_task,
+    load_campaign,
+    run_campaign,
+    scenario_text,
+)
 from drake_cable_arm.studies.reproduce import reproduce
 from drake_cable_arm.studies.tune import load_tune_file
 from drake_cable_arm.studies.tune.run import prepare
@@ -123,7 +129,7 @@ def test_every_command_runs_the_same_run(tmp_path, case):
     )
     problem = prepare(load_tune_file(str(tune_spec)))
     (task,) = problem.tasks(problem.start)
-    start_row = evaluate(*task)
+    start_row = evaluate_task(task)
     for key, value in expected.items():
         assert start_row[key] == pytest.approx(value, rel=1e-12, abs=1e-12), key
 

@@ -295,3 +295,21 @@ def test_a_damaged_evaluations_part_is_refused_by_name(tuned, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "evaluations.parquet/part-00000.parquet is damaged" in err[0]
     assert sorted(p.name for p in copy.iterdir()) == before
+
+
+@pytest.mark.parametrize(
+    "content, says",
+    [("{}", "tune.json holds no SPEC digest"), ('{"dig', "tune.json is damaged")],
+)
+def test_a_damaged_tune_json_is_named_in_one_line(tuned, tmp_path, capsys, content, says):
+    import shutil
+
+    from drake_cable_arm.cli import main
+
+    spec, out, _ = tuned
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    (copy / "tune.json").write_text(content)
+    assert main(["tune", spec, "--out", str(copy), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0] and "empty the folder" in err[0]

@@ -19,7 +19,7 @@ Python API (also what ``studies.tune`` drives)::
 
     # Many: argument tuples of evaluate, rows back in task order, on 2 processes or Dask.
     with Runner(workers=2) as runner:                # Runner(scheduler="tcp://host:8786")
-        rows = runner.map([(text, "sm_sta", None, i) for i in range(8)],
+        rows = runner.map([RunTask(text, "sm_sta", None, i) for i in range(8)],
                           on_row=lambda index, row: ...)
 
     # Common random numbers: {path: value} of draw i, a function of (seed, i, path) only.
@@ -36,14 +36,16 @@ from .paths import get_path, set_path, with_values
 from .run import Runner, plan, run_campaign
 from .sampling import draw, make_sample, path_seed, sample_seed
 from .spec import BUILTIN, Campaign, load_campaign
-from .tasks import evaluate, scenario_text
+from .tasks import RunTask, evaluate, evaluate_task, scenario_text
 
 __all__ = [
     "BUILTIN",
     "Campaign",
+    "RunTask",
     "Runner",
     "draw",
     "evaluate",
+    "evaluate_task",
     "get_path",
     "load_campaign",
     "make_sample",

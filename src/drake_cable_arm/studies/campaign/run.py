@@ -10,21 +10,21 @@ from ...files import FolderLock, atomic_write
 from ...plant.arm_model import count_joints
 from .sampling import columns, make_sample
 from .storage import RunStore, schema_of
-from .tasks import evaluate, metric_columns, scenario_text
+from .tasks import RunTask, evaluate_task, metric_columns, scenario_text
 
 BATCH_ROWS = 16  # a part file at least every this many finished rows ...
 BATCH_SECONDS = 20.0  # ... or this often
 
 
 class Runner:
-    """Runs tasks (argument tuples of ``tasks.evaluate``) and returns their rows in order.
+    """Runs tasks (``tasks.RunTask``) and returns their rows in order.
 
     ``workers`` spawned processes (1: this process), or the Dask cluster at ``scheduler``
     (an address, a ``distributed.Client`` or a cluster). A context manager; leaving it (also
     on SIGINT/SIGTERM) ends every local worker::
 
         with Runner(workers=2) as runner:
-            rows = runner.map([(text, "sm_sta", {"k1": [2.0]}, 0), ...])
+            rows = runner.map([RunTask(text, "sm_sta", {"k1": [2.0]}, 0), ...])
     """
 
     def __init__(self, workers=None, scheduler=None, work=None, log=None):
@@ -64,7 +64,11 @@ class Runner:
 
     def map(self, tasks, on_row=None):
         """The rows of ``tasks`` in order; ``on_row(index, row)`` as each finishes."""
-        return self._pool.map(evaluate, tasks, on_row)
+        tasks = list(tasks)
+        for i, task in enumerate(tasks):
+            if not isinstance(task, RunTask):
+                raise TypeError(f"tasks[{i}] = {type(task).__name__} must be a RunTask")
+        return self._pool.map(evaluate_task, [(task,) for task in tasks], on_row)
 
 
 def _local_pool(workers):
@@ -180,7 +184,7 @@ def _run_locked(campaign, samples, out_dir, workers, scheduler, log, first_run_c
     # values; the worker's scenario equals the one samples/<i>.yaml holds.
     base = scenario_text(campaign.scenario)
     tasks = [
-        (base, c, None, s.index, columns(s.values), False, s.values)
+        RunTask(base, c, None, s.index, columns(s.values), False, s.values)
         for s in samples
         for c in campaign.controllers
         if (s.index, c) not in done

@@ -15,6 +15,7 @@ import functools
 import math
 import re
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_typed
@@ -121,6 +122,45 @@ def evaluate(
         row["t"] = result.logs["t"]
         row["e_deg"] = np.rad2deg(result.logs["q_ref"] - result.logs["q"])
     return row
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a study as the data a worker takes (``evaluate_task`` runs it): the
+    arguments of ``evaluate`` by name.
+
+    Attributes:
+        scenario: YAML text of a scenario, a mapping of one, or a Scenario.
+        controller: a controller name or plug-in reference.
+        gains: None (the scenario's), a preset name, or a mapping of gain fields.
+        sample: the sample index the row carries.
+        columns: extra {column: value} copied into the row.
+        keep_error: also return ``t`` and ``e_deg`` in the row.
+        values: {dotted path: value} set on (a copy of) the scenario first.
+    """
+
+    scenario: object
+    controller: str
+    gains: object = None
+    sample: int = 0
+    columns: dict | None = None
+    keep_error: bool = False
+    values: dict | None = None
+
+
+def evaluate_task(task: RunTask) -> dict:
+    """``evaluate`` of a RunTask: its row."""
+    if not isinstance(task, RunTask):
+        raise TypeError(f"task = {type(task).__name__} must be a RunTask")
+    return evaluate(
+        task.scenario,
+        task.controller,
+        task.gains,
+        task.sample,
+        task.columns,
+        task.keep_error,
+        task.values,
+    )
 
 
 def metric_columns(m, num_windows, num_joints):

@@ -15,7 +15,7 @@ import math
 import sys
 import time
 
-from ..campaign import Runner, scenario_text
+from ..campaign import Runner, RunTask, scenario_text
 from ..campaign.storage import RunStore
 from .search import Search, run_searches
 
@@ -103,7 +103,7 @@ def run_margin(
         g, c = search.key
         values, gains = spec.task(points[g], c, position)
         columns = {"search": g, "value": spec.value(position), **_labels(points[g])}
-        return (base, c, gains, g * stride(spec) + position, columns, False, values)
+        return RunTask(base, c, gains, g * stride(spec) + position, columns, False, values)
 
     with Runner(workers, scheduler) as runner:
         log(
@@ -114,14 +114,14 @@ def run_margin(
 
         def evaluate(asks):
             tasks = [task(s, p) for s, p in asks]
-            missing = [t for t in tasks if (t[3], t[1]) not in store.rows]
+            missing = [t for t in tasks if (t.sample, t.controller) not in store.rows]
             reused["n"] += len(tasks) - len(missing)
             if missing:
                 try:
                     runner.map(missing, lambda i, row: _progress(store, row, log))
                 finally:
                     store.flush()
-            return [is_stable(spec, store.rows[(t[3], t[1])]) for t in tasks]
+            return [is_stable(spec, store.rows[(t.sample, t.controller)]) for t in tasks]
 
         run_searches(searches, evaluate, runner.workers)
     rows = store.store.merge(lambda r: (r["sample"], r["controller"]))

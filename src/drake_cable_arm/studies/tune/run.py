@@ -23,7 +23,7 @@ from ...controllers.gains import validate
 from ...errors import ConfigError
 from ...files import atomic_write
 from ...scenario import load_scenario
-from ..campaign import Runner, make_sample, scenario_text
+from ..campaign import Runner, RunTask, make_sample, scenario_text
 from ..campaign.spec import campaign_from_data
 from .condition import GainFilter
 from .objective import candidate_objective, metric_summary
@@ -74,7 +74,7 @@ class Problem:
 
     def tasks(self, mapping, samples=None):
         return [
-            (text, self.spec.controller, mapping, i)
+            RunTask(text, self.spec.controller, mapping, i)
             for i, text in (self.samples if samples is None else samples)
         ]
 
@@ -300,9 +300,9 @@ def compare(problem, result, runner, out_dir, log):
     tasks, labels = [], []
     for name, mapping in which.items():
         for i, sample_text in problem.held_out:
-            tasks.append((sample_text, problem.spec.controller, mapping, i))
+            tasks.append(RunTask(sample_text, problem.spec.controller, mapping, i))
             labels.append((name, "held_out"))
-        tasks.append((text, problem.spec.controller, mapping, 0, None, True))
+        tasks.append(RunTask(text, problem.spec.controller, mapping, 0, None, True))
         labels.append((name, reference))
     log(
         f"comparing start and tuned: {len(tasks)} runs ({len(problem.held_out)} held-out "

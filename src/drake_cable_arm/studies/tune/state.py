@@ -32,8 +32,16 @@ def claim(out_dir, digest, what, field="--out"):
         try:
             with open(marker) as f:
                 stored = json.load(f).get("digest")
-        except (OSError, ValueError, AttributeError):
-            stored = None
+        except (OSError, ValueError, AttributeError) as err:
+            raise ConfigError(
+                f"{field} {out_dir}: tune.json is damaged ({' '.join(str(err).split())[:80]}): "
+                "the folder's tune is unknown; empty the folder or choose another"
+            ) from None
+        if stored is None:
+            raise ConfigError(
+                f"{field} {out_dir}: tune.json holds no SPEC digest: the folder's tune is "
+                "unknown; empty the folder or choose another"
+            )
         if stored != digest:
             raise ConfigError(
                 f"{field} {out_dir} holds another tune (SPEC hash {str(stored)[:12]}, "
