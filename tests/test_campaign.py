@@ -158,16 +158,16 @@ def test_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch):
     # Stop after the 4th of 6 runs as SIGINT would (a KeyboardInterrupt inside map), with a
     # part written every 2 rows: the finished rows are kept, nothing partial is.
     monkeypatch.setattr(run_module, "BATCH_ROWS", 2)
-    real = run_module.evaluate
+    real = run_module.evaluate_task
     calls = []
 
-    def stopping(*args, **kwargs):
-        calls.append(args[3])
+    def stopping(task):
+        calls.append(task.sample)
         if len(calls) == 5:
             raise KeyboardInterrupt
-        return real(*args, **kwargs)
+        return real(task)
 
-    monkeypatch.setattr(run_module, "evaluate", stopping)
+    monkeypatch.setattr(run_module, "evaluate_task", stopping)
     out = tmp_path / "resumed"
     with pytest.raises(KeyboardInterrupt):
         run_campaign(spec, str(out), workers=1, log=quiet, figures=False)
@@ -175,7 +175,7 @@ def test_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch):
     assert len(kept) == 4
     assert not [n for n in os.listdir(out / "runs.parquet") if n.startswith(".")]
 
-    monkeypatch.setattr(run_module, "evaluate", real)
+    monkeypatch.setattr(run_module, "evaluate_task", real)
     calls.clear()
     resumed = run_campaign(spec, str(out), workers=1, log=quiet, figures=False)
     table = pq.read_table(out / "runs.parquet").to_pylist()
