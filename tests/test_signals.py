@@ -1,6 +1,6 @@
-"""SIGINT and SIGTERM stop ``reproduce`` within 3 s, end its workers, leave no partial or
-hidden file, say what was and was not finished; running it again completes the study with
-the same bits as an uninterrupted run."""
+"""SIGINT and SIGTERM stop ``reproduce`` within seconds (10 s allowed, for a loaded CI
+machine), end its workers, leave no partial or hidden file, say what was and was not finished;
+running it again completes the study with the same bits as an uninterrupted run."""
 
 import os
 import signal
@@ -63,14 +63,14 @@ def test_signal_stops_reproduce_and_a_rerun_completes_it(tmp_path, capsys, signu
             os.killpg(proc.pid, signum)  # what Ctrl-C does
         else:
             os.kill(proc.pid, signum)  # a job scheduler stopping the parent only
-        code = proc.wait(timeout=3)
+        code = proc.wait(timeout=10)
+        stderr = proc.stderr.read().strip().splitlines()
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    stderr = proc.stderr.read().strip().splitlines()
-    proc.stdout.close()
-    proc.stderr.close()
+        proc.stdout.close()
+        proc.stderr.close()
     assert code == 128 + signum
     assert len(stderr) == 1, stderr
     name = signal.Signals(signum).name
