@@ -1,6 +1,7 @@
 """``drake-cable-arm margin``: each controller's stability boundary of one scenario parameter,
 by bisection on the campaign engine; resumable, parallel."""
 
+from ..errors import ConfigError
 from .arguments import add_figure_options
 
 
@@ -35,7 +36,7 @@ def run(args) -> int:
     from ..studies.margin import load_margin, run_margin
 
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers {args.workers} is not allowed: must be >= 1")
+        raise ConfigError(f"--workers {args.workers} is not allowed: must be >= 1")
     spec = load_margin(args.spec)
     run_margin(
         spec,
