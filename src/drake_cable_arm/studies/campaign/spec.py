@@ -176,7 +176,7 @@ def load_campaign(name_or_path) -> Campaign:
 
 def campaign_from_data(raw, path="<campaign>") -> Campaign:
     """The Campaign of ``raw`` (a mapping, as ``yaml_files.load_file`` returns it) read from
-    ``path``."""
+    ``path``: the file's keys and value types checked here, the rest by ``make_campaign``."""
     if not isinstance(raw, dict):
         raise ConfigError(f"campaign file {path!r} must be a mapping of {', '.join(_KEYS)}")
     for key in raw:
@@ -184,47 +184,89 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
             raise ConfigError(
                 f"{name_excerpt(key)} is not a campaign key: use {', '.join(_KEYS)}", str(key)
             )
-    c = Campaign()
-    c.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
-    c.description = _text(raw, "description", "")
-    ref = _text(raw, "scenario", c.scenario_ref)
+    default = Campaign()
+    controllers = raw.get("controllers", default.controllers)
+    if not isinstance(controllers, list) or not controllers:
+        raise ConfigError(
+            f"controllers = {excerpt(controllers)} must be a non-empty list of "
+            f"{', '.join(CONTROLLERS)}",
+            "controllers",
+        )
+    return make_campaign(
+        _text(raw, "scenario", default.scenario_ref),
+        set=_mapping(raw, "set"),
+        controllers=controllers,
+        samples=_whole(raw, "samples", 1, low=1, high=MAX_SAMPLES),
+        seed=_whole(raw, "seed", 0, low=0, high=2**32 - 1),
+        vary=load_vary(raw.get("vary") or {}),
+        grid=_mapping(raw, "grid"),
+        name=_text(raw, "name", os.path.splitext(os.path.basename(path))[0]),
+        description=_text(raw, "description", ""),
+        paired_metrics=raw.get("paired_metrics"),
+        folder=os.path.dirname(os.path.abspath(path)),
+    )
+
+
+def make_campaign(
+    scenario: str,
+    *,
+    set: dict | None = None,
+    controllers: list,
+    samples: int = 1,
+    seed: int = 0,
+    vary: dict | None = None,
+    grid: dict | None = None,
+    name: str = "",
+    description: str = "",
+    paired_metrics: list | None = None,
+    folder: str = ".",
+) -> Campaign:
+    """A checked Campaign from typed parts: the one constructor of campaign files and of the
+    studies that draw a campaign's samples (a tune's robust and held-out samples).
+
+    Args:
+        scenario: a built-in scenario name or a scenario file (relative to ``folder``).
+        set: {dotted path: value} applied to the scenario, loaded as a scenario file would.
+        controllers: controller names or plug-in references, at least one, none twice.
+        samples, seed: samples per grid point and the seed of their draws.
+        vary: {dotted path: distribution} as ``load_vary`` returns it (typed schema objects).
+        grid: {dotted path: [values]}.
+        name, description: the campaign's (not in its hash).
+        paired_metrics: the metrics ``paired.csv`` tests (None: every one; not in the hash).
+        folder: where relative files of ``scenario``, ``set`` and ``grid`` are found.
+
+    ConfigError names the key by its path (``set.x``, ``vary.x``, ``grid.x[i]``, ...).
+    """
+    c = Campaign(name=name, description=description)
+    ref = scenario
     if ref not in BUILTIN_SCENARIOS and not os.path.isabs(ref):
-        ref = os.path.join(os.path.dirname(os.path.abspath(path)), ref)
+        ref = os.path.join(os.path.abspath(folder), ref)
     c.scenario_ref = ref
     try:
         base = load_scenario(ref)
     except ValueError as err:
         raise ConfigError(f"scenario: {err}", "scenario") from None
-    c.controllers = raw.get("controllers", c.controllers)
-    if not isinstance(c.controllers, list) or not c.controllers:
+    if len(controllers) > MAX_CONTROLLERS:
         raise ConfigError(
-            f"controllers = {excerpt(c.controllers)} must be a non-empty list of "
-            f"{', '.join(CONTROLLERS)}",
+            f"controllers lists {len(controllers)} controllers: at most {MAX_CONTROLLERS}",
             "controllers",
         )
-    if len(c.controllers) > MAX_CONTROLLERS:
-        raise ConfigError(
-            f"controllers lists {len(c.controllers)} controllers: at most {MAX_CONTROLLERS}",
-            "controllers",
-        )
-    for i, name in enumerate(c.controllers):
+    for i, controller in enumerate(controllers):
         try:
-            controller_spec(name)
+            controller_spec(controller)
         except ValueError as err:
             raise ConfigError(f"controllers[{i}]: {err}", f"controllers[{i}]") from None
-    if len(set(c.controllers)) != len(c.controllers):
+    if len({str(x) for x in controllers}) != len(controllers):
         raise ConfigError(
-            f"controllers = {excerpt(c.controllers)} lists a controller twice", "controllers"
+            f"controllers = {excerpt(controllers)} lists a controller twice", "controllers"
         )
-    c.samples = _whole(raw, "samples", 1, low=1, high=MAX_SAMPLES)
-    c.seed = _whole(raw, "seed", 0, low=0, high=2**32 - 1)
-    folder = os.path.dirname(os.path.abspath(path))
-    c.set = _relative_files(_mapping(raw, "set"), folder)
-    c.grid = {p: _relative_files({p: v}, folder)[p] for p, v in _mapping(raw, "grid").items()}
-    raw_vary = raw.get("vary") or {}
-    varied = raw_vary if isinstance(raw_vary, dict) else {}
-    check_overlaps({"set": c.set, "grid": c.grid, "vary": varied})
-    if any(p.startswith("gains.") for keys in (c.set, c.grid, varied) for p in keys):
+    c.controllers = list(controllers)
+    c.samples, c.seed = samples, seed
+    c.vary = dict(vary or {})
+    c.set = _relative_files(dict(set or {}), folder)
+    c.grid = {p: _relative_files({p: v}, folder)[p] for p, v in (grid or {}).items()}
+    check_overlaps({"set": c.set, "grid": c.grid, "vary": c.vary})
+    if any(p.startswith("gains.") for keys in (c.set, c.grid, c.vary) for p in keys):
         base.gains = explicit_gains(base.gains, c.controllers)
     scenario = paths.with_values(base, c.set, "set")
     try:
@@ -254,8 +296,7 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
             f"= {runs} runs is too many: at most {MAX_RUNS} in one campaign",
             "samples",
         )
-    c.vary = _vary(raw_vary, path)
-    c.paired_metrics = _paired_metrics(raw.get("paired_metrics"), len(scenario.metrics.windows))
+    c.paired_metrics = _paired_metrics(paired_metrics, len(scenario.metrics.windows))
     for p, dist in c.vary.items():
         _check_size(scenario, p, dist)
     from ..identity import input_digests, input_files
@@ -380,40 +421,42 @@ def _coerced(scenario, path, value, name):
     return paths.get_path(probe, path, "grid")
 
 
-def _vary(raw_vary, path):
+def load_vary(raw_vary, prefix="vary"):
+    """{dotted path: distribution} of a file's ``vary`` mapping (as read, tags as ``_tag``
+    keys), loaded by ``yaml_load_typed``; ConfigError naming ``prefix.<path>``."""
     if not isinstance(raw_vary, dict):
         raise ConfigError(
-            f"vary = {excerpt(raw_vary)} must be a mapping of dotted paths to "
+            f"{prefix} = {excerpt(raw_vary)} must be a mapping of dotted paths to "
             "distributions such as !Uniform {min: 0.0, max: 1.0}",
-            "vary",
+            prefix,
         )
     raw_vary = plain(raw_vary)
     for p, node in raw_vary.items():
         tag = node.get("_tag") if isinstance(node, dict) else None
         if tag not in _TAGS:
             raise ConfigError(
-                f"vary.{p} = {excerpt(node)} must be a distribution: one of {', '.join(_TAGS)}",
-                f"vary.{p}",
+                f"{prefix}.{p} = {excerpt(node)} must be a distribution: one of {', '.join(_TAGS)}",
+                f"{prefix}.{p}",
             )
         keys = _TAGS[tag]
         for k in node:
             if k != "_tag" and k not in keys:
                 raise ConfigError(
-                    f"vary.{p}: {tag} has no key {excerpt(k)} (it has {', '.join(keys)})",
-                    f"vary.{p}",
+                    f"{prefix}.{p}: {tag} has no key {excerpt(k)} (it has {', '.join(keys)})",
+                    f"{prefix}.{p}",
                 )
         for k in keys:
             if k not in node:
                 raise ConfigError(
-                    f"vary.{p}: {tag} needs {k!r} (it has {', '.join(keys)})", f"vary.{p}"
+                    f"{prefix}.{p}: {tag} needs {k!r} (it has {', '.join(keys)})", f"{prefix}.{p}"
                 )
     data = {"vary": raw_vary}
     try:
         typed = yaml_load_typed(schema=_Typed, data=_dump(data))
     except (RuntimeError, ValueError, TypeError) as err:
-        raise ConfigError(f"vary: {one_line(err)}", "vary") from None
+        raise ConfigError(f"{prefix}: {one_line(err)}", prefix) from None
     for p, dist in typed.vary.items():
-        _check_distribution(f"vary.{p}", dist)
+        _check_distribution(f"{prefix}.{p}", dist)
     return dict(typed.vary)
 
 

@@ -24,7 +24,7 @@ from ...errors import ConfigError
 from ...files import atomic_write
 from ...scenario import load_scenario
 from ..campaign import Runner, RunTask, make_sample, scenario_text
-from ..campaign.spec import campaign_from_data
+from ..campaign.spec import make_campaign
 from .condition import GainFilter
 from .objective import candidate_objective, metric_summary
 from .optimizer import Candidate, Optimizer
@@ -146,20 +146,21 @@ def prepare(spec) -> Problem:
 
 def _campaign(spec, seed, samples, where):
     """The campaign whose samples a tune runs: the SPEC's scenario, set and robust.vary."""
-    raw = {
-        "scenario": spec.scenario,
-        "set": spec.set,
-        "controllers": [spec.controller],
-        "samples": samples,
-        "seed": seed,
-        "vary": spec.robust.vary,
-    }
     try:
-        return campaign_from_data(raw, spec.source or "<tune>")
-    except ValueError as err:
+        return make_campaign(
+            spec.scenario,
+            set=spec.set,
+            controllers=[spec.controller],
+            samples=samples,
+            seed=seed,
+            vary=spec.robust.vary,
+            folder=os.path.dirname(spec.source) if spec.source else ".",
+        )
+    except ConfigError as err:
         message = str(err)
+        robust = "robust." if message.startswith("vary") else ""
         raise ConfigError(
-            f"{where}{'robust.' if message.startswith('vary') else ''}{message}"
+            f"{where}{robust}{message}", robust + err.path if err.path else None
         ) from None
 
 

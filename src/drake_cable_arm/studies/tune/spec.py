@@ -40,6 +40,7 @@ from pydrake.common.yaml import yaml_dump, yaml_load_typed
 from ...errors import ConfigError
 from ...files import builtin_or_file
 from ...yaml_files import excerpt, load_mapping, name_excerpt, one_line, plain
+from ..campaign.spec import load_vary
 
 # The stated limits of a tune's size (a larger one is refused before anything runs).
 MAX_BUDGET = 100_000  # simulations per tune
@@ -91,7 +92,7 @@ class Robust:
 
     samples: int = 0
     worst_weight: float = 0.5
-    vary: dict = field(default_factory=dict)  # {path: distribution}, read as a campaign's
+    vary: dict = field(default_factory=dict)  # {path: schema distribution}, as a campaign's
 
 
 @dataclass
@@ -255,7 +256,7 @@ def _tune(path, base_dir, data, prefix):
         start=start,
         set=dict(overrides),
         objective=_typed(where("objective"), Objective, data.get("objective")),
-        robust=_robust(where("robust"), data.get("robust")),
+        robust=_robust(where("robust"), data.get("robust"), path, prefix + "robust"),
         gain_condition=(
             None
             if data.get("gain_condition") is None
@@ -335,8 +336,9 @@ def _check_values(spec, where):
             )
 
 
-def _robust(where, data):
-    """Robust of the file's mapping; ``vary`` stays as read (the campaign loader checks it)."""
+def _robust(where, data, path, name):
+    """Robust of the file's mapping (``name``: its YAML path); ``vary`` loaded as a campaign's
+    (``campaign.spec.load_vary``: typed distributions, refused by path)."""
     data = {} if data is None else data
     if not isinstance(data, dict):
         raise ConfigError(
@@ -346,7 +348,10 @@ def _robust(where, data):
     if not isinstance(vary, dict):
         raise ConfigError(f"{where}.vary = {excerpt(vary)} must map dotted paths to distributions")
     out = _typed(where, Robust, {k: v for k, v in data.items() if k != "vary"})
-    out.vary = dict(vary)
+    try:
+        out.vary = load_vary(vary, f"{name}.vary")
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}", err.path, path) from None
     return out
 
 
