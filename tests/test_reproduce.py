@@ -6,6 +6,7 @@ or write numbers other than the metrics of the logs (synthetic logs with a known
 subprocess.
 """
 
+import json
 import os
 from pathlib import Path
 
@@ -182,7 +183,12 @@ def _check_reproduced(folder, text):
     assert len(figures) == 22 and all(
         (folder / "figures" / f).stat().st_size > 10_000 for f in figures
     )
-    assert not [p for p in folder.rglob(".*")]  # no temporary file left behind
+    # No temporary file left behind; the folder's lock stays (empty: its kernel lock went
+    # with the run), as the study store's manifest and one record per run.
+    assert [p.name for p in folder.rglob(".*")] == [".lock"]
+    assert (folder / ".lock").read_text() == ""
+    assert json.loads((folder / "reproduce.json").read_text())["kind"] == "reproduce"
+    assert len(list((folder / "runs.parquet").glob("part-*.parquet"))) == 9
 
 
 def test_reproduce_in_this_process(tmp_path):

@@ -83,8 +83,10 @@ def test_signal_stops_reproduce_and_a_rerun_completes_it(tmp_path, capsys, signu
         time.sleep(0.1)
     assert not alive_in_group(proc.pid)
     assert_no_partial_file(out)
-    saved = len(list(out.rglob("*.npz")))
-    assert 1 <= saved < 9
+    # A run is saved when the store records it (after its files); a worker killed between
+    # its npz and the parent's record leaves an npz that the re-run makes again.
+    saved = len(list((out / "runs.parquet").glob("part-*.parquet")))
+    assert 1 <= saved <= len(list(out.rglob("*.npz"))) < 9
 
     # The same command again loads what was saved and runs the rest.
     assert main([*ARGS, "--jobs", "1", "--out", str(out)]) == 0

@@ -165,7 +165,7 @@ def test_a_different_spec_into_the_folder_is_refused(tuned, capsys):
     other = write_spec(os.path.dirname(out), budget=14, seed=4)
     assert main(["tune", other, "--out", out]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "holds another tune" in err[0]
+    assert len(err) == 1 and "holds a different tune" in err[0]
 
 
 @pytest.mark.parametrize(
@@ -299,7 +299,7 @@ def test_a_damaged_evaluations_part_is_refused_by_name(tuned, tmp_path, capsys):
 
 @pytest.mark.parametrize(
     "content, says",
-    [("{}", "tune.json holds no SPEC digest"), ('{"dig', "tune.json is damaged")],
+    [("{}", "tune.json holds no tune hash"), ('{"dig', "tune.json is damaged")],
 )
 def test_a_damaged_tune_json_is_named_in_one_line(tuned, tmp_path, capsys, content, says):
     import shutil

@@ -28,7 +28,7 @@ from ..scenario.run_spec import RunSpec, check_duration
 from . import failure
 from .closed_loop import ClosedLoop, MakeClosedLoop
 from .failure import Checkpoints, Failure, advance, describe_simulator, observe, state_failure
-from .records import RunResult, load_saved_run, output_names
+from .records import RunResult, output_names
 from .signals import PLANT_SIDE, add_closed_form_qdd, add_lumped_dynamics, controller_mbar
 
 
@@ -115,24 +115,18 @@ def run_scenario(
     run: RunSpec,
     out_dir: str | None = None,
     out_field: str = "out_dir",
-    skip_saved: bool = False,
     csv: bool = True,
 ) -> RunResult:
     """Builds and runs one resolved run (``scenario.resolve_run``).
 
     With ``out_dir``, the output files are checked before anything is simulated, and the logs
     are saved there as a unit after the run (``RunResult.paths``); ``out_field`` is the name an
-    error gives the folder. With ``skip_saved`` as well, a run already saved there with the
-    same key is loaded instead of simulated (``RunResult.skipped``). ``csv``: write the .csv
-    beside the .npz.
+    error gives the folder (a study that resumes decides what to load instead:
+    ``studies.reproduce``). ``csv``: write the .csv beside the .npz.
     """
     if not isinstance(run, RunSpec):
         raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
     name = run.scenario.name
-    if out_dir is not None and skip_saved:
-        saved = load_saved_run(out_dir, name, run.name, run.key, csv)
-        if saved is not None:
-            return saved
     start = time.perf_counter()
     loop = MakeClosedLoop(run)
     build = time.perf_counter() - start

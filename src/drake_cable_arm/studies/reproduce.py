@@ -4,18 +4,25 @@ registered controller; any scenario file and plug-in reference too), then the me
 
 Interruptible and resumable: SIGINT or SIGTERM stops it within seconds (``execution.
 TaskPool``) with every finished run saved (its npz, and csv if asked) and nothing partial; a re-run
-into the same folder loads the runs already saved for the same inputs (``run_key``, kept in
-the .npz) and simulates only the rest.
+into the same folder loads the runs already saved for the same inputs and simulates only the
+rest. What is saved is the study store's (``studies.store``, kind ``reproduce``, shared: one
+folder may hold several studies' runs): ``DIR/reproduce.json`` and ``DIR/runs.parquet/``, one
+record per saved run (scenario, controller, its ``run_key`` and the SHA-256 of each of its
+files), written after the run's files. A run is loaded only when its record has the same key
+and its files the recorded content; anything else is simulated again.
 """
 
+import contextlib
+import hashlib
+import json
 import os
 import time
 from collections.abc import Sequence
 
 from ..controllers import canonical_reference, controller_name, controller_spec, registered
 from ..errors import ConfigError
-from ..files import check_outputs, writable_dir
-from ..loop.records import output_names
+from ..files import FolderLock, check_outputs, writable_dir
+from ..loop.records import load_saved_run, output_names
 from ..loop.simulate import run_scenario
 from ..reporting.figure_style import DEFAULT_DPI, check_format
 from ..reporting.figures import scenario_figures
@@ -24,14 +31,71 @@ from ..reporting.study_pages import write_reproduce_page
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import RunSpec, resolve_run
 from .execution import Interrupted, TaskPool
+from .identity import file_digest
+from .store import StudyStore
 
 
 def _run(run: RunSpec, out_dir, csv=False):
-    """One run in a worker: simulate (unless already saved for the same inputs), save its
-    logs (the .csv too with ``csv``), return the RunResult."""
-    return run_scenario(
-        run, out_dir=out_dir, out_field="--out", skip_saved=out_dir is not None, csv=csv
+    """One run in a worker: simulate, save its logs (the .csv too with ``csv``), return the
+    RunResult."""
+    return run_scenario(run, out_dir=out_dir, out_field="--out", csv=csv)
+
+
+def run_store(out_dir, claim=True):
+    """The study store of a reproduce folder, checked (ConfigError if the folder holds another
+    kind of study or a damaged record) and, with ``claim``, opened."""
+    store = StudyStore(
+        out_dir, "reproduce", name="reproduce", keys=("scenario", "controller"), shared=True
     )
+    if claim:
+        store.open()
+    else:
+        store.check()
+    store.verify()
+    return store
+
+
+def _part_name(scenario, controller):
+    return "part-" + hashlib.sha256(f"{scenario}/{controller}".encode()).hexdigest()[:16]
+
+
+def _record(store, result):
+    """Stores the record of a run just saved: its key and its files' content."""
+    files = [os.path.basename(p) for p in result.paths]
+    store.write_part(
+        [
+            {
+                "scenario": result.scenario,
+                "controller": result.controller,
+                "key": result.key,
+                "files": json.dumps(files),
+                "sha256": json.dumps([file_digest(p) for p in result.paths]),
+            }
+        ],
+        _part_name(result.scenario, result.controller),
+        stamp=result.key,
+    )
+
+
+def _saved(store, run, out_dir, csv):
+    """The RunResult (``skipped``) of ``run`` when the store records it with the same key and
+    its files hold the recorded content; else None (it is simulated again)."""
+    path = store.part_path(_part_name(run.scenario.name, run.name))
+    if not os.path.isfile(path):
+        return None
+    rows = store.read(path)
+    row = rows[0] if len(rows) == 1 else {}
+    if row.get("key") != run.key:
+        return None
+    try:
+        held = dict(zip(json.loads(row["files"]), json.loads(row["sha256"])))
+    except (TypeError, ValueError):
+        return None
+    folder = os.path.join(out_dir, run.scenario.name)
+    for name in output_names(run.name, csv):
+        if held.get(name) != file_digest(os.path.join(folder, name)):
+            return None
+    return load_saved_run(out_dir, run.scenario.name, run.name, run.key, csv)
 
 
 def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
@@ -81,8 +145,8 @@ def plan_study(scenarios, controllers, duration=None):
 
 def run_all(pool, runs, out_dir=None, log=print, csv=False):
     """Runs every RunSpec of ``runs`` on ``pool`` (a TaskPool), saving each log into
-    ``out_dir`` (if given; a run already saved there for the same inputs is loaded, not run
-    again); returns {scenario name: {controller name: RunResult}} in the given order.
+    ``out_dir`` (if given; a run the folder's store records for the same inputs is loaded,
+    not run again); returns {scenario name: {controller name: RunResult}} in the given order.
 
     On SIGINT/SIGTERM raises ``Interrupted`` whose ``report`` says which runs were saved and
     which were not.
@@ -106,13 +170,29 @@ def run_all(pool, runs, out_dir=None, log=print, csv=False):
             flush=True,
         )
 
+    store = run_store(out_dir) if out_dir is not None else None
+    todo = []
+    for run in order:
+        saved = _saved(store, run, out_dir, csv) if store is not None else None
+        if saved is None:
+            todo.append(run)
+        else:
+            progress(None, saved)
+
+    def finished(i, result):
+        if store is not None:
+            _record(store, result)
+        progress(i, result)
+
     try:
-        pool.map(_run, [(run, out_dir, csv) for run in order], on_result=progress)
+        pool.map(_run, [(run, out_dir, csv) for run in todo], on_result=finished)
     except Interrupted as err:
-        label = [f"{run.scenario.name}/{run.name}" for run in order]
+        label = [f"{run.scenario.name}/{run.name}" for run in todo]
         done, missing = [label[i] for i in err.finished], [label[i] for i in err.unfinished]
+        loaded = len(order) - len(todo)
         err.report = (
-            f"{len(done)} of {len(order)} runs finished"
+            f"{len(done)} of {len(todo)} runs finished"
+            f"{f' ({loaded} more already saved, loaded)' if loaded else ''}"
             f"{' and saved in ' + str(out_dir) if out_dir else ''}"
             f"{' (' + ', '.join(done) + ')' if done else ''}; not finished: "
             f"{', '.join(missing)}; nothing partial was left"
@@ -163,6 +243,7 @@ def reproduce(
             log(f"note: {run.scenario.name} / {run.name}: {note}", flush=True)
     if out_dir is not None:
         writable_dir(out_dir, "--out")
+        run_store(out_dir, claim=False)
         for s in scenarios.values():
             for c in controllers:
                 check_outputs(
@@ -182,7 +263,8 @@ def reproduce(
         f"process{'es' if jobs > 1 else ''}",
         flush=True,
     )
-    with TaskPool(jobs) as pool:
+    lock = FolderLock(out_dir, "--out") if out_dir is not None else contextlib.nullcontext()
+    with lock, TaskPool(jobs) as pool:
         all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log, csv=csv)
         for scenario in scenarios.values():
             for result in all_runs[scenario.name].values():

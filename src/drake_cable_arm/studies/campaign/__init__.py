@@ -2,7 +2,7 @@
 process pool or a Dask cluster, stored as they finish, resumable and replayable.
 
 Command line: ``drake-cable-arm campaign SPEC --out DIR [--workers N] [--scheduler ADDR]``
-(see ``spec`` for the file format, ``storage`` for DIR's layout).
+(see ``spec`` for the file format, ``..store`` for DIR's layout).
 
 Python API (also what ``studies.tune`` drives)::
 

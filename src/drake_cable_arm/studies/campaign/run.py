@@ -8,8 +8,8 @@ import time
 from ...errors import FAILURE_CAUSES, ConfigError
 from ...files import FolderLock, atomic_write
 from ...plant.arm_model import count_joints
+from ..store import StudyStore, schema_of
 from .sampling import columns, make_sample
-from .storage import RunStore, schema_of
 from .tasks import RunTask, evaluate_task, metric_columns, scenario_text
 
 BATCH_ROWS = 16  # a part file at least every this many finished rows ...
@@ -131,7 +131,14 @@ def run_campaign(
 
 def _run_locked(campaign, samples, out_dir, workers, scheduler, log, first_run_check=False):
     """The part of ``run_campaign`` that holds the folder's lock: claim, verify, run, merge."""
-    store = RunStore(out_dir, campaign.hash(), campaign.canonical(), campaign.name, campaign.inputs)
+    store = StudyStore(
+        out_dir,
+        "campaign",
+        campaign.hash(),
+        name=campaign.name,
+        inputs=campaign.inputs,
+        canonical=campaign.canonical(),
+    )
     resumed = store.open()
     if first_run_check:
         from ...loop.first_run import first_run_check as check
@@ -155,9 +162,7 @@ def _run_locked(campaign, samples, out_dir, workers, scheduler, log, first_run_c
             "build_time": 0.0,
         }
     ]
-    store.schema = schema_of(probe + [columns(s.values) for s in samples]).with_metadata(
-        {"campaign": campaign.hash()}
-    )
+    store.schema = schema_of(probe + [columns(s.values) for s in samples])
     expected = {(s.index, c) for s in samples for c in campaign.controllers}
     if resumed:
         store.verify(expected)

@@ -16,7 +16,7 @@ import sys
 import time
 
 from ..campaign import Runner, RunTask, scenario_text
-from ..campaign.storage import RunStore
+from ..store import StudyStore
 from .search import Search, run_searches
 
 BATCH_ROWS = 16  # a part file at least every this many finished rows ...
@@ -50,7 +50,9 @@ class _Store:
     """The rows of the study: those stored, and new ones written in parts as they finish."""
 
     def __init__(self, spec, out_dir):
-        self.store = RunStore(out_dir, spec.hash(), spec.canonical(), spec.name)
+        self.store = StudyStore(
+            out_dir, "margin", spec.hash(), name=spec.name, canonical=spec.canonical()
+        )
         self.resumed = self.store.open()
         self.rows = {(r["sample"], r["controller"]): r for r in self.store.read()}
         self.batch, self.flushed = [], time.monotonic()

@@ -31,7 +31,7 @@ from .optimizer import Candidate, Optimizer
 from .outcome import check_outcome, check_search_can_move
 from .search import ceiling_generations, search, stop_on_integrator
 from .space import SearchSpace
-from .state import TuneState, claim
+from .state import claim
 
 
 @dataclass
@@ -231,8 +231,7 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
     """Runs (or continues) the tune ``spec`` into ``out_dir``; returns the TuneResult."""
     wall = time.perf_counter()
     problem = problem or prepare(spec)
-    claim(out_dir, spec.digest(), f"tune {spec.controller}")
-    state = TuneState(out_dir)
+    state = claim(out_dir, spec.digest(), f"tune {spec.controller}")
     stored = state.stored()
     total = ceiling_generations(problem) + 1
     log(

@@ -1,6 +1,7 @@
-"""A tune on disk, so that a re-run continues it: ``DIR/tune.json`` (the SPEC's hash: another
-SPEC into DIR is refused) and ``DIR/evaluations.parquet/`` (a Parquet dataset folder, one part
-per generation: every run's row, with the candidate's normalised coordinates and objective).
+"""A tune on disk, so that a re-run continues it: the study store (``studies.store``) of kind
+``tune``: ``DIR/tune.json`` (the SPEC's hash: another SPEC into DIR is refused) and
+``DIR/evaluations.parquet/`` (one part per generation, ``part-<g>``: every run's row, with the
+candidate's normalised coordinates and objective; each part stamped with the SPEC's hash).
 
 The parts are the whole state: the optimiser is a function of the seed and of the objectives
 told (``optimizer.Optimizer.replay``), so a resumed tune rebuilds it by asking again and telling
@@ -11,59 +12,42 @@ Every part is written to a temporary name and renamed, so a kill leaves whole ge
 generations stored are the parts 0, 1, ... present without a gap.
 """
 
-import json
 import os
 
-import pyarrow as pa
-import pyarrow.parquet as pq
-
 from ...errors import ConfigError
-from ...files import atomic_write, writable_dir
+from ...files import writable_dir
+from ..store import StudyStore
 
 EVALUATIONS = "evaluations.parquet"
 
 
 def claim(out_dir, digest, what, field="--out"):
-    """Makes ``out_dir`` this tune's folder: creates it, or checks that it holds this tune (the
-    same ``digest``); ValueError if it holds anything else."""
+    """Makes ``out_dir`` this tune's (or tune study's) folder: creates it, or checks that it
+    holds this one (the same ``digest``); ConfigError if it holds anything else. Returns the
+    TuneState of the folder."""
     writable_dir(out_dir, field)
-    marker = os.path.join(out_dir, "tune.json")
-    if os.path.exists(marker):
-        try:
-            with open(marker) as f:
-                stored = json.load(f).get("digest")
-        except (OSError, ValueError, AttributeError) as err:
-            raise ConfigError(
-                f"{field} {out_dir}: tune.json is damaged ({' '.join(str(err).split())[:80]}): "
-                "the folder's tune is unknown; empty the folder or choose another"
-            ) from None
-        if stored is None:
-            raise ConfigError(
-                f"{field} {out_dir}: tune.json holds no SPEC digest: the folder's tune is "
-                "unknown; empty the folder or choose another"
-            )
-        if stored != digest:
-            raise ConfigError(
-                f"{field} {out_dir} holds another tune (SPEC hash {str(stored)[:12]}, "
-                f"this SPEC {digest[:12]}): give another folder or empty it"
-            )
-        return
-    if any(not name.startswith(".") for name in os.listdir(out_dir)):
-        raise ConfigError(
-            f"{field} {out_dir} is not empty and holds no tune: give a new or empty folder"
-        )
-    atomic_write(marker, lambda f: json.dump({"digest": digest, "what": what}, f, indent=1))
+    state = TuneState(out_dir, digest, what)
+    state.store.open(field)
+    return state
 
 
 class TuneState:
     """The generations of one tune stored in ``out_dir`` (0: the start; g: generation g)."""
 
-    def __init__(self, out_dir):
+    def __init__(self, out_dir, digest, what=""):
         self.out_dir = out_dir
-        self.parts = os.path.join(out_dir, EVALUATIONS)
+        self.store = StudyStore(
+            out_dir,
+            "tune",
+            digest,
+            name=what,
+            table=EVALUATIONS,
+            keys=("restart", "generation", "candidate", "sample"),
+            infer=False,
+        )
 
     def part(self, generation):
-        return os.path.join(self.parts, f"part-{generation:05d}.parquet")
+        return self.store.part_path(f"part-{generation:05d}")
 
     def stored(self):
         """How many generations are stored (parts 0 .. stored - 1, no gap)."""
@@ -73,23 +57,24 @@ class TuneState:
         return g
 
     def save(self, generation, rows):
-        """Writes the generation's rows as its part (atomically)."""
-        os.makedirs(self.parts, exist_ok=True)
-        table = pa.Table.from_pylist(rows)
-        atomic_write(self.part(generation), lambda f: pq.write_table(table, f), binary=True)
+        """Writes the generation's rows as its part (atomically, stamped with the SPEC's hash)."""
+        self.store.write_part(rows, f"part-{generation:05d}")
 
     def generation_rows(self, generation):
+        """The rows of one stored generation; ConfigError naming its part when it is damaged
+        or of another SPEC."""
         path = self.part(generation)
-        try:
-            return pq.read_table(path).to_pylist()
-        except (OSError, pa.ArrowException) as err:  # truncated, not Parquet, unreadable
-            folder = os.path.dirname(self.parts)
+        stamp, rows, _ = self.store.read_part(path)
+        if stamp != self.store.hash:
+            name = os.path.relpath(path, self.out_dir)
             raise ConfigError(
-                f"--out {folder!r}: {os.path.relpath(path, folder)} "
-                f"is damaged ({' '.join(str(err).split())[:120]}): remove it and run again to "
-                "redo that generation and the ones after it",
+                f"--out {self.out_dir!r}: {name} is not a part of this tune "
+                f"({'hash ' + stamp[:16] if stamp else 'no study hash'}, this SPEC "
+                f"{self.store.hash[:16]}): remove it and run again to redo that generation "
+                "and the ones after it",
                 "--out",
-            ) from None
+            )
+        return rows
 
     def rows(self, generations):
         """Every row of generations [0, generations), in order."""
