@@ -8,7 +8,8 @@
 # Shortened to 12 s with the metrics over 4-12 s (past the initial transient, two reversals of
 # the 0.25 Hz component and one of the 0.1 Hz one, where friction shapes the error); the
 # unmodified 40 s scenario checks that the ordering found there holds. To keep the whole study
-# within about 16 minutes of wall time on an idle 2-core machine (docs/tuning.md), a candidate
+# within about 20 minutes of wall time on a 2-core machine (18 min 38 s measured with
+# --workers 2, every tune stopped by the plateau rule: docs/tuning.md), a candidate
 # is run on 3 tuning samples (not 4) with 6 candidates per generation: the held-out samples,
 # not the tuning objective, carry the comparison.
 scenario: paper-experiment-1
