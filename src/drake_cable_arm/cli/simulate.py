@@ -91,8 +91,9 @@ def run(args) -> int:
 
         first_run_check(run_spec)
     result = run_scenario(run_spec, out_dir=args.out, out_field="--out")
-    _, metrics = write_run_tables(scenario, result, args.out)
-    print(rows_to_markdown(metrics_rows(scenario.name, metrics, run_spec.metrics)))
+    titles = {name: run_spec.title}
+    _, metrics = write_run_tables(scenario, result, args.out, titles)
+    print(rows_to_markdown(metrics_rows(scenario.name, metrics, run_spec.metrics, titles)))
     table = os.path.join(args.out, scenario.name, f"{name}.metrics.md")
     print(
         f"built in {result.build_time:.2f} s, simulated in {result.wall_time:.2f} s "

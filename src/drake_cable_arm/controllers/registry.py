@@ -258,6 +258,13 @@ def find_spec(name):
         return None
 
 
+def controller_title(name) -> str:
+    """The controller's name for a reader (every legend, table and summary): the ``title`` of
+    the ControllerSpec filed under, or referenced by, ``name``; ``name`` itself when none is
+    found or its title is empty."""
+    return getattr(find_spec(name), "title", None) or name
+
+
 def _checked(ref):
     if not isinstance(ref, str):
         raise ConfigError(f"controller = {ref!r} must be a name or reference string ({FORMS})")

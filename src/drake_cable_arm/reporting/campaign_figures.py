@@ -18,6 +18,7 @@ words and units (``parameter_labels``), never YAML paths.
 import json
 import math
 import os
+import textwrap
 
 import numpy as np
 
@@ -36,6 +37,13 @@ def _joints(rows, metric="rmse_deg_w0_j"):
 def _color(c):
     """The controller's colour in every figure of the package (plug-ins included)."""
     return controller_styles([c])[c][1]
+
+
+def _title(c, width=None):
+    """The controller's name in a figure: its title (``figure_style.controller_styles``),
+    wrapped to ``width`` characters where a tick label or a cell must stay narrow."""
+    title = controller_styles([c])[c][0]
+    return textwrap.fill(title, width) if width else title
 
 
 def _ok(rows, c, key):
@@ -113,7 +121,9 @@ def _plot_distribution(plt, campaign, rows, joints, folder, fmt, dpi):
         for patch, c in zip(box["boxes"], controllers, strict=True):
             patch.set_facecolor(_color(c) or "0.7")
             patch.set_alpha(0.5)
-        ax.set_xticks(range(1, len(controllers) + 1), controllers, fontsize=8)
+        ax.set_xticks(
+            range(1, len(controllers) + 1), [_title(c, 22) for c in controllers], fontsize=7
+        )
         ax.set_title(f"joint {j}: RMSE over {_window(campaign)}", fontsize=9)
         ax.set_ylabel("RMSE (deg)")
         ax.grid(alpha=0.3)
@@ -166,7 +176,7 @@ def _plot_metric_lines(plt, campaign, rows, p, folder, fmt, dpi):
             med = [float(np.median(g)) for g in groups if g]
             lo = [float(np.percentile(g, 25)) for g in groups if g]
             hi = [float(np.percentile(g, 75)) for g in groups if g]
-            ax.plot(xs, med, "o-", ms=3, color=_color(c), label=c)
+            ax.plot(xs, med, "o-", ms=3, color=_color(c), label=_title(c))
             ax.fill_between(xs, lo, hi, color=_color(c), alpha=0.18, lw=0)
         ax.set_xlabel(parameter_label(p), fontsize=8)
         ax.set_ylabel(metric_label(m, _windows(campaign)), fontsize=8)
@@ -262,7 +272,7 @@ def _plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
             ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=7)
             ax.set_xlabel(parameter_label(p1), fontsize=8)
             ax.set_ylabel(parameter_label(p0), fontsize=8)
-            ax.set_title(f"{c}: joint {j}", fontsize=8)
+            ax.set_title(f"{_title(c, 40)}: joint {j}", fontsize=8)
         fig.colorbar(im, ax=list(axes[a]), fraction=0.03, label=f"median RMSE j{j} (deg)")
     fig.suptitle(f"{campaign.name}: median RMSE over {_window(campaign)}", fontsize=9)
     path = os.path.join(folder, f"rmse_grid.{fmt}")
@@ -292,7 +302,7 @@ def _plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
                 (verdicts or {}).get((f"rmse_deg_w0_j{j}", (x, y))) for j in joints
             ]  # fmt: skip
             best = names[0] if names and all(n == names[0] for n in names) else None
-            label = best if best else "no significant\nwinner"
+            label = _title(best, 18) if best else "no significant\nwinner"
             ax.add_patch(plt.Rectangle((b - 0.5, a - 0.5), 1, 1, alpha=0.45,
                                        color=_color(best) if best else "0.85"))  # fmt: skip
             ax.text(b, a, label, ha="center", va="center", fontsize=7)

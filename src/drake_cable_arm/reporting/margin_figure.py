@@ -40,7 +40,7 @@ def plot_margins(margins, parameter, span, grid_keys, path, fmt="png", dpi=DEFAU
                 edgecolor="0.5",
             )
         grid = ", ".join(f"{k} {m[k]}" for k in grid_keys)
-        labels.append(c + (f" ({grid})" if grid else ""))
+        labels.append(m.get("title", c) + (f" ({grid})" if grid else ""))
     ax.set_yticks(range(len(margins)), labels, fontsize=7)
     ax.invert_yaxis()
     ax.set_xlim(low, high)

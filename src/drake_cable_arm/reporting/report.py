@@ -1,5 +1,9 @@
 """A study's written report: per-scenario metric tables, and the tables that set ours beside
-the paper's, chosen by each scenario's ``paper_table`` (data, not scenario names)."""
+the paper's, chosen by each scenario's ``paper_table`` (data, not scenario names).
+
+Controllers are named by their titles in the Markdown and by their keys (plus a ``title``
+column) in the CSV; ``titles`` ({key: title}, e.g. from the runs' RunSpecs) gives them, and a
+key it lacks is looked up (``tables.title_of``)."""
 
 import os
 
@@ -13,11 +17,13 @@ from .tables import (
     payload_change_rows,
     rows_to_csv,
     rows_to_markdown,
+    title_of,
 )
 
 
-def gains_lines(runs):
-    """One Markdown line per run: the gains it used (as recorded in its npz) and their source."""
+def gains_lines(runs, titles=None):
+    """One Markdown line per run: the controller's title and key, the gains it used (as
+    recorded in its npz) and their source."""
     lines = []
     for c, r in runs.items():
         gains = getattr(r, "gains", None)
@@ -27,12 +33,12 @@ def gains_lines(runs):
             f"{k} = {v:g}" if isinstance(v, float) else f"{k} = [{', '.join(f'{x:g}' for x in v)}]"
             for k, v in gains.items()
         )
-        source = f" ({r.gains_source})" if getattr(r, "gains_source", "") else ""
-        lines.append(f"- `{c}`{source}: {values}")
+        source = f", gains {r.gains_source}" if getattr(r, "gains_source", "") else ""
+        lines.append(f"- {title_of(c, titles)} (`{c}`{source}): {values}")
     return lines
 
 
-def write_tables(scenario, runs, out_dir, extra_sections=(), stem="metrics"):
+def write_tables(scenario, runs, out_dir, extra_sections=(), stem="metrics", titles=None):
     """Writes <out>/<scenario>/<stem>.md and .csv for ``runs`` ({controller: RunResult}), with
     the gains each run used; returns (the Markdown text, the RunMetrics list)."""
     m = scenario.metrics
@@ -40,7 +46,7 @@ def write_tables(scenario, runs, out_dir, extra_sections=(), stem="metrics"):
         compute_metrics(c, r.logs, m, clip_windows(m.windows, r.logs["t"][-1]), scenario.reference)
         for c, r in runs.items()
     ]
-    rows = metrics_rows(scenario.name, metrics, m)
+    rows = metrics_rows(scenario.name, metrics, m, titles)
     folder = os.path.join(out_dir, scenario.name)
     os.makedirs(folder, exist_ok=True)
     text = [
@@ -60,8 +66,8 @@ def write_tables(scenario, runs, out_dir, extra_sections=(), stem="metrics"):
     text += _cut_note(scenario, runs)
     if len(metrics) > 1:
         text += ["Ordering on our runs (RMSE over the last window):"]
-        text += [f"- {line}" for line in ordering_verdict(metrics)] + [""]
-    gains = gains_lines(runs)
+        text += [f"- {line}" for line in ordering_verdict(metrics, titles=titles)] + [""]
+    gains = gains_lines(runs, titles)
     if gains:
         text += ["Gains used (per joint, as recorded in each run's npz):"] + gains + [""]
     text += list(extra_sections)
@@ -87,15 +93,19 @@ def _cut_note(scenario, runs):
     ]
 
 
-def write_run_tables(scenario, result, out_dir):
+def write_run_tables(scenario, result, out_dir, titles=None):
     """Writes one run's metrics beside its log: <out>/<scenario>/<controller>.metrics.md and
     .csv (so that runs of different controllers never overwrite each other's)."""
     return write_tables(
-        scenario, {result.controller: result}, out_dir, stem=f"{result.controller}.metrics"
+        scenario,
+        {result.controller: result},
+        out_dir,
+        stem=f"{result.controller}.metrics",
+        titles=titles,
     )
 
 
-def write_study_tables(scenarios, all_runs, out_dir):
+def write_study_tables(scenarios, all_runs, out_dir, titles=None):
     """Every table of a study into ``out_dir``: each scenario's, then the paper comparisons its
     scenarios ask for (``paper_table``: ``simulation``, ``table2``, ``table3``; Table 3 compares
     against the study's ``table2`` scenario). Returns tables.md's text."""
@@ -104,11 +114,11 @@ def write_study_tables(scenarios, all_runs, out_dir):
         extra = []
         if scenario.paper_table == "simulation":
             extra = [f"Paper (section V-B, qualitative): {PAPER_SIMULATION_CLAIM}.", ""]
-        md, metrics = write_tables(scenario, all_runs[scenario.name], out_dir, extra)
+        md, metrics = write_tables(scenario, all_runs[scenario.name], out_dir, extra, titles=titles)
         metrics_of[scenario.paper_table] = metrics
         sections.append(md)
     if "table2" in metrics_of:
-        rows = paper_table2_rows(metrics_of["table2"])
+        rows = paper_table2_rows(metrics_of["table2"], titles)
         sections.append(
             "## Experiment one beside the paper's Table 2 (20-40 s, degrees)\n\n"
             + rows_to_markdown(rows)
@@ -117,7 +127,7 @@ def write_study_tables(scenarios, all_runs, out_dir):
             + "\n"
         )
     if {"table2", "table3"} <= set(metrics_of):
-        rows = payload_change_rows(metrics_of["table2"], metrics_of["table3"])
+        rows = payload_change_rows(metrics_of["table2"], metrics_of["table3"], titles)
         sections.append(
             "## Experiment two vs one: change with the 0.5 kg payload (cf. the "
             "paper's Table 3, which reports the proposed controller)\n\n"

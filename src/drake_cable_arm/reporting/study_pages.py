@@ -8,6 +8,7 @@ from pydrake.common.yaml import yaml_dump_typed
 from ..files import atomic_write
 from .figures import captions_path
 from .index_page import captions_from, read_text, write_index_page
+from .tables import title_of
 
 
 def write_scenario_file(scenario, folder):
@@ -33,10 +34,11 @@ def _figures_of(out_dir, scenarios):
     return figures
 
 
-def write_reproduce_page(out_dir, scenarios, all_runs, command=""):
+def write_reproduce_page(out_dir, scenarios, all_runs, command="", titles=None):
     """index.html of a reproduce folder: tables.md, every figure with its caption, and per
-    scenario its resolved scenario.yaml and each run's log and metrics; also the caption
-    index figures/captions.md."""
+    scenario its resolved scenario.yaml and each run's log and metrics (named by the
+    controller's title, ``titles`` {key: title} or its spec's); also the caption index
+    figures/captions.md."""
     links = []
     for scenario in scenarios:
         folder = os.path.join(out_dir, scenario.name)
@@ -47,7 +49,8 @@ def write_reproduce_page(out_dir, scenarios, all_runs, command=""):
             for ext, what in (("npz", "log (npz)"), ("csv", "log (csv)")):
                 rel = f"{scenario.name}/{controller}.{ext}"
                 if os.path.isfile(os.path.join(out_dir, rel)):
-                    links.append((f"{scenario.name} / {controller}: {what}", rel))
+                    title = title_of(controller, titles)
+                    links.append((f"{scenario.name} / {title}: {what}", rel))
     names = ", ".join(s.name for s in scenarios)
     figures = _figures_of(out_dir, scenarios)
     if figures:

@@ -1,5 +1,11 @@
 """Metric tables: rows per controller and joint, as Markdown and CSV, and the tables that set
-ours beside the paper's printed numbers (``reporting.paper``)."""
+ours beside the paper's printed numbers (``reporting.paper``).
+
+A row names its controller twice: ``controller``, the key its files are filed under (what a
+script reads from the CSV), and ``title``, its ControllerSpec's title (what a reader sees: the
+Markdown shows the title in the ``controller`` column). ``titles`` ({key: title}) gives them;
+a key it lacks is looked up (``controllers.controller_title``).
+"""
 
 import csv
 import io
@@ -7,7 +13,21 @@ import math
 
 import numpy as np
 
+from ..controllers import controller_title
 from .paper import PAPER_TABLE2, PAPER_TABLE3_CHANGE
+
+
+def title_of(name, titles=None):
+    """The title of the controller ``name``: ``titles[name]`` if given, else its spec's."""
+    return (titles or {}).get(name) or controller_title(name)
+
+
+def distinct_titles(names, titles=None):
+    """{name: title} of ``names`` (``titles`` or their specs'), a title two of them share
+    followed by the name in parentheses, so that no two controllers read alike."""
+    found = {n: title_of(n, titles) for n in names}
+    shared = [t for t in found.values() if list(found.values()).count(t) > 1]
+    return {n: f"{t} ({n})" if t in shared and t != n else t for n, t in found.items()}
 
 
 def _fmt(x, digits=4):
@@ -16,12 +36,14 @@ def _fmt(x, digits=4):
     return "n/a" if math.isnan(x) else f"{x:.{digits}g}"
 
 
-def metrics_rows(scenario, runs, config):
+def metrics_rows(scenario, runs, config, titles=None):
     """Rows (dicts) of a scenario's metric table, one per controller and joint."""
     rows = []
     for r in runs:
+        title = title_of(r.controller, titles)
         for i in range(r.rmse_deg.shape[1]):
-            row = {"scenario": scenario, "controller": r.controller, "joint": i + 1}
+            row = {"scenario": scenario, "controller": r.controller, "title": title}
+            row["joint"] = i + 1
             for w, (start, end) in enumerate(r.windows):
                 row[f"rmse_deg_{start:g}-{end:g}s"] = r.rmse_deg[w, i]
                 row[f"max_deg_{start:g}-{end:g}s"] = r.max_deg[w, i]
@@ -35,17 +57,24 @@ def metrics_rows(scenario, runs, config):
     return rows
 
 
+def _cell(v):
+    return (_fmt(v) if isinstance(v, float) else str(v)).replace("|", "\\|")
+
+
 def rows_to_markdown(rows):
+    """A Markdown table of ``rows``; where they have both ``controller`` and ``title``, the
+    ``controller`` column shows the title (the reader's name) and no ``title`` column is
+    drawn."""
     if not rows:
         return ""
     keys = list(rows[0])
+    titled = "controller" in keys and "title" in keys
+    if titled:
+        keys.remove("title")
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     for row in rows:
-        lines.append(
-            "| "
-            + " | ".join(_fmt(v) if isinstance(v, float) else str(v) for v in row.values())
-            + " |"
-        )
+        cells = [row["title"] if titled and k == "controller" else row.get(k, "") for k in keys]
+        lines.append("| " + " | ".join(_cell(v) for v in cells) + " |")
     return "\n".join(lines)
 
 
@@ -61,7 +90,7 @@ def rows_to_csv(rows):
     return buf.getvalue()
 
 
-def paper_table2_rows(runs):
+def paper_table2_rows(runs, titles=None):
     """Ours beside the paper's Table 2 (experiment one): RMSE and max error, 20-40 s."""
     rows = []
     for r in runs:
@@ -71,6 +100,7 @@ def paper_table2_rows(runs):
             rows.append(
                 {
                     "controller": r.controller,
+                    "title": title_of(r.controller, titles),
                     "joint": i + 1,
                     "rmse_deg_ours": float(r.rmse_deg[0, i]),
                     "rmse_deg_paper": PAPER_TABLE2["rmse"][r.controller][i],
@@ -81,7 +111,7 @@ def paper_table2_rows(runs):
     return rows
 
 
-def payload_change_rows(runs_without, runs_with):
+def payload_change_rows(runs_without, runs_with, titles=None):
     """Experiment two vs one: % change of RMSE and max error (the paper's Table 3 reports it
     for the proposed controller)."""
     base = {r.controller: r for r in runs_without}
@@ -93,6 +123,7 @@ def payload_change_rows(runs_without, runs_with):
         for i in range(r.rmse_deg.shape[1]):
             row = {
                 "controller": r.controller,
+                "title": title_of(r.controller, titles),
                 "joint": i + 1,
                 "rmse_deg_without": float(b.rmse_deg[0, i]),
                 "rmse_deg_with": float(r.rmse_deg[0, i]),
@@ -111,11 +142,11 @@ def payload_change_rows(runs_without, runs_with):
     return rows
 
 
-def ordering_verdict(runs, window_index=-1):
+def ordering_verdict(runs, window_index=-1, titles=None):
     """Plain-language check of the paper's ordering on these runs: per joint, which controller
-    is most precise (lowest RMSE in the window) and which converges first."""
+    (by title) is most precise (lowest RMSE in the window) and which converges first."""
     lines = []
-    names = [r.controller for r in runs]
+    names = [title_of(r.controller, titles) for r in runs]
     if not runs:
         return lines
     for i in range(runs[0].rmse_deg.shape[1]):

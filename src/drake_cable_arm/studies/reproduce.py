@@ -21,6 +21,7 @@ from ..reporting.figure_style import DEFAULT_DPI, check_format
 from ..reporting.figures import scenario_figures
 from ..reporting.report import write_run_tables, write_study_tables
 from ..reporting.study_pages import write_reproduce_page
+from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import RunSpec, resolve_run
 from .execution import Interrupted, TaskPool
@@ -182,12 +183,16 @@ def reproduce(
         f"process{'es' if jobs > 1 else ''}",
         flush=True,
     )
+    # Every table names a controller by its title.
+    titles = distinct_titles(
+        [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}
+    )
     with TaskPool(jobs) as pool:
         all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log, csv=csv)
         for scenario in scenarios.values():
             for result in all_runs[scenario.name].values():
-                write_run_tables(scenario, result, out_dir)
-        text = write_study_tables(scenarios.values(), all_runs, out_dir)
+                write_run_tables(scenario, result, out_dir, titles)
+        text = write_study_tables(scenarios.values(), all_runs, out_dir, titles)
         if figures:
             fig_start = time.perf_counter()
             folder = os.path.join(out_dir, "figures")
@@ -221,7 +226,7 @@ def reproduce(
                 flush=True,
             )
         if out_dir is not None:
-            page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs)
+            page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs, titles=titles)
             log(f"study page: {page}", flush=True)
     log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text

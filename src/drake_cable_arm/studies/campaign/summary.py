@@ -11,7 +11,9 @@
   (``scipy.stats.wilcoxon(a, b)``), its Holm adjustment over every row of the file and the
   verdict (``reporting.statistics.paired_comparisons``); a diverged run ranks worst.
 - ``summary.md``: the tables, and a winner only where the tests name one ("no significant
-  difference" elsewhere); with a grid, the winner of each grid point.
+  difference" elsewhere); with a grid, the winner of each grid point. It names each controller
+  by its title (``ControllerSpec.title``); the CSV files keep the references the campaign
+  lists.
 """
 
 import math
@@ -27,7 +29,7 @@ from ...reporting.statistics import (
     paired_comparisons,
     stream_seed,
 )
-from ...reporting.tables import rows_to_csv, rows_to_markdown
+from ...reporting.tables import distinct_titles, rows_to_csv, rows_to_markdown, title_of
 
 WINNER_METRIC = "rmse_deg_w0_sum"
 
@@ -137,8 +139,14 @@ def _failures(entry):
     return ", ".join(found) or "none"
 
 
-def failures_markdown(rows):
-    """One example message per cause that occurred (the first run's), for summary.md."""
+def titles(campaign):
+    """{controller reference: its title} of the campaign's controllers."""
+    return distinct_titles(campaign.controllers)
+
+
+def failures_markdown(rows, names=None):
+    """One example message per cause that occurred (the first run's), for summary.md
+    (``names``: {controller: title})."""
     lines = []
     for cause in FAILURE_CAUSES:
         failed = [r for r in rows if r.get("failure") == cause]
@@ -146,7 +154,8 @@ def failures_markdown(rows):
             r = failed[0]
             lines.append(
                 f"- {cause}: {len(failed)} run{'s' if len(failed) > 1 else ''}; e.g. sample "
-                f"{r['sample']} {r['controller']}: {r.get('failure_error', '')}"
+                f"{r['sample']} {title_of(r['controller'], names)}: "
+                f"{r.get('failure_error', '')}"
             )
     return ["## Failed runs by verified cause", "", *lines, ""] if lines else []
 
@@ -176,6 +185,7 @@ def markdown(campaign, rows, long_rows, paired=None):
     """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None)."""
     if paired is None:
         paired = paired_table(campaign, rows)
+    names = titles(campaign)
     lines = [f"# Campaign {campaign.name}", ""]
     if campaign.description:
         lines += [campaign.description, ""]
@@ -213,7 +223,7 @@ def markdown(campaign, rows, long_rows, paired=None):
                 continue
             first = next(iter(mine.values()))
             row = {
-                "controller": c,
+                "controller": names[c],
                 "runs": first["runs"],
                 "diverged": first["diverged"],
                 "failures": _failures(first),
@@ -222,17 +232,19 @@ def markdown(campaign, rows, long_rows, paired=None):
                 row[m] = _cell(mine[m])
             table.append(row)
         lines += [rows_to_markdown(table), ""]
-    lines += paired_markdown(campaign, paired)
+    lines += paired_markdown(campaign, paired, names)
     if campaign.grid:
-        lines += winners_markdown(campaign, long_rows, paired, winner_metric(rows))
-    lines += failures_markdown(rows)
+        lines += winners_markdown(campaign, long_rows, paired, winner_metric(rows), names)
+    lines += failures_markdown(rows, names)
     return "\n".join(lines)
 
 
-def paired_markdown(campaign, paired):
-    """Paired tests of the summed metrics (without a grid; with one see the winners)."""
+def paired_markdown(campaign, paired, names=None):
+    """Paired tests of the summed metrics (without a grid; with one see the winners), the
+    controllers named by ``names`` ({controller: title}; default: their titles)."""
     if campaign.grid:
         return []
+    names = titles(campaign) if names is None else names
     shown = [r for r in paired if r["metric"].endswith("_sum")] or paired
     lines = power_note(paired) + [
         "## Paired comparisons",
@@ -248,13 +260,13 @@ def paired_markdown(campaign, paired):
         table.append(
             {
                 "metric": r["metric"],
-                "a - b": f"{r['a']} - {r['b']}",
+                "a - b": f"{title_of(r['a'], names)} - {title_of(r['b'], names)}",
                 "n": r["n"],
                 "median a - b": fmt_interval(r["median_diff"], r["ci_low"], r["ci_high"]),
                 "p": fmt_p(r["p_value"]),
                 "p Holm": fmt_p(r["p_holm"]),
                 "verdict": (
-                    f"{r['verdict']} lower"
+                    f"{title_of(r['verdict'], names)} lower"
                     if r["verdict"] != "none"
                     else "no significant difference"
                 ),
@@ -281,7 +293,10 @@ def power_note(paired):
     ]
 
 
-def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC):
+def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=None):
+    """The winner of each grid point, the controllers named by ``names`` ({controller:
+    title}; default: their titles)."""
+    names = titles(campaign) if names is None else names
     found = significant_winners(campaign, paired, metric)
     medians = {}
     for e in long_rows:
@@ -303,8 +318,9 @@ def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC):
     for point in sorted(medians, key=_sortable):
         row = {p: _value(v) for p, v in zip(campaign.grid, point)}
         for c in campaign.controllers:
-            row[c] = _fmt(medians[point].get(c, math.nan))
-        row["winner"] = found.get(point) or "no significant difference"
+            row[names[c]] = _fmt(medians[point].get(c, math.nan))
+        winner = found.get(point)
+        row["winner"] = names[winner] if winner else "no significant difference"
         table.append(row)
     return lines + [rows_to_markdown(table), ""]
 

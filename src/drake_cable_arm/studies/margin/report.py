@@ -5,7 +5,7 @@ range), ``summary.md`` and a figure of the boundaries."""
 import os
 
 from ...files import atomic_write
-from ...reporting.tables import rows_to_csv, rows_to_markdown
+from ...reporting.tables import distinct_titles, rows_to_csv, rows_to_markdown
 from .run import failure_cause, stride
 
 COLUMNS = ("controller", "parameter", "stable_up_to", "unstable_from", "cause")
@@ -17,14 +17,16 @@ def _run(spec, rows, search, position):
 
 
 def margin_rows(spec, searches, rows):
-    """One row per search: the grid values, then COLUMNS, ``fails_at_s`` (when the first
-    unstable run failed, s) and ``note`` (what the ends of the range showed)."""
+    """One row per search: the grid values, then COLUMNS with ``title`` after ``controller``
+    (the controller's title, which the Markdown shows in its place), ``fails_at_s`` (when the
+    first unstable run failed, s) and ``note`` (what the ends of the range showed)."""
     points = spec.grid_points
+    names = distinct_titles(spec.controllers)
     out = []
     for s in searches:
         g, c = s.key
         row = dict(points[g])
-        row.update(controller=c, parameter=spec.parameter)
+        row.update(controller=c, title=names.get(c, c), parameter=spec.parameter)
         stable = spec.value(s.stable) if s.stable is not None else ""
         unstable = spec.value(s.unstable) if s.unstable is not None else ""
         cause, fails_at, note = "", "", ""
@@ -82,11 +84,11 @@ def markdown(spec, margins, rows, wall, reused=0):
     failed = [r for r in rows if r["diverged"]]
     if failed:
         first = min(failed, key=lambda r: (r["value"], r["sample"], r["controller"]))
+        title = distinct_titles(spec.controllers).get(first["controller"], first["controller"])
         lines += [
             "A failed run's message (the first at the lowest value):",
             "",
-            f"> {first['controller']} at {spec.parameter} = {first['value']:g}: "
-            f"{first['failure_error']}",
+            f"> {title} at {spec.parameter} = {first['value']:g}: {first['failure_error']}",
             "",
         ]
     return "\n".join(lines)

@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from pydrake.common.yaml import yaml_dump  # noqa: E402
 
-from ...controllers import controller_spec  # noqa: E402
+from ...controllers import controller_title  # noqa: E402
 from ...files import atomic_write  # noqa: E402
 from .convergence import plot_convergence, write_convergence  # noqa: E402
 from .objective import metric_summary  # noqa: E402
@@ -97,7 +97,7 @@ def write_summary(result, path, wall_time=None):
         else "the scenario with `set` applied"
     )
     lines = [
-        f"# Tune: {controller_spec(spec.controller).title} on {problem.scenario.name}",
+        f"# Tune: {controller_title(spec.controller)} on {problem.scenario.name}",
         "",
         f"SPEC {spec.source or '(built in)'}, hash {spec.digest()[:12]}. CMA-ES over "
         f"{problem.space.dimension} normalised coordinates ({', '.join(problem.space.names())}),"
@@ -210,7 +210,8 @@ def plot_objective(result, path):
     ax.set_ylabel("objective")
     if ys and min(ys) > 0:
         ax.set_yscale("log")
-    ax.set_title(f"{result.problem.spec.controller}: objective per generation", fontsize=10)
+    title = controller_title(result.problem.spec.controller)
+    ax.set_title(f"{title}: objective per generation", fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     # The legend and the title lie outside the axes: a tight box keeps them whole.
     atomic_write(
@@ -237,7 +238,7 @@ def plot_errors(result, path):
     axes[-1, 0].set_xlabel("time $t$ (s)")
     shown = "unmodified" if result.problem.spec.compare_unmodified else "nominal"
     fig.suptitle(
-        f"{result.problem.spec.controller} on {result.problem.scenario.name} "
+        f"{controller_title(result.problem.spec.controller)} on {result.problem.scenario.name} "
         f"({shown}):\ntracking error, start vs tuned gains",
         fontsize=10,
     )
@@ -258,7 +259,7 @@ def write_outputs(result, out_dir):
     plot_convergence(
         result.records,
         result.start_objective,
-        f"{result.problem.spec.controller}: convergence",
+        f"{controller_title(result.problem.spec.controller)}: convergence",
         os.path.join(folder, "convergence.png"),
     )
     plot_errors(result, os.path.join(folder, "errors.png"))

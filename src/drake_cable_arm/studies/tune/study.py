@@ -12,6 +12,9 @@ each: numbers, no test).
 Metrics per held-out run: ``rmse_deg_w0_sum`` (RMSE summed over the joints, deg),
 ``tau_tv_sum`` (total variation of tau_m summed over the joints, N m: chattering) and ``cost``
 (the tune's cost of the run: the objective's weights).
+
+comparison.md names each arm by its controller's title (``arm_titles``); the CSV files keep
+the arm's label of controller references (``arm_label``).
 """
 
 import math
@@ -25,7 +28,7 @@ from ...reporting.statistics import (
     paired_comparisons,
     stream_seed,
 )
-from ...reporting.tables import rows_to_csv
+from ...reporting.tables import distinct_titles, rows_to_csv
 from ..campaign.summary import power_note
 from .objective import rmse_sum, run_cost, tau_tv_sum
 
@@ -37,11 +40,26 @@ TITLES = {
 }
 
 
+def _which(result, gains):
+    """``paper`` / ``start`` (the start gains, as the tune names them) or ``tuned``."""
+    if gains != "start":
+        return "tuned"
+    return "paper" if result.problem.spec.start == "paper-experiment" else "start"
+
+
 def arm_label(result, gains):
     """``cnftsm_sta paper`` / ``cnftsm_sta tuned``: the controller and which gains."""
-    start = result.problem.spec.start
-    name = "paper" if start == "paper-experiment" else "start"
-    return f"{result.problem.spec.controller} {name if gains == 'start' else 'tuned'}"
+    return f"{result.problem.spec.controller} {_which(result, gains)}"
+
+
+def arm_titles(results):
+    """{arm label: the arm for a reader}: ``Proposed (TDE + CNFTSM + modified STA) paper``..."""
+    names = distinct_titles([r.problem.spec.controller for r in results])
+    return {
+        arm_label(r, g): f"{names[r.problem.spec.controller]} {_which(r, g)}"
+        for r in results
+        for g in ("start", "tuned")
+    }
 
 
 def held_out_rows(results, where="held_out"):
@@ -88,23 +106,23 @@ def study_tables(results, seed):
     return summary, paired
 
 
-def _stop_lines(results):
+def _stop_lines(results, names):
     lines = []
     for result in results:
         simulations = sum(1 for r in result.rows if r["sample"] >= 0)
         generations = sum(len(r.generations) for r in result.records)
         reasons = "; ".join(f"stopped: {r.stopped}" for r in result.records)
         lines.append(
-            f"- {result.problem.spec.controller}: {generations} generations, {simulations} "
+            f"- {names[result.problem.spec.controller]}: {generations} generations, {simulations} "
             f"simulations, {result.wall_time:.0f} s; {reasons}"
         )
     return lines
 
 
-def _verdict(r):
+def _verdict(r, shown):
     if r["verdict"] == "none":
         return "no significant difference"
-    return f"**{r['verdict']}** lower"
+    return f"**{shown.get(r['verdict'], r['verdict'])}** lower"
 
 
 def write_study(study, results, out_dir, wall_time):
@@ -112,6 +130,8 @@ def write_study(study, results, out_dir, wall_time):
     spec = results[0].problem.spec
     seed = spec.held_out.seed if spec.held_out else spec.seed
     summary, paired = study_tables(results, seed)
+    shown = arm_titles(results)
+    names = distinct_titles([r.problem.spec.controller for r in results])
     n = max((e["n"] + e["diverged"] for e in summary), default=0)
     lines = [
         f"# Study {study.name}",
@@ -123,7 +143,7 @@ def write_study(study, results, out_dir, wall_time):
         f"tau TV, mean + {spec.robust.worst_weight:g} x worst over {spec.robust.samples} "
         f"samples). Wall time {wall_time:.0f} s.",
         "",
-        *_stop_lines(results),
+        *_stop_lines(results, names),
         "",
         f"## On {n} held-out samples (seed {seed}, never tuned on; the same draws for every arm)",
         "",
@@ -138,7 +158,8 @@ def write_study(study, results, out_dir, wall_time):
             fmt_interval(mine[m]["median"], mine[m]["median_ci_low"], mine[m]["median_ci_high"])
             for m in METRICS
         ]
-        lines.append(f"| {label} | " + " | ".join(cells) + f" | {mine[METRICS[0]]['diverged']} |")
+        diverged = mine[METRICS[0]]["diverged"]
+        lines.append(f"| {shown[label]} | " + " | ".join(cells) + f" | {diverged} |")
     lines += [
         "",
         "## Paired comparisons on the held-out samples",
@@ -153,9 +174,9 @@ def write_study(study, results, out_dir, wall_time):
     ]
     for r in paired:
         lines.append(
-            f"| {r['metric']} | {r['a']} | {r['b']} | "
+            f"| {r['metric']} | {shown.get(r['a'], r['a'])} | {shown.get(r['b'], r['b'])} | "
             f"{fmt_interval(r['median_diff'], r['ci_low'], r['ci_high'])} | "
-            f"{fmt_p(r['p_value'])} | {fmt_p(r['p_holm'])} | {_verdict(r)} |"
+            f"{fmt_p(r['p_value'])} | {fmt_p(r['p_holm'])} | {_verdict(r, shown)} |"
         )
     unmodified = held_out_rows(results, "unmodified")
     if unmodified:
@@ -168,11 +189,12 @@ def write_study(study, results, out_dir, wall_time):
         ]
         for r in unmodified:
             cells = ["diverged" if r["diverged"] else f"{r[m]:.4g}" for m in METRICS]
-            lines.append(f"| {r['controller']} | " + " | ".join(cells) + " |")
+            arm = shown.get(r["controller"], r["controller"])
+            lines.append(f"| {arm} | " + " | ".join(cells) + " |")
     lines += ["", "## Tuned gains", ""]
     for result in results:
         lines += [
-            f"- {result.problem.spec.controller}: `"
+            f"- {names[result.problem.spec.controller]}: `"
             + ", ".join(f"{k}: {_gain(v)}" for k, v in result.best.items())
             + "`"
         ]
