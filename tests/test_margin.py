@@ -151,6 +151,7 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
     with open(out / "margins.csv") as f:
         (row,) = list(csv.DictReader(f))
     assert row["controller"] == "sm_sta" and row["parameter"] == "delay_samples"
+    assert row["title"] == "Controller 2 (TDE + SM + STA)"  # the CSV keeps the key, titled
     assert (row["stable_up_to"], row["unstable_from"], row["cause"]) == ("1", "2", "closed_loop")
     assert float(row["fails_at_s"]) == pytest.approx(0.69, abs=0.01)
     runs = pq.read_table(out / "runs.parquet").to_pylist()
@@ -162,11 +163,13 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
         3: "closed_loop",
         6: "closed_loop",
     }
-    assert (out / "summary.md").read_text().count("| sm_sta | delay_samples | 1 | 2 |") == 1
+    summary = (out / "summary.md").read_text()
+    assert summary.count("| Controller 2 (TDE + SM + STA) | delay_samples | 1 | 2 |") == 1
     assert (out / "figures" / "margins.png").stat().st_size > 1000
     page = (out / "index.html").read_text()  # the study page: summary, figure, files
     assert '<img src="figures/margins.png"' in page and 'href="margins.csv"' in page
-    assert "<figcaption>" in page and "| sm_sta |" not in page and "<td>sm_sta</td>" in page
+    assert "<figcaption>" in page and "| Controller 2" not in page
+    assert "<td>Controller 2 (TDE + SM + STA)</td>" in page
     again = run_subprocess("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert "5 runs (5 reused)" in again.stdout

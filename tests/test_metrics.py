@@ -7,6 +7,7 @@ early by more than one sample, that ignores a later excursion above the threshol
 time, or that reports a finite time for a run that never converges; a total variation that is
 not sum |x_k+1 - x_k|; payload changes that are not 100 (with / without - 1); tables that lose
 the paper's numbers; and an ordering verdict that names the wrong controller or hides a tie.
+Tables and verdicts name a controller by its title in Markdown, by its key in CSV.
 """
 
 import math
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from drake_cable_arm.controllers import CONTROLLERS
 from drake_cable_arm.reporting.metrics import (
     RunMetrics,
     compute_metrics,
@@ -282,11 +284,12 @@ def test_ordering_verdict_names_best_worst_fastest_slowest():
         _run("sm_sta", [0.2, 0.4], [1, 1], convergence=(1.5, 1.0)),
         _run("nftsm_fast", [0.3, 0.6], [1, 1], convergence=(1.0, math.inf)),
     ]
+    t = {c: spec.title for c, spec in CONTROLLERS.items()}  # the built-ins' own titles
     assert ordering_verdict(runs) == [
-        "joint 1: most precise cnftsm_sta, least precise nftsm_fast; "
-        "fastest convergence cnftsm_sta, slowest sm_sta",
-        "joint 2: most precise sm_sta, least precise nftsm_fast; "
-        "fastest convergence sm_sta, slowest nftsm_fast",
+        f"joint 1: most precise {t['cnftsm_sta']}, least precise {t['nftsm_fast']}; "
+        f"fastest convergence {t['cnftsm_sta']}, slowest {t['sm_sta']}",
+        f"joint 2: most precise {t['sm_sta']}, least precise {t['nftsm_fast']}; "
+        f"fastest convergence {t['sm_sta']}, slowest {t['nftsm_fast']}",
     ]
 
 
@@ -295,11 +298,10 @@ def test_ordering_verdict_reports_ties():
         _run("cnftsm_sta", [0.1, 0.3], [1, 1], convergence=(1.25, math.inf)),
         _run("sm_sta", [0.2, 0.2], [1, 1], convergence=(1.25, math.inf)),
     ]
-    assert ordering_verdict(runs) == [
-        "joint 1: most precise cnftsm_sta, least precise sm_sta; "
-        "convergence: a tie (all at 1.25 s)",
-        "joint 2: most precise sm_sta, least precise cnftsm_sta; "
-        "convergence: a tie (none converges)",
+    titles = {"cnftsm_sta": "A", "sm_sta": "B"}  # given titles stand in for the specs'
+    assert ordering_verdict(runs, titles=titles) == [
+        "joint 1: most precise A, least precise B; convergence: a tie (all at 1.25 s)",
+        "joint 2: most precise B, least precise A; convergence: a tie (none converges)",
     ]
     assert ordering_verdict([]) == []
 
@@ -335,6 +337,7 @@ def test_metrics_rows_markdown_and_csv():
     assert list(rows[0]) == [
         "scenario",
         "controller",
+        "title",
         "joint",
         "rmse_deg_20-40s",
         "max_deg_20-40s",
@@ -347,8 +350,24 @@ def test_metrics_rows_markdown_and_csv():
         "| scenario | controller | joint | rmse_deg_20-40s | max_deg_20-40s | "
         "convergence_s_2deg | tau_rms_Nm | tau_total_variation_Nm |"
     )
-    assert md[2] == "| exp | cnftsm_sta | 1 | 0.25 | 0.94 | 1.5 | 1 | 10 |"
-    assert md[3] == "| exp | cnftsm_sta | 2 | 0.18 | 0.8 | never | 2 | 20 |"
+    title = CONTROLLERS["cnftsm_sta"].title
+    assert md[2] == f"| exp | {title} | 1 | 0.25 | 0.94 | 1.5 | 1 | 10 |"
+    assert md[3] == f"| exp | {title} | 2 | 0.18 | 0.8 | never | 2 | 20 |"
     csv = rows_to_csv(rows).splitlines()
-    assert csv[0].split(",")[:3] == ["scenario", "controller", "joint"]
-    assert csv[2].split(",")[3:6] == ["0.18", "0.8", "inf"]
+    assert csv[0].split(",")[:4] == ["scenario", "controller", "title", "joint"]
+    assert csv[1].split(",")[:4] == ["exp", "cnftsm_sta", title, "1"]
+    assert csv[2].split(",")[4:7] == ["0.18", "0.8", "inf"]
+
+
+def test_markdown_names_each_controller_once_and_escapes_a_pipe():
+    """Two controllers that share a title read apart; a '|' in a title stays in its cell."""
+    from drake_cable_arm.reporting.tables import distinct_titles
+
+    titles = distinct_titles(["a", "b", "c"], {"a": "Same", "b": "Same", "c": "P | D"})
+    assert titles == {"a": "Same (a)", "b": "Same (b)", "c": "P | D"}
+    rows = [{"controller": "c", "title": titles["c"], "joint": 1}]
+    assert rows_to_markdown(rows).splitlines() == [
+        "| controller | joint |",
+        "|---|---|",
+        "| P \\| D | 1 |",
+    ]

@@ -93,7 +93,7 @@ def test_plugin_through_simulate_matches_a_hand_built_loop(outside, capsys):
         ]
     )
     out = capsys.readouterr().out
-    assert code == 0 and "| paper-simulation | tde_pd | 1 |" in out
+    assert code == 0 and "| paper-simulation | TDE + PD (example plug-in) | 1 |" in out
     folder = outside / "runs" / "paper-simulation"
     assert sorted(os.listdir(folder)) == [
         "tde_pd.csv",
@@ -171,11 +171,16 @@ def test_plugin_and_user_scenario_through_reproduce_on_two_workers(outside, caps
             ]
         ), files
         md = (study / scenario / "metrics.md").read_text()
-        assert f"| {scenario} | tde_pd | 2 |" in md and "`tde_pd`" in md
+        # The Markdown names the plug-in by its title, the CSV by its key.
+        assert f"| {scenario} | TDE + PD (example plug-in) | 2 |" in md and "`tde_pd`" in md
+        assert (
+            f"{scenario},tde_pd,TDE + PD (example plug-in),2,"
+            in (study / scenario / "metrics.csv").read_text()
+        )
     assert saved_gains(study / "mine" / "tde_pd.npz")["Kp"] == [64.0, 64.0]
     assert saved_gains(study / "paper-simulation" / "tde_pd.npz")["Kp"] == [100.0, 100.0]
     assert (
-        "`tde_pd` (defaults with Kp, Kd): Kp = [64, 64]"
+        "- TDE + PD (example plug-in), `tde_pd`, gains defaults with Kp, Kd: Kp = [64, 64]"
         in (study / "mine" / "metrics.md").read_text()
     )
     figures = sorted(f for f in os.listdir(study / "figures") if f.endswith(".png"))

@@ -14,6 +14,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from conftest import all_files, run_subprocess
+from drake_cable_arm.controllers import BUILTIN
 from drake_cable_arm.loop.records import RunResult
 from drake_cable_arm.reporting.figures import plot_scenario
 from drake_cable_arm.reporting.metrics import compute_metrics
@@ -21,6 +22,7 @@ from drake_cable_arm.reporting.report import write_tables
 from drake_cable_arm.scenario import PAPER_SCENARIOS, load_scenario
 
 CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
+TITLE = {c: BUILTIN[c].title for c in CONTROLLERS}
 
 
 # --- reproduce: tables and figures on synthetic logs ----------------------------------------
@@ -75,17 +77,23 @@ def test_write_tables(tmp_path, synthetic_runs):
     )
     for joint in (1, 2):
         assert (
-            f"- joint {joint}: most precise cnftsm_sta, least precise nftsm_fast; fastest "
-            "convergence cnftsm_sta, slowest sm_sta"
+            f"- joint {joint}: most precise {TITLE['cnftsm_sta']}, least precise "
+            f"{TITLE['nftsm_fast']}; fastest convergence {TITLE['cnftsm_sta']}, slowest "
+            f"{TITLE['sm_sta']}"
         ) in text
     assert "Extra section line." in text
     csv = (folder / "metrics.csv").read_text().splitlines()
     assert len(csv) == 1 + 3 * 2
     # The CSV numbers are compute_metrics' on the same logs.
     expected = compute_metrics("sm_sta", synthetic_runs["sm_sta"], scenario.metrics)
-    row = next(line.split(",") for line in csv if line.startswith("paper-simulation,sm_sta,2"))
+    # CSV: the key in `controller` (what scripts read), the title beside it.
+    row = next(
+        line.split(",")
+        for line in csv
+        if line.startswith(f"paper-simulation,sm_sta,{TITLE['sm_sta']},2,")
+    )
     assert_allclose(
-        [float(x) for x in row[3:7]],
+        [float(x) for x in row[4:8]],
         [
             expected.rmse_deg[0, 1],
             expected.max_deg[0, 1],

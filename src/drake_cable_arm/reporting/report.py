@@ -34,7 +34,7 @@ def gains_lines(runs, titles=None):
             for k, v in gains.items()
         )
         source = f", gains {r.gains_source}" if getattr(r, "gains_source", "") else ""
-        lines.append(f"- {title_of(c, titles)} (`{c}`{source}): {values}")
+        lines.append(f"- {title_of(c, titles)}, `{c}`{source}: {values}")
     return lines
 
 
