@@ -112,7 +112,9 @@ def test_heat_maps_share_one_scale_and_mark_the_significant_winner(
     assert line_labels[0] == ("payload mass (kg)", "RMSE, joint 1, 20-40 s (deg)")
     assert not any("plant." in lab for pair in line_labels for lab in pair)
     winners = figures["winners_grid.png:texts"]
-    assert winners.count("cnftsm_sta") == 4 and winners.count("no significant\nwinner") == 2
+    # The winner by its title (wrapped to fit a cell), never by its key.
+    proposed = "Proposed (TDE +\nCNFTSM + modified\nSTA)"
+    assert winners.count(proposed) == 4 and winners.count("no significant\nwinner") == 2
     # Every figure has its caption.
     captions = json.loads((tmp_path / "captions.json").read_text())
     assert sorted(e["file"] for e in captions) == names

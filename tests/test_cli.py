@@ -33,6 +33,7 @@ from numpy.testing import assert_allclose
 
 from conftest import all_files, run_subprocess
 from drake_cable_arm.cli import main
+from drake_cable_arm.controllers import CONTROLLERS as SPECS
 from drake_cable_arm.scenario import BUILTIN
 
 CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
@@ -128,8 +129,8 @@ def test_simulate_exits_zero_and_reports(simulated):
     assert f"simulating {scenario} / {controller}" in proc.stdout
     assert f"{controller}.npz" in proc.stdout and f"{controller}.csv" in proc.stdout
     # The metrics table, one row per joint, windows clipped to the run.
-    assert f"| {scenario} | {controller} | 1 |" in proc.stdout
-    assert f"| {scenario} | {controller} | 2 |" in proc.stdout
+    assert f"| {scenario} | {SPECS[controller].title} | 1 |" in proc.stdout
+    assert f"| {scenario} | {SPECS[controller].title} | 2 |" in proc.stdout
 
 
 def test_simulate_writes_only_its_log_and_metrics(simulated):

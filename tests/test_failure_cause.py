@@ -152,7 +152,8 @@ def test_summaries_count_each_cause():
     assert (entry["closed_loop"], entry["integrator"], entry["controller_error"]) == (2, 1, 0)
     text = markdown(c, rows, [entry])
     assert "closed_loop 2, integrator 1" in text
-    assert "- integrator: 1 run; e.g. sample 3 sm_sta: integrator text" in text
+    title = "Controller 2 (TDE + SM + STA)"  # summary.md names sm_sta by its title
+    assert f"- integrator: 1 run; e.g. sample 3 {title}: integrator text" in text
 
 
 def test_a_tune_stops_on_an_integrator_failure_and_scores_the_others():
