@@ -174,3 +174,26 @@ def test_the_summary_paired_table_gives_the_figures_their_winners():
         verdicts = cell_winners(paired_table(campaign, rows), ["plant.payload_mass"], CONTROLLERS)
         expected = "cnftsm_sta" if separated else None
         assert verdicts == {("rmse_deg_w0_j1", (m,)): expected for m in MASSES}
+
+
+def test_the_winners_figure_names_the_summed_rmse_winner_as_the_summary_does():
+    """A campaign that tests only the summed RMSE (``paired_metrics: [rmse_deg_w0_sum]``, as
+    the built-in sensing campaign) has its winners drawn from that verdict, as summary.md names
+    them; per-joint verdicts decide only where the sum was not tested."""
+    from drake_cable_arm.reporting.campaign_figures import cell_winner
+
+    summed = {("rmse_deg_w0_sum", (None, 0.045)): "nftsm_fast"}
+    assert cell_winner(summed, (None, 0.045), [1, 2]) == "nftsm_fast"
+    assert cell_winner(summed, (20.0, 0.045), [1, 2]) is None
+    per_joint = {
+        ("rmse_deg_w0_j1", (1,)): "sm_sta",
+        ("rmse_deg_w0_j2", (1,)): "sm_sta",
+        ("rmse_deg_w0_j1", (2,)): "sm_sta",
+        ("rmse_deg_w0_j2", (2,)): None,
+    }
+    assert cell_winner(per_joint, (1,), [1, 2]) == "sm_sta"
+    assert cell_winner(per_joint, (2,), [1, 2]) is None  # joint 2 undecided: no winner
+    # The sum decides when both were tested (the summary's metric), even against the joints.
+    both = {**per_joint, ("rmse_deg_w0_sum", (2,)): "cnftsm_sta"}
+    assert cell_winner(both, (2,), [1, 2]) == "cnftsm_sta"
+    assert cell_winner(None, (1,), [1, 2]) is None

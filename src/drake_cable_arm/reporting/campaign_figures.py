@@ -277,9 +277,15 @@ def _plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
     fig.suptitle(f"{campaign.name}: median RMSE over {_window(campaign)}", fontsize=9)
     path = os.path.join(folder, f"rmse_grid.{fmt}")
     _save(fig, path, fmt, dpi)
+    tested = verdicts is not None and any(
+        m.startswith("rmse_deg_w0_j") for m, _ in (verdicts or {})
+    )
     marked = (
-        "A framed, starred cell: that controller is significantly best there (paired Wilcoxon "
-        "signed-rank test over the cell's samples, Holm-adjusted, 5 %)."
+        "A framed, starred cell: that controller is significantly best there on that joint "
+        "(paired Wilcoxon signed-rank test over the cell's samples, Holm-adjusted, 5 %)."
+        if tested
+        else "This campaign tested no per-joint RMSE (paired_metrics), so no cell is marked; "
+        "the winners figure gives the summed RMSE's winners."
         if verdicts is not None
         else "No significance test was made for this campaign, so no cell is marked."
     )
@@ -292,16 +298,25 @@ def _plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
     return path, caption
 
 
+def cell_winner(verdicts, point, joints):
+    """The significant winner of one grid cell, as ``summary.md`` names it: the verdict on the
+    RMSE of window 0 summed over the joints where that was tested, else the controller that
+    wins every joint's RMSE; None where no controller is significantly lowest (or no test)."""
+    verdicts = verdicts or {}
+    summed = ("rmse_deg_w0_sum", point)
+    if len(joints) > 1 and summed in verdicts:
+        return verdicts[summed]
+    names = [verdicts.get((f"rmse_deg_w0_j{j}", point)) for j in joints]
+    return names[0] if names and all(n == names[0] for n in names) else None
+
+
 def _plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
-    """Per cell, the significant winner of the RMSE summed over the joints' verdicts."""
+    """Per cell, the significant winner of the RMSE summed over the joints (``cell_winner``)."""
     (p0, v0), (p1, v1) = campaign.grid.items()
     fig, ax = plt.subplots(figsize=(1.5 * len(v1) + 2.4, 0.7 * len(v0) + 1.8), layout="constrained")
     for a, x in enumerate(v0):
         for b, y in enumerate(v1):
-            names = [
-                (verdicts or {}).get((f"rmse_deg_w0_j{j}", (x, y))) for j in joints
-            ]  # fmt: skip
-            best = names[0] if names and all(n == names[0] for n in names) else None
+            best = cell_winner(verdicts, (x, y), joints)
             label = _title(best, 18) if best else "no significant\nwinner"
             ax.add_patch(plt.Rectangle((b - 0.5, a - 0.5), 1, 1, alpha=0.45,
                                        color=_color(best) if best else "0.85"))  # fmt: skip
@@ -316,9 +331,10 @@ def _plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
     path = os.path.join(folder, f"winners_grid.{fmt}")
     _save(fig, path, fmt, dpi)
     caption = (
-        "Per grid cell, the controller whose RMSE is significantly lowest on every joint "
-        "(paired Wilcoxon signed-rank tests against each other controller over the cell's "
-        "samples, Holm-adjusted, 5 %), else 'no significant winner'."
+        "Per grid cell, the controller whose RMSE summed over the joints is significantly "
+        "lowest (where the campaign tested only per-joint RMSE: lowest on every joint), as "
+        "summary.md names it (paired Wilcoxon signed-rank tests against each other controller "
+        "over the cell's samples, Holm-adjusted, 5 %), else 'no significant winner'."
         + ("" if verdicts is not None else " No test was made for this campaign.")
     )
     return path, caption
