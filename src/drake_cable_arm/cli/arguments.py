@@ -68,6 +68,42 @@ def jobs(text: str) -> int:
     return n
 
 
+def add_engine_options(parser):
+    """``--workers``, ``--scheduler`` and ``--scheduler-timeout``, for every command that runs
+    many simulations (campaign, tune, margin); ``engine_of`` reads them back."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: one per CPU)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on the Dask cluster at tcp://HOST:PORT instead of local processes",
+    )
+    parser.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="with --scheduler: how long to wait for the scheduler's answer, for its first "
+        "worker, and for a worker after all were lost (default 30)",
+    )
+
+
+def engine_of(args):
+    """(workers, scheduler) of ``add_engine_options``: the worker count (None: one per CPU)
+    and the Dask scheduler (None: local processes); ConfigError naming the option for a
+    worker count below 1 or a timeout that is not a positive number of seconds."""
+    if args.workers is not None and args.workers < 1:
+        from ..errors import ConfigError
+
+        raise ConfigError(f"--workers {args.workers} is not allowed: must be >= 1", "--workers")
+    return args.workers, scheduler_of(args)
+
+
 def scheduler_of(args):
     """The ``--scheduler`` address with its ``--scheduler-timeout`` (None: local processes);
     ConfigError naming the option for a timeout that is not a positive number of seconds."""

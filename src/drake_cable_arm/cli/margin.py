@@ -1,8 +1,7 @@
 """``drake-cable-arm margin``: each controller's stability boundary of one scenario parameter,
 by bisection on the campaign engine; resumable, parallel."""
 
-from ..errors import ConfigError
-from .arguments import add_figure_options
+from .arguments import add_engine_options, add_figure_options, engine_of
 
 
 def add_parser(sub, name, common):
@@ -15,17 +14,7 @@ def add_parser(sub, name, common):
     )
     p.add_argument("spec", help=f"margin study: {', '.join(BUILTIN)}, or a .yaml file")
     p.add_argument("--out", required=True, help="output folder (re-run the same SPEC to resume)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="local worker processes (default: the number of CPUs)",
-    )
-    p.add_argument(
-        "--scheduler",
-        default=None,
-        help="run on the Dask cluster at this address (tcp://HOST:PORT)",
-    )
+    add_engine_options(p)
     p.add_argument("--no-figures", action="store_true", help="skip the figure")
     add_figure_options(p)
     return p
@@ -35,14 +24,13 @@ def run(args) -> int:
     from ..files import writable_dir
     from ..studies.margin import load_margin, run_margin
 
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers {args.workers} is not allowed: must be >= 1")
+    workers, scheduler = engine_of(args)
     spec = load_margin(args.spec)
     run_margin(
         spec,
         writable_dir(args.out, "--out"),
-        workers=args.workers,
-        scheduler=args.scheduler,
+        workers=workers,
+        scheduler=scheduler,
         figures=not args.no_figures,
         figure_format=args.figure_format,
         dpi=args.dpi,

@@ -1,6 +1,6 @@
 """``drake-cable-arm tune``: CMA-ES gain tuning of one controller, or a study of several."""
 
-from .arguments import jobs
+from .arguments import add_engine_options, engine_of, jobs
 
 
 def add_parser(sub, name, common):
@@ -22,36 +22,25 @@ def add_parser(sub, name, common):
         help="output folder; re-running the same SPEC into it continues the tune",
     )
     p.add_argument(
-        "--workers", type=jobs, default=None, help="worker processes (default: one per CPU)"
-    )
-    p.add_argument(
         "--budget",
         type=jobs,
         default=None,
         help="simulations per tune, replacing the SPEC's (e.g. a shorter study)",
     )
-    p.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="run on the Dask cluster at tcp://HOST:PORT instead of local processes",
-    )
-    p.add_argument(
-        "--scheduler-timeout",
-        type=float,
-        default=30.0,
-        metavar="SECONDS",
-        help="with --scheduler: how long to wait for the scheduler's answer, for its first "
-        "worker, and for a worker after all were lost (default 30)",
-    )
+    add_engine_options(p)
     return p
 
 
 def run(args) -> int:
     from ..studies.tune import run_tune_file
-    from .arguments import scheduler_of
 
+    workers, scheduler = engine_of(args)
     run_tune_file(
-        args.spec, args.out, workers=args.workers, scheduler=scheduler_of(args), budget=args.budget
+        args.spec,
+        args.out,
+        workers=workers,
+        scheduler=scheduler,
+        budget=args.budget,
+        first_run_check=True,
     )
     return 0
