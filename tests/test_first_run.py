@@ -73,3 +73,34 @@ def test_the_key_is_the_content_of_the_blocks(tmp_path):
     assert settings_key(copy) == settings_key(base)
     urdf.write_text(urdf.read_text().replace("<robot", "<robot ", 1))
     assert settings_key(copy) != settings_key(base)
+
+
+def test_reproduce_and_tune_check_a_new_setting_first(tmp_path, monkeypatch, capsys):
+    """Every command that runs a scenario checks a new setting first: reproduce and tune as
+    simulate does (one check, cached, shared across the commands)."""
+    monkeypatch.setenv("DRAKE_CABLE_ARM_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "rk3.yaml"
+    path.write_text(
+        "name: rk3\nduration: 0.1\n"
+        "simulator: {integration_scheme: runge_kutta3, max_step_size: 0.0005}\n"
+    )
+    args = ["--scenario", str(path), "--controllers", "sm_sta", "--no-figures", "--jobs", "1"]
+    assert main(["reproduce", *args, "--out", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
+    (line,) = [x for x in out.splitlines() if x.startswith("first run")]
+    assert "integrator check over the first 0.1 s" in line
+    assert len(list((tmp_path / "cache" / "integrator-checks").iterdir())) == 1
+    # The tune of another setting (a 0.3 ms step) checks it before its first generation.
+    path.write_text(path.read_text().replace("0.0005", "0.0003"))
+    spec = tmp_path / "t.yaml"
+    spec.write_text(
+        f"scenario: {path}\ncontroller: sm_sta\nstart: paper-simulation\n"
+        "search: {k1: [0.5, 5.0]}\nbudget: 5\npopsize: 4\n"
+    )
+    assert main(["tune", str(spec), "--out", str(tmp_path / "t"), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    first = [i for i, x in enumerate(lines) if x.startswith("first run")]
+    start = [i for i, x in enumerate(lines) if x.startswith("tune sm_sta")]
+    assert len(first) == 1 and start and first[0] < start[0]
+    assert len(list((tmp_path / "cache" / "integrator-checks").iterdir())) == 2

@@ -50,11 +50,11 @@ def add_parser(sub, name, common):
 def run(args) -> int:
     from ..controllers import registered
     from ..scenario import PAPER_SCENARIOS
-    from ..studies.reproduce import plan_study, reproduce
+    from ..studies.reproduce import reproduce
 
     scenarios = args.scenario or PAPER_SCENARIOS
     controllers = args.controllers or list(registered())
-    plan_study(scenarios, controllers)  # every name and gain is checked before --out is made
+    # reproduce() resolves every run once, before --out is made (exit 2 on bad input).
     text = reproduce(
         args.out,
         jobs=args.jobs,
@@ -65,6 +65,7 @@ def run(args) -> int:
         figure_format=args.figure_format,
         dpi=args.dpi,
         csv=args.csv,
+        first_run_check=True,
     )
     print()
     print(text)

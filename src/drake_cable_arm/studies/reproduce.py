@@ -221,6 +221,7 @@ def reproduce(
     figure_format: str = "png",
     dpi: float = DEFAULT_DPI,
     csv: bool = False,
+    first_run_check: bool = False,
 ) -> str:
     """Runs ``scenarios`` (built-in names or YAML paths; default: the paper's three) x
     ``controllers`` (names or plug-in references; default: the built-ins and the installed
@@ -229,8 +230,10 @@ def reproduce(
     its log, ``tables.md``) and figures (``figure_format`` png, svg or pdf; ``dpi`` for png);
     returns tables.md's text.
 
-    ``duration`` shortens every run (s); ``csv`` writes each run's .csv beside its .npz.
-    Every input and output location is checked before anything runs (ValueError);
+    ``duration`` shortens every run (s); ``csv`` writes each run's .csv beside its .npz;
+    ``first_run_check``: check the integrator of each scenario whose arm or simulator block is
+    new (``loop.first_run``; the paper's scenarios are not) before the study runs. Every
+    input and output location is checked before anything runs (ValueError);
     SIGINT/SIGTERM raise ``execution.Interrupted`` (see ``run_all``); calling it again with
     the same arguments completes an interrupted study.
     """
@@ -242,6 +245,11 @@ def reproduce(
     for run in runs.values():
         for note in run.notes:
             log(f"note: {run.scenario.name} / {run.name}: {note}", flush=True)
+    if first_run_check:
+        from ..loop.first_run import first_run_check as check
+
+        for ref in scenarios:
+            check(runs[ref, controllers[0]], log=log)
     if out_dir is not None:
         writable_dir(out_dir, "--out")
         run_store(out_dir, claim=False)

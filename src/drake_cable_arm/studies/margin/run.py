@@ -15,6 +15,7 @@ import math
 import sys
 import time
 
+from ...files import FolderLock
 from ..campaign import Runner, RunTask, scenario_text
 from ..store import StudyStore
 from .search import Search, run_searches
@@ -54,6 +55,8 @@ class _Store:
             out_dir, "margin", spec.hash(), name=spec.name, canonical=spec.canonical()
         )
         self.resumed = self.store.open()
+        if self.resumed:
+            self.store.verify()  # a damaged or foreign part is named before anything runs
         self.rows = {(r["sample"], r["controller"]): r for r in self.store.read()}
         self.batch, self.flushed = [], time.monotonic()
 
@@ -79,7 +82,17 @@ def run_margin(
     dpi=300,
     first_run_check=False,
 ):
-    """Runs (or resumes) ``spec`` into ``out_dir``; returns (margin rows, every run's row)."""
+    """Runs (or resumes) ``spec`` into ``out_dir``, holding the folder's lock; returns (margin
+    rows, every run's row)."""
+    with FolderLock(out_dir, "--out"):
+        return _run_locked(
+            spec, out_dir, workers, scheduler, log, figures, figure_format, dpi, first_run_check
+        )
+
+
+def _run_locked(
+    spec, out_dir, workers, scheduler, log, figures, figure_format, dpi, first_run_check
+):
     from .report import margin_rows, write_report
 
     start = time.perf_counter()

@@ -23,11 +23,21 @@ from .spec import StudySpec, TuneSpec, load_tune_file
 __all__ = ["StudySpec", "TuneSpec", "load_tune_file", "run_tune_file"]
 
 
-def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, budget=None):
+def run_tune_file(
+    spec_ref,
+    out_dir,
+    workers=None,
+    scheduler=None,
+    log=print,
+    budget=None,
+    first_run_check=False,
+):
     """Runs the tune or study ``spec_ref`` (a built-in name or a YAML file) into ``out_dir``:
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
     and its table in ``out_dir/comparison.md``. ``budget`` replaces every tune's budget (a
-    different SPEC for the stored hash). Returns the TuneResults."""
+    different SPEC for the stored hash). ``first_run_check``: check the integrator on each
+    tuned scenario first when its arm or simulator block is new (``loop.first_run``). Returns
+    the TuneResults."""
     from .run import prepare
 
     start = time.perf_counter()
@@ -47,6 +57,12 @@ def run_tune_file(spec_ref, out_dir, workers=None, scheduler=None, log=print, bu
         t.inputs = input_digests(
             input_files(t.scenario, problem.scenario, [t.controller], [t.start])
         )
+    if first_run_check:
+        from ...loop.first_run import first_run_check as check
+        from ...scenario import resolve_run
+
+        for t, problem in zip(tunes, problems):
+            check(resolve_run(problem.scenario, t.controller, problem.start), log=log)
     with FolderLock(out_dir, "--out"):
         return _run(spec, tunes, problems, out_dir, workers, scheduler, log, start)
 
