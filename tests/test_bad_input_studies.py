@@ -221,7 +221,7 @@ def test_two_campaigns_started_into_one_folder_at_once_leave_one_study(tmp_path)
     assert "is in use by another run" in loser or "holds a different campaign" in loser, loser
     held = json.loads((out / "campaign.json").read_text())["hash"]
     for part in (out / "runs.parquet").iterdir():
-        assert pq.read_schema(part).metadata[b"campaign"].decode() == held
+        assert pq.read_schema(part).metadata[b"study"].decode() == held
     assert pq.read_table(out / "runs.parquet").num_rows == 2  # exactly one study's rows
 
 

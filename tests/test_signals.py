@@ -31,8 +31,10 @@ def alive_in_group(pgid):
 
 
 def assert_no_partial_file(out):
-    hidden = [p for p in out.rglob(".*")]
+    # Nothing hidden but the folder's lock, empty: its kernel lock went with the process.
+    hidden = [p for p in out.rglob(".*") if p != out / ".lock"]
     assert not hidden, hidden
+    assert (out / ".lock").read_text() == ""
     for name in PAPER_SCENARIOS:
         folder = out / name
         for c in CONTROLLERS:  # reproduce writes no CSV unless asked (--csv)
@@ -63,7 +65,11 @@ def test_signal_stops_reproduce_and_a_rerun_completes_it(tmp_path, capsys, signu
             os.killpg(proc.pid, signum)  # what Ctrl-C does
         else:
             os.kill(proc.pid, signum)  # a job scheduler stopping the parent only
-        code = proc.wait(timeout=10)
+        try:
+            code = proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            pytest.fail(f"reproduce did not stop within 10 s of {signum!r}: {proc.stderr.read()}")
         stderr = proc.stderr.read().strip().splitlines()
     finally:
         if proc.poll() is None:

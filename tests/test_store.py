@@ -181,3 +181,26 @@ def test_reproduce_loads_a_run_only_when_its_record_and_files_match(tmp_path):
     with pytest.raises(ConfigError, match="holds a campaign \\(campaign.json\\), not a reproduce"):
         run(tmp_path / "c")
     assert not (tmp_path / "c" / "paper-simulation").exists()
+
+
+def test_folders_written_before_the_one_store_resume(tmp_path):
+    """A campaign folder whose parts stamp the hash as ``campaign`` and a tune folder whose
+    manifest holds it as ``digest`` (the layouts before the one store) are resumed, not
+    refused: their records are this study's."""
+    import pyarrow as pa
+
+    folder = tmp_path / "campaign"
+    (folder / "runs.parquet").mkdir(parents=True)
+    (folder / "campaign.json").write_text(json.dumps({"hash": "h" * 16, "campaign": "{}"}))
+    table = pa.Table.from_pylist(ROWS).replace_schema_metadata({b"campaign": b"h" * 16})
+    pq.write_table(table, folder / "runs.parquet" / "part-old.parquet")
+    s = store(folder)
+    assert s.open() is True
+    s.verify({(0, "a"), (1, "b")})
+    assert s.done() == {(0, "a"), (1, "b")}
+    tune = tmp_path / "tune"
+    tune.mkdir()
+    (tune / "tune.json").write_text(json.dumps({"digest": "d" * 64, "what": "tune x"}))
+    assert store(tune, kind="tune", digest="d" * 64).open() is True
+    with pytest.raises(ConfigError, match="holds a different tune"):
+        store(tune, kind="tune", digest="e" * 64).open()

@@ -159,10 +159,16 @@ def test_a_folder_whose_evaluations_do_not_replay_is_refused(converged, tmp_path
     table = pq.read_table(part).to_pylist()
     for r in table:
         r["x0"] += 1e-9
-    pq.write_table(pa.Table.from_pylist(table), part)
+    stamp = pq.read_schema(part).metadata  # the tune's hash, as the store wrote it
+    pq.write_table(pa.Table.from_pylist(table).replace_schema_metadata(stamp), part)
     assert main(["tune", spec, "--out", str(again)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "part-00002.parquet does not replay" in err[0], err
+    # The same part without the stamp is not this tune's: refused as such.
+    pq.write_table(pa.Table.from_pylist(table), part)
+    assert main(["tune", spec, "--out", str(again)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "part-00002.parquet is not a part of this tune" in err[0], err
 
 
 @pytest.mark.slow

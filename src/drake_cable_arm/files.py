@@ -59,7 +59,7 @@ def write_together(items):
                 raise OutputError(
                     f"cannot write {path}: {err.strerror or err}; nothing was replaced"
                 ) from None
-        with _signals_held():
+        with signals_held():
             for tmp, (path, _, _) in zip(list(temporaries), items):
                 try:
                     os.replace(tmp, path)
@@ -110,7 +110,10 @@ def _umask():
 
 
 @contextlib.contextmanager
-def _signals_held():
+def signals_held():
+    """Within the block SIGINT and SIGTERM wait (blocked in the main thread; elsewhere a
+    no-op); a signal that came meanwhile is delivered on exit, after the block's work is
+    whole."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

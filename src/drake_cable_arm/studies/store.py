@@ -27,11 +27,15 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import ConfigError
-from ..files import atomic_write
+from ..files import atomic_write, signals_held
 from .identity import changed_inputs
 
 KINDS = ("reproduce", "campaign", "margin", "tune")
 STAMP = b"study"  # the schema metadata key of a part: the study's hash
+# What folders written before the one store named the hash: a campaign's parts stamped it as
+# ``campaign``, a tune's manifest held it as ``digest``. Read, never written.
+LEGACY_STAMP = b"campaign"
+LEGACY_HASH = "digest"
 MAX_MANIFEST_BYTES = 10_000_000
 
 
@@ -166,6 +170,8 @@ class StudyStore:
                 held = json.load(f)
             if not isinstance(held, dict):
                 raise ConfigError("not a mapping")
+            if "hash" not in held and LEGACY_HASH in held:
+                held["hash"] = held[LEGACY_HASH]
         except (OSError, ValueError) as err:
             raise ConfigError(
                 f"{field} {self.out_dir!r}: {name} is damaged ({_short(err, 80)}): the "
@@ -209,7 +215,9 @@ class StudyStore:
         meta[STAMP] = (stamp if stamp is not None else self.hash).encode()
         table = table.replace_schema_metadata(meta)
         path = self.part_path(part)
-        atomic_write(path, lambda f: pq.write_table(table, f), binary=True)
+        # A signal waits for the part (milliseconds): pyarrow is never interrupted mid-write.
+        with signals_held():
+            atomic_write(path, lambda f: pq.write_table(table, f), binary=True)
         return path
 
     def read_part(self, path, columns=None, field="--out"):
@@ -219,7 +227,8 @@ class StudyStore:
             if os.path.islink(path):
                 raise ConfigError("a symbolic link")
             f = pq.ParquetFile(path)
-            stamp = (f.schema_arrow.metadata or {}).get(STAMP, b"").decode()
+            meta = f.schema_arrow.metadata or {}
+            stamp = meta.get(STAMP, meta.get(LEGACY_STAMP, b"")).decode()
             return stamp, f.read(columns=columns).to_pylist(), f.schema_arrow
         except Exception as err:  # noqa: BLE001 - pyarrow's many errors: one line
             raise ConfigError(
