@@ -6,6 +6,7 @@ Also the command-line helpers several test files use (``run_subprocess``, ``all_
 Test modules import them (``from conftest import ...``; pytest puts this folder on sys.path).
 """
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -128,3 +129,28 @@ def chromium_screenshot(page, png, width=900, height=700, budget_ms=20000):
     )
     assert proc.returncode == 0 and Path(png).is_file(), proc.stderr[-2000:]
     return matplotlib.image.imread(str(png))[:, :, :3]
+
+
+def one_error_line(capsys):
+    """The one line a refused command printed on stderr (no traceback)."""
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert "Traceback" not in captured.err
+    return lines[0]
+
+
+def files_under(folder):
+    """Every file below ``folder``, as sorted relative paths."""
+    return sorted(
+        os.path.relpath(os.path.join(d, f), folder)
+        for d, _, names in os.walk(folder)
+        for f in names
+    )
+
+
+def substitute(text, subs):
+    """``text`` with each key of ``subs`` replaced by its value."""
+    for key, value in subs.items():
+        text = text.replace(key, value)
+    return text

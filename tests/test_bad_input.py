@@ -1,10 +1,11 @@
 """Bad input, table-driven: every row is a YAML scenario file or a command line, the exit code
 it must give, and a fragment of the one line it must print on stderr (no traceback, nothing
 written). Most rows run in this process through ``cli.main(argv)``; a few through a real
-subprocess. Then the Python API's argument checks, and the outputs' unit writing."""
+subprocess. Then the outputs' unit writing. The Python API's argument checks are in
+``test_bad_input_api.py``, the study files' (campaign, tune, plug-ins, gains) in
+``test_bad_input_study_files.py``, the study engines' faults in ``test_bad_input_studies.py``."""
 
 import errno
-import math
 import os
 import subprocess
 import sys
@@ -12,10 +13,10 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import files_under, one_error_line, substitute
 from drake_cable_arm.cli import main
 from drake_cable_arm.files import TMP_PREFIX, write_together
 from drake_cable_arm.scenario import load_scenario
-from drake_cable_arm.scenario.run_spec import resolve_run
 
 SIMULATE = ["simulate", "--controller", "sm_sta", "--duration", "0.05"]
 
@@ -171,22 +172,6 @@ YAML_ROWS = [
 ]
 
 
-def one_error_line(capsys):
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
-    assert "Traceback" not in captured.err
-    return lines[0]
-
-
-def files_under(folder):
-    return sorted(
-        os.path.relpath(os.path.join(d, f), folder)
-        for d, _, names in os.walk(folder)
-        for f in names
-    )
-
-
 @pytest.mark.parametrize(
     "text, code, fragment", [pytest.param(t, c, f, id=i) for i, t, c, f in YAML_ROWS]
 )
@@ -301,19 +286,13 @@ def test_bad_command_line(tmp_path, capsys, monkeypatch, argv, code, fragment):
     (tmp_path / "afile").write_text("not a folder\n")
     (tmp_path / "dir.yaml").mkdir()
     subs = {"{file}": str(tmp_path / "afile"), "{tmp}": str(tmp_path)}
-    argv = [_sub(a, subs) for a in argv]
+    argv = [substitute(a, subs) for a in argv]
     if "--out" not in argv and argv[0] in ("simulate", "reproduce"):
         argv += ["--out", str(tmp_path / "out")]
     assert main(argv) == code
     line = one_error_line(capsys)
-    assert _sub(fragment, subs) in line, line
+    assert substitute(fragment, subs) in line, line
     assert not (tmp_path / "out").exists()
-
-
-def _sub(text, subs):
-    for key, value in subs.items():
-        text = text.replace(key, value)
-    return text
 
 
 def test_version(capsys):
@@ -445,336 +424,3 @@ def test_bad_argument_through_a_process(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--duration: 1e308 s is not allowed" in lines[0], proc.stderr
-
-
-# --- the Python API -------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def loop():
-    from drake_cable_arm.loop.closed_loop import MakeClosedLoop
-
-    return MakeClosedLoop(resolve_run(load_scenario("paper-simulation"), "sm_sta"))
-
-
-@pytest.mark.parametrize("duration", [-1.0, 0, 0.0, math.nan, math.inf, 1e308, "1", None])
-def test_run_loop_refuses_a_bad_duration(loop, duration):
-    from drake_cable_arm.loop.simulate import run_loop
-
-    with pytest.raises(ValueError, match=r"^duration = "):
-        run_loop(loop, duration, load_scenario("paper-simulation").simulator)
-
-
-def test_run_loop_refuses_what_is_not_a_loop():
-    from drake_cable_arm.loop.simulate import run_loop
-
-    with pytest.raises(TypeError, match=r"^loop = .* must be a ClosedLoop"):
-        run_loop("paper-simulation", 1.0, None)
-
-
-def _reference():
-    from drake_cable_arm.scenario.sources import reference_factory
-
-    return reference_factory(load_scenario("paper-simulation").reference)
-
-
-@pytest.mark.parametrize(
-    "kwargs, error, fragment",
-    [
-        (dict(controller=None), TypeError, "controller = None must be a controller name"),
-        (dict(controller=3), TypeError, "controller = 3 must be"),
-        (
-            dict(plant_config={"payload_mass": 1.0}),
-            TypeError,
-            "plant_config = dict must be a PlantConfig",
-        ),
-        (dict(sensor="encoders"), TypeError, "sensor = 'encoders' must be a SensorConfig"),
-        (dict(reference=None), TypeError, "reference = None must be a function"),
-        (dict(disturbance=1.0), TypeError, "disturbance = 1.0 must be a function"),
-        (dict(period=-1e-3), ValueError, "period = -0.001 is outside"),
-        (dict(period=math.nan), ValueError, "period = nan is not finite"),
-    ],
-)
-def test_build_closed_loop_names_the_bad_argument(kwargs, error, fragment):
-    from drake_cable_arm.loop.closed_loop import BuildClosedLoop
-
-    args = dict(controller="sm_sta", reference=_reference())
-    args.update(kwargs)
-    with pytest.raises(error) as info:
-        BuildClosedLoop(args.pop("controller"), "paper-simulation", **args)
-    assert fragment in str(info.value)
-
-
-def test_build_closed_loop_refuses_a_reference_returning_a_port():
-    from drake_cable_arm.loop.closed_loop import BuildClosedLoop
-
-    add = _reference()
-
-    def returns_port(builder, n):
-        return add(builder, n).get_output_port(0)
-
-    with pytest.raises(TypeError, match=r"returned \w*OutputPort: it must add and return a System"):
-        BuildClosedLoop("sm_sta", "paper-simulation", reference=returns_port)
-
-
-# --- The study engines, plug-ins and gains files (issue 22), in this process -------------
-# (id, {file name: text} written into the work folder, argv ({d}: that folder), exit code,
-# fragment of the one line). Every row is refused before anything runs: --out stays empty.
-
-CAMPAIGN = (
-    "scenario: paper-experiment-1\n"
-    "set: {duration: 0.05, metrics.windows: [[0.0, 0.05]]}\n"
-    "controllers: [sm_sta]\n"
-)
-TUNE = (
-    "scenario: paper-experiment-1\n"
-    "set: {duration: 0.05, metrics.windows: [[0.0, 0.05]]}\n"
-    "controller: cnftsm_sta\n"
-    "search: {k1: [0.1, 10.0]}\n"
-    "popsize: 2\n"
-    "budget: 5\n"
-)
-BOMB = "".join(
-    [f"x0: &x0 [{', '.join(['1.0'] * 9)}]\n"]
-    + [f"x{i + 1}: &x{i + 1} [{', '.join([f'*x{i}'] * 9)}]\n" for i in range(8)]
-)
-DUCK = (
-    "class Spec:\n    law = None\n    gains_type = dict\n    presets = {}\n    title = 't'\n"
-    "X = Spec()\n"
-)
-CAMPAIGN_RUN = ["campaign", "{d}/c.yaml", "--out", "{d}/out", "--workers", "1", "--no-figures"]
-TUNE_RUN = ["tune", "{d}/t.yaml", "--out", "{d}/out", "--workers", "1"]
-SIM = ["simulate", "--scenario", "paper-simulation", "--duration", "0.05", "--out", "{d}/out"]
-
-STUDY_ROWS = [
-    # Specs checked like scenarios: the same loader, duplicate keys, tabs, numbers, aliases.
-    (
-        "campaign-duplicate-key",
-        {"c.yaml": CAMPAIGN + "samples: 2\nsamples: 3\n"},
-        CAMPAIGN_RUN,
-        2,
-        "line 5, column 1: duplicate key 'samples' (also on line 4)",
-    ),
-    ("campaign-tab", {"c.yaml": CAMPAIGN + "seed:\t3\n"}, CAMPAIGN_RUN, 2, "a tab character"),
-    (
-        "campaign-syntax",
-        {"c.yaml": CAMPAIGN + "grid: {a: [1\n"},
-        CAMPAIGN_RUN,
-        2,
-        "campaign file '{d}/c.yaml': line 5, column 1",
-    ),
-    (
-        "tune-duplicate-key",
-        {"t.yaml": TUNE + "budget: 7\n"},
-        TUNE_RUN,
-        2,
-        "duplicate key 'budget' (also on line 6)",
-    ),
-    ("tune-tab", {"t.yaml": TUNE + "seed:\t3\n"}, TUNE_RUN, 2, "a tab character"),
-    (
-        "margin-duplicate-key",
-        {"m.yaml": "scenario: paper-simulation\nscenario: paper-simulation\n"},
-        ["margin", "{d}/m.yaml", "--out", "{d}/out"],
-        2,
-        "margin file '{d}/m.yaml': line 2, column 1: duplicate key 'scenario' (also on line 1)",
-    ),
-    (
-        "gains-duplicate-key",
-        {"g.yaml": "k1: 1.0\nk1: 2.0\n"},
-        SIM + ["--controller", "cnftsm_sta", "--gains", "{d}/g.yaml"],
-        2,
-        "gains file '{d}/g.yaml': line 2, column 1: duplicate key 'k1'",
-    ),
-    (
-        "number-spellings",  # 1e9 is a number (then out of bounds), not "must be a number"
-        {"c.yaml": CAMPAIGN + "samples: 1e9\n"},
-        CAMPAIGN_RUN,
-        2,
-        "samples = 1000000000 is not allowed: must be a whole number in [1, 100000]",
-    ),
-    (
-        "alias-bomb-campaign-samples",
-        {"c.yaml": CAMPAIGN + BOMB + "samples: *x8\n"},
-        CAMPAIGN_RUN,
-        2,
-        "aliases expand to more than 100000 values",
-    ),
-    (
-        "alias-bomb-gains-k1",
-        {"g.yaml": BOMB + "k1: *x8\n"},
-        SIM + ["--controller", "cnftsm_sta", "--gains", "{d}/g.yaml"],
-        2,
-        "gains file '{d}/g.yaml': line 6: its aliases expand to more than 100000 values",
-    ),
-    (
-        "alias-bomb-scenario-duration",
-        {"s.yaml": BOMB.replace("x", "d") + "duration: *d8\n"},
-        ["simulate", "--scenario", "{d}/s.yaml", "--controller", "sm_sta", "--out", "{d}/out"],
-        2,
-        "scenario file '{d}/s.yaml': line 6: its aliases expand",
-    ),
-    (
-        "gains-file-too-large",
-        {"g.yaml": "k1: 1.0\n" + "# padding\n" * 120_000},
-        SIM + ["--controller", "cnftsm_sta", "--gains", "{d}/g.yaml"],
-        2,
-        "gains file '{d}/g.yaml' is 1.2 MB: at most 1 MB is read",
-    ),
-    # Every size field bounded by a stated limit.
-    (
-        "samples-1e9",
-        {"c.yaml": CAMPAIGN + "samples: 1000000000\n"},
-        CAMPAIGN_RUN,
-        2,
-        "samples = 1000000000 is not allowed: must be a whole number in [1, 100000]",
-    ),
-    (
-        "grid-too-large",
-        {"c.yaml": CAMPAIGN + "grid: {seed: [" + ", ".join(map(str, range(20_000))) + "]}\n"},
-        CAMPAIGN_RUN,
-        2,
-        "grid has more than 10000 points",
-    ),
-    (
-        "runs-too-many",
-        {"c.yaml": CAMPAIGN + "samples: 100000\ngrid: {seed: [1, 2]}\n"},
-        CAMPAIGN_RUN,
-        2,
-        "= 200000 runs is too many: at most 100000",
-    ),
-    (
-        "robust-samples-1e8",
-        {"t.yaml": TUNE + "robust: {samples: 100000000}\n"},
-        TUNE_RUN,
-        2,
-        "robust.samples = 100000000 must be a whole number in [0, 10000]",
-    ),
-    (
-        "held-out-samples-1e8",
-        {
-            "t.yaml": TUNE
-            + "robust: {samples: 1, vary: {plant.payload_mass: !Uniform {min: 0, max: 1}}}\n"
-            + "held_out: {samples: 100000000, seed: 9}\n"
-        },
-        TUNE_RUN,
-        2,
-        "held_out.samples = 100000000 must be a whole number in [1, 10000]",
-    ),
-    (
-        "max-tries-1e9",
-        {"t.yaml": TUNE + "max_tries: 1e9\n"},
-        TUNE_RUN,
-        2,
-        "max_tries = 1000000000 must be a whole number in [1, 10000]",
-    ),
-    (
-        "budget-1e9",
-        {"t.yaml": TUNE.replace("budget: 5", "budget: 1e9")},
-        TUNE_RUN,
-        2,
-        "[1, 100000]",
-    ),
-    (
-        "budget-option",
-        {"t.yaml": TUNE},
-        TUNE_RUN + ["--budget", "1000000000"],
-        2,
-        "--budget 1000000000 is not allowed: at most 100000 simulations",
-    ),
-    # Overlapping paths: one would silently replace the other.
-    (
-        "grid-over-vary",
-        {
-            "c.yaml": CAMPAIGN
-            + "vary: {plant.motor.Ks: !UniformVector {min: [1.0e4, 1.0e4], max: [2.0e4, 2.0e4]}}\n"
-            + "grid:\n  plant.motor.Ks[0]: [1.5e4, 2.5e4]\n"
-        },
-        CAMPAIGN_RUN,
-        2,
-        "vary.plant.motor.Ks overlaps grid.plant.motor.Ks[0]",
-    ),
-    (
-        "set-under-grid",
-        {"c.yaml": CAMPAIGN + "grid: {duration: [0.05, 0.1]}\n"},
-        CAMPAIGN_RUN,
-        2,
-        "grid.duration overlaps set.duration",
-    ),
-    # Plug-ins contained: every exception at import is one line naming the file.
-    *[
-        (
-            f"plugin-{kind}",
-            {"p.py": code},
-            SIM + ["--controller", "{d}/p.py:X"],
-            2,
-            f"the plug-in file '{{d}}/p.py' fails to load: {fragment}",
-        )
-        for kind, code, fragment in [
-            ("raises", "raise RuntimeError('no robot here')\n", "RuntimeError: no robot here"),
-            ("syntax-error", "def f(:\n", "SyntaxError: invalid syntax"),
-            ("sys-exit", "import sys\nsys.exit(0)\n", "it calls sys.exit(0) at import"),
-            ("keyboard-interrupt", "raise KeyboardInterrupt\n", "KeyboardInterrupt (line 1"),
-            ("divides-by-zero", "x = 1 / 0\n", "ZeroDivisionError: division by zero"),
-        ]
-    ],
-    (
-        "plugin-in-campaign",
-        {"p.py": "raise RuntimeError('boom')\n", "c.yaml": CAMPAIGN.replace("sm_sta", "p.py:X")},
-        CAMPAIGN_RUN,
-        2,
-        "controllers[0]: controller = 'p.py:X': the plug-in file",
-    ),
-    (
-        "plugin-duck-typed",
-        {"p.py": DUCK},
-        SIM + ["--controller", "{d}/p.py:X"],
-        2,
-        "presets = {} must be a non-empty mapping",
-    ),
-    # Nothing outside --out.
-    (
-        "figure-prefix-escapes",
-        {"s.yaml": "base: paper-simulation\nfigure_prefix: ../../fig_escape\n"},
-        ["reproduce", "--scenario", "{d}/s.yaml", "--controller", "sm_sta", "--out", "{d}/out"],
-        2,
-        "figure_prefix = '../../fig_escape' is not allowed: it names the figure files",
-    ),
-    # Honest outcomes and option errors by the option's name and units.
-    (
-        "search-outside-limits",
-        {"t.yaml": TUNE.replace("k1: [0.1, 10.0]", "k1: [-10.0, -1.0]")},
-        TUNE_RUN,
-        2,
-        "search.k1 = [-10, -1]: no value of the range is allowed",
-    ),
-    (
-        "watchdog-ms",
-        {},
-        ["hardware-sim", "--scenario", "paper-simulation", "--watchdog-ms", "0.5"],
-        2,
-        "--watchdog-ms 0.5 is not allowed: at least one controller period, 1 ms",
-    ),
-    (
-        "scheduler-timeout",
-        {"c.yaml": CAMPAIGN},
-        CAMPAIGN_RUN + ["--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout", "0"],
-        2,
-        "--scheduler-timeout 0.0 is not allowed",
-    ),
-]
-
-
-@pytest.mark.parametrize(
-    "files, argv, code, fragment",
-    [pytest.param(f, a, c, m, id=i) for i, f, a, c, m in STUDY_ROWS],
-)
-def test_bad_study_input(tmp_path, capsys, monkeypatch, files, argv, code, fragment):
-    monkeypatch.chdir(tmp_path)
-    for name, text in files.items():
-        (tmp_path / name).write_text(text)
-    subs = {"{d}": str(tmp_path)}
-    assert main([_sub(a, subs) for a in argv]) == code
-    line = one_error_line(capsys)
-    assert _sub(fragment, subs) in line, line
-    out = tmp_path / "out"
-    assert not out.exists() or files_under(out) == [], files_under(out)
