@@ -204,3 +204,16 @@ def test_folders_written_before_the_one_store_resume(tmp_path):
     assert store(tune, kind="tune", digest="d" * 64).open() is True
     with pytest.raises(ConfigError, match="holds a different tune"):
         store(tune, kind="tune", digest="e" * 64).open()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_simulate_never_writes_into_a_study_folder(tmp_path, capsys, kind):
+    from drake_cable_arm.cli import main
+
+    store(tmp_path, kind=kind, shared=kind == "reproduce").open()
+    before = sorted(os.listdir(tmp_path))
+    argv = ["simulate", "--scenario", "paper-simulation", "--controller", "sm_sta"]
+    assert main([*argv, "--duration", "0.05", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"holds a {kind} study ({kind}.json)" in err[0], err
+    assert sorted(os.listdir(tmp_path)) == before

@@ -54,8 +54,18 @@ def add_parser(sub, name, common):
 
 
 def check_not_a_study(out, scenario):
-    """Refuses an --out whose <scenario>/ folder holds a reproduce study: replacing one of its
-    logs would leave its metrics.md and figures describing other data."""
+    """Refuses an --out that is a study's folder (its store's manifest, ``studies.store``) or
+    whose <scenario>/ folder holds a reproduce study: replacing one of its logs would leave its
+    records, metrics.md and figures describing other data."""
+    from ..studies.store import KINDS
+
+    for kind in KINDS:
+        if os.path.lexists(os.path.join(out, f"{kind}.json")):
+            raise ConfigError(
+                f"--out {out} holds a {kind} study ({kind}.json) that a single run must not "
+                "write into: choose another --out",
+                "--out",
+            )
     folder = os.path.join(out, scenario)
     if os.path.isfile(os.path.join(folder, "metrics.md")):
         raise ConfigError(
