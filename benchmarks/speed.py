@@ -6,8 +6,9 @@
 
 Claim: the default diagram (``MakeClosedLoop(resolve_run(...))`` of the simulation study,
 Python controller updates at 1 kHz) runs at least 10x real time, within 1.5x of the framework
-floor: the same CableArmPlant, reference, disturbance, integrator and six log sinks with
-Drake's C++ PidController behind a 1 ms ZeroOrderHold in place of our controller. The same
+floor: the same CableArmPlant, reference, disturbance, integrator and logged signals (11, through
+one Multiplexer and one VectorLogSink, as the default diagram logs them) with Drake's C++
+PidController behind a 1 ms ZeroOrderHold in place of our controller. The same
 pair is timed with the MultibodyPlant in the loop (``link_model: multibody``) instead of the
 closed-form link model the scenario's ``auto`` picks. Interleaved (each repeat runs every
 diagram once, so a change of the machine's load hits all alike), best of the repeats, CPU time
@@ -25,8 +26,10 @@ def build_floor(scenario):
     PidController (kp 400, kd 40) behind a 1 ms ZeroOrderHold; returns (diagram, context)."""
     from pydrake.systems.controllers import PidController
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, ZeroOrderHold
+    from pydrake.systems.primitives import Demultiplexer, ZeroOrderHold
 
+    from drake_cable_arm.loop.closed_loop import add_signal_logs
+    from drake_cable_arm.loop.signals import measured_signal_ports
     from drake_cable_arm.plant.cable_arm import AddCableArmPlant
     from drake_cable_arm.scenario.sources import disturbance_factory, reference_factory
 
@@ -43,10 +46,20 @@ def build_floor(scenario):
     builder.Connect(pid.get_output_port_control(), zoh.get_input_port())
     builder.Connect(zoh.get_output_port(), arm.GetInputPort("actuation"))
     tau = zoh.get_output_port()
-    for port in (ref.get_output_port(0), arm.GetOutputPort("q"), arm.GetOutputPort("theta")):
-        LogVectorOutput(port, builder, h)
-    for _ in range(3):  # the default diagram logs tau_m, s and H_hat
-        LogVectorOutput(tau, builder, h)
+    port = arm.GetOutputPort
+    # The signals the default diagram logs, of the same sizes, through the same one sink (tau
+    # stands in for the controller's tau_m, s and H_hat).
+    add_signal_logs(
+        builder,
+        {
+            "reference": ref.get_output_port(0),
+            "q": port("q"),
+            "theta": port("theta"),
+            **measured_signal_ports(arm, None),
+            **{k: tau for k in ("tau_m", "s", "H_hat")},
+        },
+        h,
+    )
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     arm.SetInitialState(context)

@@ -169,12 +169,53 @@ def BuildClosedLoop(
                 ports[name] = ctrl.GetOutputPort(name)
         if actuation is not None:
             ports["tau_applied"] = applied
-        for name, port in ports.items():
-            loggers[name] = LogVectorOutput(port, builder, period)
-            loggers[name].set_name(f"log_{name}")
+        loggers = add_signal_logs(builder, ports, period)
     diagram = builder.Build()
     diagram.set_name("closed_loop")
     return ClosedLoop(diagram, arm, ctrl, ref, sensor_system, loggers, period, actuation, sensor)
+
+
+class LoggedSignal:
+    """One logged signal: its rows of the loop's one VectorLogSink (``FindLog(context)`` gives
+    a log with ``sample_times()``, ``data()`` and ``num_samples()``, as a VectorLog does)."""
+
+    def __init__(self, sink, rows: slice):
+        self.sink = sink
+        self.rows = rows
+
+    def FindLog(self, context):
+        return _Rows(self.sink.FindLog(context), self.rows)
+
+
+class _Rows:
+    def __init__(self, log, rows):
+        self._log, self._rows = log, rows
+
+    def sample_times(self):
+        return self._log.sample_times()
+
+    def num_samples(self):
+        return self._log.num_samples()
+
+    def data(self):
+        return self._log.data()[self._rows]
+
+
+def add_signal_logs(builder, ports, period):
+    """Every port of ``ports`` ({name: output port}) into one Multiplexer and one VectorLogSink
+    sampled every ``period`` (one publish event per sample, not one per signal: each sink's
+    event costs about as much as a small system's update); returns {name: LoggedSignal}."""
+    sizes = [port.size() for port in ports.values()]
+    mux = builder.AddNamedSystem("log_mux", Multiplexer(sizes))
+    for i, port in enumerate(ports.values()):
+        builder.Connect(port, mux.get_input_port(i))
+    sink = LogVectorOutput(mux.get_output_port(), builder, period)
+    sink.set_name("log")
+    out, start = {}, 0
+    for name, size in zip(ports, sizes):
+        out[name] = LoggedSignal(sink, slice(start, start + size))
+        start += size
+    return out
 
 
 # The output a controller's motor torque comes from: ``control`` (a TDE controller, Drake's
