@@ -110,3 +110,27 @@ def test_signal_stops_reproduce_and_a_rerun_completes_it(tmp_path, capsys, signu
         with np.load(out / scenario / "sm_sta.npz") as data:
             for key in ("t",) + SIGNALS:
                 assert np.array_equal(data[key], fresh[key]), (scenario, key)
+
+
+def test_a_signal_within_signals_held_is_handled_when_the_block_ends():
+    """A signal that comes while a block holds them (a record written, a future's lock taken)
+    is handled after the block, not inside it: not when the kernel blocks it for the main
+    thread, and not when another thread took it and the main thread would run the Python
+    handler at its next bytecode (simulated by calling the handler directly)."""
+    from drake_cable_arm.files import signals_held
+    from drake_cable_arm.studies.execution import Interrupted, interrupt_signals
+
+    order = []
+    with pytest.raises(Interrupted) as info:
+        with interrupt_signals():
+            with signals_held():
+                os.kill(os.getpid(), signal.SIGTERM)  # blocked: pending for the main thread
+                signal.getsignal(signal.SIGTERM)(signal.SIGTERM, None)  # deferred, returns
+                order.append("block finished")
+            order.append("after the block")  # the deferred signal raises before this
+    assert order == ["block finished"]
+    assert info.value.signum == signal.SIGTERM
+    # Outside a held block the handler raises at once.
+    with pytest.raises(Interrupted):
+        with interrupt_signals():
+            signal.getsignal(signal.SIGINT)(signal.SIGINT, None)

@@ -109,19 +109,40 @@ def _umask():
     return mask
 
 
+_HOLD = {"depth": 0, "pending": []}  # signals_held in the main thread, and what came meanwhile
+
+
 @contextlib.contextmanager
 def signals_held():
-    """Within the block SIGINT and SIGTERM wait (blocked in the main thread; elsewhere a
-    no-op); a signal that came meanwhile is delivered on exit, after the block's work is
-    whole."""
+    """Within the block SIGINT and SIGTERM wait; a signal that came meanwhile is delivered on
+    exit, after the block's work is whole (elsewhere than the main thread: a no-op).
+
+    Two layers: the main thread's signal mask, and, since the kernel may deliver a signal to
+    another thread (a pool's) whose C handler then has the main thread run the Python handler
+    at its next bytecode, ``defer_if_held`` for handlers that raise (``studies.execution``)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    _HOLD["depth"] += 1
     try:
         yield
     finally:
+        _HOLD["depth"] -= 1
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if _HOLD["depth"] == 0 and _HOLD["pending"]:
+            pending, _HOLD["pending"] = _HOLD["pending"], []
+            for signum in dict.fromkeys(pending):
+                signal.raise_signal(signum)  # its handler runs now, outside the block
+
+
+def defer_if_held(signum) -> bool:
+    """For a signal handler that raises: True within ``signals_held`` (the signal is kept and
+    raised again when the block ends), else False (handle it now)."""
+    if _HOLD["depth"] and threading.current_thread() is threading.main_thread():
+        _HOLD["pending"].append(signum)
+        return True
+    return False
 
 
 def writable_dir(path, field="out_dir"):

@@ -36,6 +36,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import ConfigError, RunStopped
+from ..files import defer_if_held, signals_held
 
 _HELD = {signal.SIGINT, signal.SIGTERM}
 
@@ -90,6 +91,8 @@ def interrupt_signals():
         return
 
     def handler(signum, frame):
+        if defer_if_held(signum):  # raised again when the held block ends
+            return
         if not caught.signum:
             caught.signum = signum
         raise Interrupted(signum)
@@ -239,14 +242,27 @@ class TaskPool:
                     }
                     pending = set(futures)
                     while pending:
-                        # A timeout, so that a signal's handler runs promptly.
-                        done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                        for f in sorted(done, key=futures.get):
-                            i = futures[f]
-                            results[i] = f.result()
+                        # The futures' own locks are taken with SIGINT and SIGTERM held back:
+                        # the handler raises, and raised inside concurrent.futures' lock
+                        # taking it would leave a future's lock held, on which the executor's
+                        # manager thread (joined at exit) then waits forever. A signal waits
+                        # for the 0.2 s timeout at most, then raises here, between the waits.
+                        ready, failed = [], None
+                        with signals_held():
+                            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                            for f in sorted(done, key=futures.get):
+                                try:
+                                    ready.append((futures[f], f.result()))
+                                except BaseException as err:  # after the ones before it
+                                    failed = err
+                                    break
+                        for i, value in ready:
+                            results[i] = value
                             finished.append(i)
                             if on_result is not None:
                                 on_result(i, results[i])
+                        if failed is not None:
+                            raise failed
         except BaseException as err:
             lost = _lost_workers(self._workers) if isinstance(err, BrokenProcessPool) else ""
             with _signals_ignored():
@@ -276,6 +292,11 @@ class TaskPool:
             executor.shutdown(wait=True)
             return
         processes = list(getattr(executor, "_processes", {}).values())
+        # What the executor forgets on shutdown, kept to end its manager thread afterwards.
+        internals = (
+            getattr(executor, "_result_queue", None),
+            getattr(executor, "_executor_manager_thread", None),
+        )
         executor.shutdown(wait=False, cancel_futures=True)
         for p in processes:
             with contextlib.suppress(Exception):
@@ -288,6 +309,22 @@ class TaskPool:
                 with contextlib.suppress(Exception):
                     p.kill()
                 p.join(1.0)
+        _release_manager(*internals, processes)
+
+
+def _release_manager(result_queue, thread, processes):
+    """Ends the executor's manager thread once every worker is gone. A worker ended while it
+    was sending a result leaves part of a message in the result pipe, and the manager thread
+    would wait for the rest forever (the interpreter joins it at exit: the job would never
+    end). The parent holds the only other end of that pipe; closing it turns the wait into an
+    EOF, which the thread takes as a broken pool, and it ends."""
+    if any(p.is_alive() for p in processes):
+        return
+    writer = getattr(result_queue, "_writer", None)
+    with contextlib.suppress(Exception):
+        writer.close()
+    if thread is not None:
+        thread.join(1.0)
 
 
 def _lost_workers(processes, wait_s=1.0):
