@@ -27,6 +27,7 @@ import time
 from dataclasses import dataclass
 
 from ..errors import ConfigError, RunStopped
+from ..files import signals_held
 from .execution import Caught, Interrupted, interrupt_signals
 
 DEFAULT_TIMEOUT_S = 30.0
@@ -168,24 +169,34 @@ class DaskPool:
             with interrupt_signals() as caught:
                 alone_since = None
                 while pending:
-                    done = {f for f in pending if f.done()}
-                    pending -= done
+                    # The client's futures are read with signals held (a signal is handled
+                    # between the polls, never inside the client's locks; execution.py).
+                    ready, failed = [], None
+                    with signals_held():
+                        done = {f for f in pending if f.done()}
+                        pending -= done
+                        for future in sorted(done, key=lambda f: index[f.key]):
+                            try:
+                                ready.append((index[future.key], future.result()))
+                            except BaseException as err:  # after the ones before it
+                                failed = err
+                                break
                     if not done:
                         time.sleep(POLL_S)
-                    for future in sorted(done, key=lambda f: index[f.key]):
-                        i = index[future.key]
-                        try:
-                            results[i] = future.result()
-                        except KilledWorker as err:
-                            raise RunStopped(
-                                f"--scheduler {self.address}: a task killed every worker it "
-                                f"ran on ({' '.join(str(err).split())[:100]}); "
-                                f"{len(finished)} of {len(tasks)} tasks had finished (what "
-                                "they wrote is kept): run the same command again to resume"
-                            ) from None
+                    for i, value in ready:
+                        results[i] = value
                         finished.append(i)
                         if on_result is not None:
                             on_result(i, results[i])
+                    if isinstance(failed, KilledWorker):
+                        raise RunStopped(
+                            f"--scheduler {self.address}: a task killed every worker it "
+                            f"ran on ({' '.join(str(failed).split())[:100]}); "
+                            f"{len(finished)} of {len(tasks)} tasks had finished (what "
+                            "they wrote is kept): run the same command again to resume"
+                        ) from None
+                    if failed is not None:
+                        raise failed
                     if done or not pending:
                         alone_since = None
                         continue
