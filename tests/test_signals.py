@@ -130,6 +130,12 @@ def test_a_signal_within_signals_held_is_handled_when_the_block_ends():
             order.append("after the block")  # the deferred signal raises before this
     assert order == ["block finished"]
     assert info.value.signum == signal.SIGTERM
+    # Nothing is left deferred for a later block (it would stop the next job).
+    from drake_cable_arm import files
+
+    assert files._HOLD == {"depth": 0, "pending": []}
+    with signals_held():
+        pass
     # Outside a held block the handler raises at once.
     with pytest.raises(Interrupted):
         with interrupt_signals():

@@ -129,11 +129,14 @@ def signals_held():
         yield
     finally:
         _HOLD["depth"] -= 1
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-        if _HOLD["depth"] == 0 and _HOLD["pending"]:
+        pending = []
+        if _HOLD["depth"] == 0:  # taken before the mask is lifted: nothing stays behind
             pending, _HOLD["pending"] = _HOLD["pending"], []
-            for signum in dict.fromkeys(pending):
-                signal.raise_signal(signum)  # its handler runs now, outside the block
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a blocked signal is handled now
+        for signum in dict.fromkeys(pending):
+            handler = signal.getsignal(signum)
+            if callable(handler):
+                handler(signum, None)  # the deferred one, outside the block
 
 
 def defer_if_held(signum) -> bool:
