@@ -42,16 +42,13 @@ def _run(run: RunSpec, out_dir, csv=False):
     return run_scenario(run, out_dir=out_dir, out_field="--out", csv=csv)
 
 
-def run_store(out_dir, claim=True):
-    """The study store of a reproduce folder, checked (ConfigError if the folder holds another
-    kind of study or a damaged record) and, with ``claim``, opened."""
+def run_store(out_dir):
+    """The study store of a reproduce folder, checked without writing anything (ConfigError if
+    the folder holds another kind of study or a damaged record); ``open()`` claims it."""
     store = StudyStore(
         out_dir, "reproduce", name="reproduce", keys=("scenario", "controller"), shared=True
     )
-    if claim:
-        store.open()
-    else:
-        store.check()
+    store.check()
     store.verify()
     return store
 
@@ -144,10 +141,11 @@ def plan_study(scenarios, controllers, duration=None):
     return loaded, refs, runs
 
 
-def run_all(pool, runs, out_dir=None, log=print, csv=False):
+def run_all(pool, runs, out_dir=None, log=print, csv=False, store=None):
     """Runs every RunSpec of ``runs`` on ``pool`` (a TaskPool), saving each log into
     ``out_dir`` (if given; a run the folder's store records for the same inputs is loaded,
-    not run again); returns {scenario name: {controller name: RunResult}} in the given order.
+    not run again; ``store``: that store, checked already, else ``run_store(out_dir)``);
+    returns {scenario name: {controller name: RunResult}} in the given order.
 
     On SIGINT/SIGTERM raises ``Interrupted`` whose ``report`` says which runs were saved and
     which were not.
@@ -171,7 +169,10 @@ def run_all(pool, runs, out_dir=None, log=print, csv=False):
             flush=True,
         )
 
-    store = run_store(out_dir) if out_dir is not None else None
+    if store is None and out_dir is not None:
+        store = run_store(out_dir)
+    if store is not None:
+        store.open()
     todo = []
     for run in order:
         saved = _saved(store, run, out_dir, csv) if store is not None else None
@@ -250,9 +251,10 @@ def reproduce(
 
         for ref in scenarios:
             check(runs[ref, controllers[0]], log=log)
+    store = None
     if out_dir is not None:
         writable_dir(out_dir, "--out")
-        run_store(out_dir, claim=False)
+        store = run_store(out_dir)  # claimed under the folder's lock, by run_all
         for s in scenarios.values():
             for c in controllers:
                 check_outputs(
@@ -278,7 +280,7 @@ def reproduce(
     )
     lock = FolderLock(out_dir, "--out") if out_dir is not None else contextlib.nullcontext()
     with lock, TaskPool(jobs) as pool:
-        all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log, csv=csv)
+        all_runs = run_all(pool, runs.values(), out_dir=out_dir, log=log, csv=csv, store=store)
         for scenario in scenarios.values():
             for result in all_runs[scenario.name].values():
                 write_run_tables(scenario, result, out_dir, titles)
