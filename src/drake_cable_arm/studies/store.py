@@ -244,13 +244,7 @@ class StudyStore:
         for path in self.part_files():
             name = os.path.relpath(path, self.out_dir)
             stamp, _, schema = self.read_part(path, columns=[], field=field)
-            if not self.shared and stamp != self.hash:
-                raise ConfigError(
-                    f"{field} {self.out_dir!r}: {name} is not a part of this {self.kind} "
-                    f"({'hash ' + stamp[:16] if stamp else 'no study hash'}, this one "
-                    f"{self.hash[:16]}): remove it",
-                    field,
-                )
+            self.check_stamp(path, stamp, field)
             if self.schema is not None:
                 missing = [n for n in self.schema.names if n not in schema.names]
                 wrong = [
@@ -279,6 +273,18 @@ class StudyStore:
                     f"{self.kind}'s plan ({', '.join(map(str, outside[0]))}): remove it",
                     field,
                 )
+
+    def check_stamp(self, path, stamp, field="--out", advice="remove it"):
+        """ConfigError naming the part ``path`` unless its ``stamp`` is this study's hash (a
+        shared store's parts each carry their own key: any stamp)."""
+        if self.shared or stamp == self.hash:
+            return
+        raise ConfigError(
+            f"{field} {self.out_dir!r}: {os.path.relpath(path, self.out_dir)} is not a part of "
+            f"this {self.kind} ({'hash ' + stamp[:16] if stamp else 'no study hash'}, this one "
+            f"{self.hash[:16]}): {advice}",
+            field,
+        )
 
     def _key(self, row):
         return tuple(row[k] for k in self.keys)

@@ -14,7 +14,6 @@ generations stored are the parts 0, 1, ... present without a gap.
 
 import os
 
-from ...errors import ConfigError
 from ...files import writable_dir
 from ..store import StudyStore
 
@@ -65,15 +64,11 @@ class TuneState:
         or of another SPEC."""
         path = self.part(generation)
         stamp, rows, _ = self.store.read_part(path)
-        if stamp != self.store.hash:
-            name = os.path.relpath(path, self.out_dir)
-            raise ConfigError(
-                f"--out {self.out_dir!r}: {name} is not a part of this tune "
-                f"({'hash ' + stamp[:16] if stamp else 'no study hash'}, this SPEC "
-                f"{self.store.hash[:16]}): remove it and run again to redo that generation "
-                "and the ones after it",
-                "--out",
-            )
+        self.store.check_stamp(
+            path,
+            stamp,
+            advice="remove it and run again to redo that generation and the ones after it",
+        )
         return rows
 
     def rows(self, generations):
