@@ -27,7 +27,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import ConfigError
-from ..files import atomic_write, signals_held
+from ..files import atomic_write
 from .identity import changed_inputs
 
 KINDS = ("reproduce", "campaign", "margin", "tune")
@@ -215,9 +215,7 @@ class StudyStore:
         meta[STAMP] = (stamp if stamp is not None else self.hash).encode()
         table = table.replace_schema_metadata(meta)
         path = self.part_path(part)
-        # A signal waits for the part (milliseconds): pyarrow is never interrupted mid-write.
-        with signals_held():
-            atomic_write(path, lambda f: pq.write_table(table, f), binary=True)
+        atomic_write(path, lambda f: pq.write_table(table, f), binary=True)
         return path
 
     def read_part(self, path, columns=None, field="--out"):
