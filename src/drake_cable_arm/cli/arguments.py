@@ -93,6 +93,33 @@ def add_engine_options(parser):
     )
 
 
+def add_study_arguments(parser, spec_help, figures="figures"):
+    """SPEC, ``--out`` (re-run to resume), the engine options, ``--no-figures`` and the figure
+    options: the command line of a resumable many-run study (campaign, margin);
+    ``study_options`` reads them back."""
+    parser.add_argument("spec", help=spec_help)
+    parser.add_argument(
+        "--out", required=True, help="output folder (re-run the same SPEC to resume)"
+    )
+    add_engine_options(parser)
+    parser.add_argument("--no-figures", action="store_true", help=f"skip the {figures}")
+    add_figure_options(parser)
+
+
+def study_options(args):
+    """The keyword arguments of ``run_campaign`` / ``run_margin`` from ``add_study_arguments``'s
+    options (ConfigError as ``engine_of``); a new arm's integrator is checked first."""
+    workers, scheduler = engine_of(args)
+    return dict(
+        workers=workers,
+        scheduler=scheduler,
+        figures=not args.no_figures,
+        figure_format=args.figure_format,
+        dpi=args.dpi,
+        first_run_check=True,
+    )
+
+
 def engine_of(args):
     """(workers, scheduler) of ``add_engine_options``: the worker count (None: one per CPU)
     and the Dask scheduler (None: local processes); ConfigError naming the option for a
