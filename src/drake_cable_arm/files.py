@@ -141,7 +141,7 @@ def signals_held():
 
 def defer_if_held(signum) -> bool:
     """For a signal handler that raises: True within ``signals_held`` (the signal is kept and
-    raised again when the block ends), else False (handle it now)."""
+    handed to its handler when the block ends), else False (handle it now)."""
     if _HOLD["depth"] and threading.current_thread() is threading.main_thread():
         _HOLD["pending"].append(signum)
         return True

@@ -91,7 +91,7 @@ def interrupt_signals():
         return
 
     def handler(signum, frame):
-        if defer_if_held(signum):  # raised again when the held block ends
+        if defer_if_held(signum):  # handled when the held block ends
             return
         if not caught.signum:
             caught.signum = signum
@@ -247,15 +247,9 @@ class TaskPool:
                         # taking it would leave a future's lock held, on which the executor's
                         # manager thread (joined at exit) then waits forever. A signal waits
                         # for the 0.2 s timeout at most, then raises here, between the waits.
-                        ready, failed = [], None
                         with signals_held():
                             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                            for f in sorted(done, key=futures.get):
-                                try:
-                                    ready.append((futures[f], f.result()))
-                                except BaseException as err:  # after the ones before it
-                                    failed = err
-                                    break
+                            ready, failed = take_results(sorted(done, key=futures.get), futures.get)
                         for i, value in ready:
                             results[i] = value
                             finished.append(i)
@@ -310,6 +304,19 @@ class TaskPool:
                     p.kill()
                 p.join(1.0)
         _release_manager(*internals, processes)
+
+
+def take_results(done, position):
+    """([(position(future), its result)], the first exception or None) of the futures ``done``,
+    in order, up to the first whose result raises: every result before a failure is kept
+    (a caller reads them with signals held, and raises the exception after handing them on)."""
+    ready = []
+    for future in done:
+        try:
+            ready.append((position(future), future.result()))
+        except BaseException as err:
+            return ready, err
+    return ready, None
 
 
 def _release_manager(result_queue, thread, processes):

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError, RunStopped
 from ..files import signals_held
-from .execution import Caught, Interrupted, interrupt_signals
+from .execution import Caught, Interrupted, interrupt_signals, take_results
 
 DEFAULT_TIMEOUT_S = 30.0
 POLL_S = 0.2
@@ -163,6 +163,10 @@ class DaskPool:
         results, finished = [None] * len(tasks), []
         futures = [self.client.submit(fn, *task, pure=False) for task in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
+
+        def position(future):
+            return index[future.key]
+
         pending = set(futures)
         caught = Caught()
         try:
@@ -171,16 +175,10 @@ class DaskPool:
                 while pending:
                     # The client's futures are read with signals held (a signal is handled
                     # between the polls, never inside the client's locks; execution.py).
-                    ready, failed = [], None
                     with signals_held():
                         done = {f for f in pending if f.done()}
                         pending -= done
-                        for future in sorted(done, key=lambda f: index[f.key]):
-                            try:
-                                ready.append((index[future.key], future.result()))
-                            except BaseException as err:  # after the ones before it
-                                failed = err
-                                break
+                        ready, failed = take_results(sorted(done, key=position), position)
                     if not done:
                         time.sleep(POLL_S)
                     for i, value in ready:
