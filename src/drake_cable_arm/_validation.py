@@ -26,7 +26,8 @@ def joint_vector(name, value, num_joints, *, low=None, high=None, low_open=True,
     if arr.size != num_joints:
         raise ConfigError(
             f"{name} has {arr.size} values {arr.tolist()} but the arm has {num_joints} "
-            f"joints: give one value per joint or a single scalar"
+            f"joints: give one value per joint or a single scalar",
+            path=name,
         )
     for i, x in enumerate(arr):
         check_scalar(f"{name}[{i}]", x, low=low, high=high, low_open=low_open, high_open=high_open)
@@ -38,15 +39,16 @@ def check_scalar(name, value, *, low=None, high=None, low_open=True, high_open=T
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{name} = {value!r} is not a number") from None
+        raise ConfigError(f"{name} = {value!r} is not a number", path=name) from None
     if not math.isfinite(x):
-        raise ConfigError(f"{name} = {x} is not finite")
+        raise ConfigError(f"{name} = {x} is not finite", path=name)
     ok_low = low is None or (x > low if low_open else x >= low)
     ok_high = high is None or (x < high if high_open else x <= high)
     if not (ok_low and ok_high):
         raise ConfigError(
             f"{name} = {x:g} is outside the allowed range "
-            f"{describe_range(low, high, low_open, high_open)}"
+            f"{describe_range(low, high, low_open, high_open)}",
+            path=name,
         )
     return x
 

@@ -16,12 +16,10 @@ import re
 # The verified causes of a failed run, as campaign and tune rows name them (``failure``).
 FAILURE_CAUSES = ("closed_loop", "integrator", "controller_error")
 
-# The field a message starts with: ``plant.motor.Ks[0] = ...``, ``--duration = ...``,
-# optionally after the file it is in (``scenario file 'x.yaml': ...``).
-_FIELD = re.compile(
-    r"^(?:[\w ]*file '[^']*': )?(--[\w-]+|[A-Za-z_][\w-]*(?:\.[\w-]+|\[\d+\])*)"
-    r"(?= (?:=|is|has|must|and|in|:)\b| =)"
-)
+# What a raiser that passes no ``path`` gets. Every raise outside studies/ passes one (None
+# where no field is concerned); studies/ raises still have theirs read out of the message
+# until they pass it too (tests/test_errors_carry_paths.py: NOT_YET_PASSING_PATH).
+_READ_FROM_MESSAGE = object()
 
 
 class ConfigError(ValueError):
@@ -29,17 +27,59 @@ class ConfigError(ValueError):
 
     Attributes:
         path: the field by its YAML path (``plant.motor.Ks[0]``), or the option
-            (``--duration``), where the message names one; else None.
+            (``--duration``), that the refusal is about; None where it is about no field.
         file: the file it came from, where known; else None.
     """
 
-    def __init__(self, message: str, path: str | None = None, file: str | None = None):
+    def __init__(self, message: str, path=_READ_FROM_MESSAGE, file: str | None = None):
         super().__init__(message)
-        if path is None:
-            match = _FIELD.match(message)
-            path = match.group(1) if match else None
+        if path is _READ_FROM_MESSAGE:
+            path = _path_read_from_message(message)
         self.path = path
         self.file = file
+
+    def within(self, prefix: str = "", *, field: str = "", file: str | None = None):
+        """This refusal as seen from what holds it: ``prefix`` before the message (the file it
+        came from: ``"scenario file 'x.yaml': "``), ``field`` before both the message and the
+        path (a study's ``"vary."``), and ``file`` (kept where not given). Raise it ``from
+        None``."""
+        path = field + self.path if self.path is not None else None
+        return type(self)(
+            f"{prefix}{field}{self}", path=path, file=self.file if file is None else file
+        )
+
+    def renamed(self, path: str):
+        """This refusal about the same field named ``path`` where it is read (a controller's
+        ``Mbar[0]`` as ``gains.sm_sta.Mbar[0]``): the message opens with its own ``path``
+        (``check_scalar``'s and ``joint_vector``'s do), which ``path`` replaces."""
+        message = str(self)
+        if self.path and message.startswith(self.path):
+            message = message[len(self.path) :]
+        else:
+            message = f": {message}"
+        return type(self)(f"{path}{message}", path=path, file=self.file)
+
+    def __reduce__(self):  # path and file survive pickling (process pools)
+        return _rebuild_config, (type(self), str(self), self.path, self.file)
+
+
+def _rebuild_config(cls, message, path, file):
+    return cls(message, path=path, file=file)
+
+
+# studies/ only, until its raises pass ``path=``: then delete this and _READ_FROM_MESSAGE
+# (``path`` becomes a plain argument). The field a message starts with:
+# ``plant.motor.Ks[0] = ...``, ``--duration = ...``, optionally after the file it is in
+# (``scenario file 'x.yaml': ...``).
+_FIELD = re.compile(
+    r"^(?:[\w ]*file '[^']*': )?(--[\w-]+|[A-Za-z_][\w-]*(?:\.[\w-]+|\[\d+\])*)"
+    r"(?= (?:=|is|has|must|and|in|:)\b| =)"
+)
+
+
+def _path_read_from_message(message):
+    match = _FIELD.match(message)
+    return match.group(1) if match else None
 
 
 class SimulationDiverged(RuntimeError):

@@ -176,15 +176,17 @@ def defer_if_held(signum) -> bool:
     return False
 
 
-def writable_dir(path, field="out_dir"):
+def writable_dir(path, field="out_dir", label=None):
     """Creates ``path`` if needed and proves it can be written (ValueError naming ``field``
-    otherwise)."""
+    otherwise, as ``label`` where given: ``"--out: the run's folder"``)."""
     path = os.fspath(path)
+    label = label or field
     if os.path.exists(path) and not os.path.isdir(path):
         mode = os.stat(path).st_mode
         what = "a file" if stat.S_ISREG(mode) else file_kind(mode)
         raise ConfigError(
-            f"{field} {path!r} is {what}, not a folder: give a folder (it is created if missing)"
+            f"{label} {path!r} is {what}, not a folder: give a folder (it is created if missing)",
+            path=field,
         )
     try:
         os.makedirs(path, exist_ok=True)
@@ -192,10 +194,12 @@ def writable_dir(path, field="out_dir"):
             pass
     except FileExistsError:
         raise ConfigError(
-            f"{field} {path!r} cannot be created: a part of it is a file, not a folder"
+            f"{label} {path!r} cannot be created: a part of it is a file, not a folder", path=field
         ) from None
     except OSError as err:
-        raise ConfigError(f"{field} {path!r} cannot be written: {err.strerror or err}") from None
+        raise ConfigError(
+            f"{label} {path!r} cannot be written: {err.strerror or err}", path=field
+        ) from None
     return path
 
 
@@ -203,13 +207,14 @@ def check_outputs(folder, names, field="out_dir"):
     """Proves before a run that ``folder`` (created if missing) can hold the files ``names``:
     ValueError naming ``field`` when ``folder`` is a file or read-only, or a target is a
     folder. Returns the target paths."""
-    writable_dir(folder, f"{field}: the run's folder")
+    writable_dir(folder, field, f"{field}: the run's folder")
     paths = [os.path.join(folder, name) for name in names]
     for path in paths:
         if os.path.isdir(path):
             raise ConfigError(
                 f"{field}: {path!r} is a folder, so the run could not be saved "
-                "there: remove it or choose another --out"
+                "there: remove it or choose another --out",
+                path=field,
             )
     return paths
 
@@ -222,7 +227,8 @@ def builtin_or_file(ref, builtin, builtin_path, what):
     if str(ref).endswith((".yaml", ".yml")):
         return check_regular(str(ref), f"{what} file")
     raise ConfigError(
-        f"{what} = {ref!r} is unknown: choose one of {', '.join(builtin)} or give a .yaml file"
+        f"{what} = {ref!r} is unknown: choose one of {', '.join(builtin)} or give a .yaml file",
+        path=what,
     )
 
 
@@ -238,7 +244,7 @@ def refuse_links(root, field="--out"):
                     f"{field} {root!r} holds a symbolic link {os.path.relpath(path, root)!r} "
                     f"(to {os.readlink(path)!r}): a run writes only inside its folder and "
                     "never follows a link; remove it or choose another folder",
-                    field,
+                    path=field,
                 )
 
 
@@ -254,7 +260,7 @@ def inside(root, *names, field="--out"):
         raise ConfigError(
             f"{field}: {shown[:80]!r} would be written outside {root!r}: a run writes only "
             "inside the folder it is given",
-            field,
+            path=field,
         )
     return path
 
@@ -283,7 +289,7 @@ class FolderLock:
         if os.path.islink(lock):
             raise ConfigError(
                 f"{self.field} {self.path!r}: {LOCK_NAME} is a symbolic link: remove it",
-                self.field,
+                path=self.field,
             )
         flags = os.O_RDWR | os.O_CREAT | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0)
         try:
@@ -291,7 +297,7 @@ class FolderLock:
         except OSError as err:
             raise ConfigError(
                 f"{self.field} {self.path!r}: cannot create {LOCK_NAME}: {err.strerror or err}",
-                self.field,
+                path=self.field,
             ) from None
         mode = os.fstat(fd).st_mode
         if not stat.S_ISREG(mode):
@@ -299,7 +305,7 @@ class FolderLock:
             raise ConfigError(
                 f"{self.field} {self.path!r}: {LOCK_NAME} is {file_kind(mode)}, not a regular "
                 "file: remove it",
-                self.field,
+                path=self.field,
             )
         os.set_blocking(fd, True)
         try:
@@ -310,7 +316,7 @@ class FolderLock:
             raise ConfigError(
                 f"{self.field} {self.path!r} is in use by another run ({holder or 'pid ?'}): "
                 "wait for it to finish or choose another folder",
-                self.field,
+                path=self.field,
             ) from None
         previous = _read_small(fd)
         if previous:
@@ -357,7 +363,9 @@ def file_kind(mode) -> str:
     return "not a regular file"
 
 
-def open_regular(path, what, max_bytes=MAX_READ_BYTES, folder=False, why="", named=True):
+def open_regular(
+    path, what, max_bytes=MAX_READ_BYTES, folder=False, why="", named=True, field=None
+):
     """``path`` opened for reading (binary) when it is a regular file of at most ``max_bytes``
     (``folder``: a folder is also accepted, and then its path is returned, not opened).
 
@@ -366,7 +374,8 @@ def open_regular(path, what, max_bytes=MAX_READ_BYTES, folder=False, why="", nam
     descriptor (``fstat``), so a link to ``/dev/zero``, a FIFO, a socket or a device is refused
     before one byte is read. ConfigError, one line naming ``what`` and the file: it does not
     exist, is not a regular file (which kind it is), is too large (``why``: the reason of the
-    bound, in words), or cannot be read (``named=False``: ``what`` alone names it)."""
+    bound, in words), or cannot be read (``named=False``: ``what`` alone names it); its
+    ``path`` is ``field``, the field or option that names the file, if any."""
     path = os.fspath(path)
     label = f"{what} {_quoted(path)}" if named else what
     flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
@@ -374,15 +383,19 @@ def open_regular(path, what, max_bytes=MAX_READ_BYTES, folder=False, why="", nam
         fd = os.open(path, flags)
     except FileNotFoundError:
         where = "is a broken symbolic link" if os.path.islink(path) else "does not exist"
-        raise ConfigError(f"{label} {where}", file=path) from None
+        raise ConfigError(f"{label} {where}", file=path, path=field) from None
     except OSError as err:
         with contextlib.suppress(OSError):  # a socket cannot be opened: say what it is
             mode = os.stat(path).st_mode
             if not stat.S_ISREG(mode) and not (folder and stat.S_ISDIR(mode)):
                 raise ConfigError(
-                    f"{label} is {file_kind(mode)}, not a regular file: give a file", file=path
+                    f"{label} is {file_kind(mode)}, not a regular file: give a file",
+                    file=path,
+                    path=field,
                 ) from None
-        raise ConfigError(f"{label} cannot be read: {err.strerror or err}", file=path) from None
+        raise ConfigError(
+            f"{label} cannot be read: {err.strerror or err}", file=path, path=field
+        ) from None
     try:
         info = os.fstat(fd)
         if folder and stat.S_ISDIR(info.st_mode):
@@ -392,12 +405,14 @@ def open_regular(path, what, max_bytes=MAX_READ_BYTES, folder=False, why="", nam
             raise ConfigError(
                 f"{label} is {file_kind(info.st_mode)}, not a regular file: give a file",
                 file=path,
+                path=field,
             )
         if info.st_size > max_bytes:
             raise ConfigError(
                 f"{label} is {_size(info.st_size)}: at most {_size(max_bytes)} is read"
                 + (f" ({why})" if why else ""),
                 file=path,
+                path=field,
             )
         os.set_blocking(fd, True)
         return os.fdopen(fd, "rb")
@@ -406,27 +421,29 @@ def open_regular(path, what, max_bytes=MAX_READ_BYTES, folder=False, why="", nam
         raise
 
 
-def read_regular(path, what, max_bytes=MAX_READ_BYTES, named=True, why="") -> bytes:
+def read_regular(path, what, max_bytes=MAX_READ_BYTES, named=True, why="", field=None) -> bytes:
     """The bytes of ``path`` as ``open_regular`` checks it (never more than ``max_bytes``:
     a file that grows while it is read is refused as too large)."""
     label = f"{what} {_quoted(path)}" if named else what
-    with open_regular(path, what, max_bytes, named=named, why=why) as f:
+    with open_regular(path, what, max_bytes, named=named, why=why, field=field) as f:
         try:
             data = f.read(max_bytes + 1)
         except OSError as err:
             raise ConfigError(
-                f"{label} cannot be read: {err.strerror or err}", file=str(path)
+                f"{label} cannot be read: {err.strerror or err}", file=str(path), path=field
             ) from None
     if len(data) > max_bytes:
         raise ConfigError(
-            f"{label} is larger than {_size(max_bytes)}: at most that is read", file=str(path)
+            f"{label} is larger than {_size(max_bytes)}: at most that is read",
+            file=str(path),
+            path=field,
         )
     return data
 
 
-def check_regular(path, what, folder=False):
+def check_regular(path, what, folder=False, field=None):
     """``path`` when ``open_regular`` would open it (ConfigError otherwise); nothing is read."""
-    found = open_regular(path, what, float("inf"), folder)
+    found = open_regular(path, what, float("inf"), folder, field=field)
     if not isinstance(found, str):
         found.close()
     return os.fspath(path)

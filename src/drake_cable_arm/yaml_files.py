@@ -169,7 +169,9 @@ def read_text(path, what):
     raw = read_regular(path, f"{what} file", MAX_FILE_BYTES, why=why)
     if b"\0" in raw:
         raise ConfigError(
-            f"{label} is not a YAML text file (it holds NUL bytes: binary data?)", file=str(path)
+            f"{label} is not a YAML text file (it holds NUL bytes: binary data?)",
+            file=str(path),
+            path=None,
         )
     try:
         return raw.decode("utf-8")
@@ -179,6 +181,7 @@ def read_text(path, what):
             f"{label} is not UTF-8 text: byte 0x{raw[err.start]:02x} on line {line} "
             "cannot be decoded",
             file=str(path),
+            path=None,
         ) from None
 
 
@@ -196,11 +199,11 @@ def parse_text(text, label):
         if "\t" in problem or "'\\t'" in problem:
             problem = "a tab character: indent with spaces"
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
-        raise ConfigError(f"{label}: {where}: {one_line(problem)}") from None
+        raise ConfigError(f"{label}: {where}: {one_line(problem)}", path=None) from None
     except yaml.YAMLError as err:
-        raise ConfigError(f"{label}: {one_line(err)}") from None
+        raise ConfigError(f"{label}: {one_line(err)}", path=None) from None
     except RecursionError:
-        raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels") from None
+        raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels", path=None) from None
     return data, root
 
 
@@ -211,11 +214,11 @@ def _check_size(root, label):
 
     def size(node, depth, path):
         if depth > MAX_DEPTH:
-            raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels")
+            raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels", path=None)
         key = id(node)
         if key in path:
             raise ConfigError(
-                f"{label}: an alias refers to itself (line {node.start_mark.line + 1})"
+                f"{label}: an alias refers to itself (line {node.start_mark.line + 1})", path=None
             )
         if key in sizes:
             return sizes[key]
@@ -232,7 +235,8 @@ def _check_size(root, label):
                 raise ConfigError(
                     f"{label}: line {node.start_mark.line + 1}: its aliases expand to more than "
                     f"{MAX_NODES} values (an alias bomb?): write the values out or use fewer "
-                    "aliases"
+                    "aliases",
+                    path=None,
                 )
         sizes[key] = total
         return total
@@ -257,6 +261,7 @@ def load_mapping(path, what, keys=None):
         allowed = f" of {', '.join(keys)}" if keys else ""
         raise ConfigError(
             f"{what} file {excerpt(str(path), 200)} holds {type(data).__name__} "
-            f"{excerpt(data)}, not a mapping{allowed}"
+            f"{excerpt(data)}, not a mapping{allowed}",
+            path=None,
         )
     return data

@@ -128,7 +128,7 @@ def rejoin_limits(reference, duration, num_joints, urdf_speed=None, speed=None, 
                 f"{field} = {value[i]:g} is not allowed for joint {i + 1}: the rejoin must be "
                 f"faster than the reference's own peak {what}, {peak[i]:.4g} (the allowed "
                 f"range is ({peak[i]:.4g}, inf))",
-                field,
+                path=field,
             )
         limits.append(value)
         sources.append(f"{what}: {field}")

@@ -39,10 +39,11 @@ def parse_joint_values(text, field):
         try:
             x = float(item)
         except ValueError:
-            raise ConfigError(f"{field} = {text!r}: {item!r} is not a number", field) from None
+            raise ConfigError(f"{field} = {text!r}: {item!r} is not a number", path=field) from None
         if not (math.isfinite(x) and x > 0):
             raise ConfigError(
-                f"{field} = {text!r}: {item.strip()} is outside the allowed range (0, inf)", field
+                f"{field} = {text!r}: {item.strip()} is outside the allowed range (0, inf)",
+                path=field,
             )
         values.append(x)
     return values
@@ -52,7 +53,7 @@ def per_joint(values, num_joints, field):
     """``values`` (1 or ``num_joints`` of them) as an array of ``num_joints``."""
     if len(values) not in (1, num_joints):
         raise ConfigError(
-            f"{field} has {len(values)} values: give 1 or {num_joints} (one per joint)", field
+            f"{field} has {len(values)} values: give 1 or {num_joints} (one per joint)", path=field
         )
     return np.broadcast_to(np.asarray(values, dtype=float), (num_joints,)).copy()
 
@@ -63,7 +64,10 @@ def torque_limit(scenario, num_joints, option=None, allow_none=True):
     allowed only where ``allow_none``; a list of values: those)."""
     if option == "none":
         if not allow_none:
-            raise ConfigError("--torque-limit = 'none' is not allowed here: give a limit in N m")
+            raise ConfigError(
+                "--torque-limit = 'none' is not allowed here: give a limit in N m",
+                path="--torque-limit",
+            )
         return None, "asked for with --torque-limit none"
     if option is not None:
         values, source = option, "--torque-limit"

@@ -58,7 +58,7 @@ def check_lcm_url(url, field="--lcm"):
     """
     match = _URL.match(str(url))
     if match is None:
-        raise ConfigError(f"{field} = {url!r} is not allowed: give {URL_FORM}")
+        raise ConfigError(f"{field} = {url!r} is not allowed: give {URL_FORM}", path=field)
     try:
         group = ipaddress.IPv4Address(match["group"])
     except ValueError:
@@ -66,23 +66,28 @@ def check_lcm_url(url, field="--lcm"):
     if group is None or not group.is_multicast:
         raise ConfigError(
             f"{field} = {url!r}: group {match['group']!r} is not an IPv4 "
-            "multicast address (224.0.0.0 to 239.255.255.255)"
+            "multicast address (224.0.0.0 to 239.255.255.255)",
+            path=field,
         )
     port = match["port"]
     if not port.isdigit() or not 1 <= int(port) <= 65535:
         raise ConfigError(
-            f"{field} = {url!r}: port {port!r} is outside the allowed range [1, 65535]"
+            f"{field} = {url!r}: port {port!r} is outside the allowed range [1, 65535]", path=field
         )
     for option in filter(None, (match["options"] or "").split("&")):
         key, _, value = option.partition("=")
         if key not in _OPTIONS:
             raise ConfigError(
-                f"{field} = {url!r}: option {key!r} is unknown: choose one of {', '.join(_OPTIONS)}"
+                f"{field} = {url!r}: option {key!r} is unknown: "
+                f"choose one of {', '.join(_OPTIONS)}",
+                path=field,
             )
         low, high = _OPTIONS[key]
         if not value.isdigit() or not low <= int(value) <= high:
             raise ConfigError(
-                f"{field} = {url!r}: {key} = {value!r} is outside the allowed range [{low}, {high}]"
+                f"{field} = {url!r}: {key} = {value!r} is outside the allowed range "
+                f"[{low}, {high}]",
+                path=field,
             )
     return str(url)
 
@@ -129,7 +134,7 @@ def encode_status(utime, q, v, tau_applied, tau_s, run=1, state=RUNNING):
     msg = lcmt_iiwa_status()
     n = len(q)
     if n < 2:
-        raise ConfigError(f"the bridge needs an arm of 2 joints or more, not {n}")
+        raise ConfigError(f"the bridge needs an arm of 2 joints or more, not {n}", path=None)
     msg.utime, msg.num_joints = int(utime), n
     msg.joint_position_measured = [float(x) for x in q]
     msg.joint_velocity_estimated = [float(x) for x in v]

@@ -46,7 +46,7 @@ class LcmBus:
             raise ConfigError(
                 f"{field} = {url!r}: no route to the multicast group {group} ({err.strerror}): "
                 "LCM needs one, e.g. `sudo ip route add 224.0.0.0/4 dev lo` (loopback)",
-                field,
+                path=field,
             ) from None
         with _c_stderr() as said:
             try:
@@ -62,7 +62,7 @@ class LcmBus:
                 if "in use" in reason
                 else "cannot be opened"
             )
-            raise ConfigError(f"{field} = {url!r}: {hint} ({reason})", field)
+            raise ConfigError(f"{field} = {url!r}: {hint} ({reason})", path=field)
 
     def subscribe(self, channel):
         """An Inbox collecting ``channel`` from now on (each subscriber has its own)."""

@@ -47,7 +47,8 @@ class WatchdogConfig:
         if self.behaviour not in SAFE_BEHAVIOURS:
             raise ConfigError(
                 f"watchdog behaviour = {self.behaviour!r} is unknown: choose one "
-                f"of {', '.join(SAFE_BEHAVIOURS)}"
+                f"of {', '.join(SAFE_BEHAVIOURS)}",
+                path="behaviour",
             )
         check_scalar("watchdog damping", self.damping, low=0.0, low_open=False)
         return self

@@ -156,7 +156,9 @@ def engine_of(args):
     if args.workers is not None and args.workers < 1:
         from ..errors import ConfigError
 
-        raise ConfigError(f"--workers {args.workers} is not allowed: must be >= 1", "--workers")
+        raise ConfigError(
+            f"--workers {args.workers} is not allowed: must be >= 1", path="--workers"
+        )
     return args.workers, scheduler_of(args)
 
 
@@ -169,7 +171,7 @@ def scheduler_of(args):
 
         raise ConfigError(
             f"--scheduler-timeout {timeout!r} is not allowed: give seconds in (0, 3600]",
-            "--scheduler-timeout",
+            path="--scheduler-timeout",
         )
     if args.scheduler is None:
         return None

@@ -40,14 +40,15 @@ def run(args) -> int:
     if args.controller != "cnftsm_sta":
         raise ConfigError(
             f"--controller {args.controller}: the gain condition (21)-(22) is "
-            "derived for the proposed controller cnftsm_sta only"
+            "derived for the proposed controller cnftsm_sta only",
+            path="--controller",
         )
     from ..controllers.gains import joint_count, validate
 
     gains = load_gains(args.controller, args.gains, where="--gains")
     n = args.joints if args.joints is not None else max(joint_count(gains), 2)
     if n < 1:
-        raise ConfigError(f"--joints {n} is not allowed: must be >= 1")
+        raise ConfigError(f"--joints {n} is not allowed: must be >= 1", path="--joints")
     gains = validate(args.controller, gains, n)
     rows = check_gain_condition(gains, args.delta1, args.delta2)
     print(

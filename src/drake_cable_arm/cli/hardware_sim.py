@@ -134,7 +134,7 @@ def run(args) -> int:
         raise ConfigError(
             f"--watchdog-ms {args.watchdog_ms:g} is not allowed: at least one controller "
             f"period, {scenario.period * 1e3:g} ms (the scenario's period)",
-            "--watchdog-ms",
+            path="--watchdog-ms",
         )
     watchdog = WatchdogConfig(args.watchdog_ms * 1e-3, args.safe, args.damping)
     watchdog.validate(scenario.period)

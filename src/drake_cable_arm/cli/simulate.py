@@ -64,14 +64,15 @@ def check_not_a_study(out, scenario):
             raise ConfigError(
                 f"--out {out} holds a {kind} study ({kind}.json) that a single run must not "
                 "write into: choose another --out",
-                "--out",
+                path="--out",
             )
     folder = os.path.join(out, scenario)
     if os.path.isfile(os.path.join(folder, "metrics.md")):
         raise ConfigError(
             f"--out {out}: {folder} holds a reproduce study (metrics.md, figures) "
             "that this run's log would no longer match: choose another --out, or "
-            "re-run the study with reproduce --scenario ... --controllers ..."
+            "re-run the study with reproduce --scenario ... --controllers ...",
+            path="--out",
         )
 
 
@@ -86,7 +87,7 @@ def check_no_links(out, scenario):
             f"--out {out!r}: {scenario} is a symbolic link (to {os.readlink(folder)!r}): a run "
             "writes only inside its folder and never follows a link; remove it or choose "
             "another --out",
-            "--out",
+            path="--out",
         )
     if os.path.isdir(folder):
         refuse_links(folder, "--out")

@@ -67,11 +67,11 @@ def joint_count(gains):
 
 def _number(where, value):
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ConfigError(f"{where} = {value!r} must be a number")
+        raise ConfigError(f"{where} = {value!r} must be a number", path=where)
     try:
         return float(value)  # YAML 1.1 reads 2e-3 as a string
     except ValueError:
-        raise ConfigError(f"{where} = {value!r} must be a number") from None
+        raise ConfigError(f"{where} = {value!r} must be a number", path=where) from None
 
 
 def _key(where, key):
@@ -92,7 +92,8 @@ def _from_mapping(controller, mapping, where):
         except TypeError as err:
             raise ConfigError(
                 f"{where or 'gains'}: {name}'s gains have no defaults ({err}): "
-                f"name a '{PRESET_KEY}' or give every field"
+                f"name a '{PRESET_KEY}' or give every field",
+                path=where or None,
             ) from None
     else:
         base = _preset(spec, name, base_name, _key(where, PRESET_KEY))
@@ -114,12 +115,16 @@ def _from_mapping(controller, mapping, where):
         if key not in fields:
             raise ConfigError(
                 f"{_key(where, key)} is not a gain of {name}: its gains are "
-                f"{', '.join(fields)} (and '{PRESET_KEY}', '{JOINTS_KEY}')"
+                f"{', '.join(fields)} (and '{PRESET_KEY}', '{JOINTS_KEY}')",
+                path=_key(where, key),
             )
         if fields[key]:
             items = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
             if len(items) == 0:
-                raise ConfigError(f"{_key(where, key)} = [] must hold one value or one per joint")
+                raise ConfigError(
+                    f"{_key(where, key)} = [] must hold one value or one per joint",
+                    path=_key(where, key),
+                )
             changes[key] = [_number(f"{_key(where, key)}[{i}]", v) for i, v in enumerate(items)]
         else:
             changes[key] = _number(_key(where, key), value)
@@ -133,15 +138,17 @@ def _from_mapping(controller, mapping, where):
         (a, na), (b, nb) = sorted(lengths.items(), key=lambda kv: kv[1])[:: len(lengths) - 1]
         raise ConfigError(
             f"{_key(where, b)} has {nb} values but {_key(where, a)} has {na}: "
-            "give one value per joint (every list the same length) or one value"
+            "give one value per joint (every list the same length) or one value",
+            path=_key(where, b),
         )
     try:
         validate(controller, gains, joint_count(gains))
     except ValueError as err:
-        message = str(err)
-        if message.startswith(f"{name}."):  # validated_gains names fields name.field
-            message = message[len(name) + 1 :]
-        raise ConfigError(_key(where, message)) from None
+        field = getattr(err, "path", None)
+        if field and field.startswith(f"{name}."):  # validated_gains names fields name.field
+            raise err.renamed(_key(where, field[len(name) + 1 :])) from None
+        field = _key(where, field) if field else where or None
+        raise ConfigError(_key(where, str(err)), path=field) from None
     return gains
 
 
@@ -161,7 +168,8 @@ def _joint_map(value, where, base, base_name):
     if not isinstance(value, (list, tuple)) or not value:
         raise ConfigError(
             f"{where} = {value!r} must be a non-empty list of joint numbers (from 1), one per "
-            "joint of the arm"
+            "joint of the arm",
+            path=where,
         )
     m = joint_count(base)
     what = f"preset {base_name}" if base_name else "the defaults"
@@ -169,14 +177,19 @@ def _joint_map(value, where, base, base_name):
     for i, j in enumerate(value):
         whole = not isinstance(j, bool) and isinstance(j, (int, float)) and float(j) == int(j)
         if not whole:
-            raise ConfigError(f"{where}[{i}] = {j!r} must be a whole joint number (from 1)")
+            raise ConfigError(
+                f"{where}[{i}] = {j!r} must be a whole joint number (from 1)", path=f"{where}[{i}]"
+            )
         if m > 1 and not 1 <= int(j) <= m:
             raise ConfigError(
                 f"{where}[{i}] = {j!r} is outside the allowed range [1, {m}]: {what} has "
-                f"gains for {m} joints"
+                f"gains for {m} joints",
+                path=f"{where}[{i}]",
             )
         if m == 1 and int(j) < 1:
-            raise ConfigError(f"{where}[{i}] = {j!r} is outside the allowed range [1, inf)")
+            raise ConfigError(
+                f"{where}[{i}] = {j!r} is outside the allowed range [1, inf)", path=f"{where}[{i}]"
+            )
         out.append(int(j) if m > 1 else 1)
     return out
 
@@ -191,7 +204,8 @@ def check_joint_map(source, num_joints, where="gains"):
     if isinstance(joints, (list, tuple)) and len(joints) != num_joints:
         raise ConfigError(
             f"{_key(where, JOINTS_KEY)} = {list(joints)} has {len(joints)} entries but the arm "
-            f"has {num_joints} joints: give one source joint per joint of the arm"
+            f"has {num_joints} joints: give one source joint per joint of the arm",
+            path=_key(where, JOINTS_KEY),
         )
 
 
@@ -199,7 +213,8 @@ def _preset(spec, name, preset, where):
     if not isinstance(preset, str) or preset not in spec.presets:
         raise ConfigError(
             f"{where} = {preset!r} is not a preset of {name}: choose one of "
-            f"{', '.join(spec.presets)}"
+            f"{', '.join(spec.presets)}",
+            path=where,
         )
     return copy.deepcopy(spec.presets[preset])  # a caller's edits never reach the preset
 
@@ -235,8 +250,8 @@ def load_gains(controller, source=None, *, where="gains"):
         data = _read_file(path, "gains file")
         try:
             return _from_mapping(controller, data, "")
-        except ValueError as err:
-            raise ConfigError(f"gains file {path!r}: {err}") from None
+        except ConfigError as err:
+            raise err.within(f"gains file {path!r}: ", file=path) from None
     if source is None:
         return _from_mapping(controller, {}, where)
     if isinstance(source, str):
@@ -246,7 +261,8 @@ def load_gains(controller, source=None, *, where="gains"):
     raise ConfigError(
         f"{where} for {name} must be a preset name, a .yaml gains file, a "
         f"mapping of gain fields or a {spec.gains_type.__name__}, not "
-        f"{type(source).__name__}"
+        f"{type(source).__name__}",
+        path=where,
     )
 
 

@@ -49,7 +49,8 @@ class NftsmFastGains:
             if not p > gm:
                 raise ConfigError(
                     f"nftsm_fast.psi[{i}] = {p:g} is outside the allowed range "
-                    f"(gamma = {gm:g}, inf): eq. (35) needs psi > gamma"
+                    f"(gamma = {gm:g}, inf): eq. (35) needs psi > gamma",
+                    path=f"nftsm_fast.psi[{i}]",
                 )
         return g
 

@@ -73,7 +73,8 @@ def _as_spec(obj, ref):
         if missing:
             raise ConfigError(
                 f"controller = {ref!r} is a {type(obj).__name__}, not a ControllerSpec "
-                f"(it has no {', '.join(missing)})"
+                f"(it has no {', '.join(missing)})",
+                path="controller",
             )
         try:
             spec = ControllerSpec(
@@ -88,7 +89,8 @@ def _as_spec(obj, ref):
         except Exception as err:  # noqa: BLE001 - a duck-typed object is named, not a traceback
             raise ConfigError(
                 f"controller = {ref!r}: its {type(obj).__name__} is not a ControllerSpec "
-                f"and cannot be read as one ({_error(err)})"
+                f"and cannot be read as one ({_error(err)})",
+                path="controller",
             ) from None
     _check_spec(spec, ref)
     return spec
@@ -116,7 +118,7 @@ def _check_spec(spec, ref):
     if spec.name is None and not isinstance(law_name, str):
         problems.append("its law has no name and the spec gives none")
     if problems:
-        raise ConfigError(f"controller = {ref!r}: {'; '.join(problems)}")
+        raise ConfigError(f"controller = {ref!r}: {'; '.join(problems)}", path="controller")
 
 
 def _short(value):
@@ -156,7 +158,9 @@ def _contained(what, ref, run):
     except BaseException as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
         if _is_signal(err):
             raise
-        raise ConfigError(f"controller = {ref!r}: {what} fails to load: {_error(err)}") from None
+        raise ConfigError(
+            f"controller = {ref!r}: {what} fails to load: {_error(err)}", path="controller"
+        ) from None
 
 
 def _is_signal(err):
@@ -166,14 +170,16 @@ def _is_signal(err):
 
 def _file_module(path, ref):
     path = os.path.abspath(path)
-    check_regular(path, f"controller = {ref!r}: file")
+    check_regular(path, f"controller = {ref!r}: file", field="controller")
     stem = re.sub(r"\W", "_", os.path.splitext(os.path.basename(path))[0])
     name = f"_drake_cable_arm_plugin_{stem}_{hashlib.sha1(path.encode()).hexdigest()[:10]}"
     if name in sys.modules:
         return sys.modules[name]
     module_spec = importlib.util.spec_from_file_location(name, path)
     if module_spec is None or module_spec.loader is None:
-        raise ConfigError(f"controller = {ref!r}: {path!r} is not a Python module")
+        raise ConfigError(
+            f"controller = {ref!r}: {path!r} is not a Python module", path="controller"
+        )
     module = importlib.util.module_from_spec(module_spec)
     sys.modules[name] = module  # dataclasses and pickling look classes up here
     try:
@@ -199,16 +205,17 @@ def _load(ref):
                 module = importlib.import_module(where)
             except ImportError as err:
                 raise ConfigError(
-                    f"controller = {ref!r}: cannot import {where!r} ({err})"
+                    f"controller = {ref!r}: cannot import {where!r} ({err})", path="controller"
                 ) from None
             except BaseException as err:  # noqa: BLE001 - see _contained
                 if _is_signal(err):
                     raise
                 raise ConfigError(
-                    f"controller = {ref!r}: the module {where!r} fails to load: {_error(err)}"
+                    f"controller = {ref!r}: the module {where!r} fails to load: {_error(err)}",
+                    path="controller",
                 ) from None
         if not hasattr(module, attr):
-            raise ConfigError(f"controller = {ref!r}: {where} has no {attr!r}")
+            raise ConfigError(f"controller = {ref!r}: {where} has no {attr!r}", path="controller")
         spec = _contained(f"{attr} of {where!r}", ref, lambda: _as_spec(getattr(module, attr), ref))
         key = spec.key
     else:
@@ -216,7 +223,8 @@ def _load(ref):
         if ref not in eps:
             names = list(BUILTIN) + [n for n in sorted(eps) if n not in BUILTIN]
             raise ConfigError(
-                f"controller = {ref!r} is unknown: choose one of {', '.join(names)} (or {FORMS})"
+                f"controller = {ref!r} is unknown: choose one of {', '.join(names)} (or {FORMS})",
+                path="controller",
             )
         spec = _contained(
             f"the installed plug-in {eps[ref].value!r}",
@@ -227,12 +235,14 @@ def _load(ref):
     if not _NAME.match(key):
         raise ConfigError(
             f"controller = {ref!r}: its name {key!r} must be a plain file name "
-            "(letters, digits, '_', '-', '.')"
+            "(letters, digits, '_', '-', '.')",
+            path="controller",
         )
     if key in BUILTIN and spec is not BUILTIN[key]:
         raise ConfigError(
             f"controller = {ref!r}: its name {key!r} is a built-in controller's; "
-            "give the ControllerSpec another name"
+            "give the ControllerSpec another name",
+            path="controller",
         )
     return key, spec
 
@@ -267,7 +277,9 @@ def controller_title(name) -> str:
 
 def _checked(ref):
     if not isinstance(ref, str):
-        raise ConfigError(f"controller = {ref!r} must be a name or reference string ({FORMS})")
+        raise ConfigError(
+            f"controller = {ref!r} must be a name or reference string ({FORMS})", path="controller"
+        )
     return _resolve(ref)
 
 

@@ -52,12 +52,14 @@ def delay_samples(L, period):
     if m > MAX_DELAY_SAMPLES:
         raise ConfigError(
             f"L = {L:g} s is {m} samples of period {period:g} s: at most {MAX_DELAY_SAMPLES} "
-            f"(L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds 2 L of samples)"
+            f"(L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds 2 L of samples)",
+            path="L",
         )
     if m < 1 or not math.isclose(m * period, L, rel_tol=1e-9, abs_tol=1e-12):
         raise ConfigError(
             f"L = {L:g} s is not allowed: it must be a positive integer multiple "
-            f"of the sample period {period:g} s (m h, m = 1, 2, ...)"
+            f"of the sample period {period:g} s (m h, m = 1, 2, ...)",
+            path="L",
         )
     return m
 

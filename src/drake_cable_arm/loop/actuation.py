@@ -55,7 +55,9 @@ class Actuation(Diagram):
         )
         builder = DiagramBuilder()
         if self.delay_samples == 0 and self.tau_max is None:
-            raise ConfigError("Actuation needs a delay or a torque limit (neither was given)")
+            raise ConfigError(
+                "Actuation needs a delay or a torque limit (neither was given)", path=None
+            )
         if self.tau_max is not None:
             limit = builder.AddNamedSystem("torque_limit", Saturation(-self.tau_max, self.tau_max))
             builder.ExportInput(limit.get_input_port(0), "tau_m")
@@ -85,7 +87,8 @@ def check_delay_samples(delay_samples) -> int:
     ):
         raise ConfigError(
             f"delay_samples = {delay_samples!r} is not allowed: it must be a "
-            "whole number of samples >= 0"
+            "whole number of samples >= 0",
+            path="delay_samples",
         )
     return int(delay_samples)
 

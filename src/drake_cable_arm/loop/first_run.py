@@ -80,7 +80,7 @@ def cached_check(path, span):
         raise ConfigError(
             f"the integrator cache entry {path!r} is {file_kind(mode)}, not a regular file: "
             f"remove it, or set {CACHE_ENV} to another folder",
-            CACHE_ENV,
+            path=CACHE_ENV,
         )
     try:
         data = json.loads(read_regular(path, "integrator cache entry", MAX_CACHE_BYTES))

@@ -45,24 +45,29 @@ def AddArmModel(plant_or_none=None, *, urdf="", payload_mass=0.0, gravity=9.81):
     """
     urdf = urdf or default_urdf_path()
     if not os.path.lexists(urdf):
-        raise ConfigError(f"urdf = {urdf!r}: no such file")
-    check_regular(urdf, "urdf")  # a FIFO or a device: refused (Drake's parser would block)
+        raise ConfigError(f"urdf = {urdf!r}: no such file", path="urdf")
+    check_regular(
+        urdf, "urdf", field="urdf"
+    )  # a FIFO or a device: refused (Drake's parser would block)
     check_scalar("payload_mass", payload_mass, low=0.0, low_open=False)
     check_scalar("gravity", gravity, low=0.0, low_open=False)
     plant = plant_or_none if plant_or_none is not None else MultibodyPlant(0.0)
     if plant.time_step() != 0.0:
         raise ConfigError(
             f"plant time_step = {plant.time_step()}: the link model must be "
-            "continuous (time_step 0)"
+            "continuous (time_step 0)",
+            path=None,
         )
     try:
         (instance,) = Parser(plant).AddModels(urdf)
     except Exception as err:  # The parser's own message names the problem in the file.
-        raise ConfigError(f"urdf = {urdf!r} could not be parsed: {err}") from None
+        raise ConfigError(f"urdf = {urdf!r} could not be parsed: {err}", path="urdf") from None
     if payload_mass > 0.0:
         if not plant.HasFrameNamed(PAYLOAD_FRAME, instance):
             raise ConfigError(
-                f"payload_mass = {payload_mass:g} needs a frame named {PAYLOAD_FRAME!r} in {urdf!r}"
+                f"payload_mass = {payload_mass:g} needs a frame named {PAYLOAD_FRAME!r} "
+                f"in {urdf!r}",
+                path="payload_mass",
             )
         payload = plant.AddRigidBody(
             "payload",
@@ -90,15 +95,17 @@ def _actuated_revolute_joints(plant, urdf):
             raise ConfigError(
                 f"urdf = {urdf!r}: joint {joint.name()!r} ({joint.type_name()}, "
                 f"{'actuated' if index in actuated else 'no transmission'}) is not allowed: "
-                "every moving joint must be a revolute joint driven by a cable (transmission)"
+                "every moving joint must be a revolute joint driven by a cable (transmission)",
+                path="urdf",
             )
         joints.append(joint)
     if not joints:
-        raise ConfigError(f"urdf = {urdf!r} has no actuated revolute joints")
+        raise ConfigError(f"urdf = {urdf!r} has no actuated revolute joints", path="urdf")
     if plant.num_positions() != len(joints) or plant.num_velocities() != len(joints):
         raise ConfigError(
             f"urdf = {urdf!r}: expected a fixed-base arm with one position "
-            f"per joint, found {plant.num_positions()} positions"
+            f"per joint, found {plant.num_positions()} positions",
+            path="urdf",
         )
     joints.sort(key=lambda j: j.velocity_start())
     return joints
@@ -115,7 +122,7 @@ def count_joints(urdf: str = "") -> int:
     try:
         stat = os.stat(urdf)
     except OSError:
-        raise ConfigError(f"urdf = {urdf!r}: no such file") from None
+        raise ConfigError(f"urdf = {urdf!r}: no such file", path="urdf") from None
     key = (os.path.realpath(urdf), stat.st_size, stat.st_mtime_ns)
     if key not in _JOINT_COUNTS:
         _, joints = AddArmModel(urdf=urdf)

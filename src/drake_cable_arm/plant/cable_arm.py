@@ -150,7 +150,9 @@ class CableArmPlant(Diagram):
         ]
         for name, x in zip(("q", "v", "theta", "theta_dot"), values, strict=True):
             if x.shape != (self.num_joints,):
-                raise ConfigError(f"{name} has shape {x.shape}, expected ({self.num_joints},)")
+                raise ConfigError(
+                    f"{name} has shape {x.shape}, expected ({self.num_joints},)", path=name
+                )
         x = np.concatenate(values)  # [q, v, theta, theta_dot]
         for system, start, stop, offset in self._state_systems:
             system.GetMyMutableContextFromRoot(root_context).SetContinuousState(

@@ -131,7 +131,8 @@ class PlantConfig:
         if self.link_model not in LINK_MODELS:
             raise ConfigError(
                 f"{where}.link_model = {self.link_model!r} is unknown: choose "
-                f"one of {', '.join(LINK_MODELS)}"
+                f"one of {', '.join(LINK_MODELS)}",
+                path=f"{where}.link_model",
             )
         for name, bounds in self.BOUNDS.items():
             check_scalar(f"{where}.{name}", getattr(self, name), **bounds)

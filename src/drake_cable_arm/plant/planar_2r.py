@@ -68,7 +68,8 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
     if plant.num_positions() != 2 or plant.num_velocities() != 2:
         raise ConfigError(
             f"link_model = 'closed_form' needs a 2-joint arm, this one has "
-            f"{plant.num_positions()} positions"
+            f"{plant.num_positions()} positions",
+            path="link_model",
         )
     context = plant.CreateDefaultContext()
 
@@ -100,7 +101,8 @@ def identify_planar_2r(plant, num_checks=20, rtol=1e-9):
                 raise ConfigError(
                     f"link_model = 'closed_form' does not fit this URDF: {name} differs from "
                     f"the MultibodyPlant's at q = {q.round(3).tolist()} (it needs two revolute "
-                    "joints about +z with gravity in the plane); use link_model: multibody"
+                    "joints about +z with gravity in the plane); use link_model: multibody",
+                    path="link_model",
                 )
     return model
 

@@ -205,16 +205,16 @@ def animation_html(logs, urdf="", payload_mass=0.0, fps=DEFAULT_FPS, meshcat=Non
     """The page's HTML of ``logs`` (aligned logs with t, q, q_ref)."""
     t, q, q_ref = (np.asarray(logs[k]) for k in ("t", "q", "q_ref"))
     if q.ndim != 2 or q.shape != q_ref.shape or q.shape[0] != t.size or t.size < 1:
-        raise ConfigError("logs must hold t (N,), q and q_ref (N x n) of one run", "logs")
+        raise ConfigError("logs must hold t (N,), q and q_ref (N x n) of one run", path="logs")
     if not (np.isfinite(q).all() and np.isfinite(q_ref).all()):
-        raise ConfigError("logs hold non-finite angles: there is no arm to draw", "logs")
+        raise ConfigError("logs hold non-finite angles: there is no arm to draw", path="logs")
     duration = float(t[-1] - t[0])
     fps = min(float(fps), MAX_FRAMES / max(duration, 1e-9))
     diagram, plant, meshcat, visualizer, arm, ghost = build_viewer(urdf, payload_mass, meshcat)
     if plant.num_positions(arm) != q.shape[1]:
         raise ConfigError(
             f"the log has {q.shape[1]} joints but the URDF's arm has {plant.num_positions(arm)}",
-            "logs",
+            path="logs",
         )
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)

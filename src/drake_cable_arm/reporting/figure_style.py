@@ -115,9 +115,12 @@ def controller_styles(names, registry=None):
 def check_format(fmt, dpi):
     """ValueError unless ``fmt`` is one of FORMATS and ``dpi`` a number in [50, 1200]."""
     if fmt not in FORMATS:
-        raise ConfigError(f"figure format = {fmt!r} is unknown: choose one of {', '.join(FORMATS)}")
+        raise ConfigError(
+            f"figure format = {fmt!r} is unknown: choose one of {', '.join(FORMATS)}",
+            path="figure_format",
+        )
     if not isinstance(dpi, (int, float)) or not 50 <= dpi <= 1200:
-        raise ConfigError(f"dpi = {dpi!r} is outside the allowed range [50, 1200]")
+        raise ConfigError(f"dpi = {dpi!r} is outside the allowed range [50, 1200]", path="dpi")
 
 
 def save(fig, path, fmt="png", dpi=DEFAULT_DPI):

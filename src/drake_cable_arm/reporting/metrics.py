@@ -117,7 +117,8 @@ def compute_metrics(controller, logs, config, windows=None, reference=None):
         if not mask.any():
             raise ConfigError(
                 f"metrics window [{start}, {end}] s holds no sample of the run "
-                f"[{t[0]:g}, {t[-1]:g}] s"
+                f"[{t[0]:g}, {t[-1]:g}] s",
+                path="metrics.windows",
             )
         r.append(rmse(e_deg[mask]))
         m.append(np.max(np.abs(e_deg[mask]), axis=0))

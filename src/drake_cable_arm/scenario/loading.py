@@ -61,10 +61,10 @@ def load_scenario(name_or_path) -> Scenario:
     scenario = load_unchecked(ref)
     try:
         return scenario.validate()
-    except ValueError as err:
+    except ConfigError as err:
         if ref in BUILTIN:
             raise
-        raise ConfigError(f"scenario file {ref!r}: {err}") from None
+        raise err.within(f"scenario file {ref!r}: ", file=ref) from None
 
 
 def load_unchecked(name_or_path) -> Scenario:
@@ -97,7 +97,8 @@ def _resolve(ref, relative_to=None):
     if not isinstance(ref, str) or not ref.lower().endswith(SUFFIXES):
         where = f"base = {ref!r} in {relative_to!r}" if relative_to else f"scenario = {ref!r}"
         raise ConfigError(
-            f"{where} is unknown: choose one of {', '.join(BUILTIN)} or give a .yaml file"
+            f"{where} is unknown: choose one of {', '.join(BUILTIN)} or give a .yaml file",
+            path="base" if relative_to else "scenario",
         )
     path = ref
     if relative_to is not None and not os.path.isabs(path):
@@ -105,7 +106,9 @@ def _resolve(ref, relative_to=None):
     what = (
         f"base = {ref!r} in {relative_to!r}: file" if relative_to is not None else "scenario file"
     )
-    check_regular(path, what)  # a folder, FIFO or device is named as such; nothing blocks
+    check_regular(
+        path, what, field="base" if relative_to else "scenario"
+    )  # a folder, FIFO or device is named as such; nothing blocks
     return path, False
 
 
@@ -114,9 +117,11 @@ def _load(ref, chain, relative_to=None):
     key = os.path.realpath(path)
     if key in chain:
         names = " -> ".join(os.path.basename(p) for p in (*chain, key))
-        raise ConfigError(f"scenario file {path!r}: base: forms a cycle ({names})")
+        raise ConfigError(f"scenario file {path!r}: base: forms a cycle ({names})", path="base")
     if len(chain) >= MAX_BASE_DEPTH:
-        raise ConfigError(f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files")
+        raise ConfigError(
+            f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files", path="base"
+        )
     text = _read_text(path)
     data, base_lines = _parse(text, path)
     base_ref = None
@@ -125,7 +130,8 @@ def _load(ref, chain, relative_to=None):
         if not isinstance(base_ref, str):
             raise ConfigError(
                 f"scenario file {path!r}: base = {base_ref!r} must be a built-in "
-                "scenario name or a .yaml file"
+                "scenario name or a .yaml file",
+                path="base",
             )
         defaults = _load(base_ref, (*chain, key), relative_to=path)
         lines = text.splitlines(keepends=True)
@@ -135,9 +141,9 @@ def _load(ref, chain, relative_to=None):
     else:
         defaults = Scenario()
     scalars = []
-    where = _find_wrong_type(Scenario, data, scalars=scalars)
-    if where:
-        raise ConfigError(f"scenario file {path!r}: {where}")
+    wrong = _find_wrong_type(Scenario, data, scalars=scalars)
+    if wrong:
+        raise wrong.within(f"scenario file {path!r}: ", file=path)
     if scalars:  # a number where a list of numbers goes: one value, for every joint
         for keys in scalars:
             owner = data
@@ -153,7 +159,7 @@ def _load(ref, chain, relative_to=None):
             else copy.deepcopy(defaults)
         )
     except Exception as err:  # noqa: BLE001 - Drake's message, in one line
-        raise ConfigError(f"scenario file {path!r}: {_one_line(err)}") from None
+        raise ConfigError(f"scenario file {path!r}: {_one_line(err)}", path=None) from None
     if not is_builtin:  # never a base's name (or figure files): they name the outputs
         if "name" not in data:
             scenario.name = _stem(path)
@@ -201,7 +207,8 @@ def _parse(text, path):
     if not isinstance(data, dict):
         raise ConfigError(
             f"scenario file {path!r}: the file holds {type(data).__name__} "
-            f"{_short(data)}, not a mapping of scenario keys"
+            f"{_short(data)}, not a mapping of scenario keys",
+            path=None,
         )
     base_lines = []
     if isinstance(root, yaml.MappingNode):
@@ -215,7 +222,8 @@ def _parse(text, path):
                     _other_key_on(root, line, key_node) for line in base_lines
                 ):
                     raise ConfigError(
-                        f"scenario file {path!r}: line {first + 1}: put base: on a line of its own"
+                        f"scenario file {path!r}: line {first + 1}: put base: on a line of its own",
+                        path="base",
                     )
     return data, base_lines
 
@@ -262,7 +270,7 @@ def _resolve_gains_files(scenario, path):
 
 
 def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
-    """The first ``key = value`` of ``data`` whose type the schema refuses, described; None
+    """The first ``key = value`` of ``data`` whose type the schema refuses, as a ConfigError; None
     when none is found (Drake's own message then stands). A number where the schema has a
     list of numbers is accepted, its keys appended to ``scalars`` (when given) so that the
     caller makes it a one-value list."""
@@ -279,16 +287,18 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             return None  # a mixed union: Drake checks it
         names = {a.__name__: a for a in options}
         if not isinstance(data, dict):
-            return (
+            return ConfigError(
                 f"{path} = {_short(data)} must be a mapping tagged with one of "
-                f"{', '.join('!' + n for n in names)}"
+                f"{', '.join('!' + n for n in names)}",
+                path=path,
             )
         tag = getattr(data, "tag", "")
         if tag:
             if tag not in names:
-                return (
+                return ConfigError(
                     f"{path}: tag !{tag} is unknown: choose one of "
-                    f"{', '.join('!' + n for n in names)}"
+                    f"{', '.join('!' + n for n in names)}",
+                    path=path,
                 )
             return _find_wrong_type(names[tag], data, path, scalars, keys)
         return _find_wrong_type(options[0], data, path, scalars, keys)
@@ -298,7 +308,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             scalars.append(keys)
             return None
         if not isinstance(data, list):
-            return f"{path} = {_short(data)} must be a list"
+            return ConfigError(f"{path} = {_short(data)} must be a list", path=path)
         for i, item in enumerate(data):
             found = _find_wrong_type(args[0], item, f"{path}[{i}]")
             if found:
@@ -307,13 +317,16 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
     fields = _schema_fields(schema)
     if fields is not None:
         if not isinstance(data, dict):
-            return (
+            return ConfigError(
                 f"{path or 'the file'} = {_short(data)} must be a mapping of "
-                f"{', '.join(sorted(fields))}"
+                f"{', '.join(sorted(fields))}",
+                path=path or None,
             )
         for key, value in data.items():
             if not isinstance(key, str):
-                return f"{path or 'the file'}: key {key!r} must be a name"
+                return ConfigError(
+                    f"{path or 'the file'}: key {key!r} must be a name", path=path or None
+                )
             if key in fields:
                 found = _find_wrong_type(
                     fields[key], value, f"{path}.{key}" if path else key, scalars, (*keys, key)
@@ -322,16 +335,19 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
                     return found
             else:
                 name = f"{path}.{key}" if path else key
-                return f"{name} is not a known key: choose one of {', '.join(sorted(fields))}"
+                return ConfigError(
+                    f"{name} is not a known key: choose one of {', '.join(sorted(fields))}",
+                    path=name,
+                )
         return None
     if schema is float and (isinstance(data, bool) or not isinstance(data, (int, float))):
-        return f"{path} = {_short(data)} must be a number"
+        return ConfigError(f"{path} = {_short(data)} must be a number", path=path)
     if schema is int and (isinstance(data, bool) or not isinstance(data, int)):
-        return f"{path} = {_short(data)} must be a whole number"
+        return ConfigError(f"{path} = {_short(data)} must be a whole number", path=path)
     if schema is bool and not isinstance(data, bool):
-        return f"{path} = {_short(data)} must be true or false"
+        return ConfigError(f"{path} = {_short(data)} must be true or false", path=path)
     if schema is str and not isinstance(data, str):
-        return f"{path} = {_short(data)} must be a string"
+        return ConfigError(f"{path} = {_short(data)} must be a string", path=path)
     return None
 
 
@@ -362,7 +378,9 @@ def _find_untagged_union(options, data, path):
                 return None
             return _find_wrong_type(option, data, path)
     kinds = [_KINDS.get(typing.get_origin(o) or o, str(o)) for o in options]
-    return f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}"
+    return ConfigError(
+        f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}", path=path
+    )
 
 
 def _schema_fields(schema):

@@ -43,16 +43,19 @@ def quintic_through_waypoints(times, waypoints):
     times = np.asarray(times, dtype=float)
     waypoints = np.atleast_2d(np.asarray(waypoints, dtype=float))
     if times.ndim != 1 or times.size < 2:
-        raise ConfigError(f"times = {times.tolist()} must hold at least two break times")
+        raise ConfigError(
+            f"times = {times.tolist()} must hold at least two break times", path="times"
+        )
     if not np.all(np.diff(times) > 0):
-        raise ConfigError(f"times = {times.tolist()} must be strictly increasing")
+        raise ConfigError(f"times = {times.tolist()} must be strictly increasing", path="times")
     if waypoints.shape[1] != times.size:
         raise ConfigError(
             f"waypoints has {waypoints.shape[1]} columns but times has "
-            f"{times.size} entries: one waypoint per break time"
+            f"{times.size} entries: one waypoint per break time",
+            path="waypoints",
         )
     if not np.all(np.isfinite(waypoints)):
-        raise ConfigError("waypoints must be finite")
+        raise ConfigError("waypoints must be finite", path="waypoints")
     segments = []
     for j in range(times.size - 1):
         T = times[j + 1] - times[j]
@@ -112,7 +115,8 @@ class SumOfSines(Diagram):
         if a.size != w.size or a.size == 0:
             raise ConfigError(
                 f"amplitudes ({a.size}) and frequencies ({w.size}) must have the "
-                "same non-zero length"
+                "same non-zero length",
+                path="amplitudes",
             )
         for j, x in enumerate(w):
             check_scalar(f"frequencies[{j}]", x, low=0.0, low_open=False)

@@ -276,7 +276,8 @@ def _check_tde_size(gains, period, where):
         raise ConfigError(
             f"{where}.L = {L:g} s is {L / period:.3g} samples of period {period:g} s: at most "
             f"{MAX_DELAY_SAMPLES} (L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds "
-            "2 L of samples in memory)"
+            "2 L of samples in memory)",
+            path=f"{where}.L",
         )
 
 

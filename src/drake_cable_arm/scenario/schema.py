@@ -61,7 +61,8 @@ def encoder_counts(resolution_deg: float, where="sensor.encoder_resolution_deg")
     if abs(counts - round(counts)) > 1e-6 * counts:
         raise ConfigError(
             f"{where} = {resolution_deg:g} is not allowed: "
-            "360 / resolution must be a whole number of counts per revolution"
+            "360 / resolution must be a whole number of counts per revolution",
+            path=where,
         )
     return int(round(counts))
 
@@ -88,7 +89,8 @@ class SensorConfig:
                 raise ConfigError(
                     f"{where}.velocity_cutoff_hz = {self.velocity_cutoff_hz:g} needs "
                     f"{where}.encoder_resolution_deg: the low-pass filters the encoder's "
-                    "velocity estimate, and without encoders the controller reads v exactly"
+                    "velocity estimate, and without encoders the controller reads v exactly",
+                    path=f"{where}.velocity_cutoff_hz",
                 )
         _check_list(
             f"{where}.noise_std_deg", self.noise_std_deg, low=0.0, low_open=False, empty=True
@@ -109,16 +111,21 @@ class QuinticReference:
         if len(self.times) < 2 or not all(a < b for a, b in zip(self.times, self.times[1:])):
             raise ConfigError(
                 f"{where}.times = {self.times} must hold at least two "
-                "strictly increasing break times"
+                "strictly increasing break times",
+                path=f"{where}.times",
             )
         if not self.waypoints_deg:
-            raise ConfigError(f"{where}.waypoints_deg = [] must hold one row per joint")
+            raise ConfigError(
+                f"{where}.waypoints_deg = [] must hold one row per joint",
+                path=f"{where}.waypoints_deg",
+            )
         for i, row in enumerate(self.waypoints_deg):
             _check_list(f"{where}.waypoints_deg[{i}]", row)
             if len(row) != len(self.times):
                 raise ConfigError(
                     f"{where}.waypoints_deg[{i}] has {len(row)} values but "
-                    f"{where}.times has {len(self.times)}"
+                    f"{where}.times has {len(self.times)}",
+                    path=f"{where}.waypoints_deg[{i}]",
                 )
 
 
@@ -134,7 +141,8 @@ class SinusoidReference:
             raise ConfigError(
                 f"{where}.amplitudes_deg ({len(self.amplitudes_deg)} values) and "
                 f"{where}.frequencies_hz ({len(self.frequencies_hz)} values) must be "
-                "non-empty and of the same length"
+                "non-empty and of the same length",
+                path=f"{where}.amplitudes_deg",
             )
         _check_list(f"{where}.amplitudes_deg", self.amplitudes_deg)
         _check_list(f"{where}.frequencies_hz", self.frequencies_hz, low=0.0, low_open=False)
@@ -229,23 +237,27 @@ class MetricsConfig:
 
     def check(self, where="metrics"):
         if not self.windows:
-            raise ConfigError(f"{where}.windows = [] must hold at least one [start, end]")
+            raise ConfigError(
+                f"{where}.windows = [] must hold at least one [start, end]", path=f"{where}.windows"
+            )
         if len(self.windows) > MAX_WINDOWS:
             raise ConfigError(
                 f"{where}.windows holds {len(self.windows)} windows: at most {MAX_WINDOWS} "
                 f"(1 to {MAX_WINDOWS} [start, end] pairs)",
-                f"{where}.windows",
+                path=f"{where}.windows",
             )
         for i, w in enumerate(self.windows):
             if len(w) != 2 or not all(map(math.isfinite, w)) or not w[0] < w[1]:
                 raise ConfigError(
-                    f"{where}.windows[{i}] = {w} must be [start, end] with start < end"
+                    f"{where}.windows[{i}] = {w} must be [start, end] with start < end",
+                    path=f"{where}.windows[{i}]",
                 )
         for phase in ("initial_phase", "peak_phase", "steady_phase"):
             w = getattr(self, phase)
             if len(w) != 2 or not all(map(math.isfinite, w)) or not w[0] < w[1]:
                 raise ConfigError(
-                    f"{where}.{phase} = {w} must be [start, end] with start < end, both finite"
+                    f"{where}.{phase} = {w} must be [start, end] with start < end, both finite",
+                    path=f"{where}.{phase}",
                 )
         check_scalar(f"{where}.convergence_threshold_deg", self.convergence_threshold_deg, low=0.0)
         if self.convergence_hold_s is not None:
@@ -279,10 +291,13 @@ class FigureSpec:
     def check(self, where="figures[0]"):
         if self.kind not in FIGURE_KINDS:
             raise ConfigError(
-                f"{where}.kind = {self.kind!r} is unknown: choose one of {', '.join(FIGURE_KINDS)}"
+                f"{where}.kind = {self.kind!r} is unknown: choose one of {', '.join(FIGURE_KINDS)}",
+                path=f"{where}.kind",
             )
         if self.number < 0:
-            raise ConfigError(f"{where}.number = {self.number} must be >= 0")
+            raise ConfigError(
+                f"{where}.number = {self.number} must be >= 0", path=f"{where}.number"
+            )
 
 
 def _paper_simulation_figures():
@@ -389,7 +404,8 @@ class Scenario:
         if self.duration < self.period:
             raise ConfigError(
                 f"duration = {self.duration:g} s is shorter than one controller "
-                f"period (period = {self.period:g} s)"
+                f"period (period = {self.period:g} s)",
+                path="duration",
             )
         if self.duration / self.period > MAX_SAMPLES:
             raise ConfigError(
@@ -404,23 +420,27 @@ class Scenario:
             raise ConfigError(
                 f"figures holds {len(self.figures)} figures: at most {MAX_FIGURES} "
                 f"(0 to {MAX_FIGURES})",
-                "figures",
+                path="figures",
             )
 
     def _check_loop(self):
         if self.paper_table not in PAPER_TABLES:
             raise ConfigError(
                 f"paper_table = {self.paper_table!r} is unknown: choose one of "
-                f"{', '.join(str(t) for t in PAPER_TABLES)}"
+                f"{', '.join(str(t) for t in PAPER_TABLES)}",
+                path="paper_table",
             )
         if not 0 <= self.delay_samples <= MAX_DELAY_SAMPLES:
             raise ConfigError(
                 f"delay_samples = {self.delay_samples} is outside the allowed range "
                 f"[0, {MAX_DELAY_SAMPLES}]: a whole number of samples (the loop holds each "
-                "delayed torque in memory)"
+                "delayed torque in memory)",
+                path="delay_samples",
             )
         if not 0 <= self.seed < 2**32:
-            raise ConfigError(f"seed = {self.seed} is outside the allowed range [0, 2^32)")
+            raise ConfigError(
+                f"seed = {self.seed} is outside the allowed range [0, 2^32)", path="seed"
+            )
         if self.tde_qdd_cutoff_hz is not None:
             check_scalar("tde_qdd_cutoff_hz", self.tde_qdd_cutoff_hz, low=0.0)
 
@@ -429,7 +449,9 @@ def _check_list(name, values, empty=False, **limits):
     """Every entry of a per-joint list in range (keyword arguments of check_scalar); ValueError
     naming ``name[i]``, or ``name`` when it is empty and ``empty`` is False."""
     if not values and not empty:
-        raise ConfigError(f"{name} = [] must hold one value per joint or one for every joint")
+        raise ConfigError(
+            f"{name} = [] must hold one value per joint or one for every joint", path=name
+        )
     for i, x in enumerate(values):
         check_scalar(f"{name}[{i}]", x, **limits)
 
@@ -443,7 +465,8 @@ def check_name(name, field="name", names="the output folder"):
         raise ConfigError(
             f"{field} = {shown} is not allowed: it names {names}, so it "
             "must be 1-64 letters, digits, '-', '_' or '.', not starting with "
-            "'.' or '-' (no '/')"
+            "'.' or '-' (no '/')",
+            path=field,
         )
     return name
 
@@ -454,12 +477,14 @@ def check_simulator(config: SimulatorConfig, where="simulator"):
     if config.integration_scheme not in schemes:
         raise ConfigError(
             f"{where}.integration_scheme = {config.integration_scheme!r} is "
-            f"unknown: choose one of {', '.join(schemes)}"
+            f"unknown: choose one of {', '.join(schemes)}",
+            path=f"{where}.integration_scheme",
         )
     if config.integration_scheme == "runge_kutta5" and not config.use_error_control:
         raise ConfigError(
             f"{where}.integration_scheme = 'runge_kutta5' needs "
-            f"{where}.use_error_control: true (Drake's fixed-step RK5 crashes)"
+            f"{where}.use_error_control: true (Drake's fixed-step RK5 crashes)",
+            path=f"{where}.integration_scheme",
         )
     check_scalar(f"{where}.max_step_size", config.max_step_size, low=0.0)
     check_scalar(f"{where}.accuracy", config.accuracy, low=0.0)
@@ -469,5 +494,6 @@ def check_simulator(config: SimulatorConfig, where="simulator"):
     if config.start_time != 0.0:
         raise ConfigError(
             f"{where}.start_time = {config.start_time!r} is not supported: runs "
-            "start at t = 0 (leave it out, or set 0)"
+            "start at t = 0 (leave it out, or set 0)",
+            path=f"{where}.start_time",
         )

@@ -32,7 +32,8 @@ def reference_factory(reference):
                 rows = rows * n
             if len(rows) != n:
                 raise ConfigError(
-                    f"reference.waypoints_deg has {len(rows)} rows but the arm has {n} joints"
+                    f"reference.waypoints_deg has {len(rows)} rows but the arm has {n} joints",
+                    path="reference.waypoints_deg",
                 )
             return AddQuinticReference(
                 builder, reference.times, [[math.radians(x) for x in row] for row in rows]
