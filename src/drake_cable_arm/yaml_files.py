@@ -185,13 +185,13 @@ def read_text(path, what):
         ) from None
 
 
-def parse_text(text, label):
+def parse_text(text, label, file=None):
     """(data, root node) of YAML ``text``; ConfigError starting with ``label`` (e.g.
     ``campaign file 'a.yaml'``) for a syntax error, a tab, a duplicate key or aliases that
-    expand too far. An empty document is None."""
+    expand too far (``file``, where given: the file it names). An empty document is None."""
     try:
         root = yaml.compose(text, Loader=StrictLoader)
-        _check_size(root, label)
+        _check_size(root, label, file)
         data = yaml.load(text, Loader=StrictLoader) if root is not None else None
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
@@ -199,26 +199,32 @@ def parse_text(text, label):
         if "\t" in problem or "'\\t'" in problem:
             problem = "a tab character: indent with spaces"
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "somewhere"
-        raise ConfigError(f"{label}: {where}: {one_line(problem)}", path=None) from None
+        raise ConfigError(f"{label}: {where}: {one_line(problem)}", path=None, file=file) from None
     except yaml.YAMLError as err:
-        raise ConfigError(f"{label}: {one_line(err)}", path=None) from None
+        raise ConfigError(f"{label}: {one_line(err)}", path=None, file=file) from None
     except RecursionError:
-        raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels", path=None) from None
+        raise ConfigError(
+            f"{label}: nests deeper than {MAX_DEPTH} levels", path=None, file=file
+        ) from None
     return data, root
 
 
-def _check_size(root, label):
+def _check_size(root, label, file):
     """Refuses a node graph that expands (aliases followed) past MAX_NODES nodes or nests past
     MAX_DEPTH, counted once per distinct node (memoised), so a bomb costs nothing to measure."""
     sizes = {}
 
     def size(node, depth, path):
         if depth > MAX_DEPTH:
-            raise ConfigError(f"{label}: nests deeper than {MAX_DEPTH} levels", path=None)
+            raise ConfigError(
+                f"{label}: nests deeper than {MAX_DEPTH} levels", path=None, file=file
+            )
         key = id(node)
         if key in path:
             raise ConfigError(
-                f"{label}: an alias refers to itself (line {node.start_mark.line + 1})", path=None
+                f"{label}: an alias refers to itself (line {node.start_mark.line + 1})",
+                path=None,
+                file=file,
             )
         if key in sizes:
             return sizes[key]
@@ -237,6 +243,7 @@ def _check_size(root, label):
                     f"{MAX_NODES} values (an alias bomb?): write the values out or use fewer "
                     "aliases",
                     path=None,
+                    file=file,
                 )
         sizes[key] = total
         return total
@@ -249,7 +256,7 @@ def load_file(path, what):
     """The data of the YAML file ``path`` (see the module docstring); ConfigError naming
     ``what`` (``campaign``, ``tune``, ``gains``...) and the file otherwise."""
     text = read_text(path, what)
-    return parse_text(text, f"{what} file {excerpt(str(path), 200)}")[0]
+    return parse_text(text, f"{what} file {excerpt(str(path), 200)}", file=str(path))[0]
 
 
 def load_mapping(path, what, keys=None):
@@ -263,5 +270,6 @@ def load_mapping(path, what, keys=None):
             f"{what} file {excerpt(str(path), 200)} holds {type(data).__name__} "
             f"{excerpt(data)}, not a mapping{allowed}",
             path=None,
+            file=str(path),
         )
     return data

@@ -64,8 +64,8 @@ def scenario_errors(ref, controllers):
         scenario = load_unchecked(ref)
     except ConfigError as err:
         return None, [err]
-    prefix = "" if ref == scenario.name else f"scenario file {ref!r}: "
-    errors = [ConfigError(f"{prefix}{err}", path=err.path) for err in scenario.errors()]
+    prefix, file = ("", None) if ref == scenario.name else (f"scenario file {ref!r}: ", ref)
+    errors = [err.within(prefix, file=file) for err in scenario.errors()]
     if errors:
         return None, errors
     scenario = load_scenario(ref)
@@ -74,7 +74,7 @@ def scenario_errors(ref, controllers):
         try:
             runs.append(resolve_run(scenario, controller))
         except ConfigError as err:
-            errors.append(ConfigError(f"{prefix}{err}", path=err.path))
+            errors.append(err.within(prefix, file=file))
     return (None if errors else runs), errors
 
 

@@ -117,10 +117,14 @@ def _load(ref, chain, relative_to=None):
     key = os.path.realpath(path)
     if key in chain:
         names = " -> ".join(os.path.basename(p) for p in (*chain, key))
-        raise ConfigError(f"scenario file {path!r}: base: forms a cycle ({names})", path="base")
+        raise ConfigError(
+            f"scenario file {path!r}: base: forms a cycle ({names})", path="base", file=path
+        )
     if len(chain) >= MAX_BASE_DEPTH:
         raise ConfigError(
-            f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files", path="base"
+            f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files",
+            path="base",
+            file=path,
         )
     text = _read_text(path)
     data, base_lines = _parse(text, path)
@@ -132,6 +136,7 @@ def _load(ref, chain, relative_to=None):
                 f"scenario file {path!r}: base = {base_ref!r} must be a built-in "
                 "scenario name or a .yaml file",
                 path="base",
+                file=path,
             )
         defaults = _load(base_ref, (*chain, key), relative_to=path)
         lines = text.splitlines(keepends=True)
@@ -159,7 +164,9 @@ def _load(ref, chain, relative_to=None):
             else copy.deepcopy(defaults)
         )
     except Exception as err:  # noqa: BLE001 - Drake's message, in one line
-        raise ConfigError(f"scenario file {path!r}: {_one_line(err)}", path=None) from None
+        raise ConfigError(
+            f"scenario file {path!r}: {_one_line(err)}", path=None, file=path
+        ) from None
     if not is_builtin:  # never a base's name (or figure files): they name the outputs
         if "name" not in data:
             scenario.name = _stem(path)
@@ -201,7 +208,7 @@ def _read_text(path):
 def _parse(text, path):
     """(the top-level mapping, the line numbers of its ``base:`` entry); ValueError naming
     the file, line and column of a syntax error or duplicate key."""
-    data, root = parse_text(text, f"scenario file {path!r}")
+    data, root = parse_text(text, f"scenario file {path!r}", file=path)
     if data is None:
         return {}, []
     if not isinstance(data, dict):
@@ -209,6 +216,7 @@ def _parse(text, path):
             f"scenario file {path!r}: the file holds {type(data).__name__} "
             f"{_short(data)}, not a mapping of scenario keys",
             path=None,
+            file=path,
         )
     base_lines = []
     if isinstance(root, yaml.MappingNode):
@@ -224,6 +232,7 @@ def _parse(text, path):
                     raise ConfigError(
                         f"scenario file {path!r}: line {first + 1}: put base: on a line of its own",
                         path="base",
+                        file=path,
                     )
     return data, base_lines
 
