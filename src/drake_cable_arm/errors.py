@@ -26,8 +26,9 @@ class ConfigError(ValueError):
     """A value, size, name, path or file that the configuration refuses.
 
     Attributes:
-        path: the field by its YAML path (``plant.motor.Ks[0]``), or the option
-            (``--duration``), that the refusal is about; None where it is about no field.
+        path: the field by its YAML path (``plant.motor.Ks[0]``, in ``file`` where that is
+            set), or the option (``--duration``), that the refusal is about; None where it is
+            about no field (a whole file, an arm, a run).
         file: the file it came from, where known; else None.
     """
 
