@@ -69,7 +69,8 @@ def _rebuild_config(cls, message, path, file):
 
 
 # studies/ only, until its raises pass ``path=``: then delete this and _READ_FROM_MESSAGE
-# (``path`` becomes a plain argument). The field a message starts with:
+# (``path`` then defaults to None: a plug-in's ``validated`` raises ConfigError too, and
+# passes its path or none). The field a message starts with:
 # ``plant.motor.Ks[0] = ...``, ``--duration = ...``, optionally after the file it is in
 # (``scenario file 'x.yaml': ...``).
 _FIELD = re.compile(
