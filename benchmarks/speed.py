@@ -55,7 +55,7 @@ def build_floor(scenario):
             "reference": ref.get_output_port(0),
             "q": port("q"),
             "theta": port("theta"),
-            **measured_signal_ports(arm, None),
+            **measured_signal_ports(arm),
             **{k: tau for k in ("tau_m", "s", "H_hat")},
         },
         h,

@@ -32,9 +32,10 @@ from drake_cable_arm.bridge.messages import (
     encode_status,
 )
 from drake_cable_arm.bridge.transport import LcmBus
+from drake_cable_arm.cli.hardware_sim import STATION_CONTROLLER
 from drake_cable_arm.controllers import make_controller
 from drake_cable_arm.errors import SimulationDiverged
-from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.scenario import load_scenario, resolve_run
 
 TAU_MAX = np.array([DEFAULT_TAU_MAX] * 2)
 
@@ -61,7 +62,8 @@ class Script:
 
 def _driver(bus, tau_max=TAU_MAX, scenario="paper-simulation"):
     lines = []
-    sim = HardwareSim(load_scenario(scenario), bus, tau_max=tau_max, report=lines.append)
+    run = resolve_run(load_scenario(scenario), STATION_CONTROLLER, {})
+    sim = HardwareSim(run, bus, tau_max=tau_max, report=lines.append)
     return sim, lines
 
 

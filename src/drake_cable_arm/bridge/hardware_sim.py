@@ -36,7 +36,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from ..scenario.schema import Scenario
+from ..loop.station import MakeArmStation
+from ..scenario.run_spec import RunSpec
 from .limits import STEP_FRACTION, StateGuard
 from .messages import (
     COMMAND_CHANNEL,
@@ -53,7 +54,6 @@ from .messages import (
     utime_of,
 )
 from .peers import Peers
-from .robot_diagram import BuildRobotDiagram
 from .runtime import HANDOVER_SILENCE, LimitedReport, ReferenceSampler
 from .watchdog import Watchdog, WatchdogConfig
 
@@ -93,7 +93,8 @@ class HardwareSim:
     """The real-time driver loop of the module docstring.
 
     Args:
-        scenario: the Scenario (plant, disturbance, sensor, period, simulator settings).
+        run: the resolved run (``scenario.resolve_run``): its station (``loop.station``:
+            plant, disturbance, sensor), period, joint count and simulator settings.
         bus: an LcmBus (see ``transport``).
         watchdog: a WatchdogConfig.
         tau_max: the per-joint torque limit (N m) or None (``limits.torque_limit``).
@@ -103,7 +104,7 @@ class HardwareSim:
 
     def __init__(
         self,
-        scenario: Scenario,
+        run: RunSpec,
         bus,
         watchdog: WatchdogConfig = None,
         tau_max=None,
@@ -111,9 +112,15 @@ class HardwareSim:
         command_channel=COMMAND_CHANNEL,
         report=lambda line: None,
     ):
-        self.scenario, self.bus, self.period, self.report = scenario, bus, scenario.period, report
-        self.diagram, self.arm, self.sensor = BuildRobotDiagram(scenario)
-        n = self.num_joints = self.arm.num_joints
+        if not isinstance(run, RunSpec):
+            raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
+        scenario = run.scenario
+        self.scenario, self.bus, self.period, self.report = scenario, bus, run.period, report
+        # The run's station without its limit and delay: the driver limits the torque itself
+        # and the bridge's delay stands in for the loop's.
+        self.diagram = MakeArmStation(run, actuation=False)
+        self.arm, self.sensor = self.diagram.arm, self.diagram.sensor
+        n = self.num_joints = run.num_joints
         self.tau_max = None if tau_max is None else np.asarray(tau_max, dtype=float)
         self.watchdog = Watchdog(
             watchdog or WatchdogConfig(),
@@ -128,11 +135,7 @@ class HardwareSim:
         self.context = self.diagram.CreateDefaultContext()
         self._tau_port = self.diagram.GetInputPort("actuation")
         self._tau_port.FixValue(self.context, np.zeros(n))  # outputs may depend on it
-        self.arm.SetInitialState(self.context)
-        if self.sensor is not None:
-            if hasattr(self.sensor, "SetSeed"):
-                self.sensor.SetSeed(self.context, scenario.seed)
-            self.sensor.SetInitialState(self.context)
+        self.diagram.SetInitialState(self.context, scenario.seed)
         self.simulator = Simulator(self.diagram, self.context)
         ApplySimulatorConfig(scenario.simulator, self.simulator)
         self.status_channel, self.command_channel = status_channel, command_channel
@@ -152,8 +155,9 @@ class HardwareSim:
         self._statuses = bus.subscribe(status_channel)
         self.rows = {k: [] for k in LOG_ROWS}  # the log, one row per sample from t_1
         self.watchdog_lines = []  # each watchdog event, in words
+        station_ports = dict(q_meas="position_measured", v_est="velocity_estimated")
         self._ports = {
-            name: self.diagram.GetOutputPort(name)
+            name: self.diagram.GetOutputPort(station_ports.get(name, name))
             for name in ("q_meas", "v_est", "q", "v", "theta", "theta_dot", "tau_s")
         }
 

@@ -143,7 +143,7 @@ def run(args) -> int:
     bus = LcmBus(args.lcm)  # a port in use or no multicast route: refused before --out is made
     writable_dir(args.out, "--out")
     sim = HardwareSim(
-        scenario,
+        run,
         bus,
         watchdog,
         tau_max,

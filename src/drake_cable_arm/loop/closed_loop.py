@@ -1,17 +1,17 @@
-"""Wiring: plant + controller + reference (+ sensor, actuation, disturbance, loggers) in one
-Diagram.
+"""Wiring: the arm station (``loop.station``: plant, disturbance, sensor, actuation) + a
+controller + the reference (+ loggers) in one Diagram.
 
-Swapping the controller is one argument::
+``MakeClosedLoop(run)`` builds a resolved run's loop from ``MakeArmStation(run)`` and
+``MakeController(run)``; ``BuildClosedLoop`` builds one from its arguments (a controller name
+or any System with Drake's controller ports). Swapping the controller is one argument::
 
     loop = BuildClosedLoop("sm_sta", gains="paper-simulation", reference=table1)
 
 ::
 
-    reference ─desired_state, desired_acceleration─► controller ─control─►
-        [actuation: torque limit ─┬─ delay] ─tau_applied─► plant (actuation)
-                                  └─ tau_limited ─► controller tau_applied (TDE, eq. 7)
-    plant q ─► [sensor: noise, encoders, velocity] ─[q_meas; v_est]─► controller estimated_state
-    (without a sensor the plant's state [q; v] is the estimated_state)
+    reference ─desired_state, desired_acceleration─► controller ─control─► station actuation
+    station state_estimated ─► controller estimated_state
+    station tau_limited ─► controller tau_applied (TDE, eq. 7; with a torque limit)
 """
 
 from collections.abc import Callable
@@ -22,14 +22,12 @@ from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplex
 
 from .._validation import check_scalar
 from ..controllers import CONTROLLERS, make_controller
-from ..plant.cable_arm import AddCableArmPlant
 from ..plant.params import PlantConfig
 from ..scenario.run_spec import RunSpec
 from ..scenario.schema import SensorConfig
-from ..scenario.sensors import AddSensor
-from ..scenario.sources import disturbance_factory, reference_factory
-from .actuation import AddActuation
+from ..scenario.sources import reference_factory
 from .signals import measured_signal_ports
+from .station import ArmStation, MakeArmStation
 
 
 @dataclass
@@ -53,17 +51,14 @@ class ClosedLoop:
     period: float = 1e-3
     actuation: object = None
     sensor_config: SensorConfig | None = None
+    station: ArmStation | None = None
 
     def CreateDefaultContext(self, seed: int = 0):
         """A root context holding the plant's initial state (the PlantConfig's), the sensor
         noise, if any, seeded from ``seed``, and the velocity estimate, if any, at rest on the
         first measured angle."""
         context = self.diagram.CreateDefaultContext()
-        self.arm.SetInitialState(context)
-        if self.sensor is not None:
-            if hasattr(self.sensor, "SetSeed"):
-                self.sensor.SetSeed(context, seed)
-            self.sensor.SetInitialState(context)
+        self.station.SetInitialState(context, seed)
         return context
 
 
@@ -109,16 +104,25 @@ def BuildClosedLoop(
         TypeError: an argument of the wrong kind (named); ValueError: a value out of range.
     """
     _check_arguments(controller, reference, plant_config, disturbance, sensor, period)
-    builder = DiagramBuilder()
-    arm = AddCableArmPlant(builder, plant_config, disturbance)
-    n = arm.num_joints
-    tau_max = plant_config.tau_max if plant_config is not None else []
+    station = ArmStation(plant_config, disturbance, sensor, period, delay_samples)
     if isinstance(controller, str):
+        tau_max = plant_config.tau_max if plant_config is not None else []
         if len(tau_max) > 0 and applied_torque_feedback:
             controller_kwargs = dict(controller_kwargs, tau_applied_input=True)
-        ctrl = builder.AddSystem(make_controller(controller, gains, n, period, **controller_kwargs))
+        n = station.num_joints
+        controller = make_controller(controller, gains, n, period, **controller_kwargs)
     else:
-        ctrl = builder.AddSystem(_check_controller_ports(controller))
+        _check_controller_ports(controller)
+    return _assemble(station, controller, reference, sensor, log)
+
+
+def _assemble(station, controller, reference, sensor_config, log) -> ClosedLoop:
+    """station + controller + the reference source (+ loggers) wired by Drake's port names,
+    as the module docstring draws them."""
+    builder = DiagramBuilder()
+    builder.AddSystem(station)
+    ctrl = builder.AddSystem(controller)
+    n = station.num_joints
     ref = reference(builder, n)
     if not isinstance(ref, System):
         raise TypeError(
@@ -131,48 +135,38 @@ def BuildClosedLoop(
     builder.Connect(desired.get_output_port(0), ctrl.GetInputPort("desired_state"))
     if ctrl.HasInputPort("desired_acceleration"):
         builder.Connect(desired.get_output_port(1), ctrl.GetInputPort("desired_acceleration"))
-
-    sensor_system = AddSensor(builder, sensor, n, period)
-    measured = arm.GetOutputPort("state")
-    if sensor_system is not None:
-        builder.Connect(arm.GetOutputPort("q"), sensor_system.GetInputPort("q"))
-        mux = builder.AddNamedSystem("estimated_state_mux", Multiplexer([n, n]))
-        builder.Connect(sensor_system.GetOutputPort("q_meas"), mux.get_input_port(0))
-        if sensor_system.HasOutputPort("v_est"):
-            builder.Connect(sensor_system.GetOutputPort("v_est"), mux.get_input_port(1))
-        else:
-            builder.Connect(arm.GetOutputPort("v"), mux.get_input_port(1))
-        measured = mux.get_output_port()
-    builder.Connect(measured, ctrl.GetInputPort("estimated_state"))
-
-    actuation = AddActuation(builder, n, period, tau_max, delay_samples)
-    applied = limited = ctrl.GetOutputPort(_control_port_name(ctrl))
-    if actuation is not None:
-        builder.Connect(applied, actuation.GetInputPort("tau_m"))
-        applied = actuation.GetOutputPort("tau_applied")
-        limited = actuation.GetOutputPort("tau_limited")
-    builder.Connect(applied, arm.GetInputPort("actuation"))
+    builder.Connect(station.GetOutputPort("state_estimated"), ctrl.GetInputPort("estimated_state"))
+    control = ctrl.GetOutputPort(_control_port_name(ctrl))
+    builder.Connect(control, station.GetInputPort("actuation"))
     if ctrl.HasInputPort("tau_applied"):
-        builder.Connect(limited, ctrl.GetInputPort("tau_applied"))
+        builder.Connect(station.GetOutputPort("tau_limited"), ctrl.GetInputPort("tau_applied"))
 
     loggers = {}
     if log:
-        ports = {
-            "reference": ref.get_output_port(0),
-            "q": arm.GetOutputPort("q"),
-            "theta": arm.GetOutputPort("theta"),
-        }
-        ports.update(measured_signal_ports(arm, sensor_system))
-        ports["tau_m"] = ctrl.GetOutputPort(_control_port_name(ctrl))
+        port = station.GetOutputPort
+        ports = {"reference": ref.get_output_port(0), "q": port("q"), "theta": port("theta")}
+        ports.update(measured_signal_ports(station))
+        ports["tau_m"] = control
         for name in ("s", "H_hat"):
             if ctrl.HasOutputPort(name):
                 ports[name] = ctrl.GetOutputPort(name)
-        if actuation is not None:
-            ports["tau_applied"] = applied
-        loggers = add_signal_logs(builder, ports, period)
+        if station.actuation is not None:
+            ports["tau_applied"] = port("tau_applied")
+        loggers = add_signal_logs(builder, ports, station.period)
     diagram = builder.Build()
     diagram.set_name("closed_loop")
-    return ClosedLoop(diagram, arm, ctrl, ref, sensor_system, loggers, period, actuation, sensor)
+    return ClosedLoop(
+        diagram,
+        station.arm,
+        ctrl,
+        ref,
+        station.sensor,
+        loggers,
+        station.period,
+        station.actuation,
+        sensor_config,
+        station,
+    )
 
 
 class LoggedSignal:
@@ -308,15 +302,6 @@ def MakeClosedLoop(run: RunSpec, log: bool = True) -> ClosedLoop:
         run: the RunSpec.
         log: add VectorLogSinks at the controller rate.
     """
-    controller = MakeController(run)
-    scenario = run.scenario
-    return BuildClosedLoop(
-        controller,
-        reference=reference_factory(scenario.reference),
-        plant_config=scenario.plant,
-        disturbance=disturbance_factory(scenario.disturbance),
-        sensor=scenario.sensor,
-        period=scenario.period,
-        delay_samples=scenario.delay_samples,
-        log=log,
-    )
+    station = MakeArmStation(run)
+    reference = reference_factory(run.scenario.reference)
+    return _assemble(station, MakeController(run), reference, run.scenario.sensor, log)

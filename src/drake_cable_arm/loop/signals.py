@@ -39,23 +39,23 @@ SIGNAL_UNITS = {
 PLANT_SIDE = ("q_meas", "v_hat", "v", "qdd")
 
 
-def measured_signal_ports(arm, sensor):
-    """{name: output port} of ``PLANT_SIDE``: what the controller's q and v inputs receive
-    (the sensor's outputs where there is one) and the plant's v and, with the multibody link
-    model, qdd (the closed form logs theta_dot and its drive input instead, from which
-    ``add_closed_form_qdd`` computes qdd after the run)."""
-    q_meas = arm.GetOutputPort("q")
-    v_hat = arm.GetOutputPort("v")
-    if sensor is not None:
-        q_meas = sensor.GetOutputPort("q_meas")
-        if sensor.HasOutputPort("v_est"):
-            v_hat = sensor.GetOutputPort("v_est")
-    ports = {"q_meas": q_meas, "v_hat": v_hat, "v": arm.GetOutputPort("v")}
-    if arm.HasOutputPort("qdd"):
-        ports["qdd"] = arm.GetOutputPort("qdd")
+def measured_signal_ports(station):
+    """{name: output port} of ``PLANT_SIDE`` of an ArmStation (``loop.station``) or a bare
+    CableArmPlant (perfect measurements): what the controller's q and v inputs receive
+    (``position_measured``, ``velocity_estimated``; the plant's q and v on a bare plant), the
+    plant's v and, with the multibody link model, qdd (the closed form logs theta_dot and its
+    drive input instead, from which ``add_closed_form_qdd`` computes qdd after the run)."""
+    port, has = station.GetOutputPort, station.HasOutputPort
+    ports = {
+        "q_meas": port("position_measured" if has("position_measured") else "q"),
+        "v_hat": port("velocity_estimated" if has("velocity_estimated") else "v"),
+        "v": port("v"),
+    }
+    if has("qdd"):
+        ports["qdd"] = port("qdd")
     else:
-        ports["theta_dot"] = arm.GetOutputPort("theta_dot")
-        ports["drive_input"] = arm.GetOutputPort("drive_input")
+        ports["theta_dot"] = port("theta_dot")
+        ports["drive_input"] = port("drive_input")
     return ports
 
 
