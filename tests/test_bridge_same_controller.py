@@ -9,15 +9,20 @@ computed. What the controller received is recorded by a spy on its update (the l
 q_meas and v_hat are sampled before the noise draw of t_k, so they can be one encoder count
 off what the controller received).
 
+The same commands are also the ``simulate`` command's (``cli.main``, its saved log's
+tau_m, clamped), sample for sample: the spied loop is the one ``simulate`` runs.
+
 This guards against a node that builds its own controller and drops the filter or the
-saturation feedback (what was studied would not be what runs on the robot).
+saturation feedback (what was studied would not be what runs on the robot): either dropped
+moves the commands by far more than the tolerance (checked below).
 """
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from drake_cable_arm.bridge.controller_node import ControllerNode
+from drake_cable_arm import cli
+from drake_cable_arm.bridge.controller_node import ControllerNode, TdeStep
 from drake_cable_arm.bridge.limits import STEP_FRACTION, torque_limit
 from drake_cable_arm.bridge.messages import (
     COMMAND_CHANNEL,
@@ -27,6 +32,7 @@ from drake_cable_arm.bridge.messages import (
     decode_command,
     encode_status,
 )
+from drake_cable_arm.bridge.runtime import ReferenceSampler
 from drake_cable_arm.bridge.transport import LcmBus
 from drake_cable_arm.controllers import TdeController
 from drake_cable_arm.loop.closed_loop import MakeClosedLoop, MakeController
@@ -80,13 +86,17 @@ def realistic(tmp_path_factory):
     ApplySimulatorConfig(run.scenario.simulator, simulator)
     simulator.AdvanceTo(run.duration + 0.5 * run.scenario.period)
     logs = {name: np.array(v) for name, v in zip(("t", "q_meas", "v_hat", "tau_m"), zip(*seen))}
-    return run, logs
+    out = tmp_path_factory.mktemp("simulate")
+    argv = ["simulate", "--scenario", str(path), "--controller", "cnftsm_sta", "--out", str(out)]
+    assert cli.main(argv) == 0
+    with np.load(out / run.scenario.name / "cnftsm_sta.npz") as saved:
+        simulated = {name: saved[name] for name in ("t", "tau_m")}
+    return run, logs, simulated
 
 
-def test_the_node_sends_what_the_simulated_controller_computed_sample_for_sample(realistic):
-    run, logs = realistic
+def _commands(run, logs):
+    """The node's command for each recorded status, driven in process (``memq://``)."""
     controller = MakeController(run)
-    assert controller.params.qdd_filter is not None and controller.tau_applied_port is not None
     tau_max, source = torque_limit(run.scenario, run.num_joints)
     assert source == "the scenario's plant.tau_max"
     bus = LcmBus("memq://")
@@ -111,11 +121,65 @@ def test_the_node_sends_what_the_simulated_controller_computed_sample_for_sample
         answers = [decode_command(data, 2) for _, data in commands.take()]
         assert [a.utime for a in answers] == [utime]
         got.append(answers[0].tau)
-    got = np.array(got)
-    want = np.clip(logs["tau_m"], -TAU_MAX, TAU_MAX)
+    assert node.record.reinits == [(0.0, "start", 0.0)]
+    return np.array(got)
+
+
+@pytest.fixture(scope="module")
+def node_commands(realistic):
+    run, logs, _ = realistic
+    return _commands(run, logs)
+
+
+def test_the_scenario_holds_every_condition_the_equality_is_claimed_for(realistic):
+    run, logs, _ = realistic
+    scenario = run.scenario
+    assert scenario.tde_qdd_cutoff_hz == 20.0
+    assert scenario.delay_samples == 1
+    assert list(scenario.plant.tau_max) == [TAU_MAX, TAU_MAX]
+    assert all(x > 0 for x in scenario.sensor.noise_std_deg)
+    assert scenario.sensor.encoder_resolution_deg == 0.045
+    controller = MakeController(run)
+    assert controller.params.qdd_filter is not None and controller.tau_applied_port is not None
     clamped = np.abs(logs["tau_m"]) > TAU_MAX
     assert clamped.sum() >= 20, "the limit must bind for the saturation feedback to count"
+
+
+def test_the_node_sends_what_the_simulated_controller_computed_sample_for_sample(
+    realistic, node_commands
+):
+    run, logs, _ = realistic
+    want = np.clip(logs["tau_m"], -TAU_MAX, TAU_MAX)
     steps = np.abs(np.diff(want, axis=0))
     assert steps.max() < STEP_FRACTION * TAU_MAX, "the node's step bound must not bind here"
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
-    assert node.record.reinits == [(0.0, "start", 0.0)]
+    np.testing.assert_allclose(node_commands, want, rtol=0, atol=1e-9)
+
+
+def test_the_node_sends_what_simulate_saved_sample_for_sample(realistic, node_commands):
+    run, logs, simulated = realistic
+    rows = len(simulated["t"])
+    assert rows == round(run.duration / run.period) + 1 <= len(logs["t"])
+    np.testing.assert_allclose(simulated["t"], logs["t"][:rows], rtol=0, atol=1e-12)
+    want = np.clip(simulated["tau_m"], -TAU_MAX, TAU_MAX)
+    np.testing.assert_allclose(node_commands[:rows], want, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("dropped", ["filter", "saturation feedback"])
+def test_a_controller_that_drops_a_condition_sends_other_commands(realistic, dropped):
+    """The tolerance is meaningful: the run's controller without its low-pass, or with the
+    commanded instead of the clamped torque in eq. (7), gives commands far from the node's."""
+    run, logs, _ = realistic
+    controller = MakeController(run)
+    if dropped == "filter":
+        controller = TdeController(
+            controller.law, run.gains, run.num_joints, period=run.period, tau_applied_input=True
+        )
+    step, reference = TdeStep(controller), ReferenceSampler(run.scenario.reference, 2)
+    sent, got = np.zeros(2), []
+    for k, t in enumerate(logs["t"]):
+        fed = None if dropped == "saturation feedback" else sent
+        tau, _ = step(t, logs["q_meas"][k], logs["v_hat"][k], reference(t), fed)
+        sent = np.clip(tau, -TAU_MAX, TAU_MAX)
+        got.append(sent)
+    # Measured: 5.2 N m without the filter, 2.8 N m without the feedback (tolerance 1e-9).
+    assert np.abs(np.array(got) - np.clip(logs["tau_m"], -TAU_MAX, TAU_MAX)).max() > 0.5

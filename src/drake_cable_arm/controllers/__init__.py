@@ -82,8 +82,6 @@ def make_controller(
         TypeError: neither num_joints nor arm given (the joint count is never guessed), or
             they disagree.
     """
-    from .gains import validate
-
     if arm is not None:
         if num_joints is not None and num_joints != arm.num_joints:
             raise TypeError(
@@ -97,5 +95,5 @@ def make_controller(
     from .tde import TdeController
 
     spec = controller_spec(name)
-    validated = validate(name, load_gains(name, gains), num_joints)
+    validated = load_gains(name, gains, num_joints=num_joints)  # validated once, for n
     return TdeController(spec.law, validated, num_joints, period=period, warmup=warmup, **kwargs)

@@ -78,9 +78,10 @@ def _key(where, key):
     return f"{where}.{key}" if where else key
 
 
-def _from_mapping(controller, mapping, where):
-    """The gains of ``mapping`` over its base; errors name fields as ``where.field`` (bare
-    when ``where`` is empty)."""
+def _from_mapping(controller, mapping, where, num_joints=None):
+    """The gains of ``mapping`` over its base, validated for ``num_joints`` (None: checked for
+    the joint count their lists give, returned as given); errors name fields as
+    ``where.field`` (bare when ``where`` is empty)."""
     spec = controller_spec(controller)
     name = controller_name(controller)
     fields = gains_fields(spec.gains_type)
@@ -136,13 +137,16 @@ def _from_mapping(controller, mapping, where):
             "give one value per joint (every list the same length) or one value"
         )
     try:
-        validate(controller, gains, joint_count(gains))
+        validated = validate(controller, gains, num_joints or joint_count(gains))
     except ValueError as err:
-        message = str(err)
+        message, field = str(err), getattr(err, "path", None) or ""
         if message.startswith(f"{name}."):  # validated_gains names fields name.field
             message = message[len(name) + 1 :]
-        raise ConfigError(_key(where, message)) from None
-    return gains
+        field = field.removeprefix(f"{name}.")
+        raise ConfigError(
+            _key(where, message), path=_key(where, field) if field else None
+        ) from None
+    return gains if num_joints is None else validated
 
 
 def joint_count_of(gains, f):
@@ -214,39 +218,63 @@ def is_gains_file(source):
     return isinstance(source, (str, os.PathLike)) and str(source).endswith(GAINS_FILE_SUFFIXES)
 
 
-def load_gains(controller, source=None, *, where="gains"):
-    """The gains object of ``controller`` (a reference, see ``controllers.registry``).
+def load_gains(controller, source=None, *, where="gains", num_joints=None):
+    """The gains object of ``controller`` (a reference, see ``controllers.registry``);
+    with ``num_joints``, validated for an arm of that many joints (its per-joint lists
+    arrays of that length: the one check ``resolve_run`` makes).
 
     Args:
         source: None (the gains dataclass's defaults), a preset name, a path to a YAML gains
             file (``.yaml``/``.yml``), a mapping of gain fields (optionally with ``preset``), or
             a gains object of the controller's type (returned as is).
         where: how errors name the source (``--gains``, ``gains.cnftsm_sta``, ...).
+        num_joints: n to validate the gains for; None: the gains as given (a mapping's
+            checked for the joint count its own lists give).
 
     Raises ValueError naming the source and the field: an unknown preset or field, a value
     that is not a number, one outside the controller's limits, lists of different lengths.
     """
     spec = controller_spec(controller)
     name = controller_name(controller)
-    if isinstance(source, spec.gains_type):
-        return source
     if is_gains_file(source):
         path = str(source)
         data = _read_file(path, "gains file")
         try:
-            return _from_mapping(controller, data, "")
+            return _from_mapping(controller, data, "", num_joints)
         except ValueError as err:
-            raise ConfigError(f"gains file {path!r}: {err}") from None
+            raise ConfigError(
+                f"gains file {path!r}: {err}", path=getattr(err, "path", None), file=path
+            ) from None
     if source is None:
-        return _from_mapping(controller, {}, where)
-    if isinstance(source, str):
-        return _preset(spec, name, source, where)  # presets are checked by the tests
+        return _from_mapping(controller, {}, where, num_joints)
     if isinstance(source, Mapping):
-        return _from_mapping(controller, source, where)
+        return _from_mapping(controller, source, where, num_joints)
+    if isinstance(source, spec.gains_type):
+        gains = source
+    elif isinstance(source, str):
+        gains = _preset(spec, name, source, where)  # presets are checked by the tests
+    else:
+        gains = None
+    if gains is not None:
+        return gains if num_joints is None else validate(controller, gains, num_joints)
     raise ConfigError(
         f"{where} for {name} must be a preset name, a .yaml gains file, a "
         f"mapping of gain fields or a {spec.gains_type.__name__}, not "
         f"{type(source).__name__}"
+    )
+
+
+def trusted_gains(controller, mapping):
+    """The validated gains ``gains_to_mapping`` gave as ``mapping``, rebuilt without a check
+    (they were validated where their RunSpec was resolved: ``RunSpec.__reduce__``)."""
+    spec = controller_spec(controller)
+    fields = {f.name for f in dataclasses.fields(spec.gains_type) if f.init}
+    return spec.gains_type(
+        **{
+            k: np.asarray(v, dtype=float) if isinstance(v, list) else v
+            for k, v in mapping.items()
+            if k in fields
+        }
     )
 
 

@@ -4,12 +4,14 @@ imports without ``pydrake.systems``.
 """
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import MAX_TDE_DELAY_S, check_scalar, joint_vector
+from .._validation import MAX_DELAY_SAMPLES, MAX_TDE_DELAY_S, check_scalar, joint_vector
+from ..errors import ConfigError
 
 __all__ = ["NON_NEGATIVE", "POSITIVE", "ControlLaw", "joint_gains", "validated_gains"]
 
@@ -56,3 +58,24 @@ def joint_gains(gains, i):
     """Joint i's gains: the same dataclass with every per-joint list replaced by its float."""
     values = {f.name: getattr(gains, f.name) for f in dataclasses.fields(gains)}
     return type(gains)(**{k: (float(v[i]) if np.ndim(v) else v) for k, v in values.items()})
+
+
+def delay_samples(L, period, name="L"):
+    """m = L / h, which must be a whole number of samples in [1, MAX_DELAY_SAMPLES] (refused
+    otherwise, naming ``name``)."""
+    check_scalar(name, L, low=0.0)
+    m = round(L / period)
+    if m > MAX_DELAY_SAMPLES:
+        raise ConfigError(
+            f"{name} = {L:g} s is {m} samples of period {period:g} s: at most "
+            f"{MAX_DELAY_SAMPLES} (L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds "
+            "2 L of samples)",
+            path=name,
+        )
+    if m < 1 or not math.isclose(m * period, L, rel_tol=1e-9, abs_tol=1e-12):
+        raise ConfigError(
+            f"{name} = {L:g} s is not allowed: it must be a positive integer multiple "
+            f"of the sample period {period:g} s (m h, m = 1, 2, ...)",
+            path=name,
+        )
+    return m

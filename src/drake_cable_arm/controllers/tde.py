@@ -15,9 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from .._validation import MAX_DELAY_SAMPLES, check_scalar
-from ..errors import ConfigError, SimulationDiverged
+from .._validation import check_scalar
+from ..errors import SimulationDiverged
 from . import law as _law
+from .law import delay_samples
 from .law_check import TORQUE_BOUND, call_law, check_torque
 
 # The plug-in names that 0.2 exported from here live in drake_cable_arm.plugins; their old
@@ -43,23 +44,6 @@ def tde_acceleration(q_k, q_km, q_k2m, L, warmed_up):
 def tde_estimate(tau_km, qdd_km, Mbar):
     """Eq. (7) for one joint: H_hat_k = tau_m,k-m - Mbar qdd_hat_k-m."""
     return tau_km - Mbar * qdd_km
-
-
-def delay_samples(L, period):
-    """m = L / h, which must be a positive integer (refused otherwise)."""
-    check_scalar("L", L, low=0.0)
-    m = round(L / period)
-    if m > MAX_DELAY_SAMPLES:
-        raise ConfigError(
-            f"L = {L:g} s is {m} samples of period {period:g} s: at most {MAX_DELAY_SAMPLES} "
-            f"(L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds 2 L of samples)"
-        )
-    if m < 1 or not math.isclose(m * period, L, rel_tol=1e-9, abs_tol=1e-12):
-        raise ConfigError(
-            f"L = {L:g} s is not allowed: it must be a positive integer multiple "
-            f"of the sample period {period:g} s (m h, m = 1, 2, ...)"
-        )
-    return m
 
 
 @dataclass(frozen=True)

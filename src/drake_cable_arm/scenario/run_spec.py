@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from .._validation import MAX_DELAY_SAMPLES
 from ..controllers.gains import (
     check_joint_map,
     describe_source,
@@ -34,8 +33,9 @@ from ..controllers.gains import (
     gains_where,
     load_gains,
     scenario_gains_source,
-    validate,
+    trusted_gains,
 )
+from ..controllers.law import delay_samples
 from ..controllers.registry import (
     BUILTIN,
     canonical_reference,
@@ -140,7 +140,7 @@ class RunSpec:
 def _restore_run(fields: dict) -> RunSpec:
     """A RunSpec from ``RunSpec.__reduce__``'s data (the gains rebuilt for its controller)."""
     reference = fields["reference"]
-    gains = validate(reference, load_gains(reference, fields["gains"]), fields["num_joints"])
+    gains = trusted_gains(reference, fields["gains"])
     scenario = yaml_load_typed(schema=Scenario, data=fields["scenario"], defaults=Scenario())
     return RunSpec(**dict(fields, gains=gains, scenario=scenario))
 
@@ -195,8 +195,8 @@ def resolve_run(
     else:
         where = gains_field
     check_joint_map(gains, n, where)
-    validated = validate(controller, load_gains(controller, gains, where=where), n)
-    _check_tde_size(validated, scenario.period, where)
+    validated = load_gains(controller, gains, where=where, num_joints=n)  # the one check
+    _check_tde_delay(validated, scenario.period, where)
     duration = check_duration(
         "duration", scenario.duration if duration is None else duration, scenario.period
     )
@@ -266,18 +266,13 @@ def _broadcast(path, values, n, empty_ok=False):
     return values
 
 
-def _check_tde_size(gains, period, where):
-    """A TDE delay L (a gains field) that holds more than MAX_DELAY_SAMPLES samples of the
-    period is refused here, at load, not by a MemoryError when the controller is built."""
+def _check_tde_delay(gains, period, where):
+    """A TDE delay L (a gains field) that is not a whole number m >= 1 of periods, or holds
+    more than MAX_DELAY_SAMPLES of them, is refused here, at resolution (not when a worker
+    builds the controller, nor by a MemoryError: the TDE holds 2 L of samples)."""
     L = getattr(gains, "L", None)
-    if not isinstance(L, numbers.Real) or not math.isfinite(L) or L <= 0:
-        return
-    if L / period > MAX_DELAY_SAMPLES:
-        raise ConfigError(
-            f"{where}.L = {L:g} s is {L / period:.3g} samples of period {period:g} s: at most "
-            f"{MAX_DELAY_SAMPLES} (L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds "
-            "2 L of samples in memory)"
-        )
+    if isinstance(L, numbers.Real):
+        delay_samples(L, period, name=f"{where}.L")
 
 
 def check_duration(name: str, duration, period: float) -> float:
