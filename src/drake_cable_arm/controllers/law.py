@@ -67,7 +67,7 @@ def delay_samples(L, period, name="L"):
     m = round(L / period)
     if m > MAX_DELAY_SAMPLES:
         raise ConfigError(
-            f"{name} = {L:g} s is {m} samples of period {period:g} s: at most "
+            f"{name} = {L:g} s is {L / period:.3g} samples of period {period:g} s: at most "
             f"{MAX_DELAY_SAMPLES} (L in (0, {MAX_DELAY_SAMPLES * period:g}] s; the TDE holds "
             "2 L of samples)",
             path=name,

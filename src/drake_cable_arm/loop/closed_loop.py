@@ -32,26 +32,28 @@ from .station import ArmStation, MakeArmStation
 
 @dataclass
 class ClosedLoop:
-    """The built diagram and handles to its parts.
+    """The built diagram and handles to its parts: ``station`` (``loop.station.ArmStation``,
+    whose ``arm``, ``sensor``, ``actuation``, ``period`` and ``sensor_config`` it also
+    gives), ``controller``, ``reference``.
 
     ``loggers`` maps a signal name (reference, q, theta, tau_m, tau_applied, s, H_hat, and
     q_meas, v_hat, v, qdd of ``loop.signals``) to the VectorLogSink that samples it every
-    controller period (see ``loop.simulate.aligned_logs``;
-    tau_applied only with an actuation). ``actuation`` is the loop's delay and torque limit
-    (None: tau_m reaches the plant as computed); ``sensor_config`` the SensorConfig the
-    sensor was built from (None: perfect measurements).
+    controller period (see ``loop.simulate.aligned_logs``; tau_applied only with an
+    actuation: the loop's delay and torque limit, None when tau_m reaches the plant as
+    computed).
     """
 
     diagram: object
-    arm: object
+    station: ArmStation
     controller: object
     reference: object
-    sensor: object
     loggers: dict[str, object] = field(default_factory=dict)
-    period: float = 1e-3
-    actuation: object = None
-    sensor_config: SensorConfig | None = None
-    station: ArmStation | None = None
+
+    arm = property(lambda self: self.station.arm)
+    sensor = property(lambda self: self.station.sensor)
+    actuation = property(lambda self: self.station.actuation)
+    period = property(lambda self: self.station.period)
+    sensor_config = property(lambda self: self.station.sensor_config)
 
     def CreateDefaultContext(self, seed: int = 0):
         """A root context holding the plant's initial state (the PlantConfig's), the sensor
@@ -113,10 +115,10 @@ def BuildClosedLoop(
         controller = make_controller(controller, gains, n, period, **controller_kwargs)
     else:
         _check_controller_ports(controller)
-    return _assemble(station, controller, reference, sensor, log)
+    return _assemble(station, controller, reference, log)
 
 
-def _assemble(station, controller, reference, sensor_config, log) -> ClosedLoop:
+def _assemble(station, controller, reference, log) -> ClosedLoop:
     """station + controller + the reference source (+ loggers) wired by Drake's port names,
     as the module docstring draws them."""
     builder = DiagramBuilder()
@@ -155,18 +157,7 @@ def _assemble(station, controller, reference, sensor_config, log) -> ClosedLoop:
         loggers = add_signal_logs(builder, ports, station.period)
     diagram = builder.Build()
     diagram.set_name("closed_loop")
-    return ClosedLoop(
-        diagram,
-        station.arm,
-        ctrl,
-        ref,
-        station.sensor,
-        loggers,
-        station.period,
-        station.actuation,
-        sensor_config,
-        station,
-    )
+    return ClosedLoop(diagram, station, ctrl, ref, loggers)
 
 
 class LoggedSignal:
@@ -304,4 +295,4 @@ def MakeClosedLoop(run: RunSpec, log: bool = True) -> ClosedLoop:
     """
     station = MakeArmStation(run)
     reference = reference_factory(run.scenario.reference)
-    return _assemble(station, MakeController(run), reference, run.scenario.sensor, log)
+    return _assemble(station, MakeController(run), reference, log)

@@ -1,38 +1,28 @@
-"""The arm station: everything of a run but its controller and its reference, as one Diagram
-with Drake's port names, as Drake's ``MakeHardwareStation(scenario)`` builds a station.
-
-``MakeArmStation(run)`` builds it from a resolved run (``scenario.resolve_run``), and
-``AddArmStation(builder, run)`` adds it to a diagram; ``ArmStation`` itself takes the pieces
-(``loop.closed_loop.BuildClosedLoop`` passes its arguments). It is the one construction of the
-plant, its disturbance, the sensor and the actuation: the simulated loop
-(``MakeClosedLoop(run)``: station + ``MakeController(run)`` + reference + loggers) and the
-``hardware-sim`` driver both run it.
+"""The arm station: a run but for its controller and reference, one Diagram with Drake's port
+names, as Drake's ``MakeHardwareStation(scenario)`` builds one. ``MakeArmStation(run)`` (and
+``AddArmStation(builder, run)``) build it from a resolved run; ``ArmStation`` takes the pieces
+(``BuildClosedLoop`` passes its arguments). The one construction of the plant, disturbance,
+sensor and actuation: ``MakeClosedLoop(run)`` and the ``hardware-sim`` driver both run it.
 
 ::
 
-                 ┌────────────────────────────────────────────┐
-                 │ tau_d (disturbance) ─┐                     │
-    actuation ──►│─► [torque limit ─┬─ delay] ─► plant ─┬─ q ─► [sensor] ├──► state_estimated
-     (tau_m)     │                  │                   │                 ├──► position_measured
-                 │                  │                   │                 ├──► velocity_estimated
-                 │                  └───────────────────│─────────────────├──► tau_limited
-                 │                                      │     (delayed)   ├──► tau_applied
-                 │                                      └─────────────────├──► state, q, v, theta,
-                 │                                                        │    theta_dot, tau_s,
-                 │                                                        │    qdd | drive_input
-                 └────────────────────────────────────────────┘
+                ┌──────────────┐
+    actuation ─►│              ├─► state_estimated     [q_meas; v_est]  (the sensor's)
+     (tau_m)    │              ├─► position_measured   q_meas
+                │  ArmStation  ├─► velocity_estimated  v_est
+                │              ├─► tau_limited         sat(tau_m)
+                │              ├─► tau_applied         sat(tau_m) delayed: the plant's input
+                │              ├─► state, q, v, theta, theta_dot, tau_s, qdd | drive_input
+                └──────────────┘
 
-- ``actuation``: the motor torque the controller commands, tau_m (n, N m);
-- ``state_estimated`` [q_meas; v_est] (2n): what a controller's ``estimated_state`` reads;
-  ``position_measured`` q_meas and ``velocity_estimated`` v_est its halves (the sensor's
-  outputs: noise, encoders, velocity estimate; the plant's q and v without a sensor, and the
-  plant's v where the sensor gives no velocity);
-- ``tau_limited``: sat(tau_m), not delayed: the torque a controller's TDE (7) is fed (it knows
-  its motors' limit, not its loop's delay); ``tau_applied``: the torque at the plant, the
-  delayed ``tau_limited`` (both tau_m itself without a delay and a limit);
-- the plant's truth, as ``CableArmPlant`` names it: ``state`` [q; v], ``q``, ``v``, ``theta``,
-  ``theta_dot``, ``tau_s``, and ``qdd`` (multibody link model) or ``drive_input`` (closed
-  form).
+    inside: actuation ─► [torque limit ─► loop delay] ─► plant (+ tau_d) ─q─► [sensor]
+
+``state_estimated`` = [q_meas; v_est] is what a controller's ``estimated_state`` reads: the
+sensor's outputs (noise, encoders, velocity estimate), the plant's q and v without one (and the
+plant's v where it gives no velocity). ``tau_limited`` = sat(tau_m), not delayed, is what a
+TDE (7) is fed (a controller knows its motors' limit, not its loop's delay); ``tau_applied``
+the torque at the plant (both tau_m without a limit and a delay). The rest is the plant's
+truth, as ``CableArmPlant`` names it (qdd: multibody link model; drive_input: closed form).
 """
 
 from collections.abc import Callable
@@ -66,8 +56,9 @@ class ArmStation(Diagram):
             bridge's delay stands in for the loop's.
 
     Attributes:
-        arm: the CableArmPlant; sensor: the sensor system or None; actuation: the Actuation
-        (its ``delay_samples`` and ``tau_max``) or None; num_joints: n; period: h.
+        arm: the CableArmPlant; sensor: the sensor system or None (``sensor_config`` the
+        SensorConfig it was built from); actuation: the Actuation (its ``delay_samples`` and
+        ``tau_max``) or None; num_joints: n; period: h.
     """
 
     def __init__(
@@ -119,7 +110,7 @@ class ArmStation(Diagram):
                 builder.ExportOutput(arm.GetOutputPort(name), name)
         builder.BuildInto(self)
         self.set_name("station")
-        self.arm, self.num_joints, self.period = arm, n, period
+        self.arm, self.num_joints, self.period, self.sensor_config = arm, n, period, sensor
 
     def SetInitialState(self, root_context, seed: int = 0):
         """Writes the plant's initial state (its PlantConfig's) into ``root_context`` (this
