@@ -37,7 +37,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ..loop.station import MakeArmStation
-from ..scenario.run_spec import RunSpec
+from ..scenario.run_spec import RunSpec, as_run
 from .limits import STEP_FRACTION, StateGuard
 from .messages import (
     COMMAND_CHANNEL,
@@ -112,9 +112,7 @@ class HardwareSim:
         command_channel=COMMAND_CHANNEL,
         report=lambda line: None,
     ):
-        if not isinstance(run, RunSpec):
-            raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
-        scenario = run.scenario
+        scenario = as_run(run).scenario
         self.scenario, self.bus, self.period, self.report = scenario, bus, run.period, report
         # The run's station without its limit and delay: the driver limits the torque itself
         # and the bridge's delay stands in for the loop's.

@@ -23,7 +23,7 @@ from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Multiplex
 from .._validation import check_scalar
 from ..controllers import CONTROLLERS, make_controller
 from ..plant.params import PlantConfig
-from ..scenario.run_spec import RunSpec
+from ..scenario.run_spec import RunSpec, as_run
 from ..scenario.schema import SensorConfig
 from ..scenario.sources import reference_factory
 from .signals import measured_signal_ports
@@ -268,11 +268,9 @@ def MakeController(run: RunSpec):
     uses the clamped torque. The one construction of the run's controller: ``MakeClosedLoop``
     wires it into the simulated loop, the ``controller`` command answers a robot with it
     (``bridge.controller_node.TdeStep`` runs its parameters)."""
-    if not isinstance(run, RunSpec):
-        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
     from ..controllers import TdeController, controller_spec
 
-    scenario = run.scenario
+    scenario = as_run(run).scenario
     return TdeController(
         controller_spec(run.controller).law,
         run.gains,

@@ -24,7 +24,7 @@ from pydrake.systems.framework import Context
 
 from ..errors import ControllerError, SimulationDiverged
 from ..files import check_outputs, stop_requested
-from ..scenario.run_spec import RunSpec, check_duration
+from ..scenario.run_spec import RunSpec, as_run, check_duration
 from . import failure
 from .closed_loop import ClosedLoop, MakeClosedLoop
 from .failure import (
@@ -135,8 +135,7 @@ def run_scenario(
     error gives the folder (a study that resumes decides what to load instead:
     ``studies.reproduce``). ``csv``: write the .csv beside the .npz.
     """
-    if not isinstance(run, RunSpec):
-        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
+    as_run(run)
     name = run.scenario.name
     start = time.perf_counter()
     loop = MakeClosedLoop(run)

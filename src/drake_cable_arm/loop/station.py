@@ -32,7 +32,7 @@ from pydrake.systems.primitives import Multiplexer, PassThrough
 
 from ..plant.cable_arm import AddCableArmPlant
 from ..plant.params import PlantConfig
-from ..scenario.run_spec import RunSpec
+from ..scenario.run_spec import RunSpec, as_run
 from ..scenario.schema import SensorConfig
 from ..scenario.sensors import AddSensor
 from ..scenario.sources import disturbance_factory
@@ -128,9 +128,7 @@ def MakeArmStation(run: RunSpec, *, actuation: bool = True) -> ArmStation:
     to ``run.num_joints``), disturbance, sensor, period, loop delay and torque limit, taken
     from the RunSpec as resolved (nothing re-read from a raw scenario). ``actuation=False``:
     see ArmStation."""
-    if not isinstance(run, RunSpec):
-        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
-    scenario = run.scenario
+    scenario = as_run(run).scenario
     return ArmStation(
         scenario.plant,
         disturbance_factory(scenario.disturbance),

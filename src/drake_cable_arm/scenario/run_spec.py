@@ -137,6 +137,13 @@ class RunSpec:
         return (_restore_run, (fields,))
 
 
+def as_run(run) -> RunSpec:
+    """``run`` if it is a RunSpec (what every builder of a run takes), else a TypeError."""
+    if not isinstance(run, RunSpec):
+        raise TypeError(f"run = {type(run).__name__} must be a RunSpec (scenario.resolve_run)")
+    return run
+
+
 def _restore_run(fields: dict) -> RunSpec:
     """A RunSpec from ``RunSpec.__reduce__``'s data (the gains rebuilt for its controller)."""
     reference = fields["reference"]
