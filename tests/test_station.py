@@ -3,9 +3,14 @@ actuation, with Drake's port names, used by the simulated loop and the ``hardwar
 
 Checks the ports a user wires by name, what each output carries (against hand-computed
 clamps, delays and the plant's own ports), that a Drake PidController closes a tracking loop
-on it by port names alone, and that ``MakeClosedLoop(run)`` and ``HardwareSim`` both hold the
-run's station (and the RunSpec's joint count).
+on it by port names alone, that ``MakeClosedLoop(run)`` and ``HardwareSim`` both hold the
+run's station (and the RunSpec's joint count), and that the joint count and the gains are
+checked once, in ``resolve_run``: building, and a RunSpec sent to a worker, check neither
+again.
 """
+
+import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -15,6 +20,9 @@ from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+import drake_cable_arm.controllers.gains as gains_module
+import drake_cable_arm.plant.arm_model as arm_model
+import drake_cable_arm.scenario.run_spec as run_spec_module
 from drake_cable_arm.bridge.hardware_sim import HardwareSim
 from drake_cable_arm.bridge.transport import LcmBus
 from drake_cable_arm.cli.hardware_sim import STATION_CONTROLLER
@@ -162,3 +170,26 @@ def test_builders_take_a_runspec_only(run):
     with pytest.raises(TypeError, match="must be a RunSpec"):
         HardwareSim(run.scenario, LcmBus("memq://"))
     assert_allclose(run.period, 1e-3)
+
+
+def test_the_joint_count_and_the_gains_are_checked_once_in_resolve_run(run, monkeypatch):
+    calls = []
+    validate = gains_module.validate
+    monkeypatch.setattr(gains_module, "validate", lambda *a: calls.append(a) or validate(*a))
+    gains = {"preset": "paper-experiment", "k4": [6.0]}
+    resolved = resolve_run(run.scenario, "cnftsm_sta", gains)
+    assert len(calls) == 1 and resolved.num_joints == 2
+
+    def read_again(*args):
+        raise AssertionError("the joint count was read again after resolve_run")
+
+    monkeypatch.setattr(run_spec_module, "count_joints", read_again)
+    monkeypatch.setattr(arm_model, "count_joints", read_again)
+    sent = pickle.loads(pickle.dumps(resolved))  # as a worker receives it
+    for field in dataclasses.fields(resolved.gains):
+        assert_array_equal(getattr(sent.gains, field.name), getattr(resolved.gains, field.name))
+    assert sent.key == resolved.key
+    loop = MakeClosedLoop(sent, log=False)
+    assert_array_equal(loop.controller.gains.k4, [6.0, 6.0])
+    HardwareSim(sent, LcmBus("memq://"))
+    assert len(calls) == 1, "gains validated again after resolve_run"
