@@ -2,11 +2,22 @@
 was granted: SCHED_FIFO priority (``os.sched_setscheduler``), all memory locked
 (``mlockall(MCL_CURRENT | MCL_FUTURE)`` through ctypes: no page fault in the loop) and one CPU
 (``os.sched_setaffinity``). Each request that the system refuses (no CAP_SYS_NICE, a memlock
-limit, a single CPU) is reported as refused, with the reason, and the process runs on."""
+limit, a single CPU) is reported as refused, with the reason, and the process runs on.
 
+The scheduler and the CPU are asked for every thread of the process (``/proc/self/task``), not
+only the calling one (which is all that ``sched_setscheduler(0)`` changes on Linux): the LCM
+library's UDP multicast provider receives in a thread of its own, started when the bus opens
+(before this request), which copies each datagram into a queue and wakes the node's thread
+through a pipe. Left at normal priority on any CPU, that thread was the loop's bottleneck:
+every message waited behind the machine's other jobs before the real-time thread saw it
+(status transit p99 3-11 ms with the node itself at SCHED_FIFO). Threads started later
+inherit both."""
+
+import contextlib
 import ctypes
 import ctypes.util
 import os
+import threading
 
 FIFO_PRIORITY = 50  # of 1..99: above every normal process, below the kernel's threads
 MCL_CURRENT, MCL_FUTURE = 1, 2
@@ -18,6 +29,16 @@ def _mlockall():
         raise OSError(ctypes.get_errno(), os.strerror(ctypes.get_errno()))
 
 
+def _threads():
+    """The ids of this process's threads (the calling one first)."""
+    try:
+        others = sorted(int(t) for t in os.listdir("/proc/self/task"))
+    except OSError:
+        others = []
+    main = threading.get_native_id()
+    return [main] + [t for t in others if t != main]
+
+
 def request_realtime(which=-1, priority=FIFO_PRIORITY):
     """Asks for the three; returns {request: what was granted, or 'refused: why'}.
 
@@ -26,10 +47,15 @@ def request_realtime(which=-1, priority=FIFO_PRIORITY):
             (``hardware-sim`` takes the last, ``controller`` the first: two CPUs, two nodes).
         priority: the SCHED_FIFO priority.
     """
-    granted = {}
+    granted, threads = {}, _threads()
+    count = f"{len(threads)} thread{'s' if len(threads) > 1 else ''}"
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        granted["scheduler"] = f"SCHED_FIFO priority {os.sched_getparam(0).sched_priority}"
+        for tid in threads:
+            with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        granted["scheduler"] = (
+            f"SCHED_FIFO priority {os.sched_getparam(0).sched_priority} ({count})"
+        )
     except (OSError, AttributeError) as err:
         granted["scheduler"] = f"refused: {err}"
     try:
@@ -40,8 +66,10 @@ def request_realtime(which=-1, priority=FIFO_PRIORITY):
     try:
         allowed = sorted(os.sched_getaffinity(0))
         target = allowed[which]
-        os.sched_setaffinity(0, {target})
-        granted["cpu"] = f"pinned to CPU {sorted(os.sched_getaffinity(0))} of {allowed}"
+        for tid in threads:
+            with contextlib.suppress(ProcessLookupError):
+                os.sched_setaffinity(tid, {target})
+        granted["cpu"] = f"pinned to CPU {sorted(os.sched_getaffinity(0))} of {allowed} ({count})"
     except (OSError, AttributeError) as err:
         granted["cpu"] = f"refused: {err}"
     return granted
