@@ -15,6 +15,10 @@ bounded. The machine is shared, so nothing is asserted on timing: the driver run
 ``--wait-ms`` (it waits for a late answer rather than apply an older one), which keeps one
 sample of delay however loaded the machine is; the motion is then compared with the in-process
 loop with one sample of delay, to the first sample (if any) where a datagram was late anyway.
+The two real-time tests at the end are the exception, and the issue's claim: with both nodes
+at ``--realtime`` (SCHED_FIFO granted, else skipped) and the driver in strict real time, the
+loop tracks as the in-process one and ends on the reference after a robot-first start and a
+pause (``make test`` runs this file alone, after the parallel suite).
 """
 
 import json
@@ -459,3 +463,103 @@ def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp
         f"{sc['future']}; driver 1 max |e| after 0.2 s {_error_deg(logs1, logs1['t'] > 0.2)} "
         f"deg; restarted driver max |e| after 0.2 s {_error_deg(logs3, steady)} deg"
     )
+
+
+# --- Real time, with nothing wrong (issue 27) ------------------------------------------------
+# Both nodes at --realtime (every thread SCHED_FIFO, pinned: ``bridge.realtime``), the driver in
+# strict real time (no --wait-ms): the bridged loop is then the in-process loop with one sample
+# of delay except for the samples a datagram misses. Measured on this 2-core machine (load
+# average 4-5 from other jobs): RMSE over 1-3 s [0.0052, 0.0008] deg against [0.0053, 0.0008] in
+# process, 99.4 % of the samples on time. The bound is the issue's: 3x + 0.02 deg.
+IDLE_FACTOR, IDLE_SLACK_DEG = 3.0, 0.02
+
+
+def _realtime_granted(*outputs):
+    """Skips the test where the system refuses SCHED_FIFO (no CAP_SYS_NICE): the claim is about
+    real-time nodes."""
+    for out in outputs:
+        line = next((x for x in out.splitlines() if x.startswith("realtime:")), "")
+        if "scheduler SCHED_FIFO" not in line:
+            pytest.skip(f"SCHED_FIFO not granted: {line or out[-300:]}")
+
+
+def _window(logs, start, stop):
+    t = logs["t"]
+    return (t >= start - 1e-9) & (t <= stop + 1e-9)
+
+
+def test_real_time_bridged_loop_tracks_as_the_in_process_loop(tmp_path):
+    """The controller started first, then the driver in strict real time for 3 s of the
+    simulation study, both --realtime: over 1-3 s each joint's RMSE is within 3x + 0.02 deg of
+    the in-process loop's with one sample of delay; no re-initialisation after the start, and
+    every applied torque finite and within the limit."""
+    bridge = Bridge(tmp_path)
+    try:
+        control = bridge.start("controller", "c", "--realtime")
+        control.wait_for("waiting for statuses")
+        driver = bridge.start("hardware-sim", "d", "--duration", 3.0, "--realtime")
+        code, out = driver.finish(120)
+        assert code == 0, out
+        control.signal(signal.SIGINT)
+        code, out_c = control.finish()
+        assert code == 0, out_c
+    finally:
+        bridge.kill_all()
+    _realtime_granted(out, out_c)
+    logs, summary = bridge.logs("d", "hardware_sim")
+    local = _in_process(3.0)
+    window = _window(logs, 1.0, 3.0)
+    bridged, alone = _rmse_deg(logs, window), _rmse_deg(local, _window(local, 1.0, 3.0))
+    on_time = np.mean(logs["command_age"] <= 1.001e-3)
+    print(
+        f"RMSE 1-3 s: bridged {bridged.round(4)} deg, in process {alone.round(4)} deg; "
+        f"{100 * on_time:.1f} % of samples on time, {summary['samples_on_watchdog']} on the "
+        "watchdog"
+    )
+    assert window.sum() >= 1990, window.sum()
+    assert np.all(bridged <= IDLE_FACTOR * alone + IDLE_SLACK_DEG), (bridged, alone, out)
+    _, controller = bridge.logs("c", "controller")
+    assert controller["reinits"] == ["t = 0.000 s: start"], controller["reinits"]
+    assert np.all(np.isfinite(logs["tau_m"])) and np.all(np.abs(logs["tau_m"]) <= DEFAULT_TAU_MAX)
+
+
+def test_real_time_robot_first_and_a_paused_controller_end_on_the_reference(tmp_path):
+    """Strict real time, both --realtime: the robot started 1 s before its controller (brakes
+    on), the controller then stopped (SIGSTOP) for 150 ms at t = 1 s: the watchdog holds the
+    arm, the controller re-initialises and rejoins within its speed limit, and over the run's
+    last second (3-4 s) each joint's RMSE is under 0.1 deg."""
+    bridge = Bridge(tmp_path)
+    try:
+        driver = bridge.start("hardware-sim", "d", "--duration", 4.0, "--realtime")
+        driver.wait_for("waiting for the first command")
+        time.sleep(1.0)
+        control = bridge.start("controller", "c", "--realtime")
+        control.wait_for("first status")
+        bridge.wait_for_time(1.0)
+        control.signal(signal.SIGSTOP)
+        time.sleep(0.15)
+        control.signal(signal.SIGCONT)
+        code, out = driver.finish(120)
+        assert code == 0, out
+        control.signal(signal.SIGINT)
+        code, out_c = control.finish()
+        assert code == 0, out_c
+    finally:
+        bridge.kill_all()
+    _realtime_granted(out, out_c)
+    logs, summary = bridge.logs("d", "hardware_sim")
+    assert summary["waiting"] >= 900, summary  # held 1 s and the controller's start-up
+    holds = _holds(logs)
+    assert holds and "watchdog engaged" in out and "watchdog released" in out, (holds, out)
+    pause, release = holds[0]
+    assert logs["t"][release] - logs["t"][pause] >= 0.1, (holds, out)
+    assert "re-initialised" in out_c and "bumpless restart" in out_c, out_c
+    _assert_rejoin_within_its_speed_limit(logs, release, out_c)
+    last = _window(logs, 3.0, 4.0)
+    rmse = _rmse_deg(logs, last)
+    print(
+        f"paused {logs['t'][release] - logs['t'][pause]:.3f} s from t = {logs['t'][pause]:.3f}"
+        f" s; RMSE over the last second {rmse.round(4)} deg"
+    )
+    assert last.sum() >= 990 and np.all(rmse < 0.1), (rmse, holds, out, out_c)
+    assert np.all(np.isfinite(logs["tau_m"])) and np.all(np.abs(logs["tau_m"]) <= DEFAULT_TAU_MAX)
