@@ -18,7 +18,14 @@ samples applying a command older than one period (the loop's own deadline miss: 
 trip took more than 1 ms), samples on the watchdog (a command more than 5 ms old: the brake
 holds), and the driver's real-time rate; and per node the jitter of its period, the applied
 command's age, and for each late sample the side that made it late (``timing``).
-The load average before each row is recorded: the machine is shared.
+The load average before each row is recorded: the machine is shared. Before the rows, each
+piece of one sample is timed alone (``bridge_pieces.py``: the driver's and the controller's
+work, the wake-up of sleep and select, the loopback delivery), with and without --realtime.
+
+Re-measuring on an idle machine (nothing else running; ``uptime`` below 0.5 first), the
+figures docs/hardware.md quotes:
+
+    .venv/bin/python benchmarks/bridge.py --duration 10 --out benchmarks/bridge.json
 """
 
 import argparse
@@ -31,6 +38,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from bridge_pieces import format_pieces
 
 SCENARIO, CONTROLLER = "paper-simulation", "cnftsm_sta"
 CLI = [sys.executable, "-m", "drake_cable_arm"]
@@ -242,6 +251,19 @@ def main():
     args = ap.parse_args()
     global IN_PROCESS_RMSE
     IN_PROCESS_RMSE = in_process_rmse()
+    pieces = {}
+    for realtime in (False, True):  # each in a process of its own (--realtime is per process)
+        with tempfile.TemporaryDirectory() as out:
+            path = os.path.join(out, "pieces.json")
+            here = os.path.dirname(os.path.abspath(__file__))
+            option = ["--realtime"] if realtime else []
+            subprocess.run(
+                [sys.executable, os.path.join(here, "bridge_pieces.py"), "--out", path, *option],
+                check=True,
+                capture_output=True,
+            )
+            with open(path) as f:
+                pieces["realtime" if realtime else "normal"] = json.load(f)
     rows = []
     for load in {"all": (False, True), "idle": (False,), "load": (True,)}[args.rows]:
         for realtime in (False, True):
@@ -251,6 +273,12 @@ def main():
         f"hardware-sim + controller, {SCENARIO} / {CONTROLLER}, {args.duration:g} s, "
         f"{os.cpu_count()} CPUs\n"
     )
+    for kind, p in pieces.items():
+        print(
+            f"One sample's pieces ({kind} scheduling, load average {p['load_average']:.1f}):\n"
+            + format_pieces(p["pieces_us"])
+            + "\n"
+        )
     print(
         "| load | --realtime | load avg | controller over 1 ms | latency median / p99 / max us "
         "| status transit median / p99 us | samples begun late | command older than 1 ms | on "
@@ -272,19 +300,24 @@ def main():
         if r["realtime"]:
             print(f"granted ({'load' if r['load'] else 'idle'}): {r['granted']}")
     print(
-        "\n| load | --realtime | load avg | driver period jitter p99 / max us | controller "
-        "period jitter p99 / max us | applied command age median / p99 ms | no older than 1 ms "
+        "\nPer side: | load | --realtime | load avg | driver period jitter p99 / max us | "
+        "driver samples begun late | controller period jitter p99 / max us | controller "
+        "answers over 1 ms or never | applied command age median / p99 ms | no older than 1 ms "
         "| late because (status transit, controller, command transit, driver schedule, never "
         f"answered) | tracking RMSE 1-3 s deg (in process: {IN_PROCESS_RMSE}) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        m = r["timing"]
+        m, c, d = r["timing"], r["controller"], r["driver"]
         print(
             f"| {'busy loop per CPU' if r['load'] else 'none'} | {'yes' if r['realtime'] else 'no'}"
             f" | {r['load_average_before']:.1f} | "
-            "{:.0f} / {:.0f} | {:.0f} / {:.0f} | ".format(
-                *m["driver_period_jitter_us"], *m["controller_period_jitter_us"]
+            "{:.0f} / {:.0f} | {} | {:.0f} / {:.0f} | {} of {} | ".format(
+                *m["driver_period_jitter_us"],
+                d["late_samples"],
+                *m["controller_period_jitter_us"],
+                c["missed_deadlines"],
+                c["commands"] + c["skipped"],
             )
             + "{:.2f} / {:.2f} | ".format(*m["command_age_ms"])
             + f"{100 * m['on_time']:.1f} % | "
@@ -300,7 +333,12 @@ def main():
     if args.out:
         with open(args.out, "w") as f:
             json.dump(
-                {"duration": args.duration, "in_process_rmse_deg": IN_PROCESS_RMSE, "rows": rows},
+                {
+                    "duration": args.duration,
+                    "in_process_rmse_deg": IN_PROCESS_RMSE,
+                    "pieces": pieces,
+                    "rows": rows,
+                },
                 f,
                 indent=1,
             )
