@@ -385,12 +385,15 @@ def test_a_port_held_by_another_program_is_one_line_and_exit_2(tmp_path):
     reason="needs an unprivileged network namespace (unshare -rn)",
 )
 def test_no_multicast_route_is_one_line_and_exit_2(tmp_path):
-    """In a network namespace of its own (only a loopback that is down: no route at all) the
-    controller says in one line that the multicast group has no route, and how to add one."""
-    args = ["controller", "--controller", "cnftsm_sta", "--scenario", "paper-simulation"]
-    err = _one_line_exit_2(args + ["--out", str(tmp_path / "out")], prefix=["unshare", "-rn"])
-    assert "no route to the multicast group 239.255.76.67" in err
-    assert "Network is unreachable" in err and not (tmp_path / "out").exists()
+    """In a network namespace of its own (only a loopback that is down: no route at all) each
+    command says in one line that the multicast group has no route, and how to add one."""
+    for command in (["hardware-sim"], ["controller", "--controller", "cnftsm_sta"]):
+        out = tmp_path / command[0]
+        args = command + ["--scenario", "paper-simulation", "--out", str(out)]
+        err = _one_line_exit_2(args, prefix=["unshare", "-rn"])
+        assert "--lcm = 'udpm://239.255.76.67:7667?ttl=0'" in err, err
+        assert "no route to the multicast group 239.255.76.67" in err
+        assert "Network is unreachable" in err and "ip route add" in err and not out.exists()
 
 
 def test_a_streamed_log_reads_back_to_its_last_whole_frame_and_complete_after_close(tmp_path):
