@@ -13,8 +13,10 @@ of range, a port held by another program or a missing multicast route, instead o
 one line before anything runs.
 """
 
+import json
 import math
 import os
+import random
 import shutil
 import socket
 import subprocess
@@ -345,6 +347,42 @@ def test_realtime_request_reports_what_was_granted_or_why_not():
     assert granted["scheduler"].startswith(("SCHED_FIFO priority 50", "refused: "))
     assert granted["memory"].startswith(("locked", "refused: "))
     assert granted["cpu"].startswith(("pinned to CPU [", "refused: "))
+
+
+THREADS_CHILD = """
+import json, os
+from drake_cable_arm.bridge.realtime import request_realtime
+from drake_cable_arm.bridge.transport import LcmBus
+bus = LcmBus({url!r})  # opens LCM's receive thread, as a node does before its request
+before = sorted(os.listdir("/proc/self/task"))
+granted = request_realtime(-1)
+threads = {{
+    t: [os.sched_getscheduler(int(t)), sorted(os.sched_getaffinity(int(t)))]
+    for t in os.listdir("/proc/self/task")
+}}
+print(json.dumps([granted, before, threads, os.SCHED_FIFO]))
+"""
+
+
+def test_realtime_request_covers_every_thread_of_the_node_the_lcm_receiver_included():
+    """In a fresh interpreter with an LcmBus open (its receive thread running): when SCHED_FIFO
+    and the CPU are granted, every thread of the process has them, not only the caller."""
+    url = f"udpm://239.255.76.67:{random.randint(20000, 60000)}?ttl=0"
+    done = subprocess.run(
+        [sys.executable, "-c", THREADS_CHILD.format(url=url)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    granted, before, threads, fifo = json.loads(done.stdout.splitlines()[-1])
+    assert len(before) >= 2, before  # the node's thread and LCM's
+    if not granted["scheduler"].startswith("SCHED_FIFO") or granted["cpu"].startswith("refused"):
+        pytest.skip(f"not granted here: {granted}")
+    assert f"({len(threads)} threads)" in granted["scheduler"], granted
+    cpus = {tuple(cpu) for _, cpu in threads.values()}
+    assert all(policy == fifo for policy, _ in threads.values()), threads
+    assert len(cpus) == 1 and len(next(iter(cpus))) == 1, threads
 
 
 def _one_line_exit_2(args, prefix=()):
