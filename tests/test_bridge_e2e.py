@@ -474,13 +474,20 @@ def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp
 IDLE_FACTOR, IDLE_SLACK_DEG = 3.0, 0.02
 
 
-def _realtime_granted(*outputs):
-    """Skips the test where the system refuses SCHED_FIFO (no CAP_SYS_NICE): the claim is about
-    real-time nodes."""
-    for out in outputs:
-        line = next((x for x in out.splitlines() if x.startswith("realtime:")), "")
+def _end_real_time_pair(driver, control):
+    """Waits for the driver's run to end (exit 0), then stops the controller (SIGINT, exit 0);
+    returns both outputs. Skips the test where the system refused SCHED_FIFO (no
+    CAP_SYS_NICE): the claim is about real-time nodes."""
+    code, out = driver.finish(120)
+    assert code == 0, out
+    control.signal(signal.SIGINT)
+    code, out_c = control.finish()
+    assert code == 0, out_c
+    for said in (out, out_c):
+        line = next((x for x in said.splitlines() if x.startswith("realtime:")), "")
         if "scheduler SCHED_FIFO" not in line:
-            pytest.skip(f"SCHED_FIFO not granted: {line or out[-300:]}")
+            pytest.skip(f"SCHED_FIFO not granted: {line or said[-300:]}")
+    return out, out_c
 
 
 def _window(logs, start, stop):
@@ -498,14 +505,9 @@ def test_real_time_bridged_loop_tracks_as_the_in_process_loop(tmp_path):
         control = bridge.start("controller", "c", "--realtime")
         control.wait_for("waiting for statuses")
         driver = bridge.start("hardware-sim", "d", "--duration", 3.0, "--realtime")
-        code, out = driver.finish(120)
-        assert code == 0, out
-        control.signal(signal.SIGINT)
-        code, out_c = control.finish()
-        assert code == 0, out_c
+        out, out_c = _end_real_time_pair(driver, control)
     finally:
         bridge.kill_all()
-    _realtime_granted(out, out_c)
     logs, summary = bridge.logs("d", "hardware_sim")
     local = _in_process(3.0)
     window = _window(logs, 1.0, 3.0)
@@ -539,14 +541,9 @@ def test_real_time_robot_first_and_a_paused_controller_end_on_the_reference(tmp_
         control.signal(signal.SIGSTOP)
         time.sleep(0.15)
         control.signal(signal.SIGCONT)
-        code, out = driver.finish(120)
-        assert code == 0, out
-        control.signal(signal.SIGINT)
-        code, out_c = control.finish()
-        assert code == 0, out_c
+        out, out_c = _end_real_time_pair(driver, control)
     finally:
         bridge.kill_all()
-    _realtime_granted(out, out_c)
     logs, summary = bridge.logs("d", "hardware_sim")
     assert summary["waiting"] >= 900, summary  # held 1 s and the controller's start-up
     holds = _holds(logs)
