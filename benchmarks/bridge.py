@@ -247,6 +247,12 @@ def main():
     ap.add_argument(
         "--rows", default="all", choices=("all", "idle", "load"), help="which load rows to run"
     )
+    ap.add_argument(
+        "--modes",
+        default="all",
+        choices=("all", "normal", "realtime"),
+        help="rows without --realtime, with it, or both",
+    )
     ap.add_argument("--out", default=None, help="write the results as JSON here")
     args = ap.parse_args()
     global IN_PROCESS_RMSE
@@ -266,7 +272,7 @@ def main():
                 pieces["realtime" if realtime else "normal"] = json.load(f)
     rows = []
     for load in {"all": (False, True), "idle": (False,), "load": (True,)}[args.rows]:
-        for realtime in (False, True):
+        for realtime in {"all": (False, True), "normal": (False,), "realtime": (True,)}[args.modes]:
             rows.append(one_row(args.duration, realtime, load))
             time.sleep(2.0)  # let the load average settle a little between rows
     print(
@@ -324,12 +330,15 @@ def main():
             + ", ".join(str(v) for v in m["late_because"].values())
             + f" | {r['tracking_rmse_deg']} |"
         )
-    loaded = rows[-1]["driver"]  # --realtime under the load
-    late = loaded["samples_with_late_command"] / max(loaded["statuses"], 1)
-    print(
-        f"claim: with --realtime under a busy loop per CPU the loop meets its 1 kHz deadline in "
-        f">= 99 % of samples: {100 * (1 - late):.1f} % -> {'MET' if late <= 0.01 else 'NOT MET'}"
-    )
+    for r in rows:
+        if not (r["load"] and r["realtime"]):
+            continue
+        late = r["driver"]["samples_with_late_command"] / max(r["driver"]["statuses"], 1)
+        print(
+            "claim: with --realtime under a busy loop per CPU the loop meets its 1 kHz deadline "
+            f"in >= 99 % of samples: {100 * (1 - late):.1f} % -> "
+            + ("MET" if late <= 0.01 else "NOT MET")
+        )
     if args.out:
         with open(args.out, "w") as f:
             json.dump(

@@ -385,6 +385,42 @@ def test_realtime_request_covers_every_thread_of_the_node_the_lcm_receiver_inclu
     assert len(cpus) == 1 and len(next(iter(cpus))) == 1, threads
 
 
+SLICE_CHILD = """
+import ctypes, json, os, struct
+from drake_cable_arm.bridge.realtime import request_short_slice
+from drake_cable_arm.bridge.transport import LcmBus
+bus = LcmBus({url!r})
+nice = {{t: os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir("/proc/self/task")}}
+said = request_short_slice()
+libc, attrs = ctypes.CDLL(None), {{}}
+for t in os.listdir("/proc/self/task"):
+    buf = ctypes.create_string_buffer(56)
+    libc.syscall({getattr_number}, int(t), buf, 56, 0)  # sched_getattr
+    attrs[t] = struct.unpack("IIQiIQQQII", buf.raw)
+print(json.dumps([said, nice, attrs]))
+"""
+
+
+@pytest.mark.skipif(os.uname().machine != "x86_64", reason="sched_getattr's number: x86_64")
+def test_the_short_time_slice_is_asked_for_every_thread_and_keeps_its_nice_value():
+    """Unprivileged (the test runs under nice): every thread of a node with its bus open gets
+    the 0.1 ms slice (sched_attr.sched_runtime read back with sched_getattr), at its own nice
+    value, still SCHED_OTHER."""
+    url = f"udpm://239.255.76.67:{random.randint(20000, 60000)}?ttl=0"
+    child = SLICE_CHILD.format(url=url, getattr_number=315)
+    done = subprocess.run(
+        [sys.executable, "-c", child], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    said, nice, attrs = json.loads(done.stdout.splitlines()[-1])
+    if said.startswith("refused"):
+        pytest.skip(f"this kernel: {said}")  # before Linux 6.12 the slice is not settable
+    assert said == f"time slice 0.1 ms ({len(attrs)} of {len(attrs)} threads)", said
+    for tid, (_, policy, _, thread_nice, _, runtime, *_) in attrs.items():
+        assert policy == os.SCHED_OTHER and runtime == 100_000, attrs
+        assert thread_nice == nice.get(tid, thread_nice), (nice, attrs)
+
+
 def _one_line_exit_2(args, prefix=()):
     """Runs ``drake-cable-arm args`` (after the command ``prefix``) and returns its stderr,
     which must be one line, with exit code 2 and no traceback."""

@@ -11,12 +11,21 @@ library's UDP multicast provider receives in a thread of its own, started when t
 through a pipe. Left at normal priority on any CPU, that thread was the loop's bottleneck:
 every message waited behind the machine's other jobs before the real-time thread saw it
 (status transit p99 3-11 ms with the node itself at SCHED_FIFO). Threads started later
-inherit both."""
+inherit both.
+
+Without ``--realtime`` (or where SCHED_FIFO is refused) each node still asks, unprivileged, for
+a short time slice for its threads (``request_short_slice``: ``sched_setattr`` with
+``sched_runtime`` = 0.1 ms, the EEVDF scheduler's per-task slice since Linux 6.12; the default
+is about 1.4 ms here): the share of the CPU is unchanged, but a node woken by a message or by
+its deadline gets an earlier virtual deadline than a job running out a long slice, so it
+preempts that job instead of waiting for the slice's end (0.5 ms sleeps on this machine at load
+8.7: 19-34 of 3000 woke more than 1 ms late with it, 41-53 without)."""
 
 import contextlib
 import ctypes
 import ctypes.util
 import os
+import struct
 import threading
 
 FIFO_PRIORITY = 50  # of 1..99: above every normal process, below the kernel's threads
@@ -37,6 +46,44 @@ def _threads():
         others = []
     main = threading.get_native_id()
     return [main] + [t for t in others if t != main]
+
+
+SHORT_SLICE = 100_000  # ns: the shortest slice Linux allows a normal task
+_SCHED_ATTR_CALLS = {"x86_64": (314, 315), "aarch64": (274, 275)}  # sched_setattr, getattr
+_SCHED_ATTR = struct.Struct("IIQiIQQQII")  # struct sched_attr, SCHED_ATTR_SIZE_VER1 (56 bytes)
+
+
+def request_short_slice(slice_ns=SHORT_SLICE):
+    """Asks for a ``slice_ns`` time slice for every thread of this process that runs at
+    SCHED_OTHER, its nice value kept; returns what was granted or 'refused: why' (an older
+    kernel: EINVAL or no such syscall)."""
+    numbers = _SCHED_ATTR_CALLS.get(os.uname().machine)
+    if numbers is None:
+        return f"refused: no sched_setattr number known for {os.uname().machine}"
+    number, get_number = numbers
+    libc = ctypes.CDLL(None, use_errno=True)
+    threads, count = _threads(), 0
+    for tid in threads:
+        try:
+            if os.sched_getscheduler(tid) != os.SCHED_OTHER:
+                continue
+            nice = os.getpriority(os.PRIO_PROCESS, tid)
+        except ProcessLookupError:  # a thread that ended meanwhile
+            continue
+        attr = ctypes.create_string_buffer(
+            _SCHED_ATTR.pack(_SCHED_ATTR.size, os.SCHED_OTHER, 0, nice, 0, slice_ns, 0, 0, 0, 0)
+        )
+        if libc.syscall(number, tid, attr, 0) != 0:
+            errno = ctypes.get_errno()
+            return f"refused: {os.strerror(errno)}"
+        count, last = count + 1, tid
+    if count == 0:
+        return "time slice: not asked (no thread at SCHED_OTHER)"
+    back = ctypes.create_string_buffer(_SCHED_ATTR.size)
+    libc.syscall(get_number, last, back, _SCHED_ATTR.size, 0)
+    if _SCHED_ATTR.unpack(back.raw)[5] != slice_ns:  # accepted, and ignored (Linux < 6.12)
+        return "refused: this kernel keeps no time slice for a normal task (Linux < 6.12)"
+    return f"time slice {slice_ns * 1e-6:g} ms ({count} of {len(threads)} threads)"
 
 
 def request_realtime(which=-1, priority=FIFO_PRIORITY):

@@ -60,7 +60,7 @@ def run(args) -> int:
     )
     from ..bridge.log_stream import LogStream
     from ..bridge.messages import check_lcm_url
-    from ..bridge.realtime import describe, request_realtime
+    from ..bridge.realtime import describe, request_realtime, request_short_slice
     from ..bridge.runtime import ReferenceSampler, StopFlag, no_collector_pauses
     from ..bridge.transport import LcmBus
     from ..errors import SimulationDiverged
@@ -114,6 +114,7 @@ def run(args) -> int:
     )
     if args.realtime:
         print(describe(request_realtime(0)), flush=True)
+    print(f"scheduling: {request_short_slice()}", flush=True)  # the threads still normal
     code = 0
     stream = LogStream(
         args.out, "controller", node.record.columns(), node.log_events(), node.record.progress

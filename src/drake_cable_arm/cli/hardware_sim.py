@@ -116,7 +116,7 @@ def run(args) -> int:
     from ..bridge.limits import describe_limit, parse_torque_limit, torque_limit
     from ..bridge.log_stream import LogStream
     from ..bridge.messages import check_lcm_url
-    from ..bridge.realtime import describe, request_realtime
+    from ..bridge.realtime import describe, request_realtime, request_short_slice
     from ..bridge.runtime import StopFlag, no_collector_pauses
     from ..bridge.transport import LcmBus
     from ..bridge.watchdog import WatchdogConfig
@@ -167,6 +167,7 @@ def run(args) -> int:
     )
     if args.realtime:
         print(describe(request_realtime(-1)), flush=True)
+    print(f"scheduling: {request_short_slice()}", flush=True)  # the threads still normal
     stream = LogStream(args.out, "hardware_sim", sim.rows, sim.log_events(), sim.progress)
     print(f"streaming the log to {stream.path}", flush=True)
     with StopFlag() as flag, no_collector_pauses():
