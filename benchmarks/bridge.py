@@ -4,6 +4,7 @@ on an idle machine and under a bounded CPU load.
 
     .venv/bin/python benchmarks/bridge.py --out benchmarks/bridge.json      (make bench)
     .venv/bin/python benchmarks/bridge.py --duration 3                      (a quicker look)
+    .venv/bin/python benchmarks/bridge.py --rows idle --modes normal        (one row)
 
 The claim measured: what SCHED_FIFO priority, locked memory and a pinned CPU (``--realtime`` on
 both commands, each reporting what it was granted) buy the loop's deadline. For each row
