@@ -1,8 +1,14 @@
 """``--realtime``: what a bridge process asks of Linux to keep its 1 kHz deadline, and what it
 was granted: SCHED_FIFO priority (``os.sched_setscheduler``), all memory locked
-(``mlockall(MCL_CURRENT | MCL_FUTURE)`` through ctypes: no page fault in the loop) and one CPU
-(``os.sched_setaffinity``). Each request that the system refuses (no CAP_SYS_NICE, a memlock
-limit, a single CPU) is reported as refused, with the reason, and the process runs on.
+(``mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT)`` through ctypes: no page of the process is
+ever paged out, so the loop takes no major fault) and one CPU (``os.sched_setaffinity``).
+``MCL_ONFAULT`` locks memory mapped later as it is first touched, instead of populating (zeroing
+and locking) each new mapping whole when it is made: the nodes' logs grow by about 1 MB/s, and
+each new 1 MiB arena of Python's allocator, populated at once, stalled the loop for 0.3-1.5 ms
+about every 1.2 s (in 10 s at SCHED_FIFO: 7-9 appends over 300 us with MCL_FUTURE alone, 0-1
+with MCL_ONFAULT). A kernel without it (before Linux 4.4) gets ``MCL_CURRENT | MCL_FUTURE``.
+Each request that the system refuses (no CAP_SYS_NICE, a memlock limit, a single CPU) is
+reported as refused, with the reason, and the process runs on.
 
 The scheduler and the CPU are asked for every thread of the process (``/proc/self/task``), not
 only the calling one (which is all that ``sched_setscheduler(0)`` changes on Linux): the LCM
@@ -24,18 +30,24 @@ preempts that job instead of waiting for the slice's end (0.5 ms sleeps on this 
 import contextlib
 import ctypes
 import ctypes.util
+import errno
 import os
 import struct
 import threading
 
 FIFO_PRIORITY = 50  # of 1..99: above every normal process, below the kernel's threads
-MCL_CURRENT, MCL_FUTURE = 1, 2
+MCL_CURRENT, MCL_FUTURE, MCL_ONFAULT = 1, 2, 4
 
 
 def _mlockall():
+    """Locks current and future memory, the future on first touch where the kernel can; returns
+    the words for what was locked."""
     libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-    if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
-        raise OSError(ctypes.get_errno(), os.strerror(ctypes.get_errno()))
+    if libc.mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT) == 0:
+        return "locked (mlockall current and future, on fault)"
+    if ctypes.get_errno() == errno.EINVAL and libc.mlockall(MCL_CURRENT | MCL_FUTURE) == 0:
+        return "locked (mlockall current and future)"
+    raise OSError(ctypes.get_errno(), os.strerror(ctypes.get_errno()))
 
 
 def _threads():
@@ -74,8 +86,7 @@ def request_short_slice(slice_ns=SHORT_SLICE):
             _SCHED_ATTR.pack(_SCHED_ATTR.size, os.SCHED_OTHER, 0, nice, 0, slice_ns, 0, 0, 0, 0)
         )
         if libc.syscall(number, tid, attr, 0) != 0:
-            errno = ctypes.get_errno()
-            return f"refused: {os.strerror(errno)}"
+            return f"refused: {os.strerror(ctypes.get_errno())}"
         count, last = count + 1, tid
     if count == 0:
         return "time slice: not asked (no thread at SCHED_OTHER)"
@@ -106,8 +117,7 @@ def request_realtime(which=-1, priority=FIFO_PRIORITY):
     except (OSError, AttributeError) as err:
         granted["scheduler"] = f"refused: {err}"
     try:
-        _mlockall()
-        granted["memory"] = "locked (mlockall current and future)"
+        granted["memory"] = _mlockall()
     except OSError as err:
         granted["memory"] = f"refused: {err}"
     try:
