@@ -4,6 +4,7 @@ on an idle machine and under a bounded CPU load.
 
     .venv/bin/python benchmarks/bridge.py --out benchmarks/bridge.json      (make bench)
     .venv/bin/python benchmarks/bridge.py --duration 3                      (a quicker look)
+    .venv/bin/python benchmarks/bridge.py --rows idle --modes normal        (one row)
 
 The claim measured: what SCHED_FIFO priority, locked memory and a pinned CPU (``--realtime`` on
 both commands, each reporting what it was granted) buy the loop's deadline. For each row
@@ -18,7 +19,14 @@ samples applying a command older than one period (the loop's own deadline miss: 
 trip took more than 1 ms), samples on the watchdog (a command more than 5 ms old: the brake
 holds), and the driver's real-time rate; and per node the jitter of its period, the applied
 command's age, and for each late sample the side that made it late (``timing``).
-The load average before each row is recorded: the machine is shared.
+The load average before each row is recorded: the machine is shared. Before the rows, each
+piece of one sample is timed alone (``bridge_pieces.py``: the driver's and the controller's
+work, the wake-up of sleep and select, the loopback delivery), with and without --realtime.
+
+Re-measuring on an idle machine (nothing else running; ``uptime`` below 0.5 first), the
+figures docs/hardware.md quotes:
+
+    .venv/bin/python benchmarks/bridge.py --duration 10 --out benchmarks/bridge.json
 """
 
 import argparse
@@ -31,6 +39,8 @@ import tempfile
 import time
 
 import numpy as np
+
+from bridge_pieces import format_pieces
 
 SCENARIO, CONTROLLER = "paper-simulation", "cnftsm_sta"
 CLI = [sys.executable, "-m", "drake_cable_arm"]
@@ -238,19 +248,44 @@ def main():
     ap.add_argument(
         "--rows", default="all", choices=("all", "idle", "load"), help="which load rows to run"
     )
+    ap.add_argument(
+        "--modes",
+        default="all",
+        choices=("all", "normal", "realtime"),
+        help="rows without --realtime, with it, or both",
+    )
     ap.add_argument("--out", default=None, help="write the results as JSON here")
     args = ap.parse_args()
     global IN_PROCESS_RMSE
     IN_PROCESS_RMSE = in_process_rmse()
+    pieces = {}
+    for realtime in (False, True):  # each in a process of its own (--realtime is per process)
+        with tempfile.TemporaryDirectory() as out:
+            path = os.path.join(out, "pieces.json")
+            here = os.path.dirname(os.path.abspath(__file__))
+            option = ["--realtime"] if realtime else []
+            subprocess.run(
+                [sys.executable, os.path.join(here, "bridge_pieces.py"), "--out", path, *option],
+                check=True,
+                capture_output=True,
+            )
+            with open(path) as f:
+                pieces["realtime" if realtime else "normal"] = json.load(f)
     rows = []
     for load in {"all": (False, True), "idle": (False,), "load": (True,)}[args.rows]:
-        for realtime in (False, True):
+        for realtime in {"all": (False, True), "normal": (False,), "realtime": (True,)}[args.modes]:
             rows.append(one_row(args.duration, realtime, load))
             time.sleep(2.0)  # let the load average settle a little between rows
     print(
         f"hardware-sim + controller, {SCENARIO} / {CONTROLLER}, {args.duration:g} s, "
         f"{os.cpu_count()} CPUs\n"
     )
+    for kind, p in pieces.items():
+        print(
+            f"One sample's pieces ({kind} scheduling, load average {p['load_average']:.1f}):\n"
+            + format_pieces(p["pieces_us"])
+            + "\n"
+        )
     print(
         "| load | --realtime | load avg | controller over 1 ms | latency median / p99 / max us "
         "| status transit median / p99 us | samples begun late | command older than 1 ms | on "
@@ -272,35 +307,48 @@ def main():
         if r["realtime"]:
             print(f"granted ({'load' if r['load'] else 'idle'}): {r['granted']}")
     print(
-        "\n| load | --realtime | load avg | driver period jitter p99 / max us | controller "
-        "period jitter p99 / max us | applied command age median / p99 ms | no older than 1 ms "
+        "\nPer side: | load | --realtime | load avg | driver period jitter p99 / max us | "
+        "driver samples begun late | controller period jitter p99 / max us | controller "
+        "answers over 1 ms or never | applied command age median / p99 ms | no older than 1 ms "
         "| late because (status transit, controller, command transit, driver schedule, never "
         f"answered) | tracking RMSE 1-3 s deg (in process: {IN_PROCESS_RMSE}) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        m = r["timing"]
+        m, c, d = r["timing"], r["controller"], r["driver"]
         print(
             f"| {'busy loop per CPU' if r['load'] else 'none'} | {'yes' if r['realtime'] else 'no'}"
             f" | {r['load_average_before']:.1f} | "
-            "{:.0f} / {:.0f} | {:.0f} / {:.0f} | ".format(
-                *m["driver_period_jitter_us"], *m["controller_period_jitter_us"]
+            "{:.0f} / {:.0f} | {} | {:.0f} / {:.0f} | {} of {} | ".format(
+                *m["driver_period_jitter_us"],
+                d["late_samples"],
+                *m["controller_period_jitter_us"],
+                c["missed_deadlines"],
+                c["commands"] + c["skipped"],
             )
             + "{:.2f} / {:.2f} | ".format(*m["command_age_ms"])
             + f"{100 * m['on_time']:.1f} % | "
             + ", ".join(str(v) for v in m["late_because"].values())
             + f" | {r['tracking_rmse_deg']} |"
         )
-    loaded = rows[-1]["driver"]  # --realtime under the load
-    late = loaded["samples_with_late_command"] / max(loaded["statuses"], 1)
-    print(
-        f"claim: with --realtime under a busy loop per CPU the loop meets its 1 kHz deadline in "
-        f">= 99 % of samples: {100 * (1 - late):.1f} % -> {'MET' if late <= 0.01 else 'NOT MET'}"
-    )
+    for r in rows:
+        if not (r["load"] and r["realtime"]):
+            continue
+        late = r["driver"]["samples_with_late_command"] / max(r["driver"]["statuses"], 1)
+        print(
+            "claim: with --realtime under a busy loop per CPU the loop meets its 1 kHz deadline "
+            f"in >= 99 % of samples: {100 * (1 - late):.1f} % -> "
+            + ("MET" if late <= 0.01 else "NOT MET")
+        )
     if args.out:
         with open(args.out, "w") as f:
             json.dump(
-                {"duration": args.duration, "in_process_rmse_deg": IN_PROCESS_RMSE, "rows": rows},
+                {
+                    "duration": args.duration,
+                    "in_process_rmse_deg": IN_PROCESS_RMSE,
+                    "pieces": pieces,
+                    "rows": rows,
+                },
                 f,
                 indent=1,
             )

@@ -13,8 +13,10 @@ of range, a port held by another program or a missing multicast route, instead o
 one line before anything runs.
 """
 
+import json
 import math
 import os
+import random
 import shutil
 import socket
 import subprocess
@@ -347,6 +349,78 @@ def test_realtime_request_reports_what_was_granted_or_why_not():
     assert granted["cpu"].startswith(("pinned to CPU [", "refused: "))
 
 
+THREADS_CHILD = """
+import json, os
+from drake_cable_arm.bridge.realtime import request_realtime
+from drake_cable_arm.bridge.transport import LcmBus
+bus = LcmBus({url!r})  # opens LCM's receive thread, as a node does before its request
+before = sorted(os.listdir("/proc/self/task"))
+granted = request_realtime(-1)
+threads = {{
+    t: [os.sched_getscheduler(int(t)), sorted(os.sched_getaffinity(int(t)))]
+    for t in os.listdir("/proc/self/task")
+}}
+print(json.dumps([granted, before, threads, os.SCHED_FIFO]))
+"""
+
+
+def test_realtime_request_covers_every_thread_of_the_node_the_lcm_receiver_included():
+    """In a fresh interpreter with an LcmBus open (its receive thread running): when SCHED_FIFO
+    and the CPU are granted, every thread of the process has them, not only the caller."""
+    url = f"udpm://239.255.76.67:{random.randint(20000, 60000)}?ttl=0"
+    done = subprocess.run(
+        [sys.executable, "-c", THREADS_CHILD.format(url=url)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    granted, before, threads, fifo = json.loads(done.stdout.splitlines()[-1])
+    assert len(before) >= 2, before  # the node's thread and LCM's
+    if not granted["scheduler"].startswith("SCHED_FIFO") or granted["cpu"].startswith("refused"):
+        pytest.skip(f"not granted here: {granted}")
+    assert f"({len(threads)} threads)" in granted["scheduler"], granted
+    cpus = {tuple(cpu) for _, cpu in threads.values()}
+    assert all(policy == fifo for policy, _ in threads.values()), threads
+    assert len(cpus) == 1 and len(next(iter(cpus))) == 1, threads
+
+
+SLICE_CHILD = """
+import ctypes, json, os, struct
+from drake_cable_arm.bridge.realtime import request_short_slice
+from drake_cable_arm.bridge.transport import LcmBus
+bus = LcmBus({url!r})
+nice = {{t: os.getpriority(os.PRIO_PROCESS, int(t)) for t in os.listdir("/proc/self/task")}}
+said = request_short_slice()
+libc, attrs = ctypes.CDLL(None), {{}}
+for t in os.listdir("/proc/self/task"):
+    buf = ctypes.create_string_buffer(56)
+    libc.syscall({getattr_number}, int(t), buf, 56, 0)  # sched_getattr
+    attrs[t] = struct.unpack("IIQiIQQQII", buf.raw)
+print(json.dumps([said, nice, attrs]))
+"""
+
+
+@pytest.mark.skipif(os.uname().machine != "x86_64", reason="sched_getattr's number: x86_64")
+def test_the_short_time_slice_is_asked_for_every_thread_and_keeps_its_nice_value():
+    """Unprivileged (the test runs under nice): every thread of a node with its bus open gets
+    the 0.1 ms slice (sched_attr.sched_runtime read back with sched_getattr), at its own nice
+    value, still SCHED_OTHER."""
+    url = f"udpm://239.255.76.67:{random.randint(20000, 60000)}?ttl=0"
+    child = SLICE_CHILD.format(url=url, getattr_number=315)
+    done = subprocess.run(
+        [sys.executable, "-c", child], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    said, nice, attrs = json.loads(done.stdout.splitlines()[-1])
+    if said.startswith("refused"):
+        pytest.skip(f"this kernel: {said}")  # before Linux 6.12 the slice is not settable
+    assert said == f"time slice 0.1 ms ({len(attrs)} of {len(attrs)} threads)", said
+    for tid, (_, policy, _, thread_nice, _, runtime, *_) in attrs.items():
+        assert policy == os.SCHED_OTHER and runtime == 100_000, attrs
+        assert thread_nice == nice.get(tid, thread_nice), (nice, attrs)
+
+
 def _one_line_exit_2(args, prefix=()):
     """Runs ``drake-cable-arm args`` (after the command ``prefix``) and returns its stderr,
     which must be one line, with exit code 2 and no traceback."""
@@ -385,12 +459,15 @@ def test_a_port_held_by_another_program_is_one_line_and_exit_2(tmp_path):
     reason="needs an unprivileged network namespace (unshare -rn)",
 )
 def test_no_multicast_route_is_one_line_and_exit_2(tmp_path):
-    """In a network namespace of its own (only a loopback that is down: no route at all) the
-    controller says in one line that the multicast group has no route, and how to add one."""
-    args = ["controller", "--controller", "cnftsm_sta", "--scenario", "paper-simulation"]
-    err = _one_line_exit_2(args + ["--out", str(tmp_path / "out")], prefix=["unshare", "-rn"])
-    assert "no route to the multicast group 239.255.76.67" in err
-    assert "Network is unreachable" in err and not (tmp_path / "out").exists()
+    """In a network namespace of its own (only a loopback that is down: no route at all) each
+    command says in one line that the multicast group has no route, and how to add one."""
+    for command in (["hardware-sim"], ["controller", "--controller", "cnftsm_sta"]):
+        out = tmp_path / command[0]
+        args = command + ["--scenario", "paper-simulation", "--out", str(out)]
+        err = _one_line_exit_2(args, prefix=["unshare", "-rn"])
+        assert "--lcm = 'udpm://239.255.76.67:7667?ttl=0'" in err, err
+        assert "no route to the multicast group 239.255.76.67" in err
+        assert "Network is unreachable" in err and "ip route add" in err and not out.exists()
 
 
 def test_a_streamed_log_reads_back_to_its_last_whole_frame_and_complete_after_close(tmp_path):
