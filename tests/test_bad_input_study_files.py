@@ -66,7 +66,7 @@ STUDY_ROWS = [
         {"c.yaml": CAMPAIGN + "samples: 1e9\n"},
         CAMPAIGN_RUN,
         2,
-        "samples = 1000000000 is not allowed: must be a whole number in [1, 100000]",
+        "samples = 1000000000 must be a whole number in [1, 100000]",
     ),
     (
         "alias-bomb-campaign-samples",
@@ -102,7 +102,7 @@ STUDY_ROWS = [
         {"c.yaml": CAMPAIGN + "samples: 1000000000\n"},
         CAMPAIGN_RUN,
         2,
-        "samples = 1000000000 is not allowed: must be a whole number in [1, 100000]",
+        "samples = 1000000000 must be a whole number in [1, 100000]",
     ),
     (
         "grid-too-large",

@@ -130,7 +130,8 @@ def test_the_cli_refuses_a_bad_spec_on_one_line(tmp_path):
     path.write_text("parameter: delay_samples\nrange: [0, six]\n")
     done = run_subprocess("margin", path, "--out", tmp_path / "out", cwd=tmp_path)
     assert done.returncode == 2
-    assert done.stderr.startswith("drake-cable-arm: error: range = [0, 'six'] must be")
+    prefix = f"drake-cable-arm: error: margin file '{path}': range = [0, 'six'] must be"
+    assert done.stderr.startswith(prefix)  # the file, then the field by its YAML path
     assert done.stderr.count("\n") == 1
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 

@@ -134,26 +134,8 @@ def _load(ref, chain, relative_to=None):
         text = "".join(lines)
     else:
         defaults = Scenario()
-    scalars = []
-    where = _find_wrong_type(Scenario, data, scalars=scalars)
-    if where:
-        raise ConfigError(f"scenario file {path!r}: {where}")
-    if scalars:  # a number where a list of numbers goes: one value, for every joint
-        for keys in scalars:
-            owner = data
-            for key in keys[:-1]:
-                owner = owner[key]
-            owner[keys[-1]] = [owner[keys[-1]]]
-    if data:  # Drake reads the values as parsed here (every number spelling a number)
-        text = yaml.dump(data, Dumper=_TaggedDumper, sort_keys=False)
-    try:
-        scenario = (
-            yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
-            if data
-            else copy.deepcopy(defaults)
-        )
-    except Exception as err:  # noqa: BLE001 - Drake's message, in one line
-        raise ConfigError(f"scenario file {path!r}: {_one_line(err)}") from None
+    label = f"scenario file {path!r}: "
+    scenario = load_typed(Scenario, data, defaults, label) if data else copy.deepcopy(defaults)
     if not is_builtin:  # never a base's name (or figure files): they name the outputs
         if "name" not in data:
             scenario.name = _stem(path)
@@ -178,6 +160,35 @@ def _load(ref, chain, relative_to=None):
     if "gains" in data:
         _resolve_gains_files(scenario, path)
     return scenario
+
+
+def load_typed(schema, data, defaults=None, label="", prefix=""):
+    """``data`` (a mapping as the strict loader of ``yaml_files`` read it) loaded into the
+    dataclass ``schema`` over ``defaults`` (``schema()`` when None) by Drake's
+    ``yaml_load_typed``: the one place where parsed YAML meets Drake, for scenarios and study
+    files alike. An unknown key or a wrong type is a ConfigError naming its YAML path
+    (``prefix`` before it), after ``label`` (e.g. ``scenario file 'x.yaml': ``). A number
+    where a list of numbers goes is a one-value list (every joint's). ``data`` is not changed.
+
+    Drake 1.51 reads YAML text only, so the data is written back as YAML once, here, with
+    every number as parsed (the strict loader reads ``1e3`` as a number; Drake would not)."""
+    data = copy.deepcopy(data)
+    scalars = []
+    where = _find_wrong_type(schema, data, prefix, scalars=scalars)
+    if where:
+        raise ConfigError(f"{label}{where}")
+    for keys in scalars:
+        owner = data
+        for key in keys[:-1]:
+            owner = owner[key]
+        owner[keys[-1]] = [owner[keys[-1]]]
+    text = yaml.dump(data, Dumper=_TaggedDumper, sort_keys=False)
+    try:
+        return yaml_load_typed(
+            schema=schema, data=text, defaults=schema() if defaults is None else defaults
+        )
+    except Exception as err:  # noqa: BLE001 - Drake's message, in one line
+        raise ConfigError(f"{label}{_one_line(err)}") from None
 
 
 def _stem(path):

@@ -18,11 +18,10 @@ stable.
       gains: [paper-simulation, paper-experiment]
       gains_scale.Mbar: [0.5, 1.0, 2.0] # every controller's Mbar times this
 
-Read with the campaign files' strict loading (``read_spec``, the one place it happens): the
-same YAML reader, unknown keys refused, every error naming its key by its path in the file.
+The file's keys and defaults are ``MarginFile``, read as a campaign file is (``specs``: the
+one strict loader, then ``yaml_load_typed``), every error naming its key by its YAML path.
 """
 
-import copy
 import hashlib
 import json
 import math
@@ -30,39 +29,22 @@ import os
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
+from typing import Optional
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from ...controllers import CONTROLLERS, controller_name, controller_spec, gains_to_mapping
+from ...controllers import CONTROLLERS, controller_name, gains_to_mapping
 from ...controllers.gains import scenario_gains
 from ...errors import ConfigError
-from ...files import check_regular
-from ...plant.arm_model import count_joints
-from ...scenario import load_scenario
-from ...scenario.loading import BUILTIN as BUILTIN_SCENARIOS
 from ...scenario.schema import MAX_DURATION
-from ...yaml_files import excerpt, load_mapping, plain
+from ...yaml_files import excerpt
+from .. import specs
 from ..campaign import paths
-from ..campaign.spec import MAX_GRID_POINTS, explicit_gains
+from ..campaign.spec import grid_points
 from ..identity import input_digests, input_files
 from .builtin import NAMES
 
 BUILTIN = NAMES  # builtin/NAME.yaml
-KEYS = (
-    "name",
-    "description",
-    "scenario",
-    "set",
-    "controllers",
-    "parameter",
-    "range",
-    "tolerance",
-    "rmse_ceiling_deg",
-    "fail_on",
-    "replicates",
-    "confirm_duration",
-    "grid",
-)
 # What can make a run unstable: its verdicts (reporting.stability) and the RMSE ceiling.
 FAIL_ON = ("diverged", "growing", "limit_cycle", "saturated", "rmse_ceiling")
 DEFAULT_FAIL_ON = ("diverged", "growing")
@@ -72,26 +54,39 @@ MAX_LEVELS = 40  # a float range is bisected on at most 2^40 positions
 
 
 @dataclass
-class MarginSpec:
-    """One margin study (see the module docstring). ``scenario`` is the base scenario after
-    ``set``; ``integer`` whether the parameter is a whole number; ``levels`` the dyadic
-    grid of a float parameter (2^levels positions over the range)."""
+class MarginFile:
+    """The keys of a margin file, with their defaults (``name``: the file's stem; ``range``
+    must be given). A bare ``list``/``dict`` is checked here, not by its type."""
 
     name: str = ""
     description: str = ""
-    scenario_ref: str = "paper-simulation"
-    scenario: object = None
+    scenario: str = "paper-simulation"
     set: dict = field(default_factory=dict)
     controllers: list = field(default_factory=lambda: list(CONTROLLERS))
     parameter: str = "delay_samples"
-    low: float = 0
-    high: float = 6
-    tolerance: float | None = None
-    rmse_ceiling_deg: float | None = None
-    fail_on: tuple = DEFAULT_FAIL_ON
-    replicates: int = 0
-    confirm_duration: float | None = None
+    range: list = None
+    tolerance: Optional[float] = specs.own()  # its range depends on the parameter's
+    rmse_ceiling_deg: Optional[float] = specs.own()
+    fail_on: list = None
+    replicates: int = specs.own(0)
+    confirm_duration: Optional[float] = specs.own()  # longer than the scenario's duration
     grid: dict = field(default_factory=dict)
+
+
+KEYS = tuple(MarginFile.__dataclass_fields__)
+
+
+@dataclass
+class MarginSpec(MarginFile):
+    """One margin study (see the module docstring). ``scenario`` is the base scenario after
+    ``set``; ``low`` and ``high`` the range; ``integer`` whether the parameter is a whole
+    number; ``levels`` the dyadic grid of a float parameter (2^levels positions over it)."""
+
+    scenario: object = None
+    fail_on: tuple = DEFAULT_FAIL_ON
+    scenario_ref: str = MarginFile.scenario
+    low: float = 0
+    high: float = 0
     integer: bool = True
     levels: int = 0
     inputs: dict = field(default_factory=dict)  # {file: SHA-256}: every file it reads
@@ -133,10 +128,7 @@ class MarginSpec:
     @property
     def grid_points(self):
         """Every combination of the grid's values, [{key: value}], the last key fastest."""
-        points = [{}]
-        for key, values in self.grid.items():
-            points = [dict(p, **{key: v}) for p in points for v in values]
-        return points
+        return grid_points(self.grid)
 
     def task(self, point, controller, position, trial=0):
         """(values set on the scenario, gains mapping or None) of one run."""
@@ -183,62 +175,26 @@ def builtin_path(name):
     return str(resources.files("drake_cable_arm.studies.margin.builtin").joinpath(f"{name}.yaml"))
 
 
-def read_spec(name_or_path, builtin, builtin_path, what):
-    """(raw mapping, path) of a built-in study by name or a YAML file: the strict loading of
-    the campaign and tune specs, kept in this one place so that it can be swapped."""
-    if name_or_path in builtin:
-        path = builtin_path(name_or_path)
-    elif str(name_or_path).endswith((".yaml", ".yml")):
-        path = str(name_or_path)
-        check_regular(path, f"{what} file")
-    else:
-        raise ConfigError(
-            f"{what} = {name_or_path!r} is unknown: choose one of "
-            f"{', '.join(builtin)} or give a .yaml file"
-        )
-    # The one strict loader (yaml_files): duplicate keys, number spellings, aliases, size.
-    return plain(load_mapping(path, what, KEYS)), path
-
-
 def load_margin(name_or_path) -> MarginSpec:
     """A built-in margin study by name, or a YAML file; ValueError naming the first bad key."""
-    raw, path = read_spec(name_or_path, BUILTIN, builtin_path, "margin")
-    return margin_from_data(raw, path)
+    return specs.load_spec(name_or_path, BUILTIN, builtin_path, "margin", margin_from_data)
 
 
 def margin_from_data(raw, path="<margin>") -> MarginSpec:
-    """The MarginSpec of ``raw`` (a mapping, as ``yaml_load`` returns it) read from ``path``;
-    ConfigError naming the first bad key."""
-    try:
-        return _margin_from_data(raw, path)
-    except ConfigError:
-        raise
-    except ValueError as err:  # a check below this module's (a path, a gain) that is plain
-        raise ConfigError(str(err)) from None
-
-
-def _margin_from_data(raw, path):
-    for key in raw:
-        if key not in KEYS:
-            raise ConfigError(f"{key} is not a margin key: use {', '.join(KEYS)}")
-    m = MarginSpec()
-    m.name = _text(raw, "name", os.path.splitext(os.path.basename(path))[0])
-    m.description = _text(raw, "description", "")
-    ref = _text(raw, "scenario", m.scenario_ref)
-    if ref not in BUILTIN_SCENARIOS and not os.path.isabs(ref):
-        ref = os.path.join(os.path.dirname(os.path.abspath(path)), ref)
-    m.scenario_ref = ref
-    try:
-        base = load_scenario(ref)
-    except ValueError as err:
-        raise ConfigError(f"scenario: {err}") from None
-    m.controllers = _controllers(raw.get("controllers", m.controllers))
-    m.set = _mapping(raw, "set")
-    m.grid = _mapping(raw, "grid")
-    m.parameter = _text(raw, "parameter", m.parameter)
+    """The MarginSpec of ``raw`` (a mapping, as ``yaml_files.load_file`` returns it) read
+    from ``path``; ConfigError naming the first bad key by its YAML path."""
+    specs.check_keys(raw, KEYS, "margin")
+    f = specs.typed(MarginFile, raw)
+    m = MarginSpec(**{k: getattr(f, k) for k in KEYS if k not in ("scenario", "fail_on")})
+    m.name = m.name or os.path.splitext(os.path.basename(path))[0]
+    folder = os.path.dirname(os.path.abspath(path))
+    m.scenario_ref = ref = specs.relative(f.scenario, folder)
+    m.controllers = specs.controller_list(m.controllers)
+    m.set = specs.relative_gains(specs.dotted_mapping("set", m.set), folder)
+    m.grid = specs.relative_gains(specs.dotted_mapping("grid", m.grid), folder)
     paths.parse_path(m.parameter, "parameter")
     for key, value in m.set.items():
-        if _overlaps(key, m.parameter):
+        if specs.overlaps(key, m.parameter):
             raise ConfigError(
                 f"set.{key} = {excerpt(value)} sets the parameter searched ({m.parameter}), "
                 f"which the search would override: drop it from set (the search spans range)",
@@ -249,56 +205,43 @@ def _margin_from_data(raw, path):
         if [controller_name(c) for c in m.controllers] != [owner]:
             raise ConfigError(
                 f"parameter = {m.parameter} is a gain of {owner}: list only that controller "
-                f"(controllers: [{owner}])"
+                f"(controllers: [{owner}])",
+                "parameter",
             )
-    named = base.gains  # its gains files stay in the identity once written out
-    if any(p.startswith("gains.") for p in [m.parameter, *m.set, *m.grid]):
-        base.gains = explicit_gains(base.gains, m.controllers, count_joints(base.plant.urdf))
-    scenario = paths.with_values(base, m.set, "set")
-    try:
-        scenario.validate()
-    except ValueError as err:
-        raise ConfigError(f"set: {err}") from None
+    scenario, named = specs.study_scenario(
+        ref, m.set, m.controllers, [m.parameter, *m.set, *m.grid], per_joint=True
+    )
     m.scenario = scenario
     current = paths.get_path(scenario, m.parameter, "parameter")
     if isinstance(current, bool) or not isinstance(current, (int, float)):
         raise ConfigError(
             f"parameter = {m.parameter} holds {current!r}: a margin needs a number field "
-            "(index a list, e.g. plant.motor.Ks[0])"
+            "(index a list, e.g. plant.motor.Ks[0])",
+            "parameter",
         )
     m.integer = isinstance(current, int)
-    m.low, m.high = _range(raw.get("range"), m.integer)
-    m.tolerance = _tolerance(raw.get("tolerance"), m)
-    m.rmse_ceiling_deg = _positive_or_none(raw.get("rmse_ceiling_deg"), "rmse_ceiling_deg")
-    m.fail_on = _fail_on(raw.get("fail_on"), m.rmse_ceiling_deg)
-    m.replicates = _replicates(raw.get("replicates", 0), m)
-    m.confirm_duration = _confirm_duration(raw.get("confirm_duration"), m)
-    for end, value in (("range[0]", m.low), ("range[1]", m.high)):
-        probe = copy.deepcopy(scenario)
-        paths.set_path(probe, m.parameter, value, "parameter", end)
+    m.low, m.high = _range(f.range, m.integer)
+    m.tolerance = _tolerance(f.tolerance, m)
+    m.rmse_ceiling_deg = _positive_or_none(f.rmse_ceiling_deg, "rmse_ceiling_deg")
+    m.fail_on = _fail_on(f.fail_on, m.rmse_ceiling_deg)
+    m.replicates = _replicates(f.replicates, m)
+    m.confirm_duration = _confirm_duration(f.confirm_duration, m)
+    for i, value in enumerate((m.low, m.high)):
         try:
-            probe.validate()
+            paths.with_values(scenario, {m.parameter: value}, "parameter").validate()
         except ValueError as err:
-            raise ConfigError(f"{end} = {value:g}: {err}") from None
-    points = 1
-    for key, values in m.grid.items():
-        if not isinstance(values, list) or not values:
-            raise ConfigError(f"grid.{key} = {values!r} must be a non-empty list of values")
-        points *= len(values)
-        if points > MAX_GRID_POINTS:  # as a campaign's: refused before a point is checked
-            raise ConfigError(
-                f"grid has more than {MAX_GRID_POINTS} points (combinations of its values): "
-                "grid fewer values",
-                "grid",
-            )
+            raise ConfigError(f"range[{i}] = {value:g}: {err}", f"range[{i}]") from None
+
+    def special(key, values):
         if key == m.parameter:
-            raise ConfigError(f"grid.{key} is the parameter searched: it cannot be gridded too")
+            raise ConfigError(
+                f"grid.{key} is the parameter searched: it cannot be gridded too", f"grid.{key}"
+            )
         if key.startswith(SCALE_PREFIX):
             _check_scale(key, values, scenario, m.controllers)
-        else:
-            m.grid[key] = [
-                _coerced(scenario, key, v, f"grid.{key}[{i}]") for i, v in enumerate(values)
-            ]
+        return key.startswith(SCALE_PREFIX)
+
+    m.grid, _ = specs.check_grid(scenario, m.grid, special)
     for point in m.grid_points:  # every grid point's gains must load before anything runs
         for c in m.controllers:
             try:
@@ -306,61 +249,23 @@ def _margin_from_data(raw, path):
                 scenario_gains(paths.with_values(scenario, values, "grid").gains, c)
             except ValueError as err:
                 where = ", ".join(f"{k} = {v}" for k, v in point.items())
-                raise ConfigError(f"grid point {where}: {err}") from None
+                raise ConfigError(f"grid point {where}: {err}", "grid") from None
     m.inputs = input_digests(input_files(ref, scenario, m.controllers, [named, m.grid, m.set]))
     return m
 
 
-def _overlaps(a, b):
-    """True when the dotted paths ``a`` and ``b`` name the same field or one holds the other
-    (``plant.motor.Ks`` and ``plant.motor.Ks[0]``)."""
-    a, b = a.replace(" ", ""), b.replace(" ", "")
-    return a == b or any(x.startswith(y) and x[len(y)] in ".[" for x, y in ((a, b), (b, a)))
-
-
-def _text(raw, key, default):
-    value = raw.get(key, default)
-    if not isinstance(value, str):
-        raise ConfigError(f"{key} = {value!r} must be a string")
-    return value
-
-
-def _mapping(raw, key):
-    value = raw.get(key) or {}
-    if not isinstance(value, dict):
-        raise ConfigError(f"{key} = {value!r} must be a mapping of dotted paths to values")
-    return dict(value)
-
-
-def _controllers(value):
-    if not isinstance(value, list) or not value:
-        raise ConfigError(
-            f"controllers = {value!r} must be a non-empty list of {', '.join(CONTROLLERS)}"
-        )
-    for i, name in enumerate(value):
-        try:
-            controller_spec(name)
-        except ValueError as err:
-            raise ConfigError(f"controllers[{i}]: {err}") from None
-    if len(set(value)) != len(value):
-        raise ConfigError(f"controllers = {value} lists a controller twice")
-    return list(value)
-
-
-def _number(x):
-    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
-
-
 def _range(value, integer):
-    if not (isinstance(value, list) and len(value) == 2 and all(map(_number, value))):
-        raise ConfigError(f"range = {value!r} must be [low, high], two numbers")
+    if not (isinstance(value, list) and len(value) == 2 and all(map(specs.is_finite, value))):
+        raise ConfigError(f"range = {value!r} must be [low, high], two numbers", "range")
     low, high = value
     if not low < high:
-        raise ConfigError(f"range = {value} must have low < high")
+        raise ConfigError(f"range = {value} must have low < high", "range")
     if integer:
         for i, x in enumerate(value):
             if float(x) != int(x):
-                raise ConfigError(f"range[{i}] = {x!r} must be a whole number: the parameter is")
+                raise ConfigError(
+                    f"range[{i}] = {x!r} must be a whole number: the parameter is", f"range[{i}]"
+                )
         return int(low), int(high)
     return float(low), float(high)
 
@@ -370,7 +275,8 @@ def _tolerance(value, m):
         if value is not None:
             raise ConfigError(
                 f"tolerance = {value!r}: {m.parameter} is a whole number, searched exactly; "
-                "drop tolerance"
+                "drop tolerance",
+                "tolerance",
             )
         return None
     width = m.high - m.low
@@ -393,7 +299,8 @@ def _tolerance(value, m):
     if width / 2**m.levels > tol * (1 + 1e-12):
         raise ConfigError(
             f"tolerance = {tol:g} is too fine for the range's width {width:g}: at least "
-            f"{width / 2**MAX_LEVELS:.3g}"
+            f"{width / 2**MAX_LEVELS:.3g}",
+            "tolerance",
         )
     return tol
 
@@ -401,8 +308,8 @@ def _tolerance(value, m):
 def _positive_or_none(value, key):
     if value is None:
         return None
-    if not _number(value) or value <= 0:
-        raise ConfigError(f"{key} = {value!r} must be a number > 0")
+    if not specs.is_finite(value) or value <= 0:
+        raise ConfigError(f"{key} = {value!r} must be a number > 0", key)
     return float(value)
 
 
@@ -412,26 +319,31 @@ def _fail_on(value, ceiling):
     if value is None:
         return DEFAULT_FAIL_ON + (("rmse_ceiling",) if ceiling is not None else ())
     if not isinstance(value, list) or not value:
-        raise ConfigError(f"fail_on = {value!r} must be a non-empty list of {', '.join(FAIL_ON)}")
+        raise ConfigError(
+            f"fail_on = {value!r} must be a non-empty list of {', '.join(FAIL_ON)}", "fail_on"
+        )
     for i, name in enumerate(value):
         if name not in FAIL_ON:
             raise ConfigError(
-                f"fail_on[{i}] = {name!r} is unknown: choose from {', '.join(FAIL_ON)}"
+                f"fail_on[{i}] = {name!r} is unknown: choose from {', '.join(FAIL_ON)}",
+                f"fail_on[{i}]",
             )
     if len(set(value)) != len(value):
-        raise ConfigError(f"fail_on = {value} lists a criterion twice")
+        raise ConfigError(f"fail_on = {value} lists a criterion twice", "fail_on")
     if "diverged" not in value:
         raise ConfigError(
-            f"fail_on = {value} must list diverged: a failed run has no other verdict"
+            f"fail_on = {value} must list diverged: a failed run has no other verdict", "fail_on"
         )
     if "rmse_ceiling" in value and ceiling is None:
         raise ConfigError(
-            f"fail_on = {value} lists rmse_ceiling but rmse_ceiling_deg is not set: set it"
+            f"fail_on = {value} lists rmse_ceiling but rmse_ceiling_deg is not set: set it",
+            "fail_on",
         )
     if "rmse_ceiling" not in value and ceiling is not None:
         raise ConfigError(
             f"fail_on = {value} does not list rmse_ceiling but rmse_ceiling_deg = {ceiling:g} "
-            "is set: list it or drop rmse_ceiling_deg"
+            "is set: list it or drop rmse_ceiling_deg",
+            "fail_on",
         )
     return tuple(c for c in FAIL_ON if c in value)
 
@@ -440,14 +352,18 @@ def _replicates(value, m):
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_REPLICATES:
         raise ConfigError(
             f"replicates = {value!r} is outside the allowed range [0, {MAX_REPLICATES}]: a "
-            "whole number of extra seeds per decisive point"
+            "whole number of extra seeds per decisive point",
+            "replicates",
         )
     if value and m.parameter == "seed":
-        raise ConfigError(f"replicates = {value}: they vary the seed, which is the parameter")
+        raise ConfigError(
+            f"replicates = {value}: they vary the seed, which is the parameter", "replicates"
+        )
     if value and m.scenario.seed + value >= 2**32:
         raise ConfigError(
             f"replicates = {value}: the seeds {m.scenario.seed + 1} .. "
-            f"{m.scenario.seed + value} pass the allowed range [0, 2^32)"
+            f"{m.scenario.seed + value} pass the allowed range [0, 2^32)",
+            "replicates",
         )
     return value
 
@@ -456,13 +372,17 @@ def _confirm_duration(value, m):
     if value is None:
         return None
     duration = m.scenario.duration
-    if not _number(value) or not duration < value <= MAX_DURATION:
+    if not specs.is_finite(value) or not duration < value <= MAX_DURATION:
         raise ConfigError(
             f"confirm_duration = {value!r} is outside the allowed range ({duration:g}, "
-            f"{MAX_DURATION:g}] s: longer than the scenario's duration"
+            f"{MAX_DURATION:g}] s: longer than the scenario's duration",
+            "confirm_duration",
         )
     if m.parameter == "duration":
-        raise ConfigError(f"confirm_duration = {value:g}: the duration is the parameter searched")
+        raise ConfigError(
+            f"confirm_duration = {value:g}: the duration is the parameter searched",
+            "confirm_duration",
+        )
     return float(value)
 
 
@@ -473,14 +393,9 @@ def _check_scale(key, values, scenario, controllers):
         if f not in mapping or f == "L":
             raise ConfigError(
                 f"grid.{key}: {f} is not a per-joint gain of {controller_name(c)} (it has "
-                f"{', '.join(k for k in mapping if k != 'L')})"
+                f"{', '.join(k for k in mapping if k != 'L')})",
+                f"grid.{key}",
             )
     for i, v in enumerate(values):
-        if not _number(v) or v <= 0:
-            raise ConfigError(f"grid.{key}[{i}] = {v!r} must be a number > 0")
-
-
-def _coerced(scenario, path, value, name):
-    probe = copy.deepcopy(scenario)
-    paths.set_path(probe, path, value, "grid", name)
-    return paths.get_path(probe, path, "grid")
+        if not specs.is_finite(v) or v <= 0:
+            raise ConfigError(f"grid.{key}[{i}] = {v!r} must be a number > 0", f"grid.{key}[{i}]")

@@ -22,12 +22,12 @@ A *study* file has the same keys with ``controllers: {name: {key: value, ...}, .
 of ``controller``: one tune per controller, each entry overriding the shared keys (e.g. its own
 ``start`` and ``search``) while budget, objective, scenario and samples stay common.
 
-Files are read with ``pydrake.common.yaml`` (distributions are ``pydrake.common.schema``'s);
-every bad value is a ValueError that names the file and the key's YAML path.
+The dataclasses below are the file's keys and defaults, loaded as a scenario is (``specs``:
+the one strict loader, then ``yaml_load_typed``; distributions are ``pydrake.common.schema``'s);
+every bad value is a ConfigError that names the file and the key's YAML path.
 """
 
 import copy
-import dataclasses
 import hashlib
 import json
 import os
@@ -35,12 +35,10 @@ from dataclasses import dataclass, field
 from importlib import resources
 from typing import Optional
 
-from pydrake.common.yaml import yaml_dump, yaml_load_typed
-
 from ...errors import ConfigError
-from ...files import builtin_or_file
-from ...yaml_files import excerpt, load_mapping, name_excerpt, one_line, plain
-from ..campaign.spec import load_vary
+from ...yaml_files import excerpt, plain
+from .. import specs
+from ..specs import number, whole
 
 # The stated limits of a tune's size (a larger one is refused before anything runs).
 MAX_BUDGET = 100_000  # simulations per tune
@@ -51,28 +49,7 @@ MAX_RESTARTS = 20  # further CMA-ES runs (ipop doubles the population each time)
 MAX_PLATEAU = 1_000  # generations of the plateau rule
 
 BUILTIN_STUDIES = ("fair-comparison",)
-TOP_KEYS = (
-    "scenario",
-    "set",
-    "controller",
-    "start",
-    "search",
-    "objective",
-    "robust",
-    "gain_condition",
-    "budget",
-    "seed",
-    "popsize",
-    "sigma0",
-    "max_tries",
-    "held_out",
-    "compare_unmodified",
-    "stop",
-    "restarts",
-    "restart_mode",
-)
 RESTART_MODES = ("ipop", "seeds")
-STUDY_KEYS = tuple(k for k in TOP_KEYS if k != "controller") + ("controllers",)
 
 
 @dataclass
@@ -80,8 +57,8 @@ class Objective:
     """Weights of the cost of one run: rmse * sum_j RMSE_j (deg, metrics window 0) +
     tau_total_variation * sum_j sum_k |tau_m,k+1 - tau_m,k| (N m)."""
 
-    rmse: float = 1.0
-    tau_total_variation: float = 0.0
+    rmse: float = field(default=1.0, metadata=number(0.0, low_open=False))
+    tau_total_variation: float = field(default=0.0, metadata=number(0.0, low_open=False))
 
 
 @dataclass
@@ -90,8 +67,8 @@ class Robust:
     same draws for every candidate): mean + worst_weight * worst. samples = 0: the scenario
     itself, unmodified by ``vary``."""
 
-    samples: int = 0
-    worst_weight: float = 0.5
+    samples: int = field(default=0, metadata=whole(0, MAX_SAMPLES))
+    worst_weight: float = field(default=0.5, metadata=number(0.0, low_open=False))
     vary: dict = field(default_factory=dict)  # {path: schema distribution}, as a campaign's
 
 
@@ -99,16 +76,16 @@ class Robust:
 class GainCondition:
     """Bounds of the TDE error |eps_dot_i| < delta1 + delta2 |s_i| in (21)-(22)."""
 
-    delta1: float = 0.01
-    delta2: float = 0.01
+    delta1: float = field(default=0.01, metadata=number(0.0))
+    delta2: float = field(default=0.01, metadata=number(0.0))
 
 
 @dataclass
 class HeldOut:
     """Samples drawn with another seed, on which start and best are compared after tuning."""
 
-    samples: int = 16
-    seed: int = 1001
+    samples: int = field(default=16, metadata=whole(1, MAX_SAMPLES))
+    seed: int = field(default=1001, metadata=whole(0, specs.MAX_SEED))
 
 
 @dataclass
@@ -117,13 +94,15 @@ class Stop:
     ``plateau_tolerance`` (a fraction of it) over the last ``plateau_generations`` generations
     (0: no plateau rule; pycma's own criteria and the budget still stop)."""
 
-    plateau_generations: int = 5
-    plateau_tolerance: float = 0.01
+    plateau_generations: int = field(default=5, metadata=whole(0, MAX_PLATEAU))
+    plateau_tolerance: float = field(default=0.01, metadata=number(0.0, 1.0, low_open=False))
 
 
 @dataclass
 class TuneSpec:
-    """One controller's tune, as read from a tune file (see the module docstring)."""
+    """One controller's tune, as read from a tune file (see the module docstring): the file's
+    keys with their defaults (``scenario``, ``controller`` and ``search`` must be given), then
+    ``source``, ``raw`` and ``inputs``."""
 
     scenario: str
     controller: str
@@ -133,15 +112,15 @@ class TuneSpec:
     objective: Objective = field(default_factory=Objective)
     robust: Robust = field(default_factory=Robust)
     gain_condition: Optional[GainCondition] = None
-    budget: int = 200
-    seed: int = 1
-    popsize: Optional[int] = None
-    sigma0: float = 0.25
-    max_tries: int = 100
+    budget: int = field(default=200, metadata=whole(1, MAX_BUDGET))
+    seed: int = field(default=1, metadata=whole(0, specs.MAX_SEED))
+    popsize: Optional[int] = field(default=None, metadata=whole(3, MAX_POPSIZE))
+    sigma0: float = field(default=0.25, metadata=number(0.0, 1.0))
+    max_tries: int = field(default=100, metadata=whole(1, MAX_TRIES))
     held_out: Optional[HeldOut] = None
     compare_unmodified: bool = False
     stop: Stop = field(default_factory=Stop)
-    restarts: int = 0
+    restarts: int = field(default=0, metadata=whole(0, MAX_RESTARTS))
     restart_mode: str = "ipop"
     source: str = ""  # the file it came from (errors name it)
     raw: dict = field(default_factory=dict, repr=False)  # the file's values, for the hash
@@ -156,6 +135,11 @@ class TuneSpec:
     @property
     def runs_per_candidate(self) -> int:
         return max(1, self.robust.samples)
+
+
+_NOT_IN_FILE = ("source", "raw", "inputs")
+TOP_KEYS = tuple(k for k in TuneSpec.__dataclass_fields__ if k not in _NOT_IN_FILE)
+STUDY_KEYS = tuple(k for k in TOP_KEYS if k != "controller") + ("controllers",)
 
 
 @dataclass
@@ -174,235 +158,99 @@ def builtin_study_path(name):
 def load_tune_file(name_or_path):
     """A TuneSpec or StudySpec from a built-in study name or a YAML file; ValueError naming the
     file and the key otherwise."""
-    path = os.path.abspath(
-        builtin_or_file(name_or_path, BUILTIN_STUDIES, builtin_study_path, "SPEC")
-    )
-    data = plain(load_mapping(path, "tune", TOP_KEYS))
-    try:
-        return _load(path, data)
-    except ValueError as err:
-        raise ConfigError(one_line(err, 500), getattr(err, "path", None)) from None
+    return specs.load_spec(name_or_path, BUILTIN_STUDIES, builtin_study_path, "tune", _load)
 
 
-def _load(path, data):
-    base_dir = os.path.dirname(path)
-    if "controllers" in data:
-        _unknown(path, "", data, STUDY_KEYS)
-        entries = data["controllers"]
-        if not isinstance(entries, dict) or not entries:
+def _load(data, path):
+    if "controllers" not in data:
+        specs.check_keys(data, TOP_KEYS, "tune")
+        return _tune(path, data, "")
+    specs.check_keys(data, STUDY_KEYS, "tune")
+    entries = data["controllers"]
+    if not isinstance(entries, dict) or not entries:
+        raise ConfigError(
+            f"controllers = {excerpt(entries)} must be a mapping "
+            "{controller: {key: value}} with at least one controller",
+            "controllers",
+        )
+    shared = {k: v for k, v in data.items() if k != "controllers"}
+    tunes = []
+    for name, overrides in entries.items():
+        prefix = f"controllers.{name}."
+        overrides = {} if overrides is None else overrides
+        if not isinstance(overrides, dict):
             raise ConfigError(
-                f"{path}: controllers = {excerpt(entries)} must be a mapping "
-                "{controller: {key: value}} with at least one controller"
+                f"controllers.{name} = {excerpt(overrides)} must be a mapping", prefix[:-1]
             )
-        shared = {k: v for k, v in data.items() if k != "controllers"}
-        tunes = []
-        for name, overrides in entries.items():
-            overrides = {} if overrides is None else overrides
-            if not isinstance(overrides, dict):
-                raise ConfigError(
-                    f"{path}: controllers.{name} = {excerpt(overrides)} must be a mapping"
-                )
-            _unknown(
-                path,
-                f"controllers.{name}.",
-                overrides,
-                tuple(k for k in TOP_KEYS if k != "controller"),
-            )
-            merged = {**copy.deepcopy(shared), **overrides, "controller": name}
-            tunes.append(_tune(path, base_dir, merged, f"controllers.{name}."))
-        return StudySpec(os.path.splitext(os.path.basename(path))[0], tunes, path)
-    _unknown(path, "", data, TOP_KEYS)
-    return _tune(path, base_dir, data, "")
+        specs.check_keys(overrides, STUDY_KEYS[:-1], "tune", prefix)
+        merged = {**copy.deepcopy(shared), **overrides, "controller": name}
+        tunes.append(_tune(path, merged, prefix))
+    return StudySpec(os.path.splitext(os.path.basename(path))[0], tunes, path)
 
 
-def _unknown(path, prefix, data, allowed):
-    for key in data:
-        if key not in allowed:
-            raise ConfigError(
-                f"{path}: {prefix}{name_excerpt(key)} is not a tune key: use {', '.join(allowed)}"
-            )
-
-
-def _tune(path, base_dir, data, prefix):
-    """A TuneSpec of one merged mapping; values checked by type here, by meaning in
+def _tune(path, data, prefix):
+    """A TuneSpec of one merged mapping; values checked by type and range here, by meaning in
     ``tune.validate`` (which knows the controller and the arm)."""
-
-    def where(key):
-        return f"{path}: {key if key.startswith('controllers.') else prefix + key}"
-
     for key in ("scenario", "controller", "search"):
         if key not in data:
-            raise ConfigError(f"{where(key)} is missing")
-    scenario = _string(where("scenario"), data["scenario"])
-    if scenario.endswith((".yaml", ".yml")):
-        scenario = os.path.join(base_dir, scenario)
-    start = _string(where("start"), data.get("start", "paper-experiment"))
-    if start.endswith((".yaml", ".yml")):
-        start = os.path.join(base_dir, start)
-    overrides = data.get("set", {}) or {}
-    if not isinstance(overrides, dict):
-        raise ConfigError(
-            f"{where('set')} = {excerpt(overrides)} must be a mapping of dotted paths"
-        )
+            raise ConfigError(f"{prefix}{key} is missing", prefix + key)
+    folder = os.path.dirname(path)
+    scenario = specs.relative(specs.text(f"{prefix}scenario", data["scenario"], True), folder)
+    start = specs.relative(
+        specs.text(f"{prefix}start", data.get("start", TuneSpec.start), True), folder
+    )
+    specs.text(f"{prefix}controller", data["controller"], True)
     search = data["search"]
     if not isinstance(search, dict) or not search:
         raise ConfigError(
-            f"{where('search')} = {excerpt(search)} must map gain fields to [low, high]"
+            f"{prefix}search = {excerpt(search)} must map gain fields to [low, high]",
+            f"{prefix}search",
         )
-    spec = TuneSpec(
-        scenario=scenario,
-        controller=_string(where("controller"), data["controller"]),
-        search=dict(search),
-        start=start,
-        set=dict(overrides),
-        objective=_typed(where("objective"), Objective, data.get("objective")),
-        robust=_robust(where("robust"), data.get("robust"), path, prefix + "robust"),
-        gain_condition=(
-            None
-            if data.get("gain_condition") is None
-            else _typed(where("gain_condition"), GainCondition, data["gain_condition"])
-        ),
-        budget=_integer(where("budget"), data.get("budget", 200), low=1, high=MAX_BUDGET),
-        seed=_integer(where("seed"), data.get("seed", 1), low=0, high=2**32 - 1),
-        popsize=(
-            None
-            if data.get("popsize") is None
-            else _integer(where("popsize"), data["popsize"], low=3, high=MAX_POPSIZE)
-        ),
-        sigma0=_number(where("sigma0"), data.get("sigma0", 0.25), low=0.0, high=1.0),
-        max_tries=_integer(where("max_tries"), data.get("max_tries", 100), low=1, high=MAX_TRIES),
-        held_out=(
-            None
-            if data.get("held_out") is None
-            else _typed(where("held_out"), HeldOut, data["held_out"])
-        ),
-        compare_unmodified=_boolean(
-            where("compare_unmodified"), data.get("compare_unmodified", False)
-        ),
-        stop=_typed(where("stop"), Stop, data.get("stop")),
-        restarts=_integer(where("restarts"), data.get("restarts", 0), low=0, high=MAX_RESTARTS),
-        restart_mode=_choice(
-            where("restart_mode"), data.get("restart_mode", "ipop"), RESTART_MODES
-        ),
-        source=path,
-        raw={**data, "scenario": scenario, "start": start, "controller": data["controller"]},
-    )
-    _check_values(spec, where)
+    typed_data = {k: v for k, v in data.items() if k != "search"}
+    robust = data.get("robust")
+    vary = robust.get("vary") if isinstance(robust, dict) else None
+    if isinstance(robust, dict):  # its vary is loaded as a campaign's (specs.load_vary)
+        typed_data["robust"] = {k: v for k, v in robust.items() if k != "vary"}
+    defaults = TuneSpec(scenario="", controller="", search={})
+    spec = specs.typed(TuneSpec, typed_data, prefix, defaults)
+    spec.search = dict(search)
+    spec.set = specs.dotted_mapping(f"{prefix}set", spec.set)
+    spec.robust.vary = specs.load_vary(vary, f"{prefix}robust.vary")
+    spec.scenario, spec.start, spec.source = scenario, start, path
+    spec.restart_mode = _choice(f"{prefix}restart_mode", spec.restart_mode, RESTART_MODES)
+    spec.raw = {**plain(data), "scenario": scenario, "start": start}
+    _check_values(spec, prefix)
     return spec
 
 
-def _check_values(spec, where):
-    _integer(
-        where("stop.plateau_generations"), spec.stop.plateau_generations, low=0, high=MAX_PLATEAU
-    )
-    _number(
-        where("stop.plateau_tolerance"),
-        spec.stop.plateau_tolerance,
-        low=0.0,
-        high=1.0,
-        low_open=False,
-    )
-    _number(where("objective.rmse"), spec.objective.rmse, low=0.0, low_open=False)
-    _number(
-        where("objective.tau_total_variation"),
-        spec.objective.tau_total_variation,
-        low=0.0,
-        low_open=False,
-    )
+def _check_values(spec, prefix):
+    """What one field's range cannot say: weights, samples and seeds that contradict."""
     if spec.objective.rmse == 0.0 and spec.objective.tau_total_variation == 0.0:
-        raise ConfigError(f"{where('objective')}: every weight is 0, nothing to minimise")
-    _integer(where("robust.samples"), spec.robust.samples, low=0, high=MAX_SAMPLES)
-    _number(where("robust.worst_weight"), spec.robust.worst_weight, low=0.0, low_open=False)
+        raise ConfigError(
+            f"{prefix}objective: every weight is 0, nothing to minimise", f"{prefix}objective"
+        )
     if spec.robust.vary and spec.robust.samples == 0:
         raise ConfigError(
-            f"{where('robust.samples')} = 0 but robust.vary is given: set how many "
-            "samples the objective is computed over (>= 1)"
+            f"{prefix}robust.samples = 0 but robust.vary is given: set how many "
+            "samples the objective is computed over (>= 1)",
+            f"{prefix}robust.samples",
         )
-    if spec.gain_condition is not None:
-        _number(where("gain_condition.delta1"), spec.gain_condition.delta1, low=0.0)
-        _number(where("gain_condition.delta2"), spec.gain_condition.delta2, low=0.0)
     if spec.held_out is not None:
-        _integer(where("held_out.samples"), spec.held_out.samples, low=1, high=MAX_SAMPLES)
-        _integer(where("held_out.seed"), spec.held_out.seed, low=0, high=2**32 - 1)
         if not spec.robust.vary:
             raise ConfigError(
-                f"{where('held_out')}: held-out samples need robust.vary (what "
-                "differs between samples)"
+                f"{prefix}held_out: held-out samples need robust.vary (what "
+                "differs between samples)",
+                f"{prefix}held_out",
             )
         if spec.held_out.seed == spec.seed:
             raise ConfigError(
-                f"{where('held_out.seed')} = {spec.held_out.seed} is the tuning "
-                "seed: held-out samples need another seed"
+                f"{prefix}held_out.seed = {spec.held_out.seed} is the tuning "
+                "seed: held-out samples need another seed",
+                f"{prefix}held_out.seed",
             )
 
 
-def _robust(where, data, path, name):
-    """Robust of the file's mapping (``name``: its YAML path); ``vary`` loaded as a campaign's
-    (``campaign.spec.load_vary``: typed distributions, refused by path)."""
-    data = {} if data is None else data
-    if not isinstance(data, dict):
-        raise ConfigError(
-            f"{where} = {excerpt(data)} must be a mapping of samples, worst_weight, vary"
-        )
-    vary = data.get("vary") or {}
-    if not isinstance(vary, dict):
-        raise ConfigError(f"{where}.vary = {excerpt(vary)} must map dotted paths to distributions")
-    out = _typed(where, Robust, {k: v for k, v in data.items() if k != "vary"})
-    try:
-        out.vary = load_vary(vary, f"{name}.vary")
-    except ConfigError as err:
-        raise ConfigError(f"{path}: {err}", err.path, path) from None
-    return out
-
-
-def _typed(where, schema_type, data):
-    if data is None:
-        return schema_type()
-    if not isinstance(data, dict):
-        raise ConfigError(
-            f"{where} = {excerpt(data)} must be a mapping of "
-            f"{', '.join(f.name for f in dataclasses.fields(schema_type))}"
-        )
-    names = [f.name for f in dataclasses.fields(schema_type)]
-    for key in data:
-        if key not in names:
-            raise ConfigError(f"{where}.{name_excerpt(key)} is unknown: use {', '.join(names)}")
-    try:
-        return yaml_load_typed(schema=schema_type, data=yaml_dump(data), defaults=schema_type())
-    except (RuntimeError, ValueError, TypeError, AssertionError) as err:
-        raise ConfigError(f"{where}: {one_line(str(err).splitlines()[0])}") from None
-
-
-def _string(where, value):
-    if not isinstance(value, str) or not value:
-        raise ConfigError(f"{where} = {excerpt(value)} must be a non-empty string")
-    return value
-
-
-def _choice(where, value, allowed):
+def _choice(name, value, allowed):
     if value not in allowed:
-        raise ConfigError(f"{where} = {value!r} is not allowed: use {' or '.join(allowed)}")
+        raise ConfigError(f"{name} = {value!r} is not allowed: use {' or '.join(allowed)}", name)
     return value
-
-
-def _boolean(where, value):
-    if not isinstance(value, bool):
-        raise ConfigError(f"{where} = {excerpt(value)} must be true or false")
-    return value
-
-
-def _integer(where, value, low, high):
-    if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
-        value = int(value)  # 1e3 is a whole number
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ConfigError(f"{where} = {excerpt(value)} must be a whole number in [{low}, {high}]")
-    return value
-
-
-def _number(where, value, low=None, high=None, low_open=True):
-    from ..._validation import check_scalar
-
-    try:
-        return check_scalar("x", value, low=low, high=high, low_open=low_open, high_open=False)
-    except ValueError as err:
-        raise ConfigError(f"{where}{str(err)[1:]}") from None

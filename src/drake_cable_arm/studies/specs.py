@@ -1,0 +1,458 @@
+"""What the study files (campaign, margin, tune) share: reading one with the strict loader,
+its keys, whole numbers and numbers in ranges, controller lists, files relative to the file,
+the scenario a study starts from, grids and ``vary`` distributions. Every ConfigError names
+the field by its YAML path (``path=``: ``samples``, ``grid.seed[2]``, ``robust.vary.x.min``).
+
+A spec's fields are a dataclass whose defaults are the file's; ``whole(low, high)`` and
+``number(low, high)`` in a field's metadata state its range (``check_ranges`` checks a file's
+values against them, before ``scenario.loading.load_typed`` loads the file's types).
+"""
+
+import copy
+import dataclasses
+import math
+import os
+import typing
+from typing import Union
+
+import numpy as np
+from pydrake.common import schema
+
+from .._validation import check_scalar
+from ..controllers import CONTROLLERS, controller_spec
+from ..errors import ConfigError
+from ..files import builtin_or_file
+from ..plant.arm_model import count_joints
+from ..scenario import load_scenario
+from ..scenario.loading import load_typed
+from ..yaml_files import excerpt, load_mapping, name_excerpt
+from .campaign import paths
+
+MAX_GRID_POINTS = 10_000  # combinations of a grid's values
+MAX_CONTROLLERS = 32
+MAX_SEED = 2**32 - 1
+YAML = (".yaml", ".yml")
+
+
+def whole(low, high):
+    """Field metadata: a whole number in [low, high]."""
+    return {"range": ("whole", low, high, False)}
+
+
+def own(default=None):
+    """A field checked by the spec's own code (its message or its type depends on other
+    fields), given as it is in the file: not loaded by type."""
+    return dataclasses.field(default=default, metadata={"own": True})
+
+
+def number(low=None, high=None, low_open=True):
+    """Field metadata: a finite number in (low, high] ([low, high] when not ``low_open``)."""
+    return {"range": ("number", low, high, low_open)}
+
+
+def load_spec(ref, builtin, builtin_path, what, from_data):
+    """``from_data(data, path)`` of a built-in study by name or a YAML file, read by the one
+    strict loader (duplicate keys, number spellings, aliases, size); every error starts with
+    ``{what} file '<path>': `` and keeps its field path."""
+    path = os.path.abspath(builtin_or_file(ref, builtin, builtin_path, what))
+    data = load_mapping(path, what)
+    label = f"{what} file {path!r}"
+    try:
+        return from_data(data, path)
+    except ValueError as err:
+        if str(err).startswith(label):
+            raise
+        raise ConfigError(f"{label}: {err}", getattr(err, "path", None), path) from None
+
+
+def check_keys(data, allowed, what, prefix=""):
+    """Refuses a key of ``data`` not in ``allowed``."""
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(
+                f"{prefix}{name_excerpt(key)} is not a {what} key: use {', '.join(allowed)}",
+                f"{prefix}{key}",
+            )
+
+
+def check_ranges(spec_type, data, prefix=""):
+    """A copy of ``data`` whose fields with a stated range (``whole``/``number`` metadata) are
+    checked and normalised (``1e3`` is the whole number 1000), nested dataclass fields too."""
+    out = dict(data)
+    hints = typing.get_type_hints(spec_type)
+    for f in dataclasses.fields(spec_type):
+        value = out.get(f.name)
+        if value is None:
+            continue
+        name = f"{prefix}{f.name}"
+        kind = f.metadata.get("range")
+        nested = _strip_optional(hints[f.name])
+        if kind is not None:
+            check = whole_number if kind[0] == "whole" else in_range
+            out[f.name] = check(name, value, *kind[1:])
+        elif dataclasses.is_dataclass(nested) and isinstance(value, dict):
+            out[f.name] = check_ranges(nested, value, f"{name}.")
+    return out
+
+
+def _strip_optional(hint):
+    options = [a for a in typing.get_args(hint) if a is not type(None)]
+    return options[0] if typing.get_origin(hint) is Union and len(options) == 1 else hint
+
+
+def typed(spec_type, data, prefix="", defaults=None):
+    """``data`` checked by ``check_ranges`` and loaded into the dataclass ``spec_type`` (over
+    ``defaults``) by ``load_typed``. A field annotated a bare ``dict`` or ``list`` (a scenario
+    path's value, a gains mapping, a controller reference) or made by ``own`` is given as it
+    is in the file: the spec's own code checks it."""
+    data = check_ranges(spec_type, data, prefix)
+    hints = typing.get_type_hints(spec_type)
+    own_fields = {f.name for f in dataclasses.fields(spec_type) if f.metadata.get("own")}
+    free = {k: data.pop(k) for k in list(data) if hints.get(k) in (dict, list) or k in own_fields}
+    spec = load_typed(spec_type, data, defaults, prefix=prefix)
+    for key, value in free.items():
+        setattr(spec, key, value)
+    return spec
+
+
+def whole_number(name, value, low, high, _=False):
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
+        value = int(value)  # 1e3 is a whole number
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ConfigError(
+            f"{name} = {excerpt(value)} must be a whole number in [{low}, {high}]", name
+        )
+    return value
+
+
+def in_range(name, value, low=None, high=None, low_open=True):
+    """A finite number in (low, high] ([low, ...] when not ``low_open``), as a float."""
+    if isinstance(value, bool):
+        raise ConfigError(f"{name} = {value!r} is not a number", name)
+    try:
+        return check_scalar(name, value, low=low, high=high, low_open=low_open, high_open=False)
+    except ValueError as err:
+        raise ConfigError(str(err), name) from None
+
+
+def text(name, value, nonempty=False):
+    if not isinstance(value, str) or (nonempty and not value):
+        kind = "a non-empty string" if nonempty else "a string"
+        raise ConfigError(f"{name} = {excerpt(value)} must be {kind}", name)
+    return value
+
+
+def dotted_mapping(name, value):
+    """``value`` (None: empty) as {dotted path: value}."""
+    value = value or {}
+    if not isinstance(value, dict):
+        raise ConfigError(
+            f"{name} = {excerpt(value)} must be a mapping of dotted paths to values", name
+        )
+    for p in value:
+        if not isinstance(p, str):
+            raise ConfigError(f"{name}: key {excerpt(p)} must be a dotted path", name)
+    return dict(value)
+
+
+def controller_list(value, name="controllers"):
+    """At least one and at most MAX_CONTROLLERS controllers (names or plug-ins), none twice."""
+    if not isinstance(value, list) or not value:
+        raise ConfigError(
+            f"{name} = {excerpt(value)} must be a non-empty list of {', '.join(CONTROLLERS)}", name
+        )
+    if len(value) > MAX_CONTROLLERS:
+        raise ConfigError(f"{name} lists {len(value)} controllers: at most {MAX_CONTROLLERS}", name)
+    for i, controller in enumerate(value):
+        try:
+            controller_spec(controller)
+        except ValueError as err:
+            raise ConfigError(f"{name}[{i}]: {err}", f"{name}[{i}]") from None
+    if len({str(x) for x in value}) != len(value):
+        raise ConfigError(f"{name} = {excerpt(value)} lists a controller twice", name)
+    return list(value)
+
+
+def relative(value, folder):
+    """A .yaml/.yml file named relative to ``folder`` (the study file's), else ``value``."""
+    if isinstance(value, str) and value.endswith(YAML) and not os.path.isabs(value):
+        return os.path.join(folder, value)
+    return value
+
+
+def relative_gains(values, folder):
+    """{path: value} with each gains file at a ``gains`` path relative to ``folder``, as a
+    scenario file's relative gains file is to its own (a list: each of a grid's values)."""
+
+    def resolved(value):
+        if isinstance(value, list):
+            return [resolved(v) for v in value]
+        if isinstance(value, dict):
+            return {k: resolved(v) for k, v in value.items()}
+        found = relative(value, folder)
+        return os.path.normpath(found) if found is not value else value
+
+    return {
+        p: (resolved(v) if p == "gains" or str(p).startswith("gains.") else v)
+        for p, v in values.items()
+    }
+
+
+def study_scenario(ref, values, controllers, gain_paths, per_joint=False):
+    """(the scenario ``ref`` with ``values`` set and checked, its ``gains`` as named): every
+    gain written out when a path in ``gain_paths`` sets one (``explicit_gains``; once per
+    joint of the arm with ``per_joint``)."""
+    try:
+        base = load_scenario(ref)
+    except ValueError as err:
+        raise ConfigError(f"scenario: {err}", "scenario") from None
+    named = base.gains  # its gains files stay in the identity once written out
+    if any(p.startswith("gains.") for p in gain_paths):
+        joints = count_joints(base.plant.urdf) if per_joint else None
+        base.gains = explicit_gains(base.gains, controllers, joints)
+    scenario = paths.with_values(base, values, "set")
+    try:
+        scenario.validate()
+    except ValueError as err:
+        raise ConfigError(f"set: {err}", "set") from None
+    return scenario, named
+
+
+def explicit_gains(scenario_gains, controllers, joints=None):
+    """A scenario's ``gains`` as {controller name: {field: value}} with every field of every
+    controller written out, so that ``gains.<controller>.<field>`` paths can set or vary it (a
+    plug-in by its name, e.g. ``gains.tde_pd.Kp`` for ``examples/tde_pd.py:TDE_PD``).
+    ``joints``: a per-joint gain given by one value (every joint's) is written out once per
+    joint, so that ``gains.<controller>.<field>[i]`` reaches every joint i of the arm."""
+    from ..controllers import controller_name, gains_to_mapping
+    from ..controllers.gains import scenario_gains as gains_of
+
+    def written_out(value):
+        if joints and isinstance(value, list) and len(value) == 1:
+            return value * joints
+        return value
+
+    try:
+        return {
+            controller_name(c): {
+                k: written_out(v) for k, v in gains_to_mapping(gains_of(scenario_gains, c)).items()
+            }
+            for c in controllers
+        }
+    except ValueError as err:
+        raise ConfigError(f"scenario: {err}", "scenario") from None
+
+
+def check_grid(scenario, grid, special=None):
+    """(grid with each value as its field holds it, number of points): every key a non-empty
+    list, at most MAX_GRID_POINTS combinations. ``special(key, values)`` checks a key that is
+    no scenario path and returns True (its values are kept as they are)."""
+    out, points = {}, 1
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise ConfigError(
+                f"grid.{key} = {excerpt(values)} must be a non-empty list of values", f"grid.{key}"
+            )
+        points *= len(values)
+        if points > MAX_GRID_POINTS:
+            raise ConfigError(
+                f"grid has more than {MAX_GRID_POINTS} points (combinations of its values): "
+                "grid fewer values",
+                "grid",
+            )
+        if special is not None and special(key, values):
+            out[key] = list(values)
+        else:  # each value must fit the field: coerced now, so the file is refused before a run
+            out[key] = [coerced(scenario, key, v, f"grid.{key}[{i}]") for i, v in enumerate(values)]
+    return out, points
+
+
+def coerced(scenario, path, value, name):
+    """``value`` as the field at ``path`` holds it (ConfigError naming ``name``)."""
+    probe = copy.deepcopy(scenario)
+    try:
+        paths.set_path(probe, path, value, "grid", name)
+    except ConfigError as err:
+        raise ConfigError(str(err), err.path or name) from None
+    return paths.get_path(probe, path, "grid")
+
+
+def overlaps(a, b):
+    """True when the dotted paths ``a`` and ``b`` name the same field or one holds the other
+    (``plant.motor.Ks`` and ``plant.motor.Ks[0]``); a bad path overlaps nothing (its own check
+    names it)."""
+    try:
+        a, b = paths.parse_path(a), paths.parse_path(b)
+    except ValueError:
+        return False
+    n = min(len(a), len(b))
+    return a[:n] == b[:n]
+
+
+def check_overlaps(sections):
+    """Refuses a field given in two places ({section: {path: ...}}, e.g. ``grid`` on
+    ``plant.motor.Ks[0]`` and ``vary`` on ``plant.motor.Ks``): one would silently replace
+    the other. ConfigError naming both paths."""
+    seen = []
+    for section, entries in sections.items():
+        for p in entries:
+            for other_section, other in seen:
+                if overlaps(p, other):
+                    raise ConfigError(
+                        f"{section}.{p} overlaps {other_section}.{other}: both give the "
+                        "same field, so one would silently replace the other; give each "
+                        "field in one place",
+                        f"{section}.{p}",
+                    )
+            seen.append((section, p))
+
+
+# --- vary: {dotted path: distribution} --------------------------------------------------
+
+Distribution = Union[
+    schema.Deterministic,
+    schema.Gaussian,
+    schema.Uniform,
+    schema.UniformDiscrete,
+    schema.DeterministicVectorX,
+    schema.GaussianVectorX,
+    schema.UniformVectorX,
+]
+# The keys of each YAML tag (checked on the raw file: a missing ``max`` loads silently as 0).
+TAGS = {
+    "Deterministic": ("value",),
+    "Gaussian": ("mean", "stddev"),
+    "Uniform": ("min", "max"),
+    "UniformDiscrete": ("values",),
+    "DeterministicVector": ("value",),
+    "GaussianVector": ("mean", "stddev"),
+    "UniformVector": ("min", "max"),
+}
+
+
+@dataclasses.dataclass
+class Vary:
+    """A ``vary`` mapping as ``yaml_load_typed`` loads it (a ``typing.Union`` of the concrete
+    schema classes: a field typed ``schema.Distribution`` does not load in pydrake 1.51)."""
+
+    vary: dict[str, Distribution] = dataclasses.field(default_factory=dict)
+
+
+def load_vary(data, prefix="vary"):
+    """{dotted path: distribution} of a file's ``vary`` mapping (as the strict loader read
+    it), each tag's keys and parameters checked, loaded by ``load_typed``; ConfigError naming
+    ``prefix.<path>``."""
+    data = data or {}
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"{prefix} = {excerpt(data)} must be a mapping of dotted paths to "
+            "distributions such as !Uniform {min: 0.0, max: 1.0}",
+            prefix,
+        )
+    for p, node in data.items():
+        name = f"{prefix}.{p}"
+        tag = getattr(node, "tag", None)
+        if tag not in TAGS:
+            choices = ", ".join(f"!{t}" for t in TAGS)
+            raise ConfigError(
+                f"{name} = {excerpt(node)} must be a distribution: one of {choices}", name
+            )
+        keys = TAGS[tag]
+        for k in node:
+            if k not in keys:
+                raise ConfigError(
+                    f"{name}: !{tag} has no key {excerpt(k)} (it has {', '.join(keys)})", name
+                )
+        for k in keys:
+            if k not in node:
+                given = ", ".join(map(str, node)) or "no keys"
+                raise ConfigError(
+                    f"{name}: !{tag} needs {k!r} (it has {given}; a !{tag} takes "
+                    f"{', '.join(keys)})",
+                    name,
+                )
+            _check_parameter(f"{name}.{k}", tag, node[k])
+    typed_vary = load_typed(Vary, {"vary": data}, label=f"{prefix}: ").vary
+    for p, dist in typed_vary.items():
+        _check_distribution(f"{prefix}.{p}", dist)
+    return dict(typed_vary)
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def is_finite(x):
+    """True for a finite number (not a bool)."""
+    return _is_number(x) and math.isfinite(x)
+
+
+def _check_parameter(name, tag, value):
+    """A distribution's parameter has the type the tag takes (a number, or for a ...Vector and
+    ``!UniformDiscrete`` a list of numbers): ConfigError naming it, before Drake converts it."""
+    if tag.endswith("Vector") or tag == "UniformDiscrete":
+        if not isinstance(value, list) or not all(_is_number(v) for v in value):
+            raise ConfigError(
+                f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a list of numbers "
+                "here, such as [0.0, 1.0]",
+                name,
+            )
+        bad = [v for v in value if not math.isfinite(v)]
+    elif not _is_number(value):
+        raise ConfigError(
+            f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a number here", name
+        )
+    else:
+        bad = [] if math.isfinite(value) else [value]
+    if bad:
+        raise ConfigError(
+            f"{name} = {excerpt(value)} is not allowed: {bad[0]} is not finite "
+            "(a number in (-inf, inf))",
+            name,
+        )
+
+
+def _check_distribution(name, d):
+    """The ranges of a loaded distribution: min < max, stddev >= 0, sizes that match."""
+    if isinstance(d, schema.Uniform) and not d.min < d.max:
+        problem = f"!Uniform min = {d.min:g} must be < max = {d.max:g}"
+    elif isinstance(d, schema.Gaussian) and not d.stddev >= 0:
+        problem = f"!Gaussian stddev = {d.stddev:g} must be >= 0"
+    elif isinstance(d, schema.UniformDiscrete) and len(d.values) == 0:
+        problem = "!UniformDiscrete values must not be empty"
+    elif isinstance(d, (schema.UniformVectorX, schema.GaussianVectorX)):
+        problem = _vector_problem(d)
+    else:
+        problem = None
+    if problem:
+        raise ConfigError(f"{name}: {problem}", name)
+
+
+def _vector_problem(d):
+    uniform = isinstance(d, schema.UniformVectorX)
+    tag, (a, b) = (
+        ("!UniformVector", ("min", "max")) if uniform else ("!GaussianVector", ("mean", "stddev"))
+    )
+    lo, hi = np.asarray(getattr(d, a)), np.asarray(getattr(d, b))
+    if lo.size != hi.size or lo.size == 0:
+        return (
+            f"{tag} {a} has {lo.size} values and {b} {hi.size}: give the same number, at least one"
+        )
+    if not uniform:
+        return None if (hi >= 0).all() else f"{tag} stddev = {hi.tolist()} must be >= 0"
+    for i in range(lo.size):
+        if not lo[i] < hi[i]:
+            return f"{tag} min[{i}] = {lo[i]:g} must be < max[{i}] = {hi[i]:g}"
+    return None
+
+
+def distribution_size(d):
+    """The number of values a draw of ``d`` has (None: a scalar)."""
+    for vector, attribute in (
+        (schema.UniformVectorX, "min"),
+        (schema.GaussianVectorX, "mean"),
+        (schema.DeterministicVectorX, "value"),
+    ):
+        if isinstance(d, vector):
+            return len(getattr(d, attribute))
+    return None
