@@ -27,7 +27,7 @@ def parse_path(path, where="path"):
     """The steps of ``path``: field names (str) and list indices (int)."""
     if not isinstance(path, str) or not path:
         raise ConfigError(
-            f"{where}: {excerpt(path)} is not a dotted path such as plant.motor.Ks[0]"
+            f"{where}: {excerpt(path)} is not a dotted path such as plant.motor.Ks[0]", where
         )
     steps = []
     for part in path.split("."):
@@ -35,7 +35,8 @@ def parse_path(path, where="path"):
         if not found:
             raise ConfigError(
                 f"{where}.{excerpt(path)}: {excerpt(part)} is not a field name with "
-                "optional [index] suffixes"
+                "optional [index] suffixes",
+                f"{where}.{path}",
             )
         steps.append(found.group(1))
         steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", found.group(2)))
@@ -60,31 +61,36 @@ def _walk(obj, steps, path, where):
             if not isinstance(obj, list):
                 raise ConfigError(
                     f"{where}.{path}: {_join(steps[:depth])} is not a list, "
-                    f"so [{step}] does not apply"
+                    f"so [{step}] does not apply",
+                    f"{where}.{path}",
                 )
             if step >= len(obj):
                 raise ConfigError(
                     f"{where}.{path}: index [{step}] is outside "
-                    f"{_join(steps[:depth])}, which has {len(obj)} values"
+                    f"{_join(steps[:depth])}, which has {len(obj)} values",
+                    f"{where}.{path}",
                 )
             hint = _item_type(hint)
         elif isinstance(obj, dict):
             if step not in obj:
                 raise ConfigError(
                     f"{where}.{path}: {so_far} is not a key (use "
-                    f"{', '.join(map(str, obj)) or 'none: it is empty'})"
+                    f"{', '.join(map(str, obj)) or 'none: it is empty'})",
+                    f"{where}.{path}",
                 )
             hint = _value_type(hint)
         else:
             names = _fields(obj)
             if names is None or step not in names:
                 known = f" (use {', '.join(names)})" if names else ""
-                raise ConfigError(f"{where}.{path}: {so_far} is not a scenario field{known}")
+                raise ConfigError(
+                    f"{where}.{path}: {so_far} is not a scenario field{known}", f"{where}.{path}"
+                )
             hint = names[step]
         if depth == len(steps) - 1:
             return obj, step, hint
         obj = obj[step] if isinstance(step, int) or isinstance(obj, dict) else getattr(obj, step)
-    raise ConfigError(f"{where}: empty path")
+    raise ConfigError(f"{where}: empty path", where)
 
 
 def _join(steps):
@@ -169,7 +175,8 @@ def coerce(value, hint, current, name):
                 return value
             raise ConfigError(
                 f"{name}: a variant field is set whole in the scenario file, "
-                "not by a campaign path; set one of its fields instead"
+                "not by a campaign path; set one of its fields instead",
+                name,
             )
         else:  # e.g. a gain: a list or a number, as it is now
             kind = list if isinstance(current, list) else type(current)
@@ -177,28 +184,28 @@ def coerce(value, hint, current, name):
     if value is None:
         if optional:
             return None
-        raise ConfigError(f"{name} = null is not allowed: the field needs a value")
+        raise ConfigError(f"{name} = null is not allowed: the field needs a value", name)
     if hint is None:
         hint = type(current) if current is not None else None
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name} = {excerpt(value)} must be a number")
+            raise ConfigError(f"{name} = {excerpt(value)} must be a number", name)
         if not math.isfinite(value):
-            raise ConfigError(f"{name} = {value} is not finite")
+            raise ConfigError(f"{name} = {value} is not finite", name)
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not (
             isinstance(value, int) or (isinstance(value, float) and value.is_integer())
         ):
-            raise ConfigError(f"{name} = {excerpt(value)} must be a whole number")
+            raise ConfigError(f"{name} = {excerpt(value)} must be a whole number", name)
         return int(value)
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{name} = {excerpt(value)} must be true or false")
+            raise ConfigError(f"{name} = {excerpt(value)} must be true or false", name)
         return value
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{name} = {excerpt(value)} must be a string")
+            raise ConfigError(f"{name} = {excerpt(value)} must be a string", name)
         return value
     if typing.get_origin(hint) is list or hint is list:
         item = _item_type(hint)
@@ -206,7 +213,7 @@ def coerce(value, hint, current, name):
             if item in (float, int) or (item is None and _numeric(current)):
                 value = [value]  # a scalar is a one-value list: every joint, as in a file
             else:
-                raise ConfigError(f"{name} = {excerpt(value)} must be a list")
+                raise ConfigError(f"{name} = {excerpt(value)} must be a list", name)
         # Any length the same list in a scenario file may have: the scenario's own checks
         # (one value or one per joint) decide, as they do for the file.
         return [
@@ -223,7 +230,8 @@ def coerce(value, hint, current, name):
     if _fields(current) is not None:
         raise ConfigError(
             f"{name} is a group of fields: set its fields one by one "
-            f"({', '.join(_fields(current))})"
+            f"({', '.join(_fields(current))})",
+            name,
         )
     return value
 
