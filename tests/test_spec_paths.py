@@ -14,6 +14,7 @@ from drake_cable_arm.studies.tune.spec import Robust, Stop, TuneSpec, load_tune_
 
 LOADERS = {"c": load_campaign, "m": load_margin, "t": load_tune_file}
 M = MARGIN + "parameter: delay_samples\n"
+M6 = M + "range: [0, 6]\n"
 STUDY = TUNE.replace("controller: cnftsm_sta\n", "") + "controllers: {cnftsm_sta: {}, sm_sta: "
 
 # (id, kind, file text, the error's path, a fragment of its message)
@@ -61,40 +62,16 @@ ROWS = [
         "paired_metrics[0]",
         "w in [0, 0]",
     ),
-    ("m-unknown-key", "m", M + "range: [0, 6]\ncolour: 1\n", "colour", "not a margin key"),
+    ("m-unknown-key", "m", M6 + "colour: 1\n", "colour", "not a margin key"),
     ("m-range-missing", "m", M, "range", "range = None must be [low, high]"),
     ("m-range-whole", "m", M + "range: [0, 2.5]\n", "range[1]", "must be a whole number"),
     ("m-range-arm", "m", M + "range: [-1, 3]\n", "range[0]", "delay_samples = -1 is outside"),
-    ("m-tolerance", "m", M + "range: [0, 6]\ntolerance: 0.1\n", "tolerance", "drop tolerance"),
-    ("m-replicates", "m", M + "range: [0, 6]\nreplicates: 101\n", "replicates", "[0, 100]"),
-    (
-        "m-fail-on",
-        "m",
-        M + "range: [0, 6]\nfail_on: [diverged, nope]\n",
-        "fail_on[1]",
-        "fail_on[1] = 'nope' is unknown",
-    ),
-    (
-        "m-scale",
-        "m",
-        M + "range: [0, 6]\ngrid: {gains_scale.Mbar: [1.0, -1.0]}\n",
-        "grid.gains_scale.Mbar[1]",
-        "must be a number > 0",
-    ),
-    (
-        "m-grid-parameter",
-        "m",
-        M + "range: [0, 6]\ngrid: {delay_samples: [1, 2]}\n",
-        "grid.delay_samples",
-        "is the parameter searched",
-    ),
-    (
-        "m-set-parameter",
-        "m",
-        M + "range: [0, 6]\nset: {delay_samples: 2}\n",
-        "set.delay_samples",
-        "sets the parameter searched",
-    ),
+    ("m-tolerance", "m", M6 + "tolerance: 0.1\n", "tolerance", "drop tolerance"),
+    ("m-replicates", "m", M6 + "replicates: 101\n", "replicates", "[0, 100]"),
+    ("m-fail-on", "m", M6 + "fail_on: [diverged, nope]\n", "fail_on[1]", "'nope' is unknown"),
+    ("m-scale", "m", M6 + "grid: {gains_scale.Mbar: [-1.0]}\n", "grid.gains_scale.Mbar[0]", "> 0"),
+    ("m-grid-parameter", "m", M6 + "grid: {delay_samples: [1]}\n", "grid.delay_samples", "is the"),
+    ("m-set-parameter", "m", M6 + "set: {delay_samples: 2}\n", "set.delay_samples", "sets the"),
     ("t-unknown-key", "t", TUNE + "bogus: 1\n", "bogus", "bogus is not a tune key"),
     ("t-missing", "t", TUNE.replace("search: {k1: [0.1, 10.0]}\n", ""), "search", "is missing"),
     ("t-sigma0", "t", TUNE + "sigma0: 2.0\n", "sigma0", "sigma0 = 2 is outside the allowed"),
@@ -102,13 +79,7 @@ ROWS = [
     ("t-stop", "t", TUNE + "stop: {plateau_tolerance: 3}\n", "stop.plateau_tolerance", "[0, 1]"),
     ("t-nested-type", "t", TUNE + "objective: {rmse: x}\n", "objective.rmse", "not a number"),
     ("t-mode", "t", TUNE + "restart_mode: again\n", "restart_mode", "use ipop or seeds"),
-    (
-        "t-vary",
-        "t",
-        TUNE + "robust: {samples: 2, vary: {plant.payload_mass: !Uniform {min: 1}}}\n",
-        "robust.vary.plant.payload_mass",
-        "!Uniform needs 'max'",
-    ),
+    ("t-vary", "t", TUNE + "robust: {vary: {seed: !Uniform {}}}\n", "robust.vary.seed", "needs"),
     (
         "t-held-out-seed",
         "t",

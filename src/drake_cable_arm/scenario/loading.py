@@ -174,9 +174,9 @@ def load_typed(schema, data, defaults=None, label="", prefix=""):
     every number as parsed (the strict loader reads ``1e3`` as a number; Drake would not)."""
     data = copy.deepcopy(data)
     scalars = []
-    where = _find_wrong_type(schema, data, prefix, scalars=scalars)
-    if where:
-        raise ConfigError(f"{label}{where}")
+    found = _find_wrong_type(schema, data, prefix, scalars=scalars)
+    if found:
+        raise ConfigError(f"{label}{found[1]}", found[0] or None)
     for keys in scalars:
         owner = data
         for key in keys[:-1]:
@@ -273,10 +273,10 @@ def _resolve_gains_files(scenario, path):
 
 
 def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
-    """The first ``key = value`` of ``data`` whose type the schema refuses, described; None
-    when none is found (Drake's own message then stands). A number where the schema has a
-    list of numbers is accepted, its keys appended to ``scalars`` (when given) so that the
-    caller makes it a one-value list."""
+    """(YAML path, message) of the first ``key = value`` of ``data`` whose type the schema
+    refuses; None when none is found (Drake's own message then stands). A number where the
+    schema has a list of numbers is accepted, its keys appended to ``scalars`` (when given) so
+    that the caller makes it a one-value list."""
     origin, args = typing.get_origin(schema), typing.get_args(schema)
     if origin is Union:
         if data is None and type(None) in args:
@@ -290,14 +290,14 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             return None  # a mixed union: Drake checks it
         names = {a.__name__: a for a in options}
         if not isinstance(data, dict):
-            return (
+            return path, (
                 f"{path} = {_short(data)} must be a mapping tagged with one of "
                 f"{', '.join('!' + n for n in names)}"
             )
         tag = getattr(data, "tag", "")
         if tag:
             if tag not in names:
-                return (
+                return path, (
                     f"{path}: tag !{tag} is unknown: choose one of "
                     f"{', '.join('!' + n for n in names)}"
                 )
@@ -309,7 +309,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             scalars.append(keys)
             return None
         if not isinstance(data, list):
-            return f"{path} = {_short(data)} must be a list"
+            return path, f"{path} = {_short(data)} must be a list"
         for i, item in enumerate(data):
             found = _find_wrong_type(args[0], item, f"{path}[{i}]")
             if found:
@@ -318,13 +318,13 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
     fields = _schema_fields(schema)
     if fields is not None:
         if not isinstance(data, dict):
-            return (
+            return path, (
                 f"{path or 'the file'} = {_short(data)} must be a mapping of "
                 f"{', '.join(sorted(fields))}"
             )
         for key, value in data.items():
             if not isinstance(key, str):
-                return f"{path or 'the file'}: key {key!r} must be a name"
+                return path, f"{path or 'the file'}: key {key!r} must be a name"
             if key in fields:
                 found = _find_wrong_type(
                     fields[key], value, f"{path}.{key}" if path else key, scalars, (*keys, key)
@@ -333,16 +333,16 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
                     return found
             else:
                 name = f"{path}.{key}" if path else key
-                return f"{name} is not a known key: choose one of {', '.join(sorted(fields))}"
+                return name, f"{name} is not a known key: choose one of {', '.join(sorted(fields))}"
         return None
     if schema is float and (isinstance(data, bool) or not isinstance(data, (int, float))):
-        return f"{path} = {_short(data)} must be a number"
+        return path, f"{path} = {_short(data)} must be a number"
     if schema is int and (isinstance(data, bool) or not isinstance(data, int)):
-        return f"{path} = {_short(data)} must be a whole number"
+        return path, f"{path} = {_short(data)} must be a whole number"
     if schema is bool and not isinstance(data, bool):
-        return f"{path} = {_short(data)} must be true or false"
+        return path, f"{path} = {_short(data)} must be true or false"
     if schema is str and not isinstance(data, str):
-        return f"{path} = {_short(data)} must be a string"
+        return path, f"{path} = {_short(data)} must be a string"
     return None
 
 
@@ -373,7 +373,7 @@ def _find_untagged_union(options, data, path):
                 return None
             return _find_wrong_type(option, data, path)
     kinds = [_KINDS.get(typing.get_origin(o) or o, str(o)) for o in options]
-    return f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}"
+    return path, f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}"
 
 
 def _schema_fields(schema):

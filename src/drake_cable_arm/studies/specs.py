@@ -86,18 +86,13 @@ def check_ranges(spec_type, data, prefix=""):
             continue
         name = f"{prefix}{f.name}"
         kind = f.metadata.get("range")
-        nested = _strip_optional(hints[f.name])
+        nested = paths.strip_optional(hints[f.name])
         if kind is not None:
             check = whole_number if kind[0] == "whole" else in_range
             out[f.name] = check(name, value, *kind[1:])
         elif dataclasses.is_dataclass(nested) and isinstance(value, dict):
             out[f.name] = check_ranges(nested, value, f"{name}.")
     return out
-
-
-def _strip_optional(hint):
-    options = [a for a in typing.get_args(hint) if a is not type(None)]
-    return options[0] if typing.get_origin(hint) is Union and len(options) == 1 else hint
 
 
 def typed(spec_type, data, prefix="", defaults=None):

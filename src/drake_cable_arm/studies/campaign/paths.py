@@ -102,7 +102,7 @@ def _join(steps):
 
 def _item_type(hint):
     """The item type of a list type (of the list option of a Union: a gain's ``[i]``)."""
-    hint = _strip_optional(hint)
+    hint = strip_optional(hint)
     if typing.get_origin(hint) is Union:
         hint = next((a for a in typing.get_args(hint) if typing.get_origin(a) is list), None)
     args = typing.get_args(hint) if hint is not None else ()
@@ -111,14 +111,14 @@ def _item_type(hint):
 
 def _value_type(hint):
     """The value type of a mapping type (of the mapping option of a Union)."""
-    hint = _strip_optional(hint)
+    hint = strip_optional(hint)
     if typing.get_origin(hint) is Union:
         hint = next((a for a in typing.get_args(hint) if typing.get_origin(a) is dict), None)
     args = typing.get_args(hint) if hint is not None else ()
     return args[1] if len(args) == 2 else None
 
 
-def _strip_optional(hint):
+def strip_optional(hint):
     if typing.get_origin(hint) is Union:
         options = [a for a in typing.get_args(hint) if a is not type(None)]
         if len(options) == 1:
