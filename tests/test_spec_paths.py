@@ -121,10 +121,10 @@ def test_what_a_file_leaves_out_is_its_dataclass_default(tmp_path):
     margin = load_margin(str(tmp_path / "m.yaml"))
     assert (margin.parameter, margin.replicates) == (MarginFile().parameter, 0)
     assert (margin.low, margin.high, margin.integer) == (0, 3, True)
-    (tmp_path / "t.yaml").write_text(TUNE + "stop: {plateau_generations: 7}\n")
+    (tmp_path / "t.yaml").write_text(TUNE + "stop: {plateau_generations: 7}\nrobust:\n")
     tune = load_tune_file(str(tmp_path / "t.yaml"))
     assert tune.stop == Stop(plateau_generations=7)  # the other field keeps its default
-    assert tune.robust == Robust() and tune.budget == 5 and tune.popsize == 3
+    assert tune.robust == Robust() and tune.budget == 5 and tune.popsize == 3  # null: defaults
     defaults = TuneSpec(scenario="", controller="", search={})
     for f in ("sigma0", "max_tries", "restarts", "restart_mode", "gain_condition", "held_out"):
         assert getattr(tune, f) == getattr(defaults, f), f

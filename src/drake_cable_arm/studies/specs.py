@@ -97,11 +97,14 @@ def check_ranges(spec_type, data, prefix=""):
 
 def typed(spec_type, data, prefix="", defaults=None):
     """``data`` checked by ``check_ranges`` and loaded into the dataclass ``spec_type`` (over
-    ``defaults``) by ``load_typed``. A field annotated a bare ``dict`` or ``list`` (a scenario
+    ``defaults``) by ``load_typed``; a group of fields given as null keeps its defaults. A
+    field annotated a bare ``dict`` or ``list`` (a scenario
     path's value, a gains mapping, a controller reference) or made by ``own`` is given as it
     is in the file: the spec's own code checks it."""
     data = check_ranges(spec_type, data, prefix)
     hints = typing.get_type_hints(spec_type)
+    for key in [k for k, v in data.items() if v is None and dataclasses.is_dataclass(hints.get(k))]:
+        del data[key]  # ``objective:`` with nothing after it: the defaults
     own_fields = {f.name for f in dataclasses.fields(spec_type) if f.metadata.get("own")}
     free = {k: data.pop(k) for k in list(data) if hints.get(k) in (dict, list) or k in own_fields}
     spec = load_typed(spec_type, data, defaults, prefix=prefix)

@@ -26,7 +26,6 @@ import os
 import re
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Optional
 
 from pydrake.common.yaml import yaml_dump_typed
 
@@ -68,7 +67,7 @@ class CampaignFile:
     seed: int = field(default=0, metadata=specs.whole(0, specs.MAX_SEED))
     vary: dict = field(default_factory=dict)
     grid: dict = field(default_factory=dict)
-    paired_metrics: Optional[list[str]] = None
+    paired_metrics: list = None  # None: every metric
 
 
 KEYS = tuple(f for f in CampaignFile.__dataclass_fields__)
