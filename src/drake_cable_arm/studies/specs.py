@@ -268,10 +268,7 @@ def check_grid(scenario, grid, special=None):
 def coerced(scenario, path, value, name):
     """``value`` as the field at ``path`` holds it (ConfigError naming ``name``)."""
     probe = copy.deepcopy(scenario)
-    try:
-        paths.set_path(probe, path, value, "grid", name)
-    except ConfigError as err:
-        raise ConfigError(str(err), err.path or name) from None
+    paths.set_path(probe, path, value, "grid", name)
     return paths.get_path(probe, path, "grid")
 
 
