@@ -130,8 +130,8 @@ def test_the_cli_refuses_a_bad_spec_on_one_line(tmp_path):
     path.write_text("parameter: delay_samples\nrange: [0, six]\n")
     done = run_subprocess("margin", path, "--out", tmp_path / "out", cwd=tmp_path)
     assert done.returncode == 2
-    prefix = f"drake-cable-arm: error: margin file '{path}': range = [0, 'six'] must be"
-    assert done.stderr.startswith(prefix)  # the file, then the field by its YAML path
+    prefix = f"drake-cable-arm: error: margin file '{path}': line 2, column 1: range = [0, 'six']"
+    assert done.stderr.startswith(prefix)  # the file, the field's line and column, the field
     assert done.stderr.count("\n") == 1
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 

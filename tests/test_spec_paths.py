@@ -129,3 +129,23 @@ def test_what_a_file_leaves_out_is_its_dataclass_default(tmp_path):
     for f in ("sigma0", "max_tries", "restarts", "restart_mode", "gain_condition", "held_out"):
         assert getattr(tune, f) == getattr(defaults, f), f
     assert {f.name for f in dataclasses.fields(TuneSpec)} >= set(tune.raw) - {"controller"}
+
+
+@pytest.mark.parametrize(
+    "kind, text, token",
+    [
+        ("c", CAMPAIGN + "samples: 0\n", "samples"),  # a key: where the key starts
+        ("c", CAMPAIGN + "grid:\n  plant.payload_mass: [0.1, fast]\n", "fast"),  # an item
+        ("t", STUDY + "{budget: 0}}\n", "budget"),  # a key inside a controller's entry
+        ("m", M + "range: [0, 2.5]\n", "2.5"),
+    ],
+)
+def test_the_line_and_column_of_the_field_follow_the_file(tmp_path, kind, text, token):
+    file = tmp_path / f"{kind}.yaml"
+    file.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        LOADERS[kind](str(file))
+    lines = text.splitlines()
+    line = max(i for i, x in enumerate(lines) if token in x)  # the last: the one refused
+    where = f"line {line + 1}, column {lines[line].rindex(token) + 1}: "
+    assert f"file '{file}': {where}{info.value.path}" in str(info.value), str(info.value)

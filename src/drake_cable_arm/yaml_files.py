@@ -244,19 +244,56 @@ def _check_size(root, label):
 def load_file(path, what):
     """The data of the YAML file ``path`` (see the module docstring); ConfigError naming
     ``what`` (``campaign``, ``tune``, ``gains``...) and the file otherwise."""
+    return _load_with_root(path, what)[0]
+
+
+def _load_with_root(path, what):
     text = read_text(path, what)
-    return parse_text(text, f"{what} file {excerpt(str(path), 200)}")[0]
+    return parse_text(text, f"{what} file {excerpt(str(path), 200)}")
 
 
 def load_mapping(path, what, keys=None):
     """``load_file`` of a file that must hold a mapping (an empty file is ``{}``)."""
-    data = load_file(path, what)
+    return read_mapping(path, what, keys)[0]
+
+
+def read_mapping(path, what, keys=None):
+    """(``load_mapping``'s data, the root node for ``position``)."""
+    data, root = _load_with_root(path, what)
     if data is None:
-        return {}
+        return {}, None
     if not isinstance(data, dict):
         allowed = f" of {', '.join(keys)}" if keys else ""
         raise ConfigError(
             f"{what} file {excerpt(str(path), 200)} holds {type(data).__name__} "
             f"{excerpt(data)}, not a mapping{allowed}"
         )
-    return data
+    return data, root
+
+
+def position(root, path):
+    """``line L, column C`` (1-based) of the entry at the YAML path ``path`` (``grid.seed[2]``:
+    a mapping key is matched whole, dots and brackets in it included) in the node tree
+    ``root``; None when the file does not hold it."""
+    node, mark, rest = root, None, path
+    while rest and node is not None:
+        if isinstance(node, yaml.MappingNode):
+            found = [
+                (k, v)
+                for k, v in node.value
+                if isinstance(k, yaml.ScalarNode)
+                and (rest == k.value or rest.startswith((k.value + ".", k.value + "[")))
+            ]
+            if not found:
+                return None
+            key, node = max(found, key=lambda kv: len(kv[0].value))
+            mark, rest = key.start_mark, rest[len(key.value) :].removeprefix(".")
+        elif isinstance(node, yaml.SequenceNode) and (index := re.match(r"\[(\d+)\]", rest)):
+            i = int(index.group(1))
+            if i >= len(node.value):
+                return None
+            node, rest = node.value[i], rest[index.end() :].removeprefix(".")
+            mark = node.start_mark
+        else:
+            return None
+    return None if mark is None or rest else f"line {mark.line + 1}, column {mark.column + 1}"

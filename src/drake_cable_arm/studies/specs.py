@@ -25,7 +25,7 @@ from ..files import builtin_or_file
 from ..plant.arm_model import count_joints
 from ..scenario import load_scenario
 from ..scenario.loading import load_typed
-from ..yaml_files import excerpt, load_mapping, name_excerpt
+from ..yaml_files import excerpt, name_excerpt, position, read_mapping
 from .campaign import paths
 
 MAX_GRID_POINTS = 10_000  # combinations of a grid's values
@@ -53,16 +53,20 @@ def number(low=None, high=None, low_open=True):
 def load_spec(ref, builtin, builtin_path, what, from_data):
     """``from_data(data, path)`` of a built-in study by name or a YAML file, read by the one
     strict loader (duplicate keys, number spellings, aliases, size); every error starts with
-    ``{what} file '<path>': `` and keeps its field path."""
+    ``{what} file '<path>': ``, then the line and column of its field where the file holds
+    it, and keeps its field path."""
     path = os.path.abspath(builtin_or_file(ref, builtin, builtin_path, what))
-    data = load_mapping(path, what)
+    data, root = read_mapping(path, what)
     label = f"{what} file {path!r}"
     try:
         return from_data(data, path)
     except ValueError as err:
         if str(err).startswith(label):
             raise
-        raise ConfigError(f"{label}: {err}", getattr(err, "path", None), path) from None
+        field = getattr(err, "path", None)
+        where = position(root, field) if field else None
+        where = f"{where}: " if where else ""
+        raise ConfigError(f"{label}: {where}{err}", field, path) from None
 
 
 def check_keys(data, allowed, what, prefix=""):
