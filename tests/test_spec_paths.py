@@ -2,7 +2,9 @@
 whose ``path`` is the field's YAML path, set where it is raised, and whose one line names the
 file, the field and its value; the defaults a file leaves out are its dataclass's."""
 
+import ast
 import dataclasses
+import pathlib
 
 import pytest
 
@@ -12,6 +14,13 @@ from drake_cable_arm.studies.campaign.spec import CampaignFile, load_campaign
 from drake_cable_arm.studies.margin.spec import MarginFile, load_margin
 from drake_cable_arm.studies.tune.spec import Robust, Stop, TuneSpec, load_tune_file
 
+SPEC_MODULES = (
+    "specs.py",
+    "campaign/spec.py",
+    "campaign/paths.py",
+    "margin/spec.py",
+    "tune/spec.py",
+)
 LOADERS = {"c": load_campaign, "m": load_margin, "t": load_tune_file}
 M = MARGIN + "parameter: delay_samples\n"
 M6 = M + "range: [0, 6]\n"
@@ -149,3 +158,15 @@ def test_the_line_and_column_of_the_field_follow_the_file(tmp_path, kind, text, 
     line = max(i for i, x in enumerate(lines) if token in x)  # the last: the one refused
     where = f"line {line + 1}, column {lines[line].rindex(token) + 1}: "
     assert f"file '{file}': {where}{info.value.path}" in str(info.value), str(info.value)
+
+
+def test_every_refusal_of_the_spec_modules_passes_its_path():
+    studies = pathlib.Path(__file__).resolve().parents[1] / "src" / "drake_cable_arm" / "studies"
+    missing, seen = [], 0
+    for name in SPEC_MODULES:
+        for node in ast.walk(ast.parse((studies / name).read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "ConfigError":
+                seen += 1
+                if "path" not in {k.arg for k in node.keywords}:
+                    missing.append(f"{name}:{node.lineno}")
+    assert seen > 60 and missing == [], missing

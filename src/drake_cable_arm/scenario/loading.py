@@ -61,10 +61,10 @@ def load_scenario(name_or_path) -> Scenario:
     scenario = load_unchecked(ref)
     try:
         return scenario.validate()
-    except ValueError as err:
+    except ConfigError as err:
         if ref in BUILTIN:
             raise
-        raise ConfigError(f"scenario file {ref!r}: {err}") from None
+        raise err.within(f"scenario file {ref!r}: ", file=ref) from None
 
 
 def load_unchecked(name_or_path) -> Scenario:
@@ -97,7 +97,8 @@ def _resolve(ref, relative_to=None):
     if not isinstance(ref, str) or not ref.lower().endswith(SUFFIXES):
         where = f"base = {ref!r} in {relative_to!r}" if relative_to else f"scenario = {ref!r}"
         raise ConfigError(
-            f"{where} is unknown: choose one of {', '.join(BUILTIN)} or give a .yaml file"
+            f"{where} is unknown: choose one of {', '.join(BUILTIN)} or give a .yaml file",
+            path="base" if relative_to else "scenario",
         )
     path = ref
     if relative_to is not None and not os.path.isabs(path):
@@ -105,7 +106,9 @@ def _resolve(ref, relative_to=None):
     what = (
         f"base = {ref!r} in {relative_to!r}: file" if relative_to is not None else "scenario file"
     )
-    check_regular(path, what)  # a folder, FIFO or device is named as such; nothing blocks
+    check_regular(
+        path, what, field="base" if relative_to else "scenario"
+    )  # a folder, FIFO or device is named as such; nothing blocks
     return path, False
 
 
@@ -114,9 +117,15 @@ def _load(ref, chain, relative_to=None):
     key = os.path.realpath(path)
     if key in chain:
         names = " -> ".join(os.path.basename(p) for p in (*chain, key))
-        raise ConfigError(f"scenario file {path!r}: base: forms a cycle ({names})")
+        raise ConfigError(
+            f"scenario file {path!r}: base: forms a cycle ({names})", path="base", file=path
+        )
     if len(chain) >= MAX_BASE_DEPTH:
-        raise ConfigError(f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files")
+        raise ConfigError(
+            f"scenario file {path!r}: base: chains more than {MAX_BASE_DEPTH} files",
+            path="base",
+            file=path,
+        )
     text = _read_text(path)
     data, base_lines = _parse(text, path)
     base_ref = None
@@ -125,7 +134,9 @@ def _load(ref, chain, relative_to=None):
         if not isinstance(base_ref, str):
             raise ConfigError(
                 f"scenario file {path!r}: base = {base_ref!r} must be a built-in "
-                "scenario name or a .yaml file"
+                "scenario name or a .yaml file",
+                path="base",
+                file=path,
             )
         defaults = _load(base_ref, (*chain, key), relative_to=path)
         lines = text.splitlines(keepends=True)
@@ -135,7 +146,9 @@ def _load(ref, chain, relative_to=None):
     else:
         defaults = Scenario()
     label = f"scenario file {path!r}: "
-    scenario = load_typed(Scenario, data, defaults, label) if data else copy.deepcopy(defaults)
+    scenario = (
+        load_typed(Scenario, data, defaults, label, file=path) if data else copy.deepcopy(defaults)
+    )
     if not is_builtin:  # never a base's name (or figure files): they name the outputs
         if "name" not in data:
             scenario.name = _stem(path)
@@ -162,21 +175,22 @@ def _load(ref, chain, relative_to=None):
     return scenario
 
 
-def load_typed(schema, data, defaults=None, label="", prefix=""):
+def load_typed(schema, data, defaults=None, label="", prefix="", file=None):
     """``data`` (a mapping as the strict loader of ``yaml_files`` read it) loaded into the
     dataclass ``schema`` over ``defaults`` (``schema()`` when None) by Drake's
     ``yaml_load_typed``: the one place where parsed YAML meets Drake, for scenarios and study
     files alike. An unknown key or a wrong type is a ConfigError naming its YAML path
-    (``prefix`` before it), after ``label`` (e.g. ``scenario file 'x.yaml': ``). A number
-    where a list of numbers goes is a one-value list (every joint's). ``data`` is not changed.
+    (``prefix`` before it), after ``label`` (e.g. ``scenario file 'x.yaml': ``), from
+    ``file`` (where known). A number where a list of numbers goes is a one-value list (every
+    joint's). ``data`` is not changed.
 
     Drake 1.51 reads YAML text only, so the data is written back as YAML once, here, with
     every number as parsed (the strict loader reads ``1e3`` as a number; Drake would not)."""
     data = copy.deepcopy(data)
     scalars = []
-    found = _find_wrong_type(schema, data, prefix, scalars=scalars)
-    if found:
-        raise ConfigError(f"{label}{found[1]}", found[0] or None)
+    wrong = _find_wrong_type(schema, data, prefix, scalars=scalars)
+    if wrong:
+        raise wrong.within(label, file=file)
     for keys in scalars:
         owner = data
         for key in keys[:-1]:
@@ -188,7 +202,7 @@ def load_typed(schema, data, defaults=None, label="", prefix=""):
             schema=schema, data=text, defaults=schema() if defaults is None else defaults
         )
     except Exception as err:  # noqa: BLE001 - Drake's message, in one line
-        raise ConfigError(f"{label}{_one_line(err)}") from None
+        raise ConfigError(f"{label}{_one_line(err)}", path=None, file=file) from None
 
 
 def _stem(path):
@@ -206,13 +220,15 @@ def _read_text(path):
 def _parse(text, path):
     """(the top-level mapping, the line numbers of its ``base:`` entry); ValueError naming
     the file, line and column of a syntax error or duplicate key."""
-    data, root = parse_text(text, f"scenario file {path!r}")
+    data, root = parse_text(text, f"scenario file {path!r}", file=path)
     if data is None:
         return {}, []
     if not isinstance(data, dict):
         raise ConfigError(
             f"scenario file {path!r}: the file holds {type(data).__name__} "
-            f"{_short(data)}, not a mapping of scenario keys"
+            f"{_short(data)}, not a mapping of scenario keys",
+            path=None,
+            file=path,
         )
     base_lines = []
     if isinstance(root, yaml.MappingNode):
@@ -226,7 +242,9 @@ def _parse(text, path):
                     _other_key_on(root, line, key_node) for line in base_lines
                 ):
                     raise ConfigError(
-                        f"scenario file {path!r}: line {first + 1}: put base: on a line of its own"
+                        f"scenario file {path!r}: line {first + 1}: put base: on a line of its own",
+                        path="base",
+                        file=path,
                     )
     return data, base_lines
 
@@ -273,10 +291,10 @@ def _resolve_gains_files(scenario, path):
 
 
 def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
-    """(YAML path, message) of the first ``key = value`` of ``data`` whose type the schema
-    refuses; None when none is found (Drake's own message then stands). A number where the
-    schema has a list of numbers is accepted, its keys appended to ``scalars`` (when given) so
-    that the caller makes it a one-value list."""
+    """The first ``key = value`` of ``data`` whose type the schema refuses, as a ConfigError; None
+    when none is found (Drake's own message then stands). A number where the schema has a
+    list of numbers is accepted, its keys appended to ``scalars`` (when given) so that the
+    caller makes it a one-value list."""
     origin, args = typing.get_origin(schema), typing.get_args(schema)
     if origin is Union:
         if data is None and type(None) in args:
@@ -290,16 +308,18 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             return None  # a mixed union: Drake checks it
         names = {a.__name__: a for a in options}
         if not isinstance(data, dict):
-            return path, (
+            return ConfigError(
                 f"{path} = {_short(data)} must be a mapping tagged with one of "
-                f"{', '.join('!' + n for n in names)}"
+                f"{', '.join('!' + n for n in names)}",
+                path=path,
             )
         tag = getattr(data, "tag", "")
         if tag:
             if tag not in names:
-                return path, (
+                return ConfigError(
                     f"{path}: tag !{tag} is unknown: choose one of "
-                    f"{', '.join('!' + n for n in names)}"
+                    f"{', '.join('!' + n for n in names)}",
+                    path=path,
                 )
             return _find_wrong_type(names[tag], data, path, scalars, keys)
         return _find_wrong_type(options[0], data, path, scalars, keys)
@@ -309,7 +329,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             scalars.append(keys)
             return None
         if not isinstance(data, list):
-            return path, f"{path} = {_short(data)} must be a list"
+            return ConfigError(f"{path} = {_short(data)} must be a list", path=path)
         for i, item in enumerate(data):
             found = _find_wrong_type(args[0], item, f"{path}[{i}]")
             if found:
@@ -318,13 +338,16 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
     fields = _schema_fields(schema)
     if fields is not None:
         if not isinstance(data, dict):
-            return path, (
+            return ConfigError(
                 f"{path or 'the file'} = {_short(data)} must be a mapping of "
-                f"{', '.join(sorted(fields))}"
+                f"{', '.join(sorted(fields))}",
+                path=path or None,
             )
         for key, value in data.items():
             if not isinstance(key, str):
-                return path, f"{path or 'the file'}: key {key!r} must be a name"
+                return ConfigError(
+                    f"{path or 'the file'}: key {key!r} must be a name", path=path or None
+                )
             if key in fields:
                 found = _find_wrong_type(
                     fields[key], value, f"{path}.{key}" if path else key, scalars, (*keys, key)
@@ -333,16 +356,19 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
                     return found
             else:
                 name = f"{path}.{key}" if path else key
-                return name, f"{name} is not a known key: choose one of {', '.join(sorted(fields))}"
+                return ConfigError(
+                    f"{name} is not a known key: choose one of {', '.join(sorted(fields))}",
+                    path=name,
+                )
         return None
     if schema is float and (isinstance(data, bool) or not isinstance(data, (int, float))):
-        return path, f"{path} = {_short(data)} must be a number"
+        return ConfigError(f"{path} = {_short(data)} must be a number", path=path)
     if schema is int and (isinstance(data, bool) or not isinstance(data, int)):
-        return path, f"{path} = {_short(data)} must be a whole number"
+        return ConfigError(f"{path} = {_short(data)} must be a whole number", path=path)
     if schema is bool and not isinstance(data, bool):
-        return path, f"{path} = {_short(data)} must be true or false"
+        return ConfigError(f"{path} = {_short(data)} must be true or false", path=path)
     if schema is str and not isinstance(data, str):
-        return path, f"{path} = {_short(data)} must be a string"
+        return ConfigError(f"{path} = {_short(data)} must be a string", path=path)
     return None
 
 
@@ -373,7 +399,9 @@ def _find_untagged_union(options, data, path):
                 return None
             return _find_wrong_type(option, data, path)
     kinds = [_KINDS.get(typing.get_origin(o) or o, str(o)) for o in options]
-    return path, f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}"
+    return ConfigError(
+        f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}", path=path
+    )
 
 
 def _schema_fields(schema):

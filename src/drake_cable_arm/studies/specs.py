@@ -66,7 +66,7 @@ def load_spec(ref, builtin, builtin_path, what, from_data):
         field = getattr(err, "path", None)
         where = position(root, field) if field else None
         where = f"{where}: " if where else ""
-        raise ConfigError(f"{label}: {where}{err}", field, path) from None
+        raise ConfigError(f"{label}: {where}{err}", path=field, file=path) from None
 
 
 def check_keys(data, allowed, what, prefix=""):
@@ -75,7 +75,7 @@ def check_keys(data, allowed, what, prefix=""):
         if key not in allowed:
             raise ConfigError(
                 f"{prefix}{name_excerpt(key)} is not a {what} key: use {', '.join(allowed)}",
-                f"{prefix}{key}",
+                path=f"{prefix}{key}",
             )
 
 
@@ -122,7 +122,7 @@ def whole_number(name, value, low, high, _=False):
         value = int(value)  # 1e3 is a whole number
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
         raise ConfigError(
-            f"{name} = {excerpt(value)} must be a whole number in [{low}, {high}]", name
+            f"{name} = {excerpt(value)} must be a whole number in [{low}, {high}]", path=name
         )
     return value
 
@@ -130,17 +130,17 @@ def whole_number(name, value, low, high, _=False):
 def in_range(name, value, low=None, high=None, low_open=True):
     """A finite number in (low, high] ([low, ...] when not ``low_open``), as a float."""
     if isinstance(value, bool):
-        raise ConfigError(f"{name} = {value!r} is not a number", name)
+        raise ConfigError(f"{name} = {value!r} is not a number", path=name)
     try:
         return check_scalar(name, value, low=low, high=high, low_open=low_open, high_open=False)
     except ValueError as err:
-        raise ConfigError(str(err), name) from None
+        raise ConfigError(str(err), path=name) from None
 
 
 def text(name, value, nonempty=False):
     if not isinstance(value, str) or (nonempty and not value):
         kind = "a non-empty string" if nonempty else "a string"
-        raise ConfigError(f"{name} = {excerpt(value)} must be {kind}", name)
+        raise ConfigError(f"{name} = {excerpt(value)} must be {kind}", path=name)
     return value
 
 
@@ -149,11 +149,11 @@ def dotted_mapping(name, value):
     value = value or {}
     if not isinstance(value, dict):
         raise ConfigError(
-            f"{name} = {excerpt(value)} must be a mapping of dotted paths to values", name
+            f"{name} = {excerpt(value)} must be a mapping of dotted paths to values", path=name
         )
     for p in value:
         if not isinstance(p, str):
-            raise ConfigError(f"{name}: key {excerpt(p)} must be a dotted path", name)
+            raise ConfigError(f"{name}: key {excerpt(p)} must be a dotted path", path=name)
     return dict(value)
 
 
@@ -161,17 +161,20 @@ def controller_list(value, name="controllers"):
     """At least one and at most MAX_CONTROLLERS controllers (names or plug-ins), none twice."""
     if not isinstance(value, list) or not value:
         raise ConfigError(
-            f"{name} = {excerpt(value)} must be a non-empty list of {', '.join(CONTROLLERS)}", name
+            f"{name} = {excerpt(value)} must be a non-empty list of {', '.join(CONTROLLERS)}",
+            path=name,
         )
     if len(value) > MAX_CONTROLLERS:
-        raise ConfigError(f"{name} lists {len(value)} controllers: at most {MAX_CONTROLLERS}", name)
+        raise ConfigError(
+            f"{name} lists {len(value)} controllers: at most {MAX_CONTROLLERS}", path=name
+        )
     for i, controller in enumerate(value):
         try:
             controller_spec(controller)
         except ValueError as err:
-            raise ConfigError(f"{name}[{i}]: {err}", f"{name}[{i}]") from None
+            raise ConfigError(f"{name}[{i}]: {err}", path=f"{name}[{i}]") from None
     if len({str(x) for x in value}) != len(value):
-        raise ConfigError(f"{name} = {excerpt(value)} lists a controller twice", name)
+        raise ConfigError(f"{name} = {excerpt(value)} lists a controller twice", path=name)
     return list(value)
 
 
@@ -207,7 +210,7 @@ def study_scenario(ref, values, controllers, gain_paths, per_joint=False):
     try:
         base = load_scenario(ref)
     except ValueError as err:
-        raise ConfigError(f"scenario: {err}", "scenario") from None
+        raise ConfigError(f"scenario: {err}", path="scenario") from None
     named = base.gains  # its gains files stay in the identity once written out
     if any(p.startswith("gains.") for p in gain_paths):
         joints = count_joints(base.plant.urdf) if per_joint else None
@@ -216,7 +219,7 @@ def study_scenario(ref, values, controllers, gain_paths, per_joint=False):
     try:
         scenario.validate()
     except ValueError as err:
-        raise ConfigError(f"set: {err}", "set") from None
+        raise ConfigError(f"set: {err}", path="set") from None
     return scenario, named
 
 
@@ -242,7 +245,7 @@ def explicit_gains(scenario_gains, controllers, joints=None):
             for c in controllers
         }
     except ValueError as err:
-        raise ConfigError(f"scenario: {err}", "scenario") from None
+        raise ConfigError(f"scenario: {err}", path="scenario") from None
 
 
 def check_grid(scenario, grid, special=None):
@@ -253,14 +256,15 @@ def check_grid(scenario, grid, special=None):
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
             raise ConfigError(
-                f"grid.{key} = {excerpt(values)} must be a non-empty list of values", f"grid.{key}"
+                f"grid.{key} = {excerpt(values)} must be a non-empty list of values",
+                path=f"grid.{key}",
             )
         points *= len(values)
         if points > MAX_GRID_POINTS:
             raise ConfigError(
                 f"grid has more than {MAX_GRID_POINTS} points (combinations of its values): "
                 "grid fewer values",
-                "grid",
+                path="grid",
             )
         if special is not None and special(key, values):
             out[key] = list(values)
@@ -301,7 +305,7 @@ def check_overlaps(sections):
                         f"{section}.{p} overlaps {other_section}.{other}: both give the "
                         "same field, so one would silently replace the other; give each "
                         "field in one place",
-                        f"{section}.{p}",
+                        path=f"{section}.{p}",
                     )
             seen.append((section, p))
 
@@ -346,7 +350,7 @@ def load_vary(data, prefix="vary"):
         raise ConfigError(
             f"{prefix} = {excerpt(data)} must be a mapping of dotted paths to "
             "distributions such as !Uniform {min: 0.0, max: 1.0}",
-            prefix,
+            path=prefix,
         )
     for p, node in data.items():
         name = f"{prefix}.{p}"
@@ -354,13 +358,13 @@ def load_vary(data, prefix="vary"):
         if tag not in TAGS:
             choices = ", ".join(f"!{t}" for t in TAGS)
             raise ConfigError(
-                f"{name} = {excerpt(node)} must be a distribution: one of {choices}", name
+                f"{name} = {excerpt(node)} must be a distribution: one of {choices}", path=name
             )
         keys = TAGS[tag]
         for k in node:
             if k not in keys:
                 raise ConfigError(
-                    f"{name}: !{tag} has no key {excerpt(k)} (it has {', '.join(keys)})", name
+                    f"{name}: !{tag} has no key {excerpt(k)} (it has {', '.join(keys)})", path=name
                 )
         for k in keys:
             if k not in node:
@@ -368,7 +372,7 @@ def load_vary(data, prefix="vary"):
                 raise ConfigError(
                     f"{name}: !{tag} needs {k!r} (it has {given}; a !{tag} takes "
                     f"{', '.join(keys)})",
-                    name,
+                    path=name,
                 )
             _check_parameter(f"{name}.{k}", tag, node[k])
     typed_vary = load_typed(Vary, {"vary": data}, label=f"{prefix}: ").vary
@@ -394,12 +398,12 @@ def _check_parameter(name, tag, value):
             raise ConfigError(
                 f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a list of numbers "
                 "here, such as [0.0, 1.0]",
-                name,
+                path=name,
             )
         bad = [v for v in value if not math.isfinite(v)]
     elif not _is_number(value):
         raise ConfigError(
-            f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a number here", name
+            f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a number here", path=name
         )
     else:
         bad = [] if math.isfinite(value) else [value]
@@ -407,7 +411,7 @@ def _check_parameter(name, tag, value):
         raise ConfigError(
             f"{name} = {excerpt(value)} is not allowed: {bad[0]} is not finite "
             "(a number in (-inf, inf))",
-            name,
+            path=name,
         )
 
 
@@ -424,7 +428,7 @@ def _check_distribution(name, d):
     else:
         problem = None
     if problem:
-        raise ConfigError(f"{name}: {problem}", name)
+        raise ConfigError(f"{name}: {problem}", path=name)
 
 
 def _vector_problem(d):

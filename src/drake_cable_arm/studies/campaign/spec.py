@@ -134,7 +134,7 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     """The Campaign of ``raw`` (a mapping, as ``yaml_files.load_file`` returns it) read from
     ``path``: the file's keys and value types checked here, the rest by ``make_campaign``."""
     if not isinstance(raw, dict):
-        raise ConfigError(f"campaign file {path!r} must be a mapping of {', '.join(KEYS)}", "")
+        raise ConfigError(f"campaign file {path!r} must be a mapping of {', '.join(KEYS)}", path="")
     specs.check_keys(raw, KEYS, "campaign")
     f = specs.typed(CampaignFile, raw)
     return make_campaign(
@@ -197,7 +197,7 @@ def make_campaign(
         raise ConfigError(
             f"samples = {c.samples} x {points} grid points x {len(c.controllers)} controllers "
             f"= {runs} runs is too many: at most {MAX_RUNS} in one campaign",
-            "samples",
+            path="samples",
         )
     c.paired_metrics = _paired_metrics(paired_metrics, len(c.scenario.metrics.windows))
     for p, dist in c.vary.items():
@@ -215,7 +215,7 @@ def _paired_metrics(value, windows):
         raise ConfigError(
             f"paired_metrics = {value!r} must be a non-empty list of metric names such as "
             "rmse_deg_w0_sum",
-            "paired_metrics",
+            path="paired_metrics",
         )
     for i, name in enumerate(value):
         match = _METRIC.match(name) if isinstance(name, str) else None
@@ -223,7 +223,7 @@ def _paired_metrics(value, windows):
             raise ConfigError(
                 f"paired_metrics[{i}] = {name!r} is not a metric: use rmse_deg_w{{w}}_j{{j}}, "
                 f"rmse_deg_w{{w}}_sum or the same with max_deg, w in [0, {windows - 1}]",
-                f"paired_metrics[{i}]",
+                path=f"paired_metrics[{i}]",
             )
     return list(value)
 
@@ -238,5 +238,5 @@ def _check_size(scenario, p, d):
         raise ConfigError(
             f"vary.{p}: a ...Vector distribution ({size} values) cannot fill a "
             f"single number: use a scalar one",
-            f"vary.{p}",
+            path=f"vary.{p}",
         )

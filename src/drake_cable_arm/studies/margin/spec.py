@@ -198,7 +198,7 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
             raise ConfigError(
                 f"set.{key} = {excerpt(value)} sets the parameter searched ({m.parameter}), "
                 f"which the search would override: drop it from set (the search spans range)",
-                f"set.{key}",
+                path=f"set.{key}",
             )
     if m.parameter.startswith("gains."):
         owner = m.parameter.split(".")[1].split("[")[0]
@@ -206,7 +206,7 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
             raise ConfigError(
                 f"parameter = {m.parameter} is a gain of {owner}: list only that controller "
                 f"(controllers: [{owner}])",
-                "parameter",
+                path="parameter",
             )
     scenario, named = specs.study_scenario(
         ref, m.set, m.controllers, [m.parameter, *m.set, *m.grid], per_joint=True
@@ -217,7 +217,7 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
         raise ConfigError(
             f"parameter = {m.parameter} holds {current!r}: a margin needs a number field "
             "(index a list, e.g. plant.motor.Ks[0])",
-            "parameter",
+            path="parameter",
         )
     m.integer = isinstance(current, int)
     m.low, m.high = _range(f.range, m.integer)
@@ -230,12 +230,13 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
         try:
             paths.with_values(scenario, {m.parameter: value}, "parameter").validate()
         except ValueError as err:
-            raise ConfigError(f"range[{i}] = {value:g}: {err}", f"range[{i}]") from None
+            raise ConfigError(f"range[{i}] = {value:g}: {err}", path=f"range[{i}]") from None
 
     def special(key, values):
         if key == m.parameter:
             raise ConfigError(
-                f"grid.{key} is the parameter searched: it cannot be gridded too", f"grid.{key}"
+                f"grid.{key} is the parameter searched: it cannot be gridded too",
+                path=f"grid.{key}",
             )
         if key.startswith(SCALE_PREFIX):
             _check_scale(key, values, scenario, m.controllers)
@@ -249,22 +250,23 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
                 scenario_gains(paths.with_values(scenario, values, "grid").gains, c)
             except ValueError as err:
                 where = ", ".join(f"{k} = {v}" for k, v in point.items())
-                raise ConfigError(f"grid point {where}: {err}", "grid") from None
+                raise ConfigError(f"grid point {where}: {err}", path="grid") from None
     m.inputs = input_digests(input_files(ref, scenario, m.controllers, [named, m.grid, m.set]))
     return m
 
 
 def _range(value, integer):
     if not (isinstance(value, list) and len(value) == 2 and all(map(specs.is_finite, value))):
-        raise ConfigError(f"range = {value!r} must be [low, high], two numbers", "range")
+        raise ConfigError(f"range = {value!r} must be [low, high], two numbers", path="range")
     low, high = value
     if not low < high:
-        raise ConfigError(f"range = {value} must have low < high", "range")
+        raise ConfigError(f"range = {value} must have low < high", path="range")
     if integer:
         for i, x in enumerate(value):
             if float(x) != int(x):
                 raise ConfigError(
-                    f"range[{i}] = {x!r} must be a whole number: the parameter is", f"range[{i}]"
+                    f"range[{i}] = {x!r} must be a whole number: the parameter is",
+                    path=f"range[{i}]",
                 )
         return int(low), int(high)
     return float(low), float(high)
@@ -276,7 +278,7 @@ def _tolerance(value, m):
             raise ConfigError(
                 f"tolerance = {value!r}: {m.parameter} is a whole number, searched exactly; "
                 "drop tolerance",
-                "tolerance",
+                path="tolerance",
             )
         return None
     width = m.high - m.low
@@ -284,7 +286,7 @@ def _tolerance(value, m):
         raise ConfigError(
             f"range = [{m.low:g}, {m.high:g}] is too wide: its width high - low must be a "
             f"finite number (at most {sys.float_info.max:.3g})",
-            "range",
+            path="range",
         )
     tol = _positive_or_none(value, "tolerance")
     if tol is None:
@@ -293,14 +295,14 @@ def _tolerance(value, m):
         raise ConfigError(
             f"tolerance = {tol:g} is not allowed: it must be in (0, {width:g}) (below the "
             f"width of range [{m.low:g}, {m.high:g}])",
-            "tolerance",
+            path="tolerance",
         )
     m.levels = min(MAX_LEVELS, max(1, math.ceil(math.log2(width / tol))))
     if width / 2**m.levels > tol * (1 + 1e-12):
         raise ConfigError(
             f"tolerance = {tol:g} is too fine for the range's width {width:g}: at least "
             f"{width / 2**MAX_LEVELS:.3g}",
-            "tolerance",
+            path="tolerance",
         )
     return tol
 
@@ -309,7 +311,7 @@ def _positive_or_none(value, key):
     if value is None:
         return None
     if not specs.is_finite(value) or value <= 0:
-        raise ConfigError(f"{key} = {value!r} must be a number > 0", key)
+        raise ConfigError(f"{key} = {value!r} must be a number > 0", path=key)
     return float(value)
 
 
@@ -320,30 +322,31 @@ def _fail_on(value, ceiling):
         return DEFAULT_FAIL_ON + (("rmse_ceiling",) if ceiling is not None else ())
     if not isinstance(value, list) or not value:
         raise ConfigError(
-            f"fail_on = {value!r} must be a non-empty list of {', '.join(FAIL_ON)}", "fail_on"
+            f"fail_on = {value!r} must be a non-empty list of {', '.join(FAIL_ON)}", path="fail_on"
         )
     for i, name in enumerate(value):
         if name not in FAIL_ON:
             raise ConfigError(
                 f"fail_on[{i}] = {name!r} is unknown: choose from {', '.join(FAIL_ON)}",
-                f"fail_on[{i}]",
+                path=f"fail_on[{i}]",
             )
     if len(set(value)) != len(value):
-        raise ConfigError(f"fail_on = {value} lists a criterion twice", "fail_on")
+        raise ConfigError(f"fail_on = {value} lists a criterion twice", path="fail_on")
     if "diverged" not in value:
         raise ConfigError(
-            f"fail_on = {value} must list diverged: a failed run has no other verdict", "fail_on"
+            f"fail_on = {value} must list diverged: a failed run has no other verdict",
+            path="fail_on",
         )
     if "rmse_ceiling" in value and ceiling is None:
         raise ConfigError(
             f"fail_on = {value} lists rmse_ceiling but rmse_ceiling_deg is not set: set it",
-            "fail_on",
+            path="fail_on",
         )
     if "rmse_ceiling" not in value and ceiling is not None:
         raise ConfigError(
             f"fail_on = {value} does not list rmse_ceiling but rmse_ceiling_deg = {ceiling:g} "
             "is set: list it or drop rmse_ceiling_deg",
-            "fail_on",
+            path="fail_on",
         )
     return tuple(c for c in FAIL_ON if c in value)
 
@@ -353,17 +356,17 @@ def _replicates(value, m):
         raise ConfigError(
             f"replicates = {value!r} is outside the allowed range [0, {MAX_REPLICATES}]: a "
             "whole number of extra seeds per decisive point",
-            "replicates",
+            path="replicates",
         )
     if value and m.parameter == "seed":
         raise ConfigError(
-            f"replicates = {value}: they vary the seed, which is the parameter", "replicates"
+            f"replicates = {value}: they vary the seed, which is the parameter", path="replicates"
         )
     if value and m.scenario.seed + value >= 2**32:
         raise ConfigError(
             f"replicates = {value}: the seeds {m.scenario.seed + 1} .. "
             f"{m.scenario.seed + value} pass the allowed range [0, 2^32)",
-            "replicates",
+            path="replicates",
         )
     return value
 
@@ -376,12 +379,12 @@ def _confirm_duration(value, m):
         raise ConfigError(
             f"confirm_duration = {value!r} is outside the allowed range ({duration:g}, "
             f"{MAX_DURATION:g}] s: longer than the scenario's duration",
-            "confirm_duration",
+            path="confirm_duration",
         )
     if m.parameter == "duration":
         raise ConfigError(
             f"confirm_duration = {value:g}: the duration is the parameter searched",
-            "confirm_duration",
+            path="confirm_duration",
         )
     return float(value)
 
@@ -394,8 +397,10 @@ def _check_scale(key, values, scenario, controllers):
             raise ConfigError(
                 f"grid.{key}: {f} is not a per-joint gain of {controller_name(c)} (it has "
                 f"{', '.join(k for k in mapping if k != 'L')})",
-                f"grid.{key}",
+                path=f"grid.{key}",
             )
     for i, v in enumerate(values):
         if not specs.is_finite(v) or v <= 0:
-            raise ConfigError(f"grid.{key}[{i}] = {v!r} must be a number > 0", f"grid.{key}[{i}]")
+            raise ConfigError(
+                f"grid.{key}[{i}] = {v!r} must be a number > 0", path=f"grid.{key}[{i}]"
+            )

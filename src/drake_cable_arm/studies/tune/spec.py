@@ -171,7 +171,7 @@ def _load(data, path):
         raise ConfigError(
             f"controllers = {excerpt(entries)} must be a mapping "
             "{controller: {key: value}} with at least one controller",
-            "controllers",
+            path="controllers",
         )
     shared = {k: v for k, v in data.items() if k != "controllers"}
     tunes = []
@@ -180,7 +180,7 @@ def _load(data, path):
         overrides = {} if overrides is None else overrides
         if not isinstance(overrides, dict):
             raise ConfigError(
-                f"controllers.{name} = {excerpt(overrides)} must be a mapping", prefix[:-1]
+                f"controllers.{name} = {excerpt(overrides)} must be a mapping", path=prefix[:-1]
             )
         specs.check_keys(overrides, STUDY_KEYS[:-1], "tune", prefix)
         merged = {**copy.deepcopy(shared), **overrides, "controller": name}
@@ -193,7 +193,7 @@ def _tune(path, data, prefix):
     ``tune.validate`` (which knows the controller and the arm)."""
     for key in ("scenario", "controller", "search"):
         if key not in data:
-            raise ConfigError(f"{prefix}{key} is missing", prefix + key)
+            raise ConfigError(f"{prefix}{key} is missing", path=prefix + key)
     folder = os.path.dirname(path)
     scenario = specs.relative(specs.text(f"{prefix}scenario", data["scenario"], True), folder)
     start = specs.relative(
@@ -204,7 +204,7 @@ def _tune(path, data, prefix):
     if not isinstance(search, dict) or not search:
         raise ConfigError(
             f"{prefix}search = {excerpt(search)} must map gain fields to [low, high]",
-            f"{prefix}search",
+            path=f"{prefix}search",
         )
     typed_data = {k: v for k, v in data.items() if k != "search"}
     robust = data.get("robust")
@@ -227,30 +227,32 @@ def _check_values(spec, prefix):
     """What one field's range cannot say: weights, samples and seeds that contradict."""
     if spec.objective.rmse == 0.0 and spec.objective.tau_total_variation == 0.0:
         raise ConfigError(
-            f"{prefix}objective: every weight is 0, nothing to minimise", f"{prefix}objective"
+            f"{prefix}objective: every weight is 0, nothing to minimise", path=f"{prefix}objective"
         )
     if spec.robust.vary and spec.robust.samples == 0:
         raise ConfigError(
             f"{prefix}robust.samples = 0 but robust.vary is given: set how many "
             "samples the objective is computed over (>= 1)",
-            f"{prefix}robust.samples",
+            path=f"{prefix}robust.samples",
         )
     if spec.held_out is not None:
         if not spec.robust.vary:
             raise ConfigError(
                 f"{prefix}held_out: held-out samples need robust.vary (what "
                 "differs between samples)",
-                f"{prefix}held_out",
+                path=f"{prefix}held_out",
             )
         if spec.held_out.seed == spec.seed:
             raise ConfigError(
                 f"{prefix}held_out.seed = {spec.held_out.seed} is the tuning "
                 "seed: held-out samples need another seed",
-                f"{prefix}held_out.seed",
+                path=f"{prefix}held_out.seed",
             )
 
 
 def _choice(name, value, allowed):
     if value not in allowed:
-        raise ConfigError(f"{name} = {value!r} is not allowed: use {' or '.join(allowed)}", name)
+        raise ConfigError(
+            f"{name} = {value!r} is not allowed: use {' or '.join(allowed)}", path=name
+        )
     return value
