@@ -123,21 +123,21 @@ def check_format(fmt, dpi):
         raise ConfigError(f"dpi = {dpi!r} is outside the allowed range [50, 1200]", path="dpi")
 
 
-def save(fig, path, fmt="png", dpi=DEFAULT_DPI):
-    """Writes ``fig`` to ``path`` atomically in ``fmt`` and closes it. A png is stored with a
-    palette of 256 colours (``palette_png``): line figures look the same at a third of the
-    bytes."""
+def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
+    """Writes ``fig`` to ``path`` atomically in ``fmt`` at ``dpi`` and closes it (``tight``:
+    the bounding box of what is drawn, a legend outside the axes included). A png is stored
+    with a palette of 256 colours (``palette_png``): line figures look the same at a third of
+    the bytes."""
     meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})  # same bytes
+    how = dict(dpi=dpi, format=fmt, metadata=meta, **({"bbox_inches": "tight"} if tight else {}))
     try:
         if fmt == "png":
             buffer = io.BytesIO()
-            fig.savefig(buffer, dpi=dpi, format="png", metadata=meta)
+            fig.savefig(buffer, **how)
             data = palette_png(buffer.getvalue())
             atomic_write(path, lambda f: f.write(data), binary=True)
         else:
-            atomic_write(
-                path, lambda f: fig.savefig(f, dpi=dpi, format=fmt, metadata=meta), binary=True
-            )
+            atomic_write(path, lambda f: fig.savefig(f, **how), binary=True)
     finally:
         plt.close(fig)
     return path

@@ -21,10 +21,10 @@ import os
 
 import numpy as np
 
-from ..files import atomic_write
 from .metrics import clip_windows, compute_metrics
 from .paper import PAPER_TABLE2, PAPER_TABLE3_CHANGE
 from .statistics import bootstrap_ci, stream_seed
+from .summary import write_outputs
 from .tables import _fmt, metrics_rows, rows_to_csv, rows_to_markdown, title_of
 
 COLUMNS = (
@@ -197,6 +197,5 @@ def write_replicate_tables(scenario, replicates, out_dir, seeds, titles=None, ba
     folder = os.path.join(out_dir, scenario.name)
     os.makedirs(folder, exist_ok=True)
     md = replicates_markdown(scenario, rows, seeds)
-    atomic_write(os.path.join(folder, "replicates.md"), lambda f: f.write(md))
-    atomic_write(os.path.join(folder, "replicates.csv"), lambda f: f.write(rows_to_csv(rows)))
+    write_outputs(folder, [("replicates.csv", rows_to_csv(rows)), ("replicates.md", md)])
     return md

@@ -10,6 +10,7 @@ import os
 from ..files import atomic_write
 from .metrics import clip_windows, compute_metrics
 from .paper import PAPER_SIMULATION_CLAIM, WHY_DIFFERENT
+from .summary import write_outputs
 from .tables import (
     metrics_rows,
     ordering_verdict,
@@ -72,8 +73,7 @@ def write_tables(scenario, runs, out_dir, extra_sections=(), stem="metrics", tit
         text += ["Gains used (per joint, as recorded in each run's npz):"] + gains + [""]
     text += list(extra_sections)
     md = "\n".join(text).rstrip() + "\n"
-    atomic_write(os.path.join(folder, f"{stem}.md"), lambda f: f.write(md))
-    atomic_write(os.path.join(folder, f"{stem}.csv"), lambda f: f.write(rows_to_csv(rows)))
+    write_outputs(folder, [(f"{stem}.csv", rows_to_csv(rows)), (f"{stem}.md", md)])
     return md, metrics
 
 

@@ -1,5 +1,6 @@
 """The index pages of the studies (``index_page.write_index_page`` filled in): reproduce's,
-a campaign's and a tune's. Each lists what its folder holds, from the files themselves."""
+a campaign's, a margin's and a tune's. Each lists what its folder holds, from the files
+themselves."""
 
 import os
 
@@ -76,24 +77,44 @@ def write_reproduce_page(out_dir, scenarios, all_runs, command="", titles=None):
 def write_campaign_page(out_dir, campaign):
     """index.html of a campaign folder: summary.md, the figures with captions, the rows,
     the samples and the specification."""
-    links = [
-        (label, name)
-        for label, name in (
-            ("every run: one row each (Parquet)", "runs.parquet"),
-            ("summary table (CSV)", "summary.csv"),
-            ("paired comparisons (CSV)", "paired.csv"),
-            ("the campaign as resolved", "campaign.yaml"),
-            ("one scenario file per sample (replay: simulate --scenario ...)", "samples"),
-        )
-        if os.path.exists(os.path.join(out_dir, name))
-    ]
+    links = (
+        ("every run: one row each (Parquet)", "runs.parquet"),
+        ("summary table (CSV)", "summary.csv"),
+        ("paired comparisons (CSV)", "paired.csv"),
+        ("the campaign as resolved", "campaign.yaml"),
+        ("one scenario file per sample (replay: simulate --scenario ...)", "samples"),
+    )
+    figures = captions_from(os.path.join(out_dir, "figures"))
+    return _summary_page(out_dir, f"campaign {campaign.name}", figures, links, campaign.description)
+
+
+def write_margin_page(spec, out_dir, figures=True, fmt="png"):
+    """index.html of a margin folder: summary.md, the margins figure with its caption and the
+    files."""
+    caption = (
+        f"Each controller's stability boundary in {spec.parameter} (bisection between "
+        f"{spec.low:g} and {spec.high:g}), per grid point where the study has a grid: "
+        "coloured by controller where stable, hatched by the criterion that decided the "
+        "unstable side (the legend names each); see summary.md for how each boundary was "
+        "bracketed, verified and confirmed."
+    )
+    shown = [(f"figures/margins.{fmt}", caption)] if figures else []
+    links = [(name, name) for name in ("margins.csv", "summary.md", "runs.parquet", "spec.yaml")]
+    return _summary_page(
+        out_dir, f"margin {getattr(spec, 'name', '') or spec.parameter}", shown, links
+    )
+
+
+def _summary_page(out_dir, title, figures, links, intro=""):
+    """index.html of a study folder around its summary.md, linking those of ``links``
+    ((label, name) pairs) that the folder holds."""
     return write_index_page(
         out_dir,
-        f"campaign {campaign.name}",
-        intro=getattr(campaign, "description", "") or "",
+        title,
+        intro=intro or "",
         tables=[("Summary", read_text(os.path.join(out_dir, "summary.md")))],
-        figures=captions_from(os.path.join(out_dir, "figures")),
-        links=links,
+        figures=figures,
+        links=[(k, n) for k, n in links if os.path.exists(os.path.join(out_dir, n))],
     )
 
 

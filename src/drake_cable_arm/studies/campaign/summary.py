@@ -20,16 +20,9 @@ import math
 import os
 
 from ...errors import FAILURE_CAUSES
-from ...files import atomic_write
-from ...reporting.statistics import (
-    ALPHA,
-    describe,
-    fmt_interval,
-    fmt_p,
-    paired_comparisons,
-    stream_seed,
-)
-from ...reporting.tables import distinct_titles, rows_to_csv, rows_to_markdown, title_of
+from ...reporting.statistics import ALPHA, fmt_interval, paired_comparisons
+from ...reporting.summary import Summary, described, paired_rows, power_note, write_outputs
+from ...reporting.tables import distinct_titles, rows_to_csv, title_of
 
 WINNER_METRIC = "rmse_deg_w0_sum"
 
@@ -81,16 +74,11 @@ def summary_rows(campaign, rows):
     for point in sorted({k[0] for k in groups}, key=_sortable):
         for c in campaign.controllers:
             runs = groups.get((point, c), [])
-            if not runs:
-                continue
-            ok = [r for r in runs if not r["diverged"]]
-            for m in metrics:
+            stats = described(runs, metrics, campaign.seed, *point, c) if runs else {}
+            for m, stat in stats.items():
                 entry = dict(zip(campaign.grid, point))
-                entry.update(controller=c, metric=m, runs=len(runs))
-                seed = stream_seed(campaign.seed, *point, c, m)
-                entry.update(describe([r[m] for r in ok], seed, diverged=len(runs) - len(ok)))
-                entry.update(failure_counts(runs))
-                out.append(entry)
+                entry.update(controller=c, metric=m, runs=len(runs), **stat)
+                out.append({**entry, **failure_counts(runs)})
     return out
 
 
@@ -144,22 +132,6 @@ def titles(campaign):
     return distinct_titles(campaign.controllers)
 
 
-def failures_markdown(rows, names=None):
-    """One example message per cause that occurred (the first run's), for summary.md
-    (``names``: {controller: title})."""
-    lines = []
-    for cause in FAILURE_CAUSES:
-        failed = [r for r in rows if r.get("failure") == cause]
-        if failed:
-            r = failed[0]
-            lines.append(
-                f"- {cause}: {len(failed)} run{'s' if len(failed) > 1 else ''}; e.g. sample "
-                f"{r['sample']} {title_of(r['controller'], names)}: "
-                f"{r.get('failure_error', '')}"
-            )
-    return ["## Failed runs by verified cause", "", *lines, ""] if lines else []
-
-
 def _sortable(point):
     return tuple((v is not None, v if v is not None else 0) for v in point)
 
@@ -181,116 +153,65 @@ def _cell(e):
     )
 
 
-def markdown(campaign, rows, long_rows, paired=None):
-    """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None)."""
+def markdown(campaign, rows, long_rows, paired=None, out_dir=None):
+    """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None; with
+    ``out_dir``, the inputs of the campaign's manifest there)."""
     if paired is None:
         paired = paired_table(campaign, rows)
     names = titles(campaign)
-    lines = [f"# Campaign {campaign.name}", ""]
-    if campaign.description:
-        lines += [campaign.description, ""]
-    lines += [
+    doc = Summary(f"Campaign {campaign.name}", campaign.description)
+    doc.para(
         f"Scenario {campaign.scenario.name} ({campaign.scenario.duration:g} s), "
-        f"{campaign.samples} samples per controller"
-        + (f" at each of {len(campaign.grid_points)} grid points" if campaign.grid else "")
-        + f", seed {campaign.seed}; varied: "
-        + (", ".join(campaign.vary) or "nothing")
-        + ". Errors in degrees: median [95 % bootstrap interval of the median] (5th-95th "
-        "percentile, worst) over the runs that did not diverge; `..._sum` is the sum over the "
-        "joints. Every statistic of every metric is in summary.csv.",
-        "",
-    ]
+        f"{campaign.samples} samples per controller",
+        f" at each of {len(campaign.grid_points)} grid points" if campaign.grid else "",
+        f", seed {campaign.seed}; varied: {', '.join(campaign.vary) or 'nothing'}. Errors in "
+        "degrees: median [95 % bootstrap interval of the median] (5th-95th percentile, worst) "
+        "over the runs that did not diverge; `..._sum` is the sum over the joints. Every "
+        "statistic of every metric is in summary.csv.",
+    )
     if campaign.samples == 1:
-        lines += [
+        doc.para(
             "One sample per controller: no interval and no test can be computed; rerun "
-            "with `samples` >= 6 for a paired test to be able to decide.",
-            "",
-        ]
+            "with `samples` >= 6 for a paired test to be able to decide."
+        )
     shown = [m for m in error_metrics(with_sums(rows)) if m.startswith("rmse_deg_w0")]
     by = {}
     for e in long_rows:
-        by.setdefault(tuple(e.get(p) for p in campaign.grid), []).append(e)
-    for point, entries in by.items():
+        by.setdefault(grid_key(campaign, e), {}).setdefault(e["controller"], {})[e["metric"]] = e
+    for point, per_controller in by.items():
         if campaign.grid:
-            lines += [
-                "## " + ", ".join(f"{p} = {_value(v)}" for p, v in zip(campaign.grid, point)),
-                "",
-            ]
+            doc.section(", ".join(f"{p} = {_value(v)}" for p, v in zip(campaign.grid, point)))
         table = []
-        for c in campaign.controllers:
-            mine = {e["metric"]: e for e in entries if e["controller"] == c}
-            if not mine:
-                continue
+        for c in [c for c in campaign.controllers if c in per_controller]:
+            mine = per_controller[c]
             first = next(iter(mine.values()))
-            row = {
-                "controller": names[c],
-                "runs": first["runs"],
-                "diverged": first["diverged"],
-                "failures": _failures(first),
-            }
-            for m in shown:
-                row[m] = _cell(mine[m])
-            table.append(row)
-        lines += [rows_to_markdown(table), ""]
-    lines += paired_markdown(campaign, paired, names)
+            row = {"controller": names[c], "runs": first["runs"], "diverged": first["diverged"]}
+            row["failures"] = _failures(first)
+            table.append(row | {m: _cell(mine[m]) for m in shown})
+        doc.table(table)
+    doc.add(paired_markdown(campaign, paired, names))
     if campaign.grid:
-        lines += winners_markdown(campaign, long_rows, paired, winner_metric(rows), names)
-    lines += failures_markdown(rows, names)
-    return "\n".join(lines)
+        doc.add(winners_markdown(campaign, long_rows, paired, winner_metric(rows), names))
+    doc.failures(rows, lambda r: f"sample {r['sample']} {title_of(r['controller'], names)}")
+    return (doc.inputs(out_dir, "campaign") if out_dir else doc).text()
 
 
 def paired_markdown(campaign, paired, names=None):
     """Paired tests of the summed metrics (without a grid; with one see the winners), the
     controllers named by ``names`` ({controller: title}; default: their titles)."""
-    if campaign.grid:
-        return []
-    names = titles(campaign) if names is None else names
     shown = [r for r in paired if r["metric"].endswith("_sum")] or paired
-    lines = power_note(paired) + [
-        "## Paired comparisons",
-        "",
-        f"Controller a against b on the same samples: median of a - b [95 % bootstrap "
-        f"interval], two-sided Wilcoxon signed-rank p (scipy), Holm-adjusted over the "
+    if campaign.grid or not shown:
+        return []
+    doc = Summary().add(power_note(paired))
+    doc.section(
+        "Paired comparisons",
+        "Controller a against b on the same samples: median of a - b [95 % bootstrap "
+        "interval], two-sided Wilcoxon signed-rank p (scipy), Holm-adjusted over the "
         f"{len(paired)} rows of paired.csv; a verdict needs p_holm < {ALPHA:g}. A diverged "
         "run ranks worst. Per joint: paired.csv.",
-        "",
-    ]
-    table = []
-    for r in shown:
-        table.append(
-            {
-                "metric": r["metric"],
-                "a - b": f"{title_of(r['a'], names)} - {title_of(r['b'], names)}",
-                "n": r["n"],
-                "median a - b": fmt_interval(r["median_diff"], r["ci_low"], r["ci_high"]),
-                "p": fmt_p(r["p_value"]),
-                "p Holm": fmt_p(r["p_holm"]),
-                "verdict": (
-                    f"{title_of(r['verdict'], names)} lower"
-                    if r["verdict"] != "none"
-                    else "no significant difference"
-                ),
-            }
-        )
-    return lines + [rows_to_markdown(table), ""] if table else []
-
-
-def power_note(paired):
-    """A line saying when the sample count is too small for any verdict: the smallest two-sided
-    p an exact signed-rank test of n pairs can give is 2 / 2^n, and Holm multiplies the
-    smallest p of the file by its number of rows."""
-    if not paired:
-        return []
-    n = min(r["n"] for r in paired)
-    smallest = 2.0 / 2.0**n
-    if n > 50 or smallest * len(paired) < ALPHA:
-        return []
-    return [
-        f"Too few samples to decide: with n = {n} pairs the smallest p a signed-rank test can "
-        f"give is {smallest:.2g}, and Holm over the {len(paired)} rows of paired.csv needs p < "
-        f"{ALPHA / len(paired):.2g}; no verdict is possible at this sample count.",
-        "",
-    ]
+    )
+    names = titles(campaign) if names is None else names
+    return doc.table(paired_rows(shown, names)).lines
 
 
 def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=None):
@@ -301,19 +222,15 @@ def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=No
     medians = {}
     for e in long_rows:
         if e["metric"] == metric:
-            point = tuple(e.get(p) for p in campaign.grid)
             score = e["median"] if e["diverged"] == 0 else math.inf
-            medians.setdefault(point, {})[e["controller"]] = score
-    lines = [
-        "## Where each controller wins",
-        "",
-        *power_note(paired),
-        f"Median RMSE (window 0, summed over the joints) per controller; the winner is the "
+            medians.setdefault(grid_key(campaign, e), {})[e["controller"]] = score
+    doc = Summary().section("Where each controller wins").add(power_note(paired))
+    doc.para(
+        "Median RMSE (window 0, summed over the joints) per controller; the winner is the "
         f"controller lower than each other one in the paired test (Holm-adjusted p < {ALPHA:g} "
         "over every row of paired.csv); elsewhere no significant difference. A controller with "
-        "a diverged run at a point shows inf there.",
-        "",
-    ]
+        "a diverged run at a point shows inf there."
+    )
     table = []
     for point in sorted(medians, key=_sortable):
         row = {p: _value(v) for p, v in zip(campaign.grid, point)}
@@ -322,31 +239,29 @@ def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=No
         winner = found.get(point)
         row["winner"] = names[winner] if winner else "no significant difference"
         table.append(row)
-    return lines + [rows_to_markdown(table), ""]
+    return doc.table(table).lines
 
 
 def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dpi=300):
     """Writes summary.md, summary.csv, paired.csv (and the figures, as ``figure_format`` at
     ``dpi``); returns the paths."""
+    from ...reporting.campaign_figures import cell_winners, plot_campaign
+    from ...reporting.study_pages import write_campaign_page
+
     long_rows = summary_rows(campaign, rows)
     paired = paired_table(campaign, rows)
-    md = os.path.join(out_dir, "summary.md")
-    csv = os.path.join(out_dir, "summary.csv")
-    pcsv = os.path.join(out_dir, "paired.csv")
-    atomic_write(md, lambda f: f.write(markdown(campaign, rows, long_rows, paired) + "\n"))
-    atomic_write(csv, lambda f: f.write(rows_to_csv(long_rows)))
-    atomic_write(pcsv, lambda f: f.write(rows_to_csv(paired)))
-    paths = [md, csv, pcsv]
+    paths = write_outputs(
+        out_dir,
+        [
+            ("summary.csv", rows_to_csv(long_rows)),
+            ("paired.csv", rows_to_csv(paired)),
+            ("summary.md", markdown(campaign, rows, long_rows, paired, out_dir)),
+        ],
+    )
     if figures:
-        from ...reporting.campaign_figures import cell_winners, plot_campaign
-
         # The heat maps and the winner map mark a cell's winner only where the paired test
         # (Holm-adjusted) says so.
         verdicts = cell_winners(paired, list(campaign.grid), list(campaign.controllers))
-        paths += plot_campaign(
-            campaign, rows, os.path.join(out_dir, "figures"), figure_format, dpi, verdicts=verdicts
-        )
-    from ...reporting.study_pages import write_campaign_page
-
-    paths.append(write_campaign_page(out_dir, campaign))
-    return paths
+        folder = os.path.join(out_dir, "figures")
+        paths += plot_campaign(campaign, rows, folder, figure_format, dpi, verdicts=verdicts)
+    return [paths[2], *paths[:2], *paths[3:], write_campaign_page(out_dir, campaign)]

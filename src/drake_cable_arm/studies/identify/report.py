@@ -9,7 +9,8 @@ import os
 import numpy as np
 import yaml
 
-from ...files import write_together
+from ...reporting.summary import Summary
+from ...reporting.summary import write_outputs as write_outputs_together
 from .parameters import fitted_fields
 
 NOT_IDENTIFIABLE = "not identifiable from this log"
@@ -94,72 +95,66 @@ def summary_markdown(context, fit, predictions, condition, timings) -> str:
     """summary.md: what was fitted on what, the table, identifiability, validation, the TDE
     condition, the method and the wall times."""
     c = context
-    out = [
-        f"# Identification of {c['scenario']} from {os.path.basename(fit.log_path)}",
-        "",
-        f"- log: `{fit.log_path}` ({c['columns']}), {c['samples']} samples at "
-        f"{c['period'] * 1e3:g} ms, {c['duration']:g} s",
-        f"- fitted on {c['fit_span'][0]:g}-{c['fit_span'][1]:g} s: {fit.segments} segments of "
-        f"{c['segment_s']:g} s (multiple shooting on the scenario's plant and integrator, "
-        f"driven by the logged torques); held out {c['held_span'][0]:g}-{c['held_span'][1]:g} s",
-        f"- measurement noise: {c['noise']}",
-        f"- least_squares: {fit.nfev} evaluations, status {fit.status}, {fit.passes} "
-        f"simulation passes; residual variance s^2 = {fit.residual_variance:.4g} (1 when the "
-        f"stated noise explains the misfit) over {fit.samples} residuals, {fit.unknowns} unknowns",
-        "",
-        "## Parameters",
-        "",
-        "| parameter | joint | start | estimate | 95 % interval | unit |",
-        "|---|---|---|---|---|---|",
+    doc = Summary(f"Identification of {c['scenario']} from {os.path.basename(fit.log_path)}")
+    doc.bullets(
+        [
+            f"log: `{fit.log_path}` ({c['columns']}), {c['samples']} samples at "
+            f"{c['period'] * 1e3:g} ms, {c['duration']:g} s",
+            f"fitted on {c['fit_span'][0]:g}-{c['fit_span'][1]:g} s: {fit.segments} segments "
+            f"of {c['segment_s']:g} s (multiple shooting on the scenario's plant and "
+            "integrator, driven by the logged torques); held out "
+            f"{c['held_span'][0]:g}-{c['held_span'][1]:g} s",
+            f"measurement noise: {c['noise']}",
+            f"least_squares: {fit.nfev} evaluations, status {fit.status}, {fit.passes} "
+            f"simulation passes; residual variance s^2 = {fit.residual_variance:.4g} (1 when "
+            f"the stated noise explains the misfit) over {fit.samples} residuals, "
+            f"{fit.unknowns} unknowns",
+        ]
+    )
+    table = [
+        [path, joint, start, est, f"[{low}, {high}]" if low else "", unit]
+        for path, joint, start, est, low, high, unit in parameter_rows(fit)
     ]
-    for row in parameter_rows(fit):
-        path, joint, start, est, low, high, unit = row
-        interval = f"[{low}, {high}]" if low else ""
-        out.append(f"| {path} | {joint} | {start} | {est} | {interval} | {unit} |")
+    doc.section("Parameters")
+    doc.grid(["parameter", "joint", "start", "estimate", "95 % interval", "unit"], table)
+    doc.para(f"Intervals: {INTERVAL_METHOD}.")
     unknown = [(p, fit.reason(k)) for k, p in enumerate(fit.parameters) if not fit.identifiable(k)]
-    out += ["", f"Intervals: {INTERVAL_METHOD}.", ""]
-    if unknown:
-        out.append(f"**{NOT_IDENTIFIABLE}** (kept at the start value in identified.yaml):")
-        out += [f"- {p.label}: {reason}" for p, reason in unknown]
-    else:
-        out.append("Every fitted parameter is determined by this log.")
-    out += [
-        "",
-        "## Validation on the held-out log",
-        "",
+    doc.para("" if unknown else "Every fitted parameter is determined by this log.")
+    doc.bullets(
+        [f"{p.label}: {reason}" for p, reason in unknown],
+        f"**{NOT_IDENTIFIABLE}** (kept at the start value in identified.yaml):",
+    )
+    doc.section(
+        "Validation on the held-out log",
         "Each held-out segment is simulated open-loop from its own initial state (fitted with "
         "the parameters held, for both models alike) and compared with the measured q.",
-        "",
-        "| model | joint | RMSE, deg | NRMSE |",
-        "|---|---|---|---|",
-    ]
-    for model, joint, rmse, nrmse, _ in validation_rows(predictions):
-        out.append(f"| {model} | {joint} | {rmse} | {nrmse} |")
+    )
+    doc.grid(
+        ["model", "joint", "RMSE, deg", "NRMSE"], [r[:4] for r in validation_rows(predictions)]
+    )
     ratios = [
         f"1/{s / d:.3g}" if d > 0 else ("equal (both exact)" if s == 0 else "0 (exact)")
         for s, d in zip(predictions["start"].rmse, predictions["identified"].rmse, strict=True)
     ]
-    out += [
-        "",
-        f"The identified model's RMSE is {', '.join(ratios)} of the start model's (per joint).",
-        "",
-        "## TDE condition 0 < Mbar < 2 M(q) on the identified arm",
-        "",
+    doc.para(
+        f"The identified model's RMSE is {', '.join(ratios)} of the start model's (per joint)."
+    )
+    doc.section(
+        "TDE condition 0 < Mbar < 2 M(q) on the identified arm",
         "M(q): the inertia the motor torque drives with the cable taut, the motor's J plus the "
         "links' M_ii(q), over the logged postures; the matrix form ||I - M(q)^-1 Mbar||_2 < 1 "
         "beside it.",
-        "",
-        "| controller | joint | Mbar | min M(q) | max M(q) | holds | max norm |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in condition:
-        out.append(
-            f"| {r.controller} | {r.joint} | {r.Mbar:.4g} | {r.min_M:.4g} | {r.max_M:.4g} | "
-            f"{'yes' if r.holds else 'NO'} | {r.norm:.3g} |"
-        )
-    out += ["", "## Wall time", ""]
-    out += [f"- {k}: {v:.1f} s" for k, v in timings.items()]
-    return "\n".join(out) + "\n"
+    )
+    doc.grid(
+        ["controller", "joint", "Mbar", "min M(q)", "max M(q)", "holds", "max norm"],
+        [
+            [r.controller, r.joint, f"{r.Mbar:.4g}", f"{r.min_M:.4g}", f"{r.max_M:.4g}"]
+            + ["yes" if r.holds else "NO", f"{r.norm:.3g}"]
+            for r in condition
+        ],
+    )
+    doc.section("Wall time").bullets(f"{k}: {v:.1f} s" for k, v in timings.items())
+    return doc.text()
 
 
 def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figure):
@@ -174,12 +169,6 @@ def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figu
     )
     paths = [os.path.join(out_dir, name) for name in OUTPUTS]
     figure(paths[3])
-    write_together(
-        [
-            (paths[0], lambda f: f.write(yaml_text), False),
-            (paths[1], lambda f: f.write(params), False),
-            (paths[2], lambda f: f.write(validation), False),
-            (paths[4], lambda f: f.write(summary), False),
-        ]
-    )
+    names = [OUTPUTS[k] for k in (0, 1, 2, 4)]
+    write_outputs_together(out_dir, zip(names, [yaml_text, params, validation, summary]))
     return paths

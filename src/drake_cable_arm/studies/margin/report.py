@@ -4,8 +4,8 @@ range), ``summary.md`` and a figure of the boundaries."""
 
 import os
 
-from ...files import atomic_write
-from ...reporting.tables import distinct_titles, rows_to_csv, rows_to_markdown
+from ...reporting.summary import Summary, write_outputs
+from ...reporting.tables import distinct_titles, rows_to_csv
 from .run import criterion, decisive, failure_cause, is_stable, sample_of
 
 COLUMNS = (
@@ -112,47 +112,38 @@ def margin_rows(spec, searches, rows):
     return out
 
 
-def markdown(spec, margins, rows, wall, reused=0):
-    """summary.md's text."""
+def markdown(spec, margins, rows, wall, reused=0, out_dir=None):
+    """summary.md's text (with ``out_dir``, the inputs of the margin's manifest there)."""
     what = (
         "whole numbers, exactly"
         if spec.integer
         else f"to a tolerance of {spec.tolerance:g} (bisected on {2**spec.levels} steps)"
     )
-    failure = " or ".join(criteria_text(spec))
-    lines = [f"# Margin {spec.name}", ""]
-    if spec.description:
-        lines += [spec.description, ""]
-    lines += [
+    again = "; ".join(spec.trial_label(k) for k in range(1, spec.trials))
+    doc = Summary(f"Margin {spec.name}", spec.description)
+    doc.para(
         f"Scenario {spec.scenario.name} ({spec.scenario.duration:g} s); parameter "
         f"`{spec.parameter}` over [{spec.low:g}, {spec.high:g}], {what}; unstable means "
-        f"{failure} (`fail_on`: {', '.join(spec.fail_on)}). One boundary is assumed in the "
-        "range, checked at its two ends. "
-        + (
-            "Each decisive point (either side of a boundary, or the ends) was run again "
-            + "; ".join(spec.trial_label(k) for k in range(1, spec.trials))
-            + " (`seeds_held`, `confirm_held`). "
-            if spec.trials > 1
-            else ""
-        )
-        + f"{len(rows)} runs"
-        + (f" ({reused} of them stored by an earlier invocation)" if reused else "")
-        + f"; {wall:.1f} s wall for this invocation.",
-        "",
-        rows_to_markdown(margins),
-        "",
-    ]
-    failed = [r for r in rows if r["diverged"]]
-    if failed:
-        first = min(failed, key=lambda r: (r["value"], r["sample"], r["controller"]))
-        title = distinct_titles(spec.controllers).get(first["controller"], first["controller"])
-        lines += [
-            "A failed run's message (the first at the lowest value):",
-            "",
-            f"> {title} at {spec.parameter} = {first['value']:g}: {first['failure_error']}",
-            "",
-        ]
-    return "\n".join(lines)
+        f"{' or '.join(criteria_text(spec))} (`fail_on`: {', '.join(spec.fail_on)}). One "
+        "boundary is assumed in the range, checked at its two ends. ",
+        f"Each decisive point (either side of a boundary, or the ends) was run again {again} "
+        "(`seeds_held`, `confirm_held`). "
+        if spec.trials > 1
+        else "",
+        f"{len(rows)} runs",
+        f" ({reused} of them stored by an earlier invocation)" if reused else "",
+        f"; {wall:.1f} s wall for this invocation.",
+    )
+    doc.table(margins)
+    names = distinct_titles(spec.controllers)
+    failed = sorted(rows, key=lambda r: (r["value"], r["sample"], r["controller"]))
+    doc.failures(
+        failed,
+        lambda r: (
+            f"{names.get(r['controller'], r['controller'])} at {spec.parameter} = {r['value']:g}"
+        ),
+    )
+    return (doc.inputs(out_dir, "margin") if out_dir else doc).text()
 
 
 def criteria_text(spec):
@@ -185,52 +176,16 @@ def criteria_text(spec):
 def write_report(spec, margins, rows, out_dir, wall, figures=True, fmt="png", dpi=300, reused=0):
     """Writes margins.csv, summary.md and (``figures``) figures/margins.<fmt>; returns the
     paths relative to ``out_dir``."""
-    csv = os.path.join(out_dir, "margins.csv")
-    md = os.path.join(out_dir, "summary.md")
-    atomic_write(csv, lambda f: f.write(rows_to_csv(margins)))
-    atomic_write(md, lambda f: f.write(markdown(spec, margins, rows, wall, reused) + "\n"))
-    paths = [csv, md]
-    if figures:
-        from ...reporting.margin_figure import plot_margins
+    from ...reporting.margin_figure import plot_margins
+    from ...reporting.study_pages import write_margin_page
 
+    text = markdown(spec, margins, rows, wall, reused, out_dir)
+    paths = write_outputs(out_dir, [("margins.csv", rows_to_csv(margins)), ("summary.md", text)])
+    if figures:
         folder = os.path.join(out_dir, "figures")
         os.makedirs(folder, exist_ok=True)
-        paths.append(
-            plot_margins(
-                margins,
-                spec.parameter,
-                (spec.low, spec.high),
-                [k for k in spec.grid],
-                os.path.join(folder, f"margins.{fmt}"),
-                fmt,
-                dpi,
-            )
-        )
+        figure = os.path.join(folder, f"margins.{fmt}")
+        span = (spec.low, spec.high)
+        paths.append(plot_margins(margins, spec.parameter, span, list(spec.grid), figure, fmt, dpi))
     paths.append(write_margin_page(spec, out_dir, figures, fmt))
     return [os.path.relpath(p, out_dir) for p in paths]
-
-
-def write_margin_page(spec, out_dir, figures=True, fmt="png"):
-    """index.html of a margin folder: summary.md, the margins figure with its caption and the
-    files (``reporting.index_page``)."""
-    from ...reporting.index_page import read_text, write_index_page
-
-    figure = f"figures/margins.{fmt}"
-    caption = (
-        f"Each controller's stability boundary in {spec.parameter} (bisection between "
-        f"{spec.low:g} and {spec.high:g}), per grid point where the study has a grid: "
-        "coloured by controller where stable, hatched by the criterion that decided the "
-        "unstable side (the legend names each); see summary.md for how each boundary was "
-        "bracketed, verified and confirmed."
-    )
-    return write_index_page(
-        out_dir,
-        f"margin {getattr(spec, 'name', '') or spec.parameter}",
-        tables=[("Summary", read_text(os.path.join(out_dir, "summary.md")))],
-        figures=[(figure, caption)] if figures else [],
-        links=[
-            (name, name)
-            for name in ("margins.csv", "summary.md", "runs.parquet", "spec.yaml")
-            if os.path.exists(os.path.join(out_dir, name))
-        ],
-    )

@@ -16,9 +16,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...files import atomic_write
-from ...reporting.tables import rows_to_csv
-
 
 @dataclass
 class RunRecord:
@@ -89,17 +86,11 @@ def generation_row(record, generation, simulations, values, feasible, sigma):
     }
 
 
-def write_convergence(records, path):
-    rows = [g for r in records for g in r.generations]
-    atomic_write(path, lambda f: f.write(rows_to_csv(rows)))
-
-
 def plot_convergence(records, start_objective, title, path):
     """Best and median objective, and the step size, per generation of each run."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from ...reporting.figure_style import save  # sets the Agg backend
 
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
     for r in records:
@@ -127,5 +118,4 @@ def plot_convergence(records, start_objective, title, path):
     bx.set_xlabel("generation of the run")
     fig.tight_layout()
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120), binary=True)
-    plt.close(fig)
+    save(fig, path, "png", 120)

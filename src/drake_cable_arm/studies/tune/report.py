@@ -16,20 +16,25 @@ import numpy as np  # noqa: E402
 from pydrake.common.yaml import yaml_dump  # noqa: E402
 
 from ...controllers import controller_title  # noqa: E402
-from ...files import atomic_write  # noqa: E402
-from .convergence import plot_convergence, write_convergence  # noqa: E402
+from ...reporting.figure_style import save  # noqa: E402
+from ...reporting.summary import Summary, pipe_table  # noqa: E402
+from ...reporting.summary import write_outputs as write_outputs_together  # noqa: E402
+from ...reporting.tables import rows_to_csv  # noqa: E402
+from .convergence import plot_convergence  # noqa: E402
 from .objective import metric_summary  # noqa: E402
 from .run import comparison_summary  # noqa: E402
 
+FIGURE_DPI = 120
 
-def write_best_gains(result, path):
+
+def best_gains_text(result):
+    """best_gains.yaml: the tuned gains, headed by how to use them."""
     spec = result.problem.spec
-    header = (
+    return (
         f"# Gains of {spec.controller} tuned by `drake-cable-arm tune` (objective "
         f"{result.best_objective:.6g}, start {result.start_objective:.6g}).\n"
-        f"# Use: --gains {os.path.basename(path)}\n"
+        "# Use: --gains best_gains.yaml\n" + yaml_dump(result.best)
     )
-    atomic_write(path, lambda f: f.write(header + yaml_dump(result.best)))
 
 
 def _fmt(x):
@@ -38,24 +43,17 @@ def _fmt(x):
     return "diverged" if not math.isfinite(x) else f"{x:.4g}"
 
 
-def _metric_lines(label_values, joints):
-    """Markdown rows of a {column: summary} table: objective, RMSE, max error, tau TV."""
+def _metric_table(doc, label_values, joints):
+    """A {column: summary} table: objective, RMSE, max error, tau TV, diverged runs."""
+    js = range(1, joints + 1)
     names = [("objective", "objective")]
-    names += [(f"rmse_deg_w0_j{j}", f"RMSE joint {j} (deg)") for j in range(1, joints + 1)]
-    names += [(f"max_deg_w0_j{j}", f"max error joint {j} (deg)") for j in range(1, joints + 1)]
-    names += [
-        (f"tau_tv_j{j}", f"tau_m total variation joint {j} (N m)") for j in range(1, joints + 1)
-    ]
+    names += [(f"rmse_deg_w0_j{j}", f"RMSE joint {j} (deg)") for j in js]
+    names += [(f"max_deg_w0_j{j}", f"max error joint {j} (deg)") for j in js]
+    names += [(f"tau_tv_j{j}", f"tau_m total variation joint {j} (N m)") for j in js]
     names += [("diverged", "diverged runs")]
     cols = list(label_values)
-    lines = ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
-    for key, title in names:
-        lines.append(
-            f"| {title} | "
-            + " | ".join(_fmt(label_values[c].get(key, math.nan)) for c in cols)
-            + " |"
-        )
-    return lines
+    rows = [[title] + [_fmt(label_values[c].get(k, math.nan)) for c in cols] for k, title in names]
+    return doc.grid(["", *cols], rows)
 
 
 def _candidate_runs(rows, generation, candidate):
@@ -78,7 +76,8 @@ def best_key(result):
     return min(best)
 
 
-def write_summary(result, path, wall_time=None):
+def summary_text(result, wall_time=None, out_dir=None):
+    """summary.md's text (with ``out_dir``, the inputs of the tune's manifest there)."""
     problem, spec = result.problem, result.problem.spec
     n = problem.num_joints
     start_runs = _candidate_runs(result.rows, 0, 0)
@@ -89,69 +88,60 @@ def write_summary(result, path, wall_time=None):
     }
     evaluated = sum(1 for r in result.rows if r["sample"] >= 0)
     generations = sum(len(r.generations) for r in result.records)
-    refused = sum(1 for r in result.rows if r["sample"] < 0)
     what = (
         f"{spec.robust.samples} samples of `robust.vary` (seed {spec.seed}), mean + "
         f"{spec.robust.worst_weight:g} x worst"
         if spec.robust.samples
         else "the scenario with `set` applied"
     )
-    lines = [
-        f"# Tune: {controller_title(spec.controller)} on {problem.scenario.name}",
-        "",
+    doc = Summary(f"Tune: {controller_title(spec.controller)} on {problem.scenario.name}")
+    doc.para(
         f"SPEC {spec.source or '(built in)'}, hash {spec.digest()[:12]}. CMA-ES over "
         f"{problem.space.dimension} normalised coordinates ({', '.join(problem.space.names())}),"
         f" popsize {problem.popsize}, seed {spec.seed}: {generations} generations, "
-        f"{evaluated} simulations (a ceiling of {spec.budget} per CMA-ES run), {refused} "
-        "candidates refused without running (gain condition or limits)."
-        + (f" Wall time {wall_time:.0f} s." if wall_time else ""),
-        "",
-        *stopped_lines(result),
-        "",
+        f"{evaluated} simulations (a ceiling of {spec.budget} per CMA-ES run), "
+        f"{len(result.rows) - evaluated} candidates refused without running (gain condition "
+        "or limits).",
+        f" Wall time {wall_time:.0f} s." if wall_time else "",
+    )
+    doc.add(stopped_lines(result) + [""])
+    doc.para(
         f"Objective: {spec.objective.rmse:g} x sum of joint RMSE (deg, metrics window "
         f"{problem.scenario.metrics.windows[0]}) + {spec.objective.tau_total_variation:g} x sum"
-        f" of tau_m total variation (N m), over {what}.",
-        "",
-        "## On the tuning samples",
-        "",
-    ] + _metric_lines(tuned_on, n)
+        f" of tau_m total variation (N m), over {what}."
+    )
+    _metric_table(doc.section("On the tuning samples"), tuned_on, n)
     compared = comparison_summary(problem, result.comparison)
     if compared:
         shown = problem.unmodified if spec.compare_unmodified else problem.scenario
-        lines += ["", "## Re-evaluated", ""]
+        doc.section("Re-evaluated")
         if spec.held_out:
-            lines += [
+            doc.lines.append(
                 f"Held-out: {spec.held_out.samples} samples drawn with seed "
                 f"{spec.held_out.seed} (never tuned on)."
-            ]
+            )
         how = "as named, nothing set" if spec.compare_unmodified else "with set, no samples"
-        lines += [
-            f"{'Unmodified' if spec.compare_unmodified else 'Nominal'}: {shown.name} "
-            f"{how}"
-            f" (duration {shown.duration:g} s, window {shown.metrics.windows[0]}), one run.",
-            "",
-        ]
+        doc.para(
+            f"{'Unmodified' if spec.compare_unmodified else 'Nominal'}: {shown.name} {how} "
+            f"(duration {shown.duration:g} s, window {shown.metrics.windows[0]}), one run."
+        )
         columns = {f"{g} ({w.replace('_', '-')})": v for (g, w), v in compared.items()}
-        lines += _metric_lines(columns, n)
-    lines += ["", "## Gains", "", "| field | start | tuned |", "|---|---|---|"]
-    for k, v in problem.start.items():
-        lines.append(f"| {k} | {_gain(v)} | {_gain(result.best[k])} |")
-    if problem.condition is not None:
-        lines += [
-            "",
-            f"## Gain condition (21)-(22), delta1 = {problem.condition.delta1:g}, "
-            f"delta2 = {problem.condition.delta2:g}",
-            "",
-            "| joint | inequality | start lhs - rhs | tuned lhs - rhs |",
-            "|---|---|---|---|",
-        ]
-        rows_start = problem.condition.rows(problem.gains(problem.start))
-        rows_best = problem.condition.rows(problem.gains(result.best))
-        for a, b in zip(rows_start, rows_best):
-            lines.append(f"| {a.joint} | {a.name} | {_margin(a)} | {_margin(b)} |")
-    text = "\n".join(lines) + "\n"
-    atomic_write(path, lambda f: f.write(text))
-    return text
+        _metric_table(doc, columns, n)
+    gains = [[k, fmt_gain(v), fmt_gain(result.best[k])] for k, v in problem.start.items()]
+    doc.section("Gains").grid(["field", "start", "tuned"], gains)
+    condition = problem.condition
+    if condition is not None:
+        doc.section(
+            f"Gain condition (21)-(22), delta1 = {condition.delta1:g}, "
+            f"delta2 = {condition.delta2:g}"
+        )
+        start = condition.rows(problem.gains(problem.start))
+        best = condition.rows(problem.gains(result.best))
+        doc.grid(
+            ["joint", "inequality", "start lhs - rhs", "tuned lhs - rhs"],
+            [[a.joint, a.name, _margin(a), _margin(b)] for a, b in zip(start, best)],
+        )
+    return (doc.inputs(out_dir, "tune") if out_dir else doc).text()
 
 
 def stopped_lines(result):
@@ -159,17 +149,14 @@ def stopped_lines(result):
     records = result.records
     if len(records) <= 1:
         return [f"stopped: {records[0].stopped}" if records else "stopped: nothing ran"]
-    lines = [
-        f"{len(records)} CMA-ES runs (restart_mode {result.problem.spec.restart_mode}):",
-        "",
-        "| run | popsize | seed | generations | best objective | stopped |",
-        "|---|---|---|---|---|---|",
+    runs = [
+        [r.restart, r.popsize, r.seed, len(r.generations), _fmt(r.best), f"stopped: {r.stopped}"]
+        for r in records
     ]
-    for r in records:
-        lines.append(
-            f"| {r.restart} | {r.popsize} | {r.seed} | {len(r.generations)} | {_fmt(r.best)} | "
-            f"stopped: {r.stopped} |"
-        )
+    lines = [f"{len(records)} CMA-ES runs (restart_mode {result.problem.spec.restart_mode}):", ""]
+    lines += pipe_table(
+        ["run", "popsize", "seed", "generations", "best objective", "stopped"], runs
+    )
     bests = [r.best for r in records if math.isfinite(r.best)]
     xs = [np.clip(r.best_x, 0, 1) for r in records if r.best_x is not None]
     if len(bests) > 1:
@@ -183,7 +170,8 @@ def stopped_lines(result):
     return lines
 
 
-def _gain(v):
+def fmt_gain(v):
+    """A gain for a table: its value, or a vector's values, to 4 digits."""
     return ", ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"
 
 
@@ -214,10 +202,7 @@ def plot_objective(result, path):
     ax.set_title(f"{title}: objective per generation", fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     # The legend and the title lie outside the axes: a tight box keeps them whole.
-    atomic_write(
-        path, lambda f: fig.savefig(f, format="png", dpi=120, bbox_inches="tight"), binary=True
-    )
-    plt.close(fig)
+    save(fig, path, "png", FIGURE_DPI, tight=True)
 
 
 def plot_errors(result, path):
@@ -242,20 +227,15 @@ def plot_errors(result, path):
         f"({shown}):\ntracking error, start vs tuned gains",
         fontsize=10,
     )
-    atomic_write(
-        path, lambda f: fig.savefig(f, format="png", dpi=120, bbox_inches="tight"), binary=True
-    )
-    plt.close(fig)
-    return path
+    return save(fig, path, "png", FIGURE_DPI, tight=True)
 
 
 def write_outputs(result, out_dir):
-    """best_gains.yaml, summary.md and figures/ of one tune; returns summary.md's text."""
-    write_best_gains(result, os.path.join(out_dir, "best_gains.yaml"))
+    """best_gains.yaml, convergence.csv, summary.md (together, summary.md last) and figures/
+    of one tune; returns summary.md's text."""
     folder = os.path.join(out_dir, "figures")
     os.makedirs(folder, exist_ok=True)
     plot_objective(result, os.path.join(folder, "objective.png"))
-    write_convergence(result.records, os.path.join(out_dir, "convergence.csv"))
     plot_convergence(
         result.records,
         result.start_objective,
@@ -263,4 +243,9 @@ def write_outputs(result, out_dir):
         os.path.join(folder, "convergence.png"),
     )
     plot_errors(result, os.path.join(folder, "errors.png"))
-    return write_summary(result, os.path.join(out_dir, "summary.md"), result.wall_time)
+    text = summary_text(result, result.wall_time, out_dir)
+    generations = [g for r in result.records for g in r.generations]
+    files = [("best_gains.yaml", best_gains_text(result))]
+    files += [("convergence.csv", rows_to_csv(generations)), ("summary.md", text)]
+    write_outputs_together(out_dir, files)
+    return text

@@ -18,19 +18,12 @@ the arm's label of controller references (``arm_label``).
 """
 
 import math
-import os
 
-from ...files import atomic_write
-from ...reporting.statistics import (
-    describe,
-    fmt_interval,
-    fmt_p,
-    paired_comparisons,
-    stream_seed,
-)
-from ...reporting.tables import distinct_titles, escape_cell, rows_to_csv
-from ..campaign.summary import power_note
+from ...reporting.statistics import fmt_interval, paired_comparisons
+from ...reporting.summary import Summary, described, paired_rows, power_note, write_outputs
+from ...reporting.tables import distinct_titles, rows_to_csv
 from .objective import rmse_sum, run_cost, tau_tv_sum
+from .report import fmt_gain
 
 METRICS = ("rmse_deg_w0_sum", "tau_tv_sum", "cost")
 TITLES = {
@@ -96,12 +89,8 @@ def study_tables(results, seed):
     summary = []
     for label in labels:
         mine = [r for r in rows if r["controller"] == label]
-        diverged = sum(1 for r in mine if r["diverged"])
-        for m in METRICS:
-            values = [r[m] for r in mine if not r["diverged"]]
-            entry = {"arm": label, "metric": m}
-            entry.update(describe(values, stream_seed(seed, label, m), diverged))
-            summary.append(entry)
+        stats = described(mine, METRICS, seed, label)
+        summary += [{"arm": label, "metric": m, **stat} for m, stat in stats.items()]
     paired = paired_comparisons(rows, METRICS, seed, controllers=labels)
     return summary, paired
 
@@ -113,16 +102,10 @@ def _stop_lines(results, names):
         generations = sum(len(r.generations) for r in result.records)
         reasons = "; ".join(f"stopped: {r.stopped}" for r in result.records)
         lines.append(
-            f"- {names[result.problem.spec.controller]}: {generations} generations, {simulations} "
+            f"{names[result.problem.spec.controller]}: {generations} generations, {simulations} "
             f"simulations, {result.wall_time:.0f} s; {reasons}"
         )
     return lines
-
-
-def _verdict(r, shown):
-    if r["verdict"] == "none":
-        return "no significant difference"
-    return f"**{shown.get(r['verdict'], r['verdict'])}** lower"
 
 
 def write_study(study, results, out_dir, wall_time):
@@ -130,80 +113,63 @@ def write_study(study, results, out_dir, wall_time):
     spec = results[0].problem.spec
     seed = spec.held_out.seed if spec.held_out else spec.seed
     summary, paired = study_tables(results, seed)
-    shown = {arm: escape_cell(title) for arm, title in arm_titles(results).items()}
+    shown = arm_titles(results)
     names = distinct_titles([r.problem.spec.controller for r in results])
     n = max((e["n"] + e["diverged"] for e in summary), default=0)
-    lines = [
-        f"# Study {study.name}",
-        "",
+    doc = Summary(f"Study {study.name}")
+    doc.para(
         f"Each controller tuned by CMA-ES with the same ceiling ({spec.budget} simulations per "
         f"run), stop rule (pycma's criteria; plateau: < {100 * spec.stop.plateau_tolerance:g} % "
         f"over {spec.stop.plateau_generations} generations) and objective "
         f"({spec.objective.rmse:g} x sum RMSE + {spec.objective.tau_total_variation:g} x sum "
         f"tau TV, mean + {spec.robust.worst_weight:g} x worst over {spec.robust.samples} "
-        f"samples). Wall time {wall_time:.0f} s.",
-        "",
-        *_stop_lines(results, names),
-        "",
-        f"## On {n} held-out samples (seed {seed}, never tuned on; the same draws for every arm)",
-        "",
+        f"samples). Wall time {wall_time:.0f} s."
+    )
+    doc.bullets(_stop_lines(results, names))
+    doc.section(
+        f"On {n} held-out samples (seed {seed}, never tuned on; the same draws for every arm)",
         "Median [95 % bootstrap interval of the median] over the runs that did not diverge.",
-        "",
-        "| arm | " + " | ".join(TITLES[m] for m in METRICS) + " | diverged |",
-        "|---|" + "---|" * (len(METRICS) + 1),
-    ]
+    )
+    table = []
     for label in arms(results):
         mine = {e["metric"]: e for e in summary if e["arm"] == label}
         cells = [
-            fmt_interval(mine[m]["median"], mine[m]["median_ci_low"], mine[m]["median_ci_high"])
-            for m in METRICS
+            fmt_interval(e["median"], e["median_ci_low"], e["median_ci_high"])
+            for e in (mine[m] for m in METRICS)
         ]
-        diverged = mine[METRICS[0]]["diverged"]
-        lines.append(f"| {shown[label]} | " + " | ".join(cells) + f" | {diverged} |")
-    lines += [
-        "",
-        "## Paired comparisons on the held-out samples",
-        "",
+        table.append([shown[label], *cells, mine[METRICS[0]]["diverged"]])
+    doc.grid(["arm", *(TITLES[m] for m in METRICS), "diverged"], table)
+    doc.section(
+        "Paired comparisons on the held-out samples",
         f"Median of a - b [95 % bootstrap interval] over the {n} samples, two-sided Wilcoxon "
         f"signed-rank p (scipy), Holm-adjusted over the {len(paired)} rows of paired.csv; the "
         "verdict names the lower arm where p_holm < 0.05. A diverged run ranks worst.",
-        "",
-        *power_note(paired),
-        "| metric | a | b | median a - b | p | p Holm | verdict |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in paired:
-        lines.append(
-            f"| {r['metric']} | {shown.get(r['a'], r['a'])} | {shown.get(r['b'], r['b'])} | "
-            f"{fmt_interval(r['median_diff'], r['ci_low'], r['ci_high'])} | "
-            f"{fmt_p(r['p_value'])} | {fmt_p(r['p_holm'])} | {_verdict(r, shown)} |"
-        )
+    )
+    doc.add(power_note(paired)).table(paired_rows(paired, shown, lower="**{}** lower"))
     unmodified = held_out_rows(results, "unmodified")
     if unmodified:
-        lines += [
-            "",
-            f"## Unmodified {results[0].problem.unmodified.name} (one run per arm: no test)",
-            "",
-            "| arm | " + " | ".join(TITLES[m] for m in METRICS) + " |",
-            "|---|" + "---|" * len(METRICS),
-        ]
-        for r in unmodified:
-            cells = ["diverged" if r["diverged"] else f"{r[m]:.4g}" for m in METRICS]
-            arm = shown.get(r["controller"], r["controller"])
-            lines.append(f"| {arm} | " + " | ".join(cells) + " |")
-    lines += ["", "## Tuned gains", ""]
-    for result in results:
-        lines += [
-            f"- {names[result.problem.spec.controller]}: `"
-            + ", ".join(f"{k}: {_gain(v)}" for k, v in result.best.items())
-            + "`"
-        ]
-    text = "\n".join(lines) + "\n"
-    atomic_write(os.path.join(out_dir, "comparison.md"), lambda f: f.write(text))
-    atomic_write(os.path.join(out_dir, "summary.csv"), lambda f: f.write(rows_to_csv(summary)))
-    atomic_write(os.path.join(out_dir, "paired.csv"), lambda f: f.write(rows_to_csv(paired)))
+        doc.section(f"Unmodified {results[0].problem.unmodified.name} (one run per arm: no test)")
+        doc.grid(
+            ["arm", *(TITLES[m] for m in METRICS)],
+            [
+                [shown.get(r["controller"], r["controller"])]
+                + ["diverged" if r["diverged"] else f"{r[m]:.4g}" for m in METRICS]
+                for r in unmodified
+            ],
+        )
+    doc.section("Tuned gains").bullets(
+        f"{names[r.problem.spec.controller]}: `"
+        + ", ".join(f"{k}: {fmt_gain(v)}" for k, v in r.best.items())
+        + "`"
+        for r in results
+    )
+    text = doc.inputs(out_dir, "tune").text()
+    write_outputs(
+        out_dir,
+        [
+            ("summary.csv", rows_to_csv(summary)),
+            ("paired.csv", rows_to_csv(paired)),
+            ("comparison.md", text),
+        ],
+    )
     return text
-
-
-def _gain(v):
-    return ", ".join(f"{x:.4g}" for x in v) if isinstance(v, list) else f"{v:.4g}"

@@ -1,0 +1,178 @@
+"""What every study's written answer is made of, built once; each study kind keeps only what
+it says.
+
+- ``Summary``: a Markdown document (summary.md, comparison.md): its title and what was run,
+  sections, paragraphs, tables from rows of dicts (``tables.rows_to_markdown``) or of cells,
+  bullets, the failed runs by verified cause and the inputs (the study's identity: the
+  SHA-256 of every file it reads, from its manifest).
+- ``paired_rows`` and ``power_note``: the paired tests as a reader sees them (a campaign's and
+  a tune study's alike).
+- ``described``: per group (a controller, an arm) and metric, ``statistics.describe`` of the
+  runs that did not diverge (summary.csv's rows).
+- ``write_outputs``: a folder's files written together (``files.write_together``), summary.md
+  last so that a folder holding it is complete. Figures are saved one by one, in a format at
+  a dpi, by ``figure_style.save``.
+"""
+
+import json
+import os
+
+from ..errors import FAILURE_CAUSES
+from ..files import read_regular, write_together
+from .statistics import ALPHA, describe, fmt_interval, fmt_p, stream_seed
+from .tables import escape_cell, rows_to_markdown, title_of
+
+MANIFEST_BYTES = 10_000_000
+
+
+class Summary:
+    """A Markdown document built in order: ``Summary(title, description)``, then its blocks;
+    ``text()`` gives it (one newline at its end). ``Summary()`` (no title) builds a block of
+    another document: its ``lines``."""
+
+    def __init__(self, title="", description=""):
+        self.lines = [f"# {title}", ""] if title else []
+        self.para(description)
+
+    def para(self, *parts):
+        """A paragraph: ``parts`` joined (empty ones dropped); nothing if all are empty."""
+        text = "".join(p for p in parts if p)
+        if text:
+            self.lines += [text, ""]
+        return self
+
+    def section(self, heading, *parts):
+        """A ``## heading``, then the paragraph of ``parts`` (if any)."""
+        self.lines += [f"## {heading}", ""]
+        return self.para(*parts)
+
+    def table(self, rows):
+        """A table of ``rows`` (dicts, the first one's keys as the columns)."""
+        if rows:
+            self.lines += [rows_to_markdown(rows), ""]
+        return self
+
+    def grid(self, header, rows):
+        """A table of ``header`` and ``rows`` of cells, each written as it is."""
+        self.lines += pipe_table(header, rows) + [""]
+        return self
+
+    def bullets(self, items, intro=""):
+        """A list (after the line ``intro``, if given); nothing if ``items`` is empty."""
+        items = list(items)
+        if items:
+            self.lines += ([intro] if intro else []) + [f"- {i}" for i in items] + [""]
+        return self
+
+    def add(self, lines):
+        """Lines as they are (a block built elsewhere)."""
+        self.lines += list(lines)
+        return self
+
+    def failures(self, rows, example):
+        """The failed runs of ``rows`` by verified cause (FAILURE_CAUSES, ``loop.failure``):
+        per cause that occurred, how many and ``example(row)`` with the message of its first
+        run."""
+        found = []
+        for cause in FAILURE_CAUSES:
+            failed = [r for r in rows if r.get("failure") == cause]
+            if failed:
+                r = failed[0]
+                found.append(
+                    f"{cause}: {len(failed)} run{'s' if len(failed) > 1 else ''}; e.g. "
+                    f"{example(r)}: {r.get('failure_error', '')}"
+                )
+        if found:
+            self.section("Failed runs by verified cause").bullets(found)
+        return self
+
+    def inputs(self, out_dir, kind):
+        """The identity block: the study's hash and the SHA-256 of every file it reads, from
+        its manifest ``out_dir``/``kind``.json (nothing if the folder holds none to read)."""
+        manifest = os.path.join(out_dir, f"{kind}.json")
+        try:
+            record = json.loads(read_regular(manifest, "manifest", MANIFEST_BYTES))
+            digests = dict(record.get("inputs") or {})
+        except (OSError, ValueError, TypeError, AttributeError):
+            return self
+        self.section(
+            "Inputs",
+            f"The {kind}'s identity (`{kind}.json`): hash {str(record.get('hash'))[:12]}; a "
+            "resume refuses a folder whose files, named, have changed since. SHA-256 of each "
+            "file it reads:",
+        )
+        files = sorted(digests.items(), key=lambda kv: os.path.basename(kv[0]))
+        return self.bullets(f"`{os.path.basename(f)}`: {str(d)[:12]}" for f, d in files)
+
+    def text(self):
+        return "\n".join(self.lines).rstrip("\n") + "\n"
+
+
+def pipe_table(header, rows):
+    """The lines of a Markdown table of ``header`` and ``rows`` of cells, each as ``str``
+    gives it with its ``|`` escaped (``tables.escape_cell``)."""
+    lines = [header, *rows]
+    lines = ["| " + " | ".join(map(escape_cell, cells)) + " |" for cells in lines]
+    return [lines[0], "|" + "---|" * len(header), *lines[1:]]
+
+
+def paired_rows(paired, names=None, lower="{} lower"):
+    """The rows of a paired-comparison table for a reader: ``a - b`` by title (``names``
+    {reference: title}, else each one's spec), ``n``, the median difference with its interval,
+    p, p Holm and the verdict (``lower`` formatted with the lower one's title)."""
+    out = []
+    for r in paired:
+        a, b = title_of(r["a"], names), title_of(r["b"], names)
+        verdict = r["verdict"]
+        out.append(
+            {
+                "metric": r["metric"],
+                "a - b": f"{a} - {b}",
+                "n": r["n"],
+                "median a - b": fmt_interval(r["median_diff"], r["ci_low"], r["ci_high"]),
+                "p": fmt_p(r["p_value"]),
+                "p Holm": fmt_p(r["p_holm"]),
+                "verdict": (
+                    lower.format(title_of(verdict, names))
+                    if verdict != "none"
+                    else "no significant difference"
+                ),
+            }
+        )
+    return out
+
+
+def power_note(paired):
+    """A line saying when the sample count is too small for any verdict: the smallest two-sided
+    p an exact signed-rank test of n pairs can give is 2 / 2^n, and Holm multiplies the
+    smallest p of the file by its number of rows."""
+    if not paired:
+        return []
+    n = min(r["n"] for r in paired)
+    smallest = 2.0 / 2.0**n
+    if n > 50 or smallest * len(paired) < ALPHA:
+        return []
+    return [
+        f"Too few samples to decide: with n = {n} pairs the smallest p a signed-rank test can "
+        f"give is {smallest:.2g}, and Holm over the {len(paired)} rows of paired.csv needs p < "
+        f"{ALPHA / len(paired):.2g}; no verdict is possible at this sample count.",
+        "",
+    ]
+
+
+def described(runs, metrics, seed, *key):
+    """{metric: ``statistics.describe`` of ``runs``' values that did not diverge, seeded by
+    ``seed`` and ``key`` and the metric, with the diverged runs counted}."""
+    ok = [r for r in runs if not r["diverged"]]
+    return {
+        m: describe([r[m] for r in ok], stream_seed(seed, *key, m), len(runs) - len(ok))
+        for m in metrics
+    }
+
+
+def write_outputs(out_dir, files):
+    """Writes ``files`` ([(name, text)], names relative to ``out_dir``) together, in the given
+    order (summary.md last); returns their paths."""
+    return write_together(
+        [(os.path.join(out_dir, name), lambda f, t=text: f.write(t), False) for name, text in files]
+    )
