@@ -105,21 +105,3 @@ def test_a_tight_figure_keeps_a_legend_outside_its_axes(tmp_path):
             widths[tight] = image.size[0]
     assert widths[False] == 4 * 50  # the figure's own box
     assert widths[True] > 4 * 50  # widened to hold the legend
-
-
-def test_the_inputs_block_names_each_file_and_its_digest(tmp_path):
-    import hashlib
-    import json
-
-    urdf = tmp_path / "arm.urdf"
-    urdf.write_text("<robot/>")
-    digest = hashlib.sha256(b"<robot/>").hexdigest()
-    manifest = {"kind": "margin", "hash": "f" * 64, "inputs": {str(urdf): digest}}
-    (tmp_path / "margin.json").write_text(json.dumps(manifest))
-    text = Summary("M").inputs(tmp_path, "margin").text()
-    assert "## Inputs" in text and "hash ffffffffffff;" in text
-    assert f"- `arm.urdf`: {digest[:12]}\n" in text
-    assert str(tmp_path) not in text  # names, never this machine's paths
-    (tmp_path / "margin.json").write_text("{not json")
-    assert Summary("M").inputs(tmp_path, "margin").text() == "# M\n"
-    assert Summary("M").inputs(tmp_path, "campaign").text() == "# M\n"  # no manifest

@@ -3,8 +3,7 @@ it says.
 
 - ``Summary``: a Markdown document (summary.md, comparison.md): its title and what was run,
   sections, paragraphs, tables from rows of dicts (``tables.rows_to_markdown``) or of cells,
-  bullets, the failed runs by verified cause and the inputs (the study's identity: the
-  SHA-256 of every file it reads, from its manifest).
+  bullets and the failed runs by verified cause.
 - ``paired_rows`` and ``power_note``: the paired tests as a reader sees them (a campaign's and
   a tune study's alike).
 - ``described``: per group (a controller, an arm) and metric, ``statistics.describe`` of the
@@ -14,15 +13,12 @@ it says.
   a dpi, by ``figure_style.save``.
 """
 
-import json
 import os
 
 from ..errors import FAILURE_CAUSES
-from ..files import read_regular, write_together
+from ..files import write_together
 from .statistics import ALPHA, describe, fmt_interval, fmt_p, stream_seed
 from .tables import escape_cell, rows_to_markdown, title_of
-
-MANIFEST_BYTES = 10_000_000
 
 
 class Summary:
@@ -85,24 +81,6 @@ class Summary:
         if found:
             self.section("Failed runs by verified cause").bullets(found)
         return self
-
-    def inputs(self, out_dir, kind):
-        """The identity block: the study's hash and the SHA-256 of every file it reads, from
-        its manifest ``out_dir``/``kind``.json (nothing if the folder holds none to read)."""
-        manifest = os.path.join(out_dir, f"{kind}.json")
-        try:
-            record = json.loads(read_regular(manifest, "manifest", MANIFEST_BYTES))
-            digests = dict(record.get("inputs") or {})
-        except (OSError, ValueError, TypeError, AttributeError):
-            return self
-        self.section(
-            "Inputs",
-            f"The {kind}'s identity (`{kind}.json`): hash {str(record.get('hash'))[:12]}; a "
-            "resume refuses a folder whose files, named, have changed since. SHA-256 of each "
-            "file it reads:",
-        )
-        files = sorted(digests.items(), key=lambda kv: os.path.basename(kv[0]))
-        return self.bullets(f"`{os.path.basename(f)}`: {str(d)[:12]}" for f, d in files)
 
     def text(self):
         return "\n".join(self.lines).rstrip("\n") + "\n"

@@ -153,9 +153,8 @@ def _cell(e):
     )
 
 
-def markdown(campaign, rows, long_rows, paired=None, out_dir=None):
-    """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None; with
-    ``out_dir``, the inputs of the campaign's manifest there)."""
+def markdown(campaign, rows, long_rows, paired=None):
+    """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None)."""
     if paired is None:
         paired = paired_table(campaign, rows)
     names = titles(campaign)
@@ -193,7 +192,7 @@ def markdown(campaign, rows, long_rows, paired=None, out_dir=None):
     if campaign.grid:
         doc.add(winners_markdown(campaign, long_rows, paired, winner_metric(rows), names))
     doc.failures(rows, lambda r: f"sample {r['sample']} {title_of(r['controller'], names)}")
-    return (doc.inputs(out_dir, "campaign") if out_dir else doc).text()
+    return doc.text()
 
 
 def paired_markdown(campaign, paired, names=None):
@@ -255,7 +254,7 @@ def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dp
         [
             ("summary.csv", rows_to_csv(long_rows)),
             ("paired.csv", rows_to_csv(paired)),
-            ("summary.md", markdown(campaign, rows, long_rows, paired, out_dir)),
+            ("summary.md", markdown(campaign, rows, long_rows, paired)),
         ],
     )
     if figures:

@@ -112,8 +112,8 @@ def margin_rows(spec, searches, rows):
     return out
 
 
-def markdown(spec, margins, rows, wall, reused=0, out_dir=None):
-    """summary.md's text (with ``out_dir``, the inputs of the margin's manifest there)."""
+def markdown(spec, margins, rows, wall, reused=0):
+    """summary.md's text."""
     what = (
         "whole numbers, exactly"
         if spec.integer
@@ -143,7 +143,7 @@ def markdown(spec, margins, rows, wall, reused=0, out_dir=None):
             f"{names.get(r['controller'], r['controller'])} at {spec.parameter} = {r['value']:g}"
         ),
     )
-    return (doc.inputs(out_dir, "margin") if out_dir else doc).text()
+    return doc.text()
 
 
 def criteria_text(spec):
@@ -179,7 +179,7 @@ def write_report(spec, margins, rows, out_dir, wall, figures=True, fmt="png", dp
     from ...reporting.margin_figure import plot_margins
     from ...reporting.study_pages import write_margin_page
 
-    text = markdown(spec, margins, rows, wall, reused, out_dir)
+    text = markdown(spec, margins, rows, wall, reused)
     paths = write_outputs(out_dir, [("margins.csv", rows_to_csv(margins)), ("summary.md", text)])
     if figures:
         folder = os.path.join(out_dir, "figures")

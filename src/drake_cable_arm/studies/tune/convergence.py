@@ -7,11 +7,10 @@ generations) and the budget (the run's ceiling of generations: ``budget`` then, 
 
 ``convergence.csv`` holds per generation the restart, its generation, the simulations so far,
 the best objective of the run so far, the generation's median objective and CMA-ES's step size
-after it; ``figures/convergence.png`` draws them.
+after it; ``figures/convergence.png`` draws them (``reporting.tune_figures``).
 """
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,38 +83,3 @@ def generation_row(record, generation, simulations, values, feasible, sigma):
         "sigma": sigma,
         "popsize": record.popsize,
     }
-
-
-def plot_convergence(records, start_objective, title, path):
-    """Best and median objective, and the step size, per generation of each run."""
-    import matplotlib.pyplot as plt
-
-    from ...reporting.figure_style import save  # sets the Agg backend
-
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
-    for r in records:
-        if not r.generations:
-            continue
-        g = [row["restart_generation"] for row in r.generations]
-        label = f"run {r.restart} (popsize {r.popsize})"
-        line = ax.plot(g, [row["best"] for row in r.generations], lw=1.8, label=f"{label}: best")
-        ax.plot(
-            g,
-            [min(row["median"], 1e6) for row in r.generations],
-            lw=0.9,
-            ls=":",
-            color=line[0].get_color(),
-            label=f"{label}: median",
-        )
-        bx.plot(g, [row["sigma"] for row in r.generations], color=line[0].get_color())
-    ax.axhline(start_objective, color="k", ls="--", lw=1, label="start")
-    ax.set_ylabel("objective")
-    ax.set_yscale("log")
-    ax.set_title(title, fontsize=9)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
-    bx.set_ylabel("CMA-ES sigma")
-    bx.set_yscale("log")
-    bx.set_xlabel("generation of the run")
-    fig.tight_layout()
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    save(fig, path, "png", 120)

@@ -1,30 +1,22 @@
 """What a tune leaves in DIR besides its state: ``best_gains.yaml`` (a gains file: a mapping of
 gain fields, read by ``--gains`` and ``check-gains``), ``summary.md`` (start against tuned:
 objective, each metric, the ``stopped:`` line of each CMA-ES run and how far restarts agree, the
-gain condition's margins), ``convergence.csv`` and ``figures/convergence.png`` (``convergence``),
-``figures/objective.png`` (objective per generation) and ``figures/errors.png`` (tuned against
-start error traces); a study adds ``comparison.md`` over its tunes (``study``)."""
+gain condition's margins), ``convergence.csv`` (``convergence``) and the figures
+``figures/objective.png``, ``convergence.png`` and ``errors.png`` (``reporting.tune_figures``);
+a study adds ``comparison.md`` over its tunes (``study``)."""
 
 import math
 import os
 
-import matplotlib
+import numpy as np
+from pydrake.common.yaml import yaml_dump
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from pydrake.common.yaml import yaml_dump  # noqa: E402
-
-from ...controllers import controller_title  # noqa: E402
-from ...reporting.figure_style import save  # noqa: E402
-from ...reporting.summary import Summary, pipe_table  # noqa: E402
-from ...reporting.summary import write_outputs as write_outputs_together  # noqa: E402
-from ...reporting.tables import rows_to_csv  # noqa: E402
-from .convergence import plot_convergence  # noqa: E402
-from .objective import metric_summary  # noqa: E402
-from .run import comparison_summary  # noqa: E402
-
-FIGURE_DPI = 120
+from ...controllers import controller_title
+from ...reporting.summary import Summary, pipe_table
+from ...reporting.summary import write_outputs as write_outputs_together
+from ...reporting.tables import rows_to_csv
+from .objective import metric_summary
+from .run import comparison_summary
 
 
 def best_gains_text(result):
@@ -76,8 +68,8 @@ def best_key(result):
     return min(best)
 
 
-def summary_text(result, wall_time=None, out_dir=None):
-    """summary.md's text (with ``out_dir``, the inputs of the tune's manifest there)."""
+def summary_text(result, wall_time=None):
+    """summary.md's text."""
     problem, spec = result.problem, result.problem.spec
     n = problem.num_joints
     start_runs = _candidate_runs(result.rows, 0, 0)
@@ -141,7 +133,7 @@ def summary_text(result, wall_time=None, out_dir=None):
             ["joint", "inequality", "start lhs - rhs", "tuned lhs - rhs"],
             [[a.joint, a.name, _margin(a), _margin(b)] for a, b in zip(start, best)],
         )
-    return (doc.inputs(out_dir, "tune") if out_dir else doc).text()
+    return doc.text()
 
 
 def stopped_lines(result):
@@ -181,69 +173,13 @@ def _margin(row):
     return f"{row.margin:+.4g} ({'holds' if row.holds else 'FAILS'})"
 
 
-def plot_objective(result, path):
-    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
-    best = math.inf
-    xs, ys, best_line = [], [], []
-    for g, values in result.history:
-        finite = [v for v in values if v < 1e6]
-        xs += [g] * len(finite)
-        ys += finite
-        best = min([best] + finite)
-        best_line.append((g, best))
-    ax.scatter(xs, ys, s=12, color="0.55", label="candidates (simulated, not diverged)")
-    ax.plot(*zip(*best_line), color="tab:red", lw=1.8, label="best so far")
-    ax.axhline(result.start_objective, color="k", ls="--", lw=1, label="start")
-    ax.set_xlabel("generation (0: the start)")
-    ax.set_ylabel("objective")
-    if ys and min(ys) > 0:
-        ax.set_yscale("log")
-    title = controller_title(result.problem.spec.controller)
-    ax.set_title(f"{title}: objective per generation", fontsize=10)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    # The legend and the title lie outside the axes: a tight box keeps them whole.
-    save(fig, path, "png", FIGURE_DPI, tight=True)
-
-
-def plot_errors(result, path):
-    if not result.traces:
-        return None
-    n = next(iter(result.traces.values()))[1].shape[1]
-    fig, axes = plt.subplots(
-        n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False, layout="constrained"
-    )
-    styles = {"start": dict(color="0.45", lw=0.9), "tuned": dict(color="tab:red", lw=0.9)}
-    for name, (t, e) in result.traces.items():
-        for j, ax in enumerate(axes[:, 0]):
-            ax.plot(t, e[:, j], label=f"{name} gains", **styles[name])
-    for j, ax in enumerate(axes[:, 0]):
-        ax.set_ylabel(f"$e_{j + 1}$ (deg)")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    axes[-1, 0].set_xlabel("time $t$ (s)")
-    shown = "unmodified" if result.problem.spec.compare_unmodified else "nominal"
-    fig.suptitle(
-        f"{controller_title(result.problem.spec.controller)} on {result.problem.scenario.name} "
-        f"({shown}):\ntracking error, start vs tuned gains",
-        fontsize=10,
-    )
-    return save(fig, path, "png", FIGURE_DPI, tight=True)
-
-
 def write_outputs(result, out_dir):
     """best_gains.yaml, convergence.csv, summary.md (together, summary.md last) and figures/
     of one tune; returns summary.md's text."""
-    folder = os.path.join(out_dir, "figures")
-    os.makedirs(folder, exist_ok=True)
-    plot_objective(result, os.path.join(folder, "objective.png"))
-    plot_convergence(
-        result.records,
-        result.start_objective,
-        f"{controller_title(result.problem.spec.controller)}: convergence",
-        os.path.join(folder, "convergence.png"),
-    )
-    plot_errors(result, os.path.join(folder, "errors.png"))
-    text = summary_text(result, result.wall_time, out_dir)
+    from ...reporting.tune_figures import plot_tune
+
+    plot_tune(result, os.path.join(out_dir, "figures"))
+    text = summary_text(result, result.wall_time)
     generations = [g for r in result.records for g in r.generations]
     files = [("best_gains.yaml", best_gains_text(result))]
     files += [("convergence.csv", rows_to_csv(generations)), ("summary.md", text)]

@@ -163,7 +163,7 @@ def write_study(study, results, out_dir, wall_time):
         + "`"
         for r in results
     )
-    text = doc.inputs(out_dir, "tune").text()
+    text = doc.text()
     write_outputs(
         out_dir,
         [
