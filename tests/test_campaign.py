@@ -22,16 +22,16 @@ import pytest
 from drake_cable_arm.cli import main
 from drake_cable_arm.reporting.metrics import clip_windows, compute_metrics
 from drake_cable_arm.scenario import load_scenario
+from drake_cable_arm.studies import driver
+from drake_cable_arm.studies import evaluate as engine
 from drake_cable_arm.studies.campaign import (
-    evaluate,
     load_campaign,
     make_sample,
     run_campaign,
     sample_seed,
-    scenario_text,
 )
-from drake_cable_arm.studies.campaign import run as run_module
 from drake_cable_arm.studies.campaign.spec import campaign_from_data
+from drake_cable_arm.studies.evaluate import evaluate, scenario_text
 from held import HELD_REF, holders, holding_env
 from waiting import Lines, running, wait_for
 
@@ -159,8 +159,8 @@ def test_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch):
 
     # Stop after the 4th of 6 runs as SIGINT would (a KeyboardInterrupt inside map), with a
     # part written every 2 rows: the finished rows are kept, nothing partial is.
-    monkeypatch.setattr(run_module, "BATCH_ROWS", 2)
-    real = run_module.evaluate_task
+    monkeypatch.setattr(driver, "BATCH_ROWS", 2)
+    real = engine.evaluate_task
     calls = []
 
     def stopping(task):
@@ -169,7 +169,7 @@ def test_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(task)
 
-    monkeypatch.setattr(run_module, "evaluate_task", stopping)
+    monkeypatch.setattr(engine, "evaluate_task", stopping)
     out = tmp_path / "resumed"
     with pytest.raises(KeyboardInterrupt):
         run_campaign(spec, str(out), workers=1, log=quiet, figures=False)
@@ -177,7 +177,7 @@ def test_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch):
     assert len(kept) == 4
     assert not [n for n in os.listdir(out / "runs.parquet") if n.startswith(".")]
 
-    monkeypatch.setattr(run_module, "evaluate_task", real)
+    monkeypatch.setattr(engine, "evaluate_task", real)
     calls.clear()
     resumed = run_campaign(spec, str(out), workers=1, log=quiet, figures=False)
     table = pq.read_table(out / "runs.parquet").to_pylist()

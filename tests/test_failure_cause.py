@@ -120,7 +120,7 @@ def test_what_costs_stability_is_named_only_when_present():
 
 
 def test_a_campaign_row_carries_the_cause_the_time_and_the_text():
-    from drake_cable_arm.studies.campaign.tasks import evaluate
+    from drake_cable_arm.studies.evaluate import evaluate
 
     row = evaluate({"name": "d3", "duration": 0.5, "delay_samples": 3}, "sm_sta")
     assert row["diverged"] and row["failure"] == "closed_loop"

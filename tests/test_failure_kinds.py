@@ -145,7 +145,7 @@ PLUGIN = textwrap.dedent("""
 
 
 def test_a_plugin_that_raises_mid_run_is_a_controller_error_row_with_its_text(tmp_path):
-    from drake_cable_arm.studies.campaign.tasks import evaluate
+    from drake_cable_arm.studies.evaluate import evaluate
 
     path = tmp_path / "raises.py"
     path.write_text(PLUGIN)

@@ -19,13 +19,8 @@ from drake_cable_arm.cli import main
 from drake_cable_arm.loop.records import saved_gains
 from drake_cable_arm.reporting.metrics import compute_metrics
 from drake_cable_arm.scenario import load_scenario, resolve_run
-from drake_cable_arm.studies.campaign import (
-    evaluate,
-    evaluate_task,
-    load_campaign,
-    run_campaign,
-    scenario_text,
-)
+from drake_cable_arm.studies.campaign import load_campaign, run_campaign
+from drake_cable_arm.studies.evaluate import evaluate, evaluate_task, scenario_text
 from drake_cable_arm.studies.reproduce import reproduce
 from drake_cable_arm.studies.tune import load_tune_file
 from drake_cable_arm.studies.tune.run import prepare

@@ -12,7 +12,7 @@ import pytest
 
 from drake_cable_arm.reporting import stability as st
 from drake_cable_arm.scenario import load_scenario
-from drake_cable_arm.studies.campaign.tasks import evaluate
+from drake_cable_arm.studies.evaluate import evaluate
 
 H = 1e-3  # the loop's sample period
 

@@ -238,7 +238,7 @@ def test_a_dask_cluster_gives_the_same_tune(tuned, tmp_path):
 def test_start_and_tuned_are_rerun_on_held_out_samples_and_the_unmodified_scenario(tmp_path):
     """held_out and compare_unmodified: every comparison row equals the same run done alone."""
     from drake_cable_arm.scenario import load_scenario
-    from drake_cable_arm.studies.campaign import evaluate, scenario_text
+    from drake_cable_arm.studies.evaluate import evaluate, scenario_text
 
     short = load_scenario("paper-experiment-1")
     short.duration, short.metrics.windows = 1.0, [[0.5, 1.0]]

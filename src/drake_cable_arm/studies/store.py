@@ -298,7 +298,7 @@ class StudyStore:
             if expected is None:
                 continue
             _, rows, _ = self.read_part(path, columns=list(self.keys), field=field)
-            outside = [k for k in (self._key(r) for r in rows) if k not in expected]
+            outside = [k for k in (self.key(r) for r in rows) if k not in expected]
             if outside:
                 raise ConfigError(
                     f"{field} {self.out_dir!r}: {name} holds records outside this "
@@ -350,7 +350,8 @@ class StudyStore:
             field,
         )
 
-    def _key(self, row):
+    def key(self, row):
+        """The key tuple of a record (its ``keys`` columns)."""
         # A column a part written before it was a key (a reproduce part's ``seed``) is None.
         return tuple(row.get(k) for k in self.keys)
 
@@ -360,7 +361,7 @@ class StudyStore:
         rows, seen = [], set()
         for p in [path] if path else self.part_files():
             for row in self.read_part(p)[1]:
-                key = self._key(row)
+                key = self.key(row)
                 if key not in seen:
                     seen.add(key)
                     rows.append(row)
@@ -370,7 +371,7 @@ class StudyStore:
         """{key tuple} of every stored record."""
         keys = set()
         for path in self.part_files():
-            keys.update(self._key(r) for r in self.read_part(path, columns=list(self.keys))[1])
+            keys.update(self.key(r) for r in self.read_part(path, columns=list(self.keys))[1])
         return keys
 
     def merge(self, order):

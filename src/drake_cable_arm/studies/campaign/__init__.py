@@ -6,8 +6,9 @@ Command line: ``drake-cable-arm campaign SPEC --out DIR [--workers N] [--schedul
 
 Python API (also what ``studies.tune`` drives)::
 
-    from drake_cable_arm.studies.campaign import (load_campaign, run_campaign, evaluate,
-                                                  Runner, scenario_text, draw)
+    from drake_cable_arm.studies.campaign import load_campaign, run_campaign, draw
+    from drake_cable_arm.studies.evaluate import evaluate, RunTask, scenario_text
+    from drake_cable_arm.studies.driver import Runner
 
     campaign = load_campaign("robustness")           # or a .yaml file: a Campaign
     rows = run_campaign(campaign, "out/", workers=2)  # every row, as dicts, sorted
@@ -29,19 +30,19 @@ Python API (also what ``studies.tune`` drives)::
 ``evaluate(scenario, controller, gains=None, sample=0, columns=None, keep_error=False)``:
 ``gains`` is None (the scenario's preset), a preset name, or a mapping of gain fields laid
 over the scenario's preset; ``columns`` are copied into the row. Row columns are listed in
-``tasks``.
+``studies.evaluate``.
 """
 
 # The names below load their module when first asked for, so that ``import
 # drake_cable_arm.studies.campaign.spec`` (the command line's --help lists the built-in
-# campaigns) loads neither the engine nor pyarrow.
+# campaigns) loads neither the engine nor pyarrow. The single-run engine and the Runner moved
+# to ``studies.evaluate`` and ``studies.driver``: their old names here warn (``tasks.MOVED``).
 from ..._lazy import lazy_names
 
 _PUBLIC = {
     "get_path": "paths",
     "set_path": "paths",
     "with_values": "paths",
-    "Runner": "run",
     "plan": "run",
     "run_campaign": "run",
     "draw": "sampling",
@@ -51,11 +52,8 @@ _PUBLIC = {
     "BUILTIN": "spec",
     "Campaign": "spec",
     "load_campaign": "spec",
-    "RunTask": "tasks",
-    "evaluate": "tasks",
-    "evaluate_task": "tasks",
-    "scenario_text": "tasks",
 }
+_MOVED = ("RunTask", "Runner", "evaluate", "evaluate_task", "scenario_text")
 
 __all__ = [
     "BUILTIN",
@@ -77,4 +75,12 @@ __all__ = [
     "with_values",
 ]
 
-__getattr__, __dir__ = lazy_names(__name__, _PUBLIC)
+_lazy_getattr, __dir__ = lazy_names(__name__, {**_PUBLIC, **dict.fromkeys(_MOVED, "tasks")})
+
+
+def __getattr__(name):
+    if name in _MOVED:
+        from .tasks import moved
+
+        return moved(name, __name__)
+    return _lazy_getattr(name)

@@ -45,13 +45,15 @@ def draw(vary, seed, index):
 
 @dataclass
 class Sample:
-    """One global sample: its index, draw, grid point, the values it sets and its scenario."""
+    """One global sample: its index, draw, grid point, the values it sets, its scenario and
+    the run of each controller on it (resolved once, here: what a worker gets)."""
 
     index: int
     draw: int
     grid_point: int
     values: dict  # {path: value}: the grid point's and the draw's
     scenario: object  # the Scenario
+    runs: dict  # {controller: RunSpec}
 
 
 def make_sample(campaign, index, num_joints=None):
@@ -66,18 +68,18 @@ def make_sample(campaign, index, num_joints=None):
     values.update(draw(campaign.vary, campaign.seed, i))
     try:
         scenario = paths.with_values(campaign.scenario, values, "vary")
-        check_scenario(scenario, num_joints, campaign.controllers)
+        runs = check_scenario(scenario, num_joints, campaign.controllers)
     except ValueError as err:
         raise ConfigError(
             f"sample {index} (draw {i}{f', grid point {g}' if campaign.grid else ''}): {err}"
         ) from None
-    return Sample(index, i, g, values, scenario)
+    return Sample(index, i, g, values, scenario, runs)
 
 
 def check_scenario(scenario, num_joints=None, controllers=()):
     """Every range the scenario's own loading, the plant's construction and the gains of
     ``controllers`` check, named by its YAML path (``plant.motor.J[0]``,
-    ``gains.cnftsm_sta.k4[0]``), without building anything."""
+    ``gains.cnftsm_sta.k4[0]``), without building anything; returns {controller: RunSpec}."""
     import copy
 
     from ...plant.arm_model import count_joints
@@ -90,9 +92,7 @@ def check_scenario(scenario, num_joints=None, controllers=()):
             f"plant.urdf = {scenario.plant.urdf!r} has {n} joints, not {num_joints}", "plant.urdf"
         )
     broadcast_per_joint(copy.deepcopy(scenario), n)
-    for controller in controllers:
-        resolve_run(scenario, controller)
-    return scenario
+    return {controller: resolve_run(scenario, controller) for controller in controllers}
 
 
 def columns(values):

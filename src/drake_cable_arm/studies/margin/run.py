@@ -24,8 +24,9 @@ import time
 
 from ...files import FolderLock
 from ...reporting.stability import COLUMNS as VERDICT_COLUMNS
-from ..campaign import Runner, RunTask, scenario_text
 from ..campaign.sampling import columns as grid_columns
+from ..driver import Runner
+from ..evaluate import RunTask, scenario_text
 from ..store import StudyStore
 from .search import Search, run_searches
 

@@ -23,8 +23,10 @@ from ...controllers.gains import validate
 from ...errors import ConfigError
 from ...files import atomic_write
 from ...scenario import load_scenario
-from ..campaign import Runner, RunTask, make_sample, scenario_text
+from ..campaign import make_sample
 from ..campaign.spec import make_campaign
+from ..driver import Runner
+from ..evaluate import RunTask, scenario_text
 from ..identity import input_digests, input_files
 from .condition import GainFilter
 from .objective import candidate_objective, metric_summary

@@ -1,0 +1,214 @@
+"""The single-run engine of every study: a task (a ``RunSpec`` resolved in the parent, a sample
+index, extra columns) in, one row out. A failed run is a row with
+``diverged = True``, the time it failed at and its verified cause, never an exception.
+
+Row columns: ``sample``, ``controller``, ``diverged`` (the run failed), ``diverged_at`` (s,
+NaN if not), ``failure`` ("" or the verified cause: ``closed_loop``, ``integrator`` or
+``controller_error``, see ``loop.failure``), ``failure_error`` (the failure's one-line message),
+the extra columns (a campaign's varied and gridded fields), ``rmse_deg_w{w}_j{j}`` and
+``max_deg_w{w}_j{j}`` for each metric window w (from 0) and joint j (from 1), then per joint
+``convergence_s_j{j}``, ``tau_rms_j{j}``, ``tau_tv_j{j}``, the run's stability verdict
+(``reporting.stability``: ``verdict``, ``verdicts``, ``verdict_evidence``, ``growth_ratio``,
+``cycle_deg``, ``cycle_hz``, ``saturated_share``), and ``wall_time`` / ``build_time`` (s). A
+diverged run's metrics are NaN (its ``diverged`` says why) and its verdict ``diverged``.
+"""
+
+import functools
+import math
+import re
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load_typed
+
+from ..controllers import gains_to_mapping, load_gains
+from ..controllers.gains import PRESET_KEY, scenario_gains
+from ..errors import FAILURE_CAUSES, SimulationDiverged
+from ..scenario.schema import Scenario
+from .campaign.paths import with_values
+
+
+def scenario_text(scenario):
+    """A Scenario as the YAML text a task carries (and ``samples/<i>.yaml`` holds)."""
+    return yaml_dump_typed(scenario)
+
+
+def load_task_scenario(scenario, values=None):
+    """A Scenario from YAML text, a mapping, or a Scenario, with {path: value} ``values`` set
+    on a copy. YAML text is parsed once per worker (the last few texts are kept)."""
+    if isinstance(scenario, dict):
+        scenario = yaml_dump(scenario)
+    if isinstance(scenario, str):
+        scenario = _parsed(scenario)
+    return with_values(scenario, values or {}, "values")
+
+
+@functools.lru_cache(maxsize=4)
+def _parsed(text):
+    return yaml_load_typed(schema=Scenario, data=text, defaults=Scenario())
+
+
+def task_gains(controller, scenario, gains):
+    """The gains object: the scenario's for ``controller`` (``gains`` None), a preset name,
+    a gains file or object, or a mapping of gain fields laid over the scenario's gains (over
+    its key ``preset`` when it has one)."""
+    if gains is None:
+        return scenario_gains(scenario.gains, controller)
+    if isinstance(gains, dict) and PRESET_KEY not in gains:
+        merged = gains_to_mapping(scenario_gains(scenario.gains, controller))
+        merged.update(
+            {
+                k: (np.asarray(v, dtype=float).tolist() if np.ndim(v) else v)
+                for k, v in gains.items()
+            }
+        )
+        return load_gains(controller, merged, where="gains")
+    return load_gains(controller, gains, where="gains")
+
+
+def evaluate(
+    scenario, controller, gains=None, sample=0, columns=None, keep_error=False, values=None
+):
+    """Runs one controller on one scenario and returns its row (see the module docstring).
+
+    Args:
+        scenario: YAML text of a scenario, a mapping of one, or a Scenario.
+        controller: a controller name.
+        gains: None (the scenario's preset), a preset name, or a mapping of gain fields
+            (per-joint lists or floats) over the scenario's preset.
+        sample: the sample index the row carries.
+        columns: extra {column: value} copied into the row (e.g. the varied values).
+        keep_error: also return ``t`` and ``e_deg`` (arrays) in the row, for figures.
+        values: {dotted path: value} set on (a copy of) the scenario first.
+    """
+    task = RunTask(scenario, controller, gains, sample, columns, keep_error, values)
+    return evaluate_run(task.resolved())
+
+
+def resolve_task_run(scenario, controller, gains=None, values=None):
+    """The RunSpec of a run given as data (``RunTask``'s fields), resolved here."""
+    from ..scenario.run_spec import resolve_run
+
+    scenario = load_task_scenario(scenario, values)
+    return resolve_run(
+        scenario, controller, task_gains(controller, scenario, gains), gains_field="gains"
+    )
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run of a study as a worker takes it: the ``RunSpec`` resolved in the parent (it
+    pickles whole, for a spawned pool and Dask), the sample index the row carries, extra
+    {column: value} copied into the row, and ``keep_error``: also return ``t`` and ``e_deg``."""
+
+    run: object
+    sample: int = 0
+    columns: dict | None = None
+    keep_error: bool = False
+
+    @property
+    def controller(self):
+        return self.run.controller
+
+    def resolved(self):
+        return self
+
+
+def evaluate_run(task: Task) -> dict:
+    """The row of one ``Task`` (see the module docstring): a diverged run is a row."""
+    from ..loop.simulate import run_scenario
+    from ..reporting.metrics import compute_metrics
+    from ..reporting.stability import judge, run_verdict
+
+    start = time.perf_counter()
+    run = task.run
+    windows = run.windows
+    row = {
+        "sample": int(task.sample),
+        "controller": run.controller,
+        "diverged": False,
+        "diverged_at": math.nan,
+        "failure": "",
+        "failure_error": "",
+    }
+    row.update(task.columns or {})
+    n = run.num_joints
+    try:
+        result = run_scenario(run)
+    except SimulationDiverged as err:
+        if err.cause not in FAILURE_CAUSES:  # run_scenario verifies every failure's cause
+            raise
+        row.update(
+            diverged=True,
+            diverged_at=err.time if math.isfinite(err.time) else time_of(str(err)),
+            failure=err.cause,
+            failure_error=" ".join(str(err).split()),
+        )
+        row.update(metric_columns(None, len(windows), n))
+        row.update(judge(None, None, None, None, err.cause, row["diverged_at"]).columns())
+        row.update(wall_time=time.perf_counter() - start, build_time=math.nan)
+        return row
+    m = compute_metrics(run.controller, result.logs, run.metrics, windows)
+    row.update(metric_columns(m, len(windows), m.rmse_deg.shape[1]))
+    row.update(run_verdict(result.logs, run.scenario.plant.tau_max).columns())
+    row.update(wall_time=result.wall_time, build_time=result.build_time)
+    if task.keep_error:
+        row["t"] = result.logs["t"]
+        row["e_deg"] = np.rad2deg(result.logs["q_ref"] - result.logs["q"])
+    return row
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run as data, the arguments of ``evaluate`` by name: ``resolved()`` is its ``Task``
+    (resolved where it is called: a Runner resolves it in the parent, before it travels).
+
+    Attributes:
+        scenario: YAML text of a scenario, a mapping of one, or a Scenario.
+        controller: a controller name or plug-in reference.
+        gains: None (the scenario's), a preset name, or a mapping of gain fields.
+        sample: the sample index the row carries.
+        columns: extra {column: value} copied into the row.
+        keep_error: also return ``t`` and ``e_deg`` in the row.
+        values: {dotted path: value} set on (a copy of) the scenario first.
+    """
+
+    scenario: object
+    controller: str
+    gains: object = None
+    sample: int = 0
+    columns: dict | None = None
+    keep_error: bool = False
+    values: dict | None = None
+
+    def resolved(self):
+        run = resolve_task_run(self.scenario, self.controller, self.gains, self.values)
+        return Task(run, self.sample, self.columns, self.keep_error)
+
+
+def evaluate_task(task) -> dict:
+    """The row of a ``Task`` (or of a ``RunTask``, resolved here)."""
+    if not isinstance(task, (Task, RunTask)):
+        raise TypeError(f"task = {type(task).__name__} must be a Task or RunTask")
+    return evaluate_run(task.resolved())
+
+
+def metric_columns(m, num_windows, num_joints):
+    """The metric columns of RunMetrics ``m`` (None: NaN, a diverged run)."""
+    out = {}
+    for w in range(num_windows):
+        for j in range(num_joints):
+            out[f"rmse_deg_w{w}_j{j + 1}"] = math.nan if m is None else float(m.rmse_deg[w, j])
+            out[f"max_deg_w{w}_j{j + 1}"] = math.nan if m is None else float(m.max_deg[w, j])
+    for j in range(num_joints):
+        out[f"convergence_s_j{j + 1}"] = math.nan if m is None else float(m.convergence_s[j])
+        out[f"tau_rms_j{j + 1}"] = math.nan if m is None else float(m.tau_rms[j])
+        out[f"tau_tv_j{j + 1}"] = math.nan if m is None else float(m.tau_tv[j])
+    return out
+
+
+def time_of(message):
+    """The time ``t = ...`` a SimulationDiverged message states (NaN if none)."""
+    found = re.search(r"t = ([-+0-9.eE]+)", message)
+    return float(found.group(1)) if found else math.nan
