@@ -1,8 +1,9 @@
-"""Running a margin study on the campaign engine: every run a campaign task (``evaluate``),
-on the same workers (local processes or Dask), its rows stored as they finish in the same
-resumable folder layout; the searches themselves are ``search.run_searches``.
+"""A margin study as a study kind (``driver.Study``): every run a task of the single-run engine
+(``evaluate``), resolved here, run and stored by the driver on the same workers (local
+processes or Dask) in the same resumable folder layout; the searches are ``search``'s
+bisection, asked round by round from the rows done so far.
 
-    DIR/campaign.json               the study's hash and canonical text (written first)
+    DIR/margin.json                 the study's identity (written first)
     DIR/runs.parquet/part-*.parquet every run: sample (= (trial * grid points + search) *
                                     stride + position), controller, search, value, trial,
                                     the grid values, the campaign row's columns (its verdict)
@@ -19,19 +20,12 @@ run again in the trials the spec asks for (``replicates`` seeds, ``confirm_durat
 """
 
 import math
-import sys
-import time
 
-from ...files import FolderLock
 from ...reporting.stability import COLUMNS as VERDICT_COLUMNS
 from ..campaign.sampling import columns as grid_columns
-from ..driver import Runner
-from ..evaluate import RunTask, scenario_text
-from ..store import StudyStore
-from .search import Search, run_searches
-
-BATCH_ROWS = 16  # a part file at least every this many finished rows ...
-BATCH_SECONDS = 20.0  # ... or this often
+from ..driver import run_study
+from ..evaluate import Task, resolve_task_run
+from .search import Search, depth_for
 
 
 def stride(spec):
@@ -86,27 +80,122 @@ def decisive(search):
     return [0, search.top]
 
 
-class _Store:
-    """The rows of the study: those stored, and new ones written in parts as they finish."""
+class MarginStudy:
+    """``margin`` as a ``driver.Study``: its searches replayed from the rows done, then the
+    confirmation trials of their decisive points."""
 
-    def __init__(self, spec, out_dir):
-        self.store = StudyStore.of(out_dir, "margin", spec)
-        self.resumed = self.store.open()
-        if self.resumed:
-            self.store.verify()  # a damaged or foreign part is named before anything runs
-            self.store.require(VERDICT_COLUMNS[:2], "written before runs had verdicts")
-        self.rows = {(r["sample"], r["controller"]): r for r in self.store.read()}
-        self.batch, self.flushed = [], time.monotonic()
+    kind = "margin"
+    table = "runs.parquet"
+    keys = ("sample", "controller")
+    total = None  # a search: one progress line per run
+    required = (VERDICT_COLUMNS[:2], "written before runs had verdicts")
 
-    def add(self, row):
-        self.rows[(row["sample"], row["controller"])] = row
-        self.batch.append(row)
-        if len(self.batch) >= BATCH_ROWS or time.monotonic() - self.flushed >= BATCH_SECONDS:
-            self.flush()
+    def __init__(self, spec, figures=True, figure_format="png", dpi=300):
+        self.spec = spec
+        self.name = spec.name
+        self.figures = (figures, figure_format, dpi)
+        self.log = print
 
-    def flush(self):
-        self.store.write_part(self.batch)
-        self.batch, self.flushed = [], time.monotonic()
+    def identity(self):
+        return self.spec.hash(), self.spec.canonical(), self.spec.inputs
+
+    def schema(self):
+        return None  # each part typed by its rows
+
+    def expected(self):
+        return None
+
+    def first_runs(self):
+        from ...scenario import resolve_run
+
+        return [resolve_run(self.spec.scenario, self.spec.controllers[0])]
+
+    def order(self, row):
+        return row["sample"], row["controller"]
+
+    def opened(self, out_dir, done, log):
+        spec, points = self.spec, self.spec.grid_points
+        self.log = log
+        log(
+            f"margin {spec.name} ({spec.hash()}): {spec.parameter} over [{spec.low:g}, "
+            f"{spec.high:g}] for {len(spec.controllers)} controllers x {len(points)} grid "
+            f"point{'s' if len(points) > 1 else ''}"
+            + (f"; resuming from {len(done)} stored runs in {out_dir}" if done else ""),
+            flush=True,
+        )
+
+    def searches(self, done):
+        """Every search, walked down its bracket as far as the rows ``done`` take it."""
+        spec = self.spec
+        searches = [
+            Search((g, c), spec.top) for g in range(len(spec.grid_points)) for c in spec.controllers
+        ]
+        by_key = {s.key: s for s in searches}
+        first_trial = len(spec.grid_points) * stride(spec)  # the samples of trial 0
+        for (sample, c), row in done.items():
+            if sample < first_trial and (sample // stride(spec), c) in by_key:
+                g, p = divmod(sample, stride(spec))
+                by_key[g, c].results[p] = is_stable(spec, row)
+        for s in searches:
+            s.settle()
+        return searches
+
+    def task(self, search, position, trial=0):
+        spec = self.spec
+        g, c = search.key
+        point = spec.grid_points[g]
+        values, gains = spec.task(point, c, position, trial)
+        # A list-valued grid value is stored as columns path[0], path[1], ... (a campaign's).
+        columns = {"search": g, "value": spec.value(position), "trial": trial}
+        columns.update(grid_columns(point))
+        run = resolve_task_run(spec.scenario, c, gains, values)
+        return Task(run, sample_of(spec, g, position, trial), columns)
+
+    def ask(self, done, workers):
+        searches = self.searches(done)
+        active = [s for s in searches if s.open]
+        if active:
+            depth = depth_for(workers, len(active))
+            return [self.task(s, p) for s in active for p in s.wanted(depth)]
+        spec = self.spec
+        confirm = [
+            (s, p, k)
+            for s in searches
+            for p in decisive(s)
+            for k in range(1, spec.trials)
+            if (sample_of(spec, s.key[0], p, k), s.key[1]) not in done
+        ]
+        if not confirm:
+            return None
+        self.log(
+            f"confirming {2 * len(searches)} decisive points in {spec.trials - 1} more "
+            f"run{'s' if spec.trials > 2 else ''} each",
+            flush=True,
+        )
+        return [self.task(s, p, k) for s, p, k in confirm]
+
+    def progress(self, row):
+        what = f"{row['failure'] or 'unstable'}" if row["diverged"] else row["verdict"]
+        trial = f" (trial {row['trial']})" if row.get("trial") else ""
+        return f"  {row['controller']} at {row['value']:g}{trial}: {what}" + (
+            f" at t = {row['diverged_at']:.3f} s" if row["diverged"] else ""
+        )
+
+    def report(self, rows, out_dir, session):
+        from .report import margin_rows, write_report
+
+        spec, log = self.spec, session.log
+        by_key = {(r["sample"], r["controller"]): r for r in rows}
+        margins = margin_rows(spec, self.searches(by_key), by_key)
+        wall = session.wall
+        paths = write_report(spec, margins, rows, out_dir, wall, *self.figures, session.reused)
+        log(margins_text(margins), flush=True)
+        log(f"wrote {', '.join(paths)}", flush=True)
+        log(
+            f"margin {spec.name}: {len(rows)} runs ({session.reused} reused) in {wall:.1f} s wall",
+            flush=True,
+        )
+        return margins, rows
 
 
 def run_margin(
@@ -122,107 +211,13 @@ def run_margin(
 ):
     """Runs (or resumes) ``spec`` into ``out_dir``, holding the folder's lock; returns (margin
     rows, every run's row)."""
-    if hasattr(scheduler, "probe"):
-        scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
-    with FolderLock(out_dir, "--out"):
-        return _run_locked(
-            spec, out_dir, workers, scheduler, log, figures, figure_format, dpi, first_run_check
-        )
-
-
-def _run_locked(
-    spec, out_dir, workers, scheduler, log, figures, figure_format, dpi, first_run_check
-):
-    from .report import margin_rows, write_report
-
-    start = time.perf_counter()
-    store = _Store(spec, out_dir)
-    if first_run_check:
-        from ...loop.first_run import first_run_check as check
-        from ...scenario import resolve_run
-
-        check(resolve_run(spec.scenario, spec.controllers[0]), log=log)
-    points = spec.grid_points
-    searches = [Search((g, c), spec.top) for g in range(len(points)) for c in spec.controllers]
-    base = scenario_text(spec.scenario)
-    reused = {"n": 0}
-    log(
-        f"margin {spec.name} ({spec.hash()}): {spec.parameter} over [{spec.low:g}, "
-        f"{spec.high:g}] for {len(spec.controllers)} controllers x {len(points)} grid "
-        f"point{'s' if len(points) > 1 else ''}"
-        + (f"; resuming from {len(store.rows)} stored runs in {out_dir}" if store.rows else ""),
-        flush=True,
-    )
-
-    def task(search, position, trial=0):
-        g, c = search.key
-        values, gains = spec.task(points[g], c, position, trial)
-        # A list-valued grid value is stored as columns path[0], path[1], ... (a campaign's).
-        columns = {"search": g, "value": spec.value(position), "trial": trial}
-        columns.update(grid_columns(points[g]))
-        sample = sample_of(spec, g, position, trial)
-        return RunTask(base, c, gains, sample, columns, False, values)
-
-    def run_missing(tasks):
-        missing = [t for t in tasks if (t.sample, t.controller) not in store.rows]
-        reused["n"] += len(tasks) - len(missing)
-        if missing:
-            try:
-                runner.map(missing, lambda i, row: _progress(store, row, log))
-            finally:
-                store.flush()
-
-    with Runner(workers, scheduler) as runner:
-        log(
-            f"running on {'Dask at ' + str(scheduler) if scheduler is not None else ''}"
-            f"{runner.workers} worker{'s' if runner.workers > 1 else ''}",
-            flush=True,
-        )
-
-        def evaluate(asks):
-            tasks = [task(s, p) for s, p in asks]
-            run_missing(tasks)
-            return [is_stable(spec, store.rows[(t.sample, t.controller)]) for t in tasks]
-
-        run_searches(searches, evaluate, runner.workers)
-        if spec.trials > 1:
-            log(
-                f"confirming {2 * len(searches)} decisive points in {spec.trials - 1} more "
-                f"run{'s' if spec.trials > 2 else ''} each",
-                flush=True,
-            )
-            run_missing(
-                [
-                    task(s, p, k)
-                    for s in searches
-                    for p in decisive(s)
-                    for k in range(1, spec.trials)
-                ]
-            )
-    rows = store.store.merge(lambda r: (r["sample"], r["controller"]))
-    margins = margin_rows(spec, searches, store.rows)
-    wall = time.perf_counter() - start
-    paths = write_report(
-        spec, margins, rows, out_dir, wall, figures, figure_format, dpi, reused["n"]
-    )
-    log(margins_text(margins), flush=True)
-    log(f"wrote {', '.join(paths)}", flush=True)
-    log(
-        f"margin {spec.name}: {len(rows)} runs ({reused['n']} reused) in {wall:.1f} s wall",
-        flush=True,
-    )
-    return margins, rows
-
-
-def _progress(store, row, log):
-    store.add(row)
-    what = f"{row['failure'] or 'unstable'}" if row["diverged"] else row["verdict"]
-    trial = f" (trial {row['trial']})" if row.get("trial") else ""
-    log(
-        f"  {row['controller']} at {row['value']:g}{trial}: {what}"
-        + (f" at t = {row['diverged_at']:.3f} s" if row["diverged"] else ""),
-        file=sys.stderr,
-        flush=True,
+    return run_study(
+        MarginStudy(spec, figures, figure_format, dpi),
+        out_dir,
+        workers=workers,
+        scheduler=scheduler,
+        log=log,
+        first_run_check=first_run_check,
     )
 
 
