@@ -29,6 +29,7 @@ from typing import Protocol
 
 from ..errors import ConfigError
 from ..files import FolderLock
+from .execution import Interrupted
 from .store import StudyStore
 
 BATCH_ROWS = 16  # a part file at least every this many finished rows ...
@@ -64,17 +65,29 @@ class Study(Protocol):
     def first_runs(self) -> list:
         """The RunSpecs the first-run integrator check runs."""
 
-    def opened(self, out_dir, done, log):
-        """Called once the folder is claimed, with the rows stored: the heading line."""
+    def opened(self, store, done, log):
+        """Called once the folder is claimed (``store``), with the rows stored: the heading
+        line."""
 
     def ask(self, done, workers):
         """The next tasks (none of them in ``done``, {key: row}), or None when finished."""
 
     def progress(self, row) -> str:
-        """What the progress line says of a finished row."""
+        """What the progress line says of a finished row ("": nothing, for a study whose
+        ``total`` is None)."""
 
     def report(self, rows, out_dir, session):
         """Writes the study's outputs from every row; returns what the caller gets back."""
+
+
+# What a study may add (the driver's default in brackets): ``shared``, ``stamp_column``,
+# ``infer`` (the store's; [False, None, True]); ``required`` ((columns, why) every part must
+# hold [none]); ``order(row)`` (the rows merged into one part in this order [not merged]);
+# ``worker`` (what a worker runs of a task [``evaluate.evaluate_task``]); ``record(task,
+# result)`` (the row stored of a worker's result [the result]); ``write_part(store, rows)``
+# (how a batch is stored [one part]); ``batch_rows`` [BATCH_ROWS]; ``progress_file`` (where
+# the progress lines go [sys.stderr]; None: stdout); ``interrupted(err, tasks)`` (says what
+# a SIGINT or SIGTERM left done, ``err.report``, before it is raised on).
 
 
 class Runner:
@@ -188,8 +201,9 @@ class Session:
             runner.__exit__(*exc)
 
 
-def open_store(study, out_dir):
-    """The study's store in ``out_dir``, claimed and verified (see the module docstring)."""
+def make_store(study, out_dir):
+    """The study's store in ``out_dir``, not opened yet (``check`` refuses what ``open``
+    would, writing nothing)."""
     digest, canonical, inputs = study.identity()
     store = StudyStore(
         out_dir,
@@ -205,6 +219,12 @@ def open_store(study, out_dir):
         infer=getattr(study, "infer", True),
     )
     store.schema = study.schema()
+    return store
+
+
+def open_store(study, out_dir):
+    """The study's store in ``out_dir``, claimed and verified (see the module docstring)."""
+    store = make_store(study, out_dir)
     if store.open():
         store.verify(study.expected())
         required = getattr(study, "required", None)
@@ -229,7 +249,7 @@ def run_study(study, out_dir, *, workers=None, scheduler=None, log=print, first_
                     check(run, log=log)
             done = {store.key(r): r for r in store.read()}
             session.reused = len(done)
-            study.opened(out_dir, done, log)
+            study.opened(store, done, log)
             _run_rounds(study, session, done)
             order = getattr(study, "order", None)
             rows = store.merge(order) if order is not None else store.read()
@@ -243,27 +263,34 @@ def _run_rounds(study, session, done):
     total, already = study.total, len(done)
     batch, state = [], {"flushed": time.monotonic(), "shown": 0.0}
     start = time.monotonic()
+    where = getattr(study, "progress_file", sys.stderr)
+    record = getattr(study, "record", None)
+    write = getattr(study, "write_part", None)
 
     def flush():
-        store.write_part(batch)
+        write(store, batch) if write is not None else store.write_part(batch)
         batch.clear()
         state["flushed"] = time.monotonic()
 
-    def on_row(index, row):
+    def on_row(index, result):
+        row = record(tasks[index], result) if record is not None else result
         done[store.key(row)] = row
         batch.append(row)
         now = time.monotonic()
-        if len(batch) >= BATCH_ROWS or now - state["flushed"] >= BATCH_SECONDS:
+        limit = getattr(study, "batch_rows", BATCH_ROWS)
+        if len(batch) >= limit or now - state["flushed"] >= BATCH_SECONDS:
             flush()
         if total is None:
-            log(study.progress(row), file=sys.stderr, flush=True)
+            line = study.progress(row)
+            if line:
+                log(line, file=where, flush=True)
         elif now - state["shown"] >= 1.0 or len(done) == total:
             state["shown"] = now
             rate = (len(done) - already) / max(now - start, 1e-9)
             eta = (total - len(done)) / rate if rate > 0 else float("inf")
             log(
                 f"[{len(done)}/{total}] {rate:.2f} runs/s, ETA {_clock(eta)}{study.progress(row)}",
-                file=sys.stderr,
+                file=where,
                 flush=True,
             )
 
@@ -272,7 +299,11 @@ def _run_rounds(study, session, done):
             raise RuntimeError(f"the {study.kind} asked for no task and is not finished")  # a bug
         runner = session.runner(work=len(tasks) if total is not None else None)
         try:
-            runner.map(tasks, on_row)
+            runner.map(tasks, on_row, getattr(study, "worker", None))
+        except Interrupted as err:
+            if hasattr(study, "interrupted"):
+                study.interrupted(err, tasks)
+            raise
         finally:
             flush()  # the finished rows are kept, interrupted or not
 

@@ -2,11 +2,12 @@
 registered controller; any scenario file and plug-in reference too), then the metric tables
 (Markdown and CSV, with the paper's numbers beside ours) and the figures.
 
-Interruptible and resumable: SIGINT or SIGTERM stops it within seconds (``execution.
-TaskPool``) with every finished run saved (its npz, and csv if asked) and nothing partial; a re-run
-into the same folder loads the runs already saved for the same inputs and simulates only the
-rest. What is saved is the study store's (``studies.store``, kind ``reproduce``, shared: one
-folder may hold several studies' runs): ``DIR/reproduce.json`` (the identity of the study last
+A kind of study on the one driver (``driver.run_study``). Interruptible and resumable: SIGINT
+or SIGTERM stops it within seconds (``execution.TaskPool``) with every finished run saved (its
+npz, and csv if asked) and nothing partial; a re-run into the same folder loads the runs
+already saved for the same inputs and simulates only the rest. What is saved is the study
+store's (``studies.store``, kind ``reproduce``, shared: one folder may hold several studies'
+runs): ``DIR/reproduce.json`` (the identity of the study last
 run into the folder: its hash, the SHA-256 of every input file, its canonical text) and
 ``DIR/runs.parquet/``, one record per saved run (scenario, controller, noise seed, its
 ``run_key`` and the SHA-256 of each of its files), written after the run's files. A run is
@@ -18,7 +19,6 @@ Noise replicates (``replicates`` > 1): every run again with sensor-noise seeds `
 under ``DIR/replicates/seed-<seed>/``; ``reporting.replicates`` tabulates them.
 """
 
-import contextlib
 import hashlib
 import json
 import os
@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 from ..controllers import canonical_reference, controller_name, controller_spec, registered
 from ..errors import ConfigError
-from ..files import FolderLock, atomic_write, check_outputs, writable_dir
+from ..files import atomic_write, check_outputs, writable_dir
 from ..loop.records import load_saved_run, output_names
 from ..loop.simulate import run_scenario
 from ..reporting.figure_style import DEFAULT_DPI, check_format
@@ -37,9 +37,10 @@ from ..reporting.report import write_run_tables, write_study_tables
 from ..reporting.study_pages import write_reproduce_page
 from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
-from ..scenario.run_spec import RunSpec, resolve_run
+from ..scenario.run_spec import resolve_run
 from ..scenario.sensors import has_noise
-from .execution import Interrupted, TaskPool
+from .driver import make_store, run_study
+from .execution import Interrupted
 from .identity import file_digest
 from .replicates import (
     check_replicates,
@@ -47,35 +48,13 @@ from .replicates import (
     replicate_runs,
     study_identity,
 )
-from .store import StudyStore
 
 
-def _run(run: RunSpec, out_dir, csv=False):
-    """One run in a worker: simulate, save its logs (the .csv too with ``csv``), return the
-    RunResult."""
+def _run(task):
+    """One run in a worker, ``task`` = (RunSpec, its folder, csv, replicate): simulate, save its
+    logs (the .csv too with ``csv``), return the RunResult."""
+    run, out_dir, csv, _ = task
     return run_scenario(run, out_dir=out_dir, out_field="--out", csv=csv)
-
-
-def run_store(out_dir, identity=None):
-    """The study store of a reproduce folder, checked without writing anything (ConfigError if
-    the folder holds another kind of study or a damaged record); ``open()`` claims it and
-    writes ``reproduce.json`` with ``identity`` (``study_identity``: hash, inputs, canonical
-    study)."""
-    digest, inputs, canonical = identity or ("", {}, "")
-    store = StudyStore(
-        out_dir,
-        "reproduce",
-        digest,
-        name="reproduce",
-        inputs=inputs,
-        canonical=canonical,
-        keys=("scenario", "controller", "seed"),
-        shared=True,
-        stamp_column="key",
-    )
-    store.check()
-    store.verify()
-    return store
 
 
 def _part_name(scenario, controller, replicate=0, seed=0):
@@ -83,24 +62,18 @@ def _part_name(scenario, controller, replicate=0, seed=0):
     return "part-" + hashlib.sha256(label.encode()).hexdigest()[:16]
 
 
-def _record(store, result, replicate, seed):
-    """Stores the record of a run just saved: its key, seed and its files' content."""
+def _record(result, replicate, seed):
+    """The record of a run just saved: its key, seed and its files' content."""
     files = [os.path.basename(p) for p in result.paths]
-    store.write_part(
-        [
-            {
-                "scenario": result.scenario,
-                "controller": result.controller,
-                "seed": int(seed),
-                "replicate": int(replicate),
-                "key": result.key,
-                "files": json.dumps(files),
-                "sha256": json.dumps([file_digest(p) for p in result.paths]),
-            }
-        ],
-        _part_name(result.scenario, result.controller, replicate, seed),
-        stamp=result.key,
-    )
+    return {
+        "scenario": result.scenario,
+        "controller": result.controller,
+        "seed": int(seed),
+        "replicate": int(replicate),
+        "key": result.key,
+        "files": json.dumps(files),
+        "sha256": json.dumps([file_digest(p) for p in result.paths]),
+    }
 
 
 def _saved(store, run, replicate, out_dir, csv):
@@ -146,7 +119,10 @@ def _replicate_tables(scenarios, every, tasks, out_dir, titles, text):
     return text
 
 
-def _plot(scenario_ref, runs, folder, controllers=(), fmt="png", dpi=DEFAULT_DPI):
+def _plot(task):
+    """A scenario's figures in a worker, ``task`` = (scenario reference, {controller: logs},
+    folder, controller references, format, dpi): [(path, drawn?)]."""
+    scenario_ref, runs, folder, controllers, fmt, dpi = task
     for ref in controllers:  # the worker finds plug-ins by their references, not by names
         controller_spec(ref)
     entries = scenario_figures(load_scenario(scenario_ref), runs, folder, fmt=fmt, dpi=dpi)
@@ -195,92 +171,170 @@ def _label(run, replicate):
     return f"{run.scenario.name}/{run.name}" + (f" seed {run.seed}" if replicate else "")
 
 
-def run_all(pool, runs, out_dir=None, log=print, csv=False, store=None):
-    """Runs every RunSpec of ``runs`` (RunSpecs, or (RunSpec, replicate) pairs from
-    ``replicate_runs``) on ``pool`` (a TaskPool), saving each log into ``out_dir`` (if given;
-    a replicate i > 0 under ``replicate_dir``; a run the folder's store records for the same
-    inputs is loaded, not run again; ``store``: that store, checked already, else
-    ``run_store(out_dir)``); returns {scenario name: {controller name: [RunResult per
-    replicate]}} in the given order.
+class ReproduceStudy:
+    """``reproduce`` as a ``driver.Study``: the runs planned (``plan_study``), one record per
+    saved run, its own part (named by the run, stamped with its key) in a shared folder."""
 
-    On SIGINT/SIGTERM raises ``Interrupted`` whose ``report`` says which runs were saved and
-    which were not.
-    """
-    tasks = [t if isinstance(t, tuple) else (t, 0) for t in runs]
-    # The longest runs first, so that the workers finish together.
-    order = sorted(tasks, key=lambda task: -task[0].duration)
-    results = {run.scenario.name: {} for run, _ in tasks}
-    start = time.perf_counter()
-    counter = iter(range(1, len(order) + 1))
+    kind = "reproduce"
+    name = "reproduce"
+    table = "runs.parquet"
+    keys = ("scenario", "controller", "seed")
+    shared = True
+    stamp_column = "key"
+    total = None
+    batch_rows = 1  # a run's record as soon as its files are saved
+    progress_file = None  # stdout
+    worker = staticmethod(_run)
 
-    def progress(task, result):
+    def __init__(self, scenarios, controllers, runs, tasks, options):
+        self.scenarios, self.controllers, self.runs = scenarios, controllers, runs
+        self.tasks = tasks
+        self.options = options  # duration, replicates, csv, figures, figure_format, dpi
+        self.identity_ = study_identity(
+            scenarios, controllers, tasks, options["duration"], options["replicates"]
+        )
+        # The longest runs first, so that the workers finish together.
+        self.longest_first = sorted(tasks, key=lambda task: -task[0].duration)
+        self.results = {run.scenario.name: {} for run, _ in tasks}
+        self.todo, self.asked, self.count, self.log = [], False, 0, print
+
+    def identity(self):
+        digest, inputs, canonical = self.identity_
+        return digest, canonical, inputs
+
+    def schema(self):
+        return None
+
+    def expected(self):
+        return None
+
+    def first_runs(self):
+        return [self.runs[ref, self.controllers[0]] for ref in self.scenarios]
+
+    def opened(self, store, done, log):
+        self.log, self.start, self.out_dir = log, time.perf_counter(), store.out_dir
+        csv = self.options["csv"]
+        for task in self.longest_first:
+            run, replicate = task
+            saved = _saved(store, run, replicate, store.out_dir, csv)
+            if saved is None:
+                self.todo.append(
+                    (run, replicate_dir(store.out_dir, run, replicate), csv, replicate)
+                )
+            else:
+                self.finished(task, saved)
+                key = {"scenario": saved.scenario, "controller": saved.controller}
+                log(self.progress(dict(key, replicate=replicate, seed=run.seed)), flush=True)
+
+    def finished(self, task, result):
         run, replicate = task
-        results[result.scenario][result.controller, replicate] = result
+        self.results[result.scenario][result.controller, replicate] = result
+        return result
+
+    def progress(self, row):
+        """The line of a run saved (``row``, its record) or loaded."""
+        result = self.results[row["scenario"]][row["controller"], row["replicate"]]
         how = (
             "already saved, loaded"
             if result.skipped
             else f"simulated in {result.wall_time:.2f} s (built in {result.build_time:.2f} s)"
         )
-        seed = f" (seed {run.seed})" if replicate else ""
+        self.count += 1
+        seed = f" (seed {row['seed']})" if row["replicate"] else ""
+        return (
+            f"[{self.count}/{len(self.tasks)}] {result.scenario} / {result.controller}{seed}: {how}"
+        )
+
+    def ask(self, done, workers):
+        if self.asked or not self.todo:
+            return None
+        self.asked = True
+        return self.todo
+
+    def record(self, task, result):
+        run, _, _, replicate = task
+        self.finished((run, replicate), result)
+        return _record(result, replicate, run.seed)  # its line follows once it is stored
+
+    def write_part(self, store, rows):
+        for row in rows:
+            name = _part_name(row["scenario"], row["controller"], row["replicate"], row["seed"])
+            store.write_part([row], name, stamp=row["key"])
+
+    def interrupted(self, err, tasks):
+        label = [_label(run, replicate) for run, _, _, replicate in tasks]
+        done, missing = [label[i] for i in err.finished], [label[i] for i in err.unfinished]
+        loaded = len(self.longest_first) - len(tasks)
+        out_dir = self.out_dir
+        err.report = (
+            f"{len(done)} of {len(tasks)} runs finished"
+            f"{f' ({loaded} more already saved, loaded)' if loaded else ''}"
+            f" and saved in {out_dir}"
+            f"{' (' + ', '.join(done) + ')' if done else ''}; not finished: "
+            f"{', '.join(missing)}; nothing partial was left; run the same command again to "
+            "complete it"
+        )
+
+    def every(self):
+        """{scenario name: {controller name: [RunResult per replicate]}} in the given order."""
+        names = list(dict.fromkeys(run.name for run, _ in self.tasks))
+        counts = max(i for _, i in self.tasks) + 1 if self.tasks else 0
+        return {
+            scenario: {
+                c: [by_c[c, i] for i in range(counts) if (c, i) in by_c]
+                for c in names
+                if (c, 0) in by_c
+            }
+            for scenario, by_c in self.results.items()
+        }
+
+    def report(self, rows, out_dir, session):
+        log, options = session.log, self.options
+        skipped = sum(r.skipped for by_c in self.results.values() for r in by_c.values())
         log(
-            f"[{next(counter)}/{len(tasks)}] {result.scenario} / {result.controller}{seed}: {how}",
+            f"{len(self.tasks)} runs in {time.perf_counter() - self.start:.1f} s wall"
+            f"{f' ({skipped} already saved, loaded)' if skipped else ''}",
             flush=True,
         )
+        scenarios, every = self.scenarios, self.every()
+        titles = options["titles"]
+        all_runs = {s: {c: rs[0] for c, rs in by_c.items()} for s, by_c in every.items()}
+        for scenario in scenarios.values():
+            for result in all_runs[scenario.name].values():
+                write_run_tables(scenario, result, out_dir, titles)
+        text = write_study_tables(scenarios.values(), all_runs, out_dir, titles)
+        if options["replicates"] > 1:
+            text = _replicate_tables(scenarios.values(), every, self.tasks, out_dir, titles, text)
+        if options["figures"]:
+            self.figures(session, all_runs, out_dir)
+        page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs, titles=titles)
+        log(f"study page: {page}", flush=True)
+        return text
 
-    if store is None and out_dir is not None:
-        store = run_store(out_dir)
-    if store is not None:
-        store.open()
-    todo = []
-    for task in order:
-        run, replicate = task
-        saved = _saved(store, run, replicate, out_dir, csv) if store is not None else None
-        if saved is None:
-            todo.append(task)
-        else:
-            progress(task, saved)
-
-    def finished(i, result):
-        run, replicate = todo[i]
-        if store is not None:
-            _record(store, result, replicate, run.seed)
-        progress(todo[i], result)
-
-    try:
-        pool.map(
-            _run,
-            [(run, replicate_dir(out_dir, run, i), csv) for run, i in todo],
-            on_result=finished,
+    def figures(self, session, all_runs, out_dir):
+        fig_start = time.perf_counter()
+        folder = os.path.join(out_dir, "figures")
+        fmt, dpi = self.options["figure_format"], self.options["dpi"]
+        tasks = [
+            (ref, {c: r.logs for c, r in all_runs[s.name].items()}, folder, self.controllers)
+            + (fmt, dpi)
+            for ref, s in self.scenarios.items()
+        ]
+        try:
+            plots = session.map(tasks, fn=_plot)
+        except Interrupted as err:
+            err.report = (
+                f"every run is saved in {out_dir} and the tables are written; the figures "
+                "are not all made: run the same command again to make them"
+            )
+            raise
+        made = [drawn for ps in plots for _, drawn in ps]
+        session.log(
+            f"{len(made)} figures in {folder} ({sum(made)} drawn, "
+            f"{len(made) - sum(made)} unchanged since they were drawn; "
+            f"{time.perf_counter() - fig_start:.1f} s)",
+            flush=True,
         )
-    except Interrupted as err:
-        label = [_label(run, i) for run, i in todo]
-        done, missing = [label[i] for i in err.finished], [label[i] for i in err.unfinished]
-        loaded = len(order) - len(todo)
-        err.report = (
-            f"{len(done)} of {len(todo)} runs finished"
-            f"{f' ({loaded} more already saved, loaded)' if loaded else ''}"
-            f"{' and saved in ' + str(out_dir) if out_dir else ''}"
-            f"{' (' + ', '.join(done) + ')' if done else ''}; not finished: "
-            f"{', '.join(missing)}; nothing partial was left"
-            f"{'; run the same command again to complete it' if out_dir else ''}"
-        )
-        raise
-    skipped = sum(r.skipped for by_c in results.values() for r in by_c.values())
-    log(
-        f"{len(tasks)} runs in {time.perf_counter() - start:.1f} s wall"
-        f"{f' ({skipped} already saved, loaded)' if skipped else ''}",
-        flush=True,
-    )
-    names = list(dict.fromkeys(run.name for run, _ in tasks))
-    counts = max(i for _, i in tasks) + 1 if tasks else 0
-    return {
-        scenario: {
-            c: [by_c[c, i] for i in range(counts) if (c, i) in by_c]
-            for c in names
-            if (c, 0) in by_c
-        }
-        for scenario, by_c in results.items()
-    }
 
 
 def reproduce(
@@ -328,26 +382,33 @@ def reproduce(
     for run in runs.values():
         for note in run.notes:
             log(f"note: {run.scenario.name} / {run.name}: {note}", flush=True)
-    store = None
-    if out_dir is not None:
-        writable_dir(out_dir, "--out")
-        # claimed under the folder's lock, by run_all
-        store = run_store(
-            out_dir, study_identity(scenarios, controllers, tasks, duration, replicates)
+    if out_dir is None:
+        raise ConfigError("--out is required: the folder the study's runs are saved in", "--out")
+    writable_dir(out_dir, "--out")
+    options = dict(
+        duration=duration,
+        replicates=replicates,
+        csv=csv,
+        figures=figures,
+        figure_format=figure_format,
+        dpi=dpi,
+    )
+    # Every table names a controller by its title.
+    options["titles"] = distinct_titles(
+        [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}
+    )
+    study = ReproduceStudy(scenarios, controllers, runs, tasks, options)
+    store = make_store(study, out_dir)  # refused here, before anything is written
+    store.check()
+    store.verify()
+    for run, i in tasks:
+        check_outputs(
+            os.path.join(replicate_dir(out_dir, run, i), run.scenario.name),
+            output_names(run.name, csv),
+            "--out",
         )
-        for run, i in tasks:
-            check_outputs(
-                os.path.join(replicate_dir(out_dir, run, i), run.scenario.name),
-                output_names(run.name, csv),
-                "--out",
-            )
-        if figures:
-            writable_dir(os.path.join(out_dir, "figures"), "--out: the figures' folder")
-    if first_run_check:  # after the folder's checks: a refused resume runs nothing
-        from ..loop.first_run import first_run_check as check
-
-        for ref in scenarios:
-            check(runs[ref, controllers[0]], log=log)
+    if figures:
+        writable_dir(os.path.join(out_dir, "figures"), "--out: the figures' folder")
     cpus, count = os.cpu_count() or 1, len(tasks)
     asked = jobs
     jobs = max(1, min(jobs or cpus, cpus, count))
@@ -367,54 +428,6 @@ def reproduce(
                     "do not depend on the seed, so it runs once",
                     flush=True,
                 )
-    # Every table names a controller by its title.
-    titles = distinct_titles(
-        [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}
-    )
-    lock = FolderLock(out_dir, "--out") if out_dir is not None else contextlib.nullcontext()
-    with lock, TaskPool(jobs) as pool:
-        every = run_all(pool, tasks, out_dir=out_dir, log=log, csv=csv, store=store)
-        all_runs = {s: {c: rs[0] for c, rs in by_c.items()} for s, by_c in every.items()}
-        for scenario in scenarios.values():
-            for result in all_runs[scenario.name].values():
-                write_run_tables(scenario, result, out_dir, titles)
-        text = write_study_tables(scenarios.values(), all_runs, out_dir, titles)
-        if replicates > 1:
-            text = _replicate_tables(scenarios.values(), every, tasks, out_dir, titles, text)
-        if figures:
-            fig_start = time.perf_counter()
-            folder = os.path.join(out_dir, "figures")
-            try:
-                plots = pool.map(
-                    _plot,
-                    [
-                        (
-                            ref,
-                            {c: r.logs for c, r in all_runs[scenario.name].items()},
-                            folder,
-                            controllers,
-                            figure_format,
-                            dpi,
-                        )
-                        for ref, scenario in scenarios.items()
-                    ],
-                )
-            except Interrupted as err:
-                err.report = (
-                    f"every run is saved in {out_dir} and the tables are written; "
-                    "the figures are not all made: run the same command again to "
-                    "make them"
-                )
-                raise
-            made = [drawn for ps in plots for _, drawn in ps]
-            log(
-                f"{len(made)} figures in {folder} ({sum(made)} drawn, "
-                f"{len(made) - sum(made)} unchanged since they were drawn; "
-                f"{time.perf_counter() - fig_start:.1f} s)",
-                flush=True,
-            )
-        if out_dir is not None:
-            page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs, titles=titles)
-            log(f"study page: {page}", flush=True)
+    text = run_study(study, out_dir, workers=jobs, log=log, first_run_check=first_run_check)
     log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text

@@ -71,7 +71,8 @@ class CampaignStudy:
 
         return [resolve_run(self.campaign.scenario, self.campaign.controllers[0])]
 
-    def opened(self, out_dir, done, log):
+    def opened(self, store, done, log):
+        out_dir = store.out_dir
         write_samples(self.campaign, self.samples, out_dir, log)
         c = self.campaign
         log(

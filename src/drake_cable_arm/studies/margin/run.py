@@ -113,7 +113,8 @@ class MarginStudy:
     def order(self, row):
         return row["sample"], row["controller"]
 
-    def opened(self, out_dir, done, log):
+    def opened(self, store, done, log):
+        out_dir = store.out_dir
         spec, points = self.spec, self.spec.grid_points
         self.log = log
         log(
