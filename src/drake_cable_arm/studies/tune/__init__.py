@@ -7,7 +7,7 @@ samples, under the gain condition), resumable, with a report; and studies of sev
 Modules: spec (tune files), space (normalised coordinates), condition (gain condition filter),
 optimizer (pycma ask/tell, replay), objective, state (on disk: data only, never a pickle),
 search (the CMA-ES runs and restarts), convergence (when a run stops, convergence.csv), run
-(prepare, tune, compare; its runs on the campaign engine: ``studies.campaign.Runner``), report
+(prepare, tune, compare: a kind of study on the one driver, ``studies.driver``), report
 (one tune's outputs), study (a study's paired comparison).
 """
 
@@ -18,7 +18,6 @@ from ...controllers import controller_name
 from ...errors import ConfigError
 from ...files import FolderLock, inside
 from .spec import StudySpec, TuneSpec, load_tune_file
-from .state import TuneState
 
 __all__ = ["StudySpec", "TuneSpec", "load_tune_file", "run_tune_file"]
 
@@ -38,7 +37,8 @@ def run_tune_file(
     different SPEC for the stored hash). ``first_run_check``: check the integrator on each
     tuned scenario first when its arm or simulator block is new (``loop.first_run``). Returns
     the TuneResults."""
-    from .run import identify, prepare
+    from ..driver import make_store
+    from .run import TuneStudy, identify, prepare
 
     start = time.perf_counter()
     spec = load_tune_file(spec_ref)
@@ -55,8 +55,8 @@ def run_tune_file(
     problems = [prepare(t) for t in tunes]
     for t, problem in zip(tunes, problems):  # the identity holds every input file's content
         identify(t, problem)
-    for t in tunes:  # a folder holding another tune, or this one of edited inputs: refused now
-        TuneState(_folder(spec, out_dir, t), t.digest(), _what(t), t.inputs).store.check()
+    for t, problem in zip(tunes, problems):  # another tune, or this one edited: refused now
+        make_store(TuneStudy(t, problem), _folder(spec, out_dir, t)).check()
     if first_run_check:
         from ...loop.first_run import first_run_check as check
         from ...scenario import resolve_run
@@ -65,7 +65,9 @@ def run_tune_file(
             check(resolve_run(problem.scenario, t.controller, problem.start), log=log)
     if hasattr(scheduler, "probe"):
         scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
-    with FolderLock(out_dir, "--out"):
+    if not isinstance(spec, StudySpec):  # the driver locks the tune's folder
+        return _run(spec, tunes, problems, out_dir, workers, scheduler, log, start)
+    with FolderLock(out_dir, "--out"):  # a study's; each tune's folder in it by the driver
         return _run(spec, tunes, problems, out_dir, workers, scheduler, log, start)
 
 
@@ -75,10 +77,6 @@ def _folder(spec, out_dir, t):
     return (
         inside(out_dir, controller_name(t.controller)) if isinstance(spec, StudySpec) else out_dir
     )
-
-
-def _what(t):
-    return f"tune {t.controller}"
 
 
 def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):

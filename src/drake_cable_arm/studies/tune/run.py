@@ -10,7 +10,6 @@ none. A run stops on convergence (``convergence``: pycma's criteria, the plateau
 
 import math
 import os
-import time
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -25,16 +24,16 @@ from ...files import atomic_write
 from ...scenario import load_scenario
 from ..campaign import make_sample
 from ..campaign.spec import make_campaign
-from ..driver import Runner
+from ..driver import run_study
 from ..evaluate import RunTask, scenario_text
 from ..identity import input_digests, input_files
 from .condition import GainFilter
 from .objective import candidate_objective, metric_summary
 from .optimizer import Candidate, Optimizer
 from .outcome import check_outcome, check_search_can_move
-from .search import ceiling_generations, search, stop_on_integrator
+from .search import ceiling_generations, search, stop_on_integrator, task_key
 from .space import SearchSpace
-from .state import claim
+from .state import EVALUATIONS, TuneState
 
 
 @dataclass
@@ -75,9 +74,9 @@ class Problem:
         mapping = self.space.mapping(np.clip(x, 0.0, 1.0))
         return Candidate(x, mapping, self.refusal(mapping, x))
 
-    def tasks(self, mapping, samples=None):
+    def tasks(self, mapping, samples=None, columns=None):
         return [
-            RunTask(text, self.spec.controller, mapping, i)
+            RunTask(text, self.spec.controller, mapping, i, columns)
             for i, text in (self.samples if samples is None else samples)
         ]
 
@@ -238,28 +237,70 @@ def identify(spec, problem):
     )
 
 
-def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -> TuneResult:
-    """Runs (or continues) the tune ``spec`` into ``out_dir``; returns the TuneResult."""
-    wall = time.perf_counter()
-    problem = problem or prepare(spec)
-    if not spec.inputs:
-        identify(spec, problem)
-    state = claim(out_dir, spec.digest(), f"tune {spec.controller}", spec.inputs)  # as _what
-    stored = state.stored()
-    total = ceiling_generations(problem) + 1
-    log(
-        f"tune {spec.controller}: {problem.space.dimension} coordinates, popsize "
-        f"{problem.popsize}, at most {problem.generations} generations x {problem.popsize} "
-        f"candidates x {spec.runs_per_candidate} runs (+ the start), budget {spec.budget}"
-        + (f", {spec.restarts} {spec.restart_mode} restarts" if spec.restarts else "")
-        + (f"; resuming at generation {stored}" if stored else ""),
-        flush=True,
-    )
-    with Runner(workers, scheduler) as runner:
-        if stored == 0:
+class TuneStudy:
+    """A tune as a ``driver.Study``: the start, then CMA-ES generation by generation (each a
+    round of tasks), every generation stored whole as its own part (``state``), replayed from
+    the parts on a resume."""
+
+    kind = "tune"
+    table = EVALUATIONS
+    keys = ("restart", "generation", "candidate", "sample")
+    infer = False
+    total = None  # a generation's line instead of one per run
+
+    def __init__(self, spec, problem):
+        self.spec, self.problem = spec, problem
+        self.name = f"tune {spec.controller}"
+        self.rounds, self.outcome, self.log = None, None, print
+
+    def identity(self):
+        return self.spec.digest(), "", self.spec.inputs
+
+    def schema(self):
+        return None
+
+    def expected(self):
+        return None
+
+    def first_runs(self):
+        from ...scenario import resolve_run
+
+        problem = self.problem
+        return [resolve_run(problem.scenario, self.spec.controller, problem.start)]
+
+    def opened(self, store, done, log):
+        spec, problem = self.spec, self.problem
+        self.log, self.state = log, TuneState(store)
+        self.stored = self.state.stored()
+        log(
+            f"tune {spec.controller}: {problem.space.dimension} coordinates, popsize "
+            f"{problem.popsize}, at most {problem.generations} generations x {problem.popsize} "
+            f"candidates x {spec.runs_per_candidate} runs (+ the start), budget {spec.budget}"
+            + (f", {spec.restarts} {spec.restart_mode} restarts" if spec.restarts else "")
+            + (f"; resuming at generation {self.stored}" if self.stored else ""),
+            flush=True,
+        )
+
+    def ask(self, done, workers):
+        try:
+            if self.rounds is None:
+                self.rounds = self._rounds()
+                return next(self.rounds)
+            return self.rounds.send(done)
+        except StopIteration as end:
+            self.outcome = end.value
+            return None
+
+    def _rounds(self):
+        problem, state, log = self.problem, self.state, self.log
+        total = ceiling_generations(problem) + 1
+        if self.stored == 0:
             x0 = problem.space.position(problem.start)
             start = Candidate(x0, problem.start, "")
-            runs = stop_on_integrator(runner.map(problem.tasks(problem.start)))
+            keys = {"restart": 0, "generation": 0, "candidate": 0}
+            tasks = problem.tasks(problem.start, columns=keys)
+            done = yield tasks
+            runs = stop_on_integrator([done[task_key(t)] for t in tasks])
             value = problem.objective(runs)
             ok = problem.refusal(problem.start) == ""
             state.save(0, _uniform(_rows(0, 0, start, runs, value, ok, 0)))
@@ -269,16 +310,42 @@ def tune(spec, out_dir, workers=None, scheduler=None, log=print, problem=None) -
                 flush=True,
             )
         columns = list(state.generation_rows(0)[0])  # the start's run: every column a row has
-        records, reached = search(
-            problem, state, runner, log, max(stored, 1), total, _rows, columns
-        )
-        rows = state.rows(reached)
+        return (yield from search(problem, state, log, max(self.stored, 1), total, _rows, columns))
+
+    def progress(self, row):
+        return ""  # a line per generation (``search``)
+
+    def write_part(self, store, rows):
+        """Nothing: a generation is stored whole, as its part, once its objectives are known
+        (``search``); an interrupted one is run again."""
+
+    def report(self, rows, out_dir, session):
+        problem = self.problem
+        records, reached = self.outcome
+        rows = self.state.rows(reached)
         check_outcome(problem, rows)
         result = _result(problem, rows)
         result.records = records
-        result.comparison, result.traces = compare(problem, result, runner, out_dir, log)
-    result.wall_time = time.perf_counter() - wall
-    return result
+        result.comparison, result.traces = compare(problem, result, session, out_dir, session.log)
+        result.wall_time = session.wall
+        return result
+
+
+def tune(
+    spec, out_dir, workers=None, scheduler=None, log=print, problem=None, first_run_check=False
+) -> TuneResult:
+    """Runs (or continues) the tune ``spec`` into ``out_dir``; returns the TuneResult."""
+    problem = problem or prepare(spec)
+    if not spec.inputs:
+        identify(spec, problem)
+    return run_study(
+        TuneStudy(spec, problem),
+        out_dir,
+        workers=workers,
+        scheduler=scheduler,
+        log=log,
+        first_run_check=first_run_check,
+    )
 
 
 def _result(problem, rows):

@@ -42,12 +42,13 @@ def _candidates_of(rows):
     return [out[k] for k in sorted(out)]
 
 
-def search(problem, state, runner, log, stored, total, make_rows, columns):
-    """Runs (or replays) every CMA-ES run of ``problem``; returns the RunRecords.
+def search(problem, state, log, stored, total, make_rows, columns):
+    """Runs (or replays) every CMA-ES run of ``problem``: a generator that yields the tasks of
+    each generation to run (``TuneStudy.ask``) and is sent back {key: row} of the rows done;
+    returns (the RunRecords, the generations reached).
 
     Args:
         state: the TuneState; generations below ``stored`` are replayed from it.
-        runner: runs the tasks of a generation.
         log: progress lines.
         total: the ceiling of generations over all runs, the start's included (for the log).
         make_rows: ``(generation, index, candidate, runs, value, feasible, restart) -> rows``.
@@ -78,9 +79,15 @@ def search(problem, state, runner, log, stored, total, make_rows, columns):
                 feasible = [bool(r["feasible"]) for r in firsts]
             else:
                 candidates = optimizer.ask(problem.candidate, spec.max_tries)
-                running = [c for c in candidates if not c.refused]
-                tasks = [t for c in running for t in problem.tasks(c.mapping)]
-                results = iter(stop_on_integrator(runner.map(tasks)))
+                keys = {"restart": restart, "generation": generation}
+                tasks = [
+                    t
+                    for k, c in enumerate(candidates)
+                    if not c.refused
+                    for t in problem.tasks(c.mapping, columns=dict(keys, candidate=k + 1))
+                ]
+                done = yield tasks
+                results = iter(stop_on_integrator([done[task_key(t)] for t in tasks]))
                 rows, values = [], []
                 for k, c in enumerate(candidates):
                     runs = [] if c.refused else [next(results) for _ in problem.samples]
@@ -112,6 +119,12 @@ def search(problem, state, runner, log, stored, total, make_rows, columns):
             generation += 1
         records.append(record)
     return records, generation
+
+
+def task_key(task):
+    """A tune task's key in its store: (restart, generation, candidate, sample)."""
+    c = task.columns
+    return c["restart"], c["generation"], c["candidate"], task.sample
 
 
 def stop_on_integrator(rows):

@@ -26,27 +26,17 @@ def claim(out_dir, digest, what, inputs, field="--out"):
     {file: SHA-256}) and that every stored part is stamped with ``digest``; ConfigError if it
     holds anything else. Returns the TuneState of the folder."""
     writable_dir(out_dir, field)
-    state = TuneState(out_dir, digest, what, inputs)
-    if state.store.open(field):
-        state.store.verify(field=field)  # every part, not only generations 0, 1, ...
-    return state
+    store = StudyStore(out_dir, "tune", digest, name=what, inputs=inputs, table=EVALUATIONS)
+    if store.open(field):
+        store.verify(field=field)  # every part, not only generations 0, 1, ...
+    return TuneState(store)
 
 
 class TuneState:
-    """The generations of one tune stored in ``out_dir`` (0: the start; g: generation g)."""
+    """The generations of one tune stored in its store (0: the start; g: generation g)."""
 
-    def __init__(self, out_dir, digest, what, inputs):
-        self.out_dir = out_dir
-        self.store = StudyStore(
-            out_dir,
-            "tune",
-            digest,
-            name=what,
-            inputs=inputs,
-            table=EVALUATIONS,
-            keys=("restart", "generation", "candidate", "sample"),
-            infer=False,
-        )
+    def __init__(self, store):
+        self.store = store
 
     def part(self, generation):
         return self.store.part_path(f"part-{generation:05d}")
