@@ -17,6 +17,12 @@ from ..controllers import controller_title
 from .paper import PAPER_TABLE2, PAPER_TABLE3_CHANGE
 
 
+def heading(title, description=""):
+    """A page's first lines: ``# title``, then its description (if any), each followed by a
+    blank line."""
+    return [f"# {title}", ""] + ([description, ""] if description else [])
+
+
 def title_of(name, titles=None):
     """The title of the controller ``name``: ``titles[name]`` if given, else its spec's."""
     return (titles or {}).get(name) or controller_title(name)

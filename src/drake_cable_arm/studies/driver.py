@@ -57,10 +57,10 @@ class Study(Protocol):
         """(hash, canonical text, {input file: SHA-256})."""
 
     def schema(self):
-        """The pyarrow schema of every part, or None (each part typed by its rows)."""
+        """The pyarrow schema of every part (without it: each part typed by its rows)."""
 
     def expected(self):
-        """{key tuple} a stored record may have (None: any); another is refused."""
+        """{key tuple} a stored record may have (without it: any); another is refused."""
 
     def first_runs(self) -> list:
         """The RunSpecs the first-run integrator check runs."""
@@ -218,7 +218,7 @@ def make_store(study, out_dir):
         stamp_column=getattr(study, "stamp_column", None),
         infer=getattr(study, "infer", True),
     )
-    store.schema = study.schema()
+    store.schema = study.schema() if hasattr(study, "schema") else None
     return store
 
 
@@ -226,7 +226,7 @@ def open_store(study, out_dir):
     """The study's store in ``out_dir``, claimed and verified (see the module docstring)."""
     store = make_store(study, out_dir)
     if store.open():
-        store.verify(study.expected())
+        store.verify(study.expected() if hasattr(study, "expected") else None)
         required = getattr(study, "required", None)
         if required:
             store.require(*required)

@@ -9,7 +9,6 @@ API (everything a backend needs; a Dask backend can reuse ``interrupt_signals`` 
 
     with TaskPool(jobs) as pool:                       # jobs == 1: runs in this process
         results = pool.map(fn, tasks, on_result=None)  # fn(*task) per task, in task order
-    results = run_tasks(fn, tasks, jobs, on_result)    # the same, one call
 
 * ``on_result(index, result)`` runs in this process as each task finishes (completion order);
   use it to report progress or to save.
@@ -364,12 +363,6 @@ def _lost_workers(processes, wait_s=1.0):
         time.sleep(0.05)
     how.sort(key=lambda item: item[0])  # stable: the lost one first
     return how[0][1] if how else ""
-
-
-def run_tasks(fn, tasks, jobs=1, on_result=None):
-    """``TaskPool(jobs).map(fn, tasks, on_result)`` in one call."""
-    with TaskPool(jobs) as pool:
-        return pool.map(fn, tasks, on_result)
 
 
 def _main_thread():

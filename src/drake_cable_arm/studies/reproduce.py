@@ -202,12 +202,6 @@ class ReproduceStudy:
         digest, inputs, canonical = self.identity_
         return digest, canonical, inputs
 
-    def schema(self):
-        return None
-
-    def expected(self):
-        return None
-
     def first_runs(self):
         return [self.runs[ref, self.controllers[0]] for ref in self.scenarios]
 
@@ -385,14 +379,8 @@ def reproduce(
     if out_dir is None:
         raise ConfigError("--out is required: the folder the study's runs are saved in", "--out")
     writable_dir(out_dir, "--out")
-    options = dict(
-        duration=duration,
-        replicates=replicates,
-        csv=csv,
-        figures=figures,
-        figure_format=figure_format,
-        dpi=dpi,
-    )
+    options = {"duration": duration, "replicates": replicates, "csv": csv}
+    options.update(figures=figures, figure_format=figure_format, dpi=dpi)
     # Every table names a controller by its title.
     options["titles"] = distinct_titles(
         [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}

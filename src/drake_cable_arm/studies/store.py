@@ -108,20 +108,6 @@ class StudyStore:
         self.manifest = os.path.join(out_dir, f"{kind}.json")
         self.schema = None  # set by the study: every part is written with it
 
-    @classmethod
-    def of(cls, out_dir, kind, study, **kw):
-        """The store of ``study``, a spec with ``hash()``, ``name``, ``inputs`` (its input
-        files' SHA-256) and ``canonical()`` (a campaign's, a margin's)."""
-        return cls(
-            out_dir,
-            kind,
-            study.hash(),
-            name=study.name,
-            inputs=study.inputs,
-            canonical=study.canonical(),
-            **kw,
-        )
-
     # -- the folder -------------------------------------------------------------------------
 
     def check(self, field="--out"):

@@ -118,30 +118,12 @@ class CampaignStudy:
         return rows
 
 
-def run_campaign(
-    campaign,
-    out_dir,
-    workers=None,
-    scheduler=None,
-    log=print,
-    figures=True,
-    figure_format="png",
-    dpi=300,
-    first_run_check=False,
-):
+def run_campaign(campaign, out_dir, *, figures=True, figure_format="png", dpi=300, **run):
     """Runs ``campaign`` into ``out_dir`` (resuming what is there); returns the rows. Figures
-    as ``figure_format`` (png, svg, pdf) at ``dpi``. ``first_run_check``: check the
-    integrator on the base scenario first when its arm or simulator block is new
-    (``loop.first_run``)."""
-    study = CampaignStudy(campaign, figures, figure_format, dpi)
-    return run_study(
-        study,
-        out_dir,
-        workers=workers,
-        scheduler=scheduler,
-        log=log,
-        first_run_check=first_run_check,
-    )
+    as ``figure_format`` (png, svg, pdf) at ``dpi``; ``run``: ``driver.run_study``'s
+    ``workers``, ``scheduler``, ``log`` and ``first_run_check`` (the integrator checked on the
+    base scenario first when its arm or simulator block is new, ``loop.first_run``)."""
+    return run_study(CampaignStudy(campaign, figures, figure_format, dpi), out_dir, **run)
 
 
 def write_samples(campaign, samples, out_dir, log):

@@ -29,7 +29,13 @@ from ...reporting.statistics import (
     paired_comparisons,
     stream_seed,
 )
-from ...reporting.tables import distinct_titles, rows_to_csv, rows_to_markdown, title_of
+from ...reporting.tables import (
+    distinct_titles,
+    heading,
+    rows_to_csv,
+    rows_to_markdown,
+    title_of,
+)
 
 WINNER_METRIC = "rmse_deg_w0_sum"
 
@@ -186,9 +192,7 @@ def markdown(campaign, rows, long_rows, paired=None):
     if paired is None:
         paired = paired_table(campaign, rows)
     names = titles(campaign)
-    lines = [f"# Campaign {campaign.name}", ""]
-    if campaign.description:
-        lines += [campaign.description, ""]
+    lines = heading(f"Campaign {campaign.name}", campaign.description)
     lines += [
         f"Scenario {campaign.scenario.name} ({campaign.scenario.duration:g} s), "
         f"{campaign.samples} samples per controller"

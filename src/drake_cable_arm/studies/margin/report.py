@@ -5,7 +5,7 @@ range), ``summary.md`` and a figure of the boundaries."""
 import os
 
 from ...files import atomic_write
-from ...reporting.tables import distinct_titles, rows_to_csv, rows_to_markdown
+from ...reporting.tables import distinct_titles, heading, rows_to_csv, rows_to_markdown
 from .run import criterion, decisive, failure_cause, is_stable, sample_of
 
 COLUMNS = (
@@ -120,9 +120,7 @@ def markdown(spec, margins, rows, wall, reused=0):
         else f"to a tolerance of {spec.tolerance:g} (bisected on {2**spec.levels} steps)"
     )
     failure = " or ".join(criteria_text(spec))
-    lines = [f"# Margin {spec.name}", ""]
-    if spec.description:
-        lines += [spec.description, ""]
+    lines = heading(f"Margin {spec.name}", spec.description)
     lines += [
         f"Scenario {spec.scenario.name} ({spec.scenario.duration:g} s); parameter "
         f"`{spec.parameter}` over [{spec.low:g}, {spec.high:g}], {what}; unstable means "

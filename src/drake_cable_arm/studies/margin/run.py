@@ -99,12 +99,6 @@ class MarginStudy:
     def identity(self):
         return self.spec.hash(), self.spec.canonical(), self.spec.inputs
 
-    def schema(self):
-        return None  # each part typed by its rows
-
-    def expected(self):
-        return None
-
     def first_runs(self):
         from ...scenario import resolve_run
 
@@ -199,27 +193,11 @@ class MarginStudy:
         return margins, rows
 
 
-def run_margin(
-    spec,
-    out_dir,
-    workers=None,
-    scheduler=None,
-    log=print,
-    figures=True,
-    figure_format="png",
-    dpi=300,
-    first_run_check=False,
-):
+def run_margin(spec, out_dir, *, figures=True, figure_format="png", dpi=300, **run):
     """Runs (or resumes) ``spec`` into ``out_dir``, holding the folder's lock; returns (margin
-    rows, every run's row)."""
-    return run_study(
-        MarginStudy(spec, figures, figure_format, dpi),
-        out_dir,
-        workers=workers,
-        scheduler=scheduler,
-        log=log,
-        first_run_check=first_run_check,
-    )
+    rows, every run's row). ``run``: ``driver.run_study``'s ``workers``, ``scheduler``,
+    ``log`` and ``first_run_check``."""
+    return run_study(MarginStudy(spec, figures, figure_format, dpi), out_dir, **run)
 
 
 def margins_text(margins):

@@ -256,12 +256,6 @@ class TuneStudy:
     def identity(self):
         return self.spec.digest(), "", self.spec.inputs
 
-    def schema(self):
-        return None
-
-    def expected(self):
-        return None
-
     def first_runs(self):
         from ...scenario import resolve_run
 
