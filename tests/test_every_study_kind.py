@@ -12,6 +12,9 @@ each run takes, aside):
     foreign-part          a Parquet part of another kind's study copied into the records
     oversized             a plan above the kind's stated bound (grid points, replicates, budget)
     bad-grid-list         a list-valued grid value of the wrong type (kinds with a grid)
+    damaged-manifest      the study's ``<kind>.json`` cut short
+    planted-part          a FIFO, or a link to ``/dev/zero``, where a Parquet part is expected
+    fifo-input            a FIFO where an input file (the gains file) is expected
 
 and list-valued grid values a kind with a grid accepts are stored as ``path[i]`` columns.
 """
@@ -91,12 +94,19 @@ class Work:
 
 
 def snapshot(folder):
-    """{relative path: bytes} of every file below ``folder`` but the folder lock."""
+    """{relative path: bytes} of every file below ``folder`` but the folder lock (a link or a
+    FIFO, never read: what it is)."""
     out = {}
     for d, _, names in os.walk(folder):
         for name in names:
             path = os.path.join(d, name)
-            if os.path.relpath(path, folder) != ".lock":
+            if os.path.relpath(path, folder) == ".lock":
+                continue
+            if os.path.islink(path):
+                out[os.path.relpath(path, folder)] = "link to " + os.readlink(path)
+            elif not os.path.isfile(path):
+                out[os.path.relpath(path, folder)] = "not a regular file"
+            else:
                 out[os.path.relpath(path, folder)] = Path(path).read_bytes()
     return out
 
@@ -152,6 +162,49 @@ def test_a_part_of_another_study_is_refused_by_every_kind(work, capsys, kind):
     table = TABLE.get(kind, "runs.parquet")
     assert f"{table}/part-foreign.parquet is not a part of" in line, line
     assert kind in line, line
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_damaged_manifest_is_refused_by_every_kind(work, capsys, kind):
+    manifest = work.out(kind) / f"{kind}.json"
+    original = manifest.read_bytes()
+    manifest.write_bytes(original[: len(original) // 2])
+    try:
+        line = refused(capsys, work.argv(kind), work.out(kind))
+    finally:
+        manifest.write_bytes(original)
+    assert f"{kind}.json is damaged" in line, line
+
+
+@pytest.mark.parametrize("planted", ["fifo", "dev-zero"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_fifo_or_device_where_a_part_is_expected_is_refused_by_every_kind(
+    work, capsys, kind, planted
+):
+    path = work.table(kind) / "part-planted.parquet"
+    if planted == "fifo":
+        os.mkfifo(path)
+    else:
+        os.symlink("/dev/zero", path)
+    try:
+        line = refused(capsys, work.argv(kind), work.out(kind))
+    finally:
+        path.unlink()
+    assert "part-planted.parquet" in line, line
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_fifo_where_an_input_file_is_expected_is_refused_by_every_kind(work, capsys, kind):
+    path = work.dir / "g.yaml"
+    original = path.read_bytes()
+    path.unlink()
+    os.mkfifo(path)
+    try:
+        line = refused(capsys, work.argv(kind), work.out(kind))
+    finally:
+        path.unlink()
+        path.write_bytes(original)
+    assert "g.yaml" in line, line
 
 
 OVERSIZED = {  # kind: (spec text added, extra argv, fragment of the line)
@@ -264,3 +317,19 @@ def test_a_margin_names_a_gains_file_of_its_grid_or_of_its_written_out_gains(wor
     finally:
         path.write_text(GAINS)
     assert f"holds margin margin-grid run with other content of '{path}'" in line, line
+
+
+def test_every_kind_runs_through_the_one_driver(work, capsys, monkeypatch):
+    from drake_cable_arm.studies import driver
+
+    opened = []
+    real = driver.open_store
+
+    def recording(study, out_dir):
+        opened.append((study.kind, os.path.realpath(out_dir)))
+        return real(study, out_dir)
+
+    monkeypatch.setattr(driver, "open_store", recording)
+    for kind in KINDS:  # a resume: every run is stored
+        assert main(work.argv(kind)) == 0, capsys.readouterr().err
+    assert opened == [(kind, os.path.realpath(work.out(kind))) for kind in KINDS]
