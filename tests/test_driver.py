@@ -59,3 +59,61 @@ def test_the_old_engine_names_still_load_with_a_deprecation_warning(name):
         from drake_cable_arm.studies.campaign import load_campaign  # not moved: no warning
 
     assert callable(load_campaign)
+
+
+def _margin_rounds(study, boundary, done, workers, stop_after=None):
+    """Drives ``study.ask`` as the driver does, each task's row stable below ``boundary``
+    (a row the judging reads: diverged, verdicts); returns the tasks asked, in rounds."""
+    rounds = []
+    while (tasks := study.ask(done, workers)) is not None:
+        assert tasks and not [t for t in tasks if (t.sample, t.controller) in done]
+        rounds.append(tasks)
+        for t in tasks:
+            value = t.columns["value"]
+            done[t.sample, t.controller] = {
+                "sample": t.sample,
+                "controller": t.controller,
+                "diverged": False,
+                "verdicts": "growing" if value >= boundary else "bounded",
+            }
+        if stop_after is not None and len(rounds) == stop_after:
+            break
+    return rounds
+
+
+@pytest.mark.parametrize("boundary", [1, 5, 9, 20])
+def test_a_margin_asks_round_by_round_and_a_resume_replays_the_same_path(boundary):
+    from drake_cable_arm.studies.margin.run import MarginStudy
+    from drake_cable_arm.studies.margin.spec import margin_from_data
+
+    spec = margin_from_data(
+        {
+            "scenario": "paper-experiment-1",
+            "controllers": ["sm_sta"],
+            "parameter": "delay_samples",
+            "range": [0, 12],
+        }
+    )
+    answers = []
+    for workers in (1, 3):
+        done = {}
+        _margin_rounds(MarginStudy(spec), boundary, done, workers)
+        (search,) = MarginStudy(spec).searches(done)
+        answers.append((search.outcome, search.stable, search.unstable))
+    assert answers[0] == answers[1]
+    if 0 < boundary <= 12:
+        assert answers[0] == ("boundary", boundary - 1, boundary)
+    else:
+        assert answers[0][0] == "stable"
+    # Stopped after two rounds, then resumed from the rows done: nothing asked twice, the
+    # same answer, and the rows the plain run asks for.
+    done = {}
+    first = _margin_rounds(MarginStudy(spec), boundary, done, 1, stop_after=2)
+    rest = _margin_rounds(MarginStudy(spec), boundary, done, 1)
+    plain = {}
+    every = _margin_rounds(MarginStudy(spec), boundary, plain, 1)
+    asked = [(t.sample, t.controller) for r in first + rest for t in r]
+    assert len(asked) == len(set(asked))
+    assert sorted(asked) == sorted((t.sample, t.controller) for r in every for t in r)
+    (search,) = MarginStudy(spec).searches(done)
+    assert (search.outcome, search.stable, search.unstable) == answers[0]
