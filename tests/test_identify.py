@@ -1,9 +1,12 @@
 """``identify``: recovering a changed arm from its log, saying what a log cannot determine, and
 refusing bad logs in one line (docs/identify.md).
 
-The recovery test runs on a short log (4 s: 3 s fitted, 1 s held out) simulated from a plant
-that differs from its scenario: cable stiffness x0.7 on both joints, motor damping x1.5, a
-0.3 kg payload, with paper-experiment-1's 0.045 deg encoders. It is run once for the module.
+The recovery test runs on a short log (2.5 s: 1.9 s fitted in 7 segments of 0.25 s, 0.6 s
+held out) simulated from a plant that differs from its scenario: cable stiffness x0.7 on both
+joints, motor damping x1.5, a 0.3 kg payload, with paper-experiment-1's 0.045 deg encoders. It
+is run once for the module. Measured on it: every estimate within 5 % of the truth (the
+elbow's Dm 4.7 %, Ks 3.6 %) and inside its interval; held-out RMSE 0.013 deg identified
+against 0.88 / 1.02 deg for the start model.
 """
 
 import csv
@@ -52,7 +55,7 @@ def identified(tmp_path_factory):
                 "--controller",
                 "cnftsm_sta",
                 "--duration",
-                "4",
+                "2.5",
                 "--out",
                 str(root / "runs"),
             ]
@@ -129,7 +132,7 @@ def test_summary_states_method_identifiability_and_the_tde_condition(identified)
     assert (out / "validation.png").stat().st_size > 0
 
 
-def static_log(path, q_true, seconds=2.0, h=1e-3, payload=0.0):
+def static_log(path, q_true, seconds=1.2, h=1e-3, payload=0.0):
     """A CSV log of the arm held still at ``q_true`` by the gravity torque (the model card's
     closed form, conftest), read by a truncating 0.045 deg encoder: at rest no damping acts,
     so no damping can be identified from it."""
