@@ -19,15 +19,18 @@ demo: $(STAMP)
 
 # The suite on two xdist workers (tests sharing a session fixture share a worker: --dist
 # loadgroup), then the real-time bridge tests alone, as they measure deadlines on a quiet machine.
+# The work goes out in tests/conftest.py's order, the longest first (--no-loadscope-reorder:
+# not xdist's own, by the number of tests in a group), so that both workers end together.
 PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider
+XDIST := -n 2 --dist loadgroup --no-loadscope-reorder
 
 test: $(STAMP)
-	$(PYTEST) -n 2 --dist loadgroup -m "not serial" --durations=20 tests
+	$(PYTEST) $(XDIST) -m "not serial" --durations=20 tests
 	$(PYTEST) -m serial tests
 
 # The edit loop: no subprocess studies, no bridge processes, no Chromium (tests marked slow).
 quick: $(STAMP)
-	$(PYTEST) -n 2 --dist loadgroup -m "not slow and not serial" tests
+	$(PYTEST) $(XDIST) -m "not slow and not serial" tests
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -57,10 +57,16 @@ def planar_2r(q, v, payload_mass=0.0, g=GRAVITY):
 @pytest.fixture(scope="session", autouse=True)
 def _integrator_check_cache(tmp_path_factory):
     """The first-run integrator checks (``loop.first_run``) cache into a folder of this test
-    session, never the user's ~/.cache (subprocesses inherit it)."""
-    import os
-
-    os.environ["DRAKE_CABLE_ARM_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+    run, never the user's ~/.cache (subprocesses inherit it). Under xdist the workers share
+    one, in the run's base folder (each worker's basetemp is a folder of it), so that a check
+    is run once per run, not once per worker (an entry is written atomically); a test of the
+    check itself points the variable at a folder of its own."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        folder = tmp_path_factory.getbasetemp().parent / "integrator-check-cache"
+        folder.mkdir(exist_ok=True)
+    else:
+        folder = tmp_path_factory.mktemp("cache")
+    os.environ["DRAKE_CABLE_ARM_CACHE"] = str(folder)
 
 
 @pytest.fixture(scope="session")
@@ -138,6 +144,23 @@ def run_subprocess(*args, cwd):
         text=True,
         timeout=300,
     )
+
+
+def run_in_process(*args, cwd):
+    """The command run by ``cli.main`` in this process, from the folder ``cwd``: what a test
+    whose point is not the process boundary checks (its exit code, what it printed, its files)
+    without the start of a fresh interpreter. Returns what ``run_subprocess`` does (returncode,
+    stdout, stderr)."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from drake_cable_arm.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.chdir(cwd), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in args])
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def all_files(folder):
@@ -311,7 +334,13 @@ SLOW_FILES = {
 def pytest_collection_modifyitems(config, items):
     """Marks the real-time tests serial, the files of SLOW_FILES slow, and keeps on one xdist
     worker the tests of a module that share a module- or class-scoped fixture (else each
-    worker that gets one of them computes the fixture again)."""
+    worker that gets one of them computes the fixture again).
+
+    Then orders the tests the longest work first: the slow groups (one unit of xdist's work
+    each, sent to one worker whole), the other slow tests, then the many fast ones. xdist
+    hands the units out in this order (``make test`` passes ``--no-loadscope-reorder``) as
+    the workers ask for more, so the fast tests at the end fill whichever worker is ahead and
+    the two end together; a long group sent last would keep one worker busy alone."""
     for item in items:
         if item.path.name in SERIAL_FILES:
             item.add_marker(pytest.mark.serial)
@@ -319,6 +348,13 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.slow)
         if item.get_closest_marker("xdist_group") is None and _shares_a_fixture(item):
             item.add_marker(pytest.mark.xdist_group(item.path.name))
+    items.sort(key=_longest_first)  # stable: within a rank, the collection's order
+
+
+def _longest_first(item):
+    slow = item.get_closest_marker("slow") is not None
+    grouped = item.get_closest_marker("xdist_group") is not None
+    return (not slow, not grouped)
 
 
 def _shares_a_fixture(item):

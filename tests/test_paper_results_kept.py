@@ -15,13 +15,15 @@ from numpy.testing import assert_allclose
 
 from drake_cable_arm.reporting.metrics import compute_metrics
 
-# The runs are conftest's paper_logs, shared with tests/test_closed_loop.py (one worker).
-pytestmark = pytest.mark.xdist_group("paper_runs")
+# The runs are conftest's paper_logs. The simulation study's are shared with
+# tests/test_closed_loop.py (its tests and these share one xdist worker: the group
+# "paper_runs"); each experiment run is used by one test alone, so those spread over workers.
 REFERENCE = json.loads((Path(__file__).parent / "data" / "paper_reference.json").read_text())
 CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("paper_runs")
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_simulation_study_q_is_kept(paper_logs, controller):
     q = paper_logs("paper-simulation", controller)[1]["q"][::100]
