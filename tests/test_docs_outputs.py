@@ -118,6 +118,10 @@ def written(folder):
     )
 
 
+# Figures at the lowest resolution allowed: what is checked here is their names.
+LOW_DPI = ["--dpi", "50"]
+
+
 def _study(tmp, name, text, argv):
     spec = tmp / f"{name}.yaml"
     spec.write_text(text)
@@ -148,14 +152,15 @@ def folders(tmp_path_factory):
                 "--csv",
                 "--replicates",
                 "2",
-                "--dpi",
-                "50",
+                *LOW_DPI,
             ],
         ),  # fmt: skip
         "campaign": _study(
-            tmp, "campaign", CAMPAIGN, lambda f: ["campaign", str(f), "--workers", "1"]
+            tmp, "campaign", CAMPAIGN, lambda f: ["campaign", str(f), "--workers", "1", *LOW_DPI]
         ),
-        "margin": _study(tmp, "margin", MARGIN, lambda f: ["margin", str(f), "--workers", "1"]),
+        "margin": _study(
+            tmp, "margin", MARGIN, lambda f: ["margin", str(f), "--workers", "1", *LOW_DPI]
+        ),
         "tune": _study(tmp, "tune", TUNE, lambda f: ["tune", str(f), "--workers", "1"]),
         "tune study": _study(
             tmp, "study", TUNE_STUDY, lambda f: ["tune", str(f), "--workers", "1"]
