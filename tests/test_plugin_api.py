@@ -3,9 +3,11 @@ the import paths of release 0.2 (``controllers.tde``) keep working with a Deprec
 that names the new path.
 
 Two plug-ins under tests/data, one written against the 0.2 paths (TDE + PI sliding, one
-integral) and one against the public module (TDE + continuous SM), each run as a user runs
-them, in a fresh interpreter: ``simulate``, a two-sample ``campaign`` (read back with
-``pandas.read_parquet``, as docs/campaigns.md does) and a four-run ``tune``.
+integral) and one against the public module (TDE + continuous SM), each run through
+``simulate``, a two-sample ``campaign`` (read back with ``pandas.read_parquet``, as
+docs/campaigns.md does) and a four-run ``tune``: the old one as a user runs it, in a fresh
+interpreter (what its warnings look like on the command line is under test), the public one
+through ``cli.main`` in this process (where any warning is an error).
 
 These tests guard against a name a plug-in needs that leaves the public module, an old path
 that breaks or warns without naming its replacement (or whose warning the command line hides),
@@ -28,7 +30,7 @@ import yaml
 from numpy.testing import assert_allclose
 
 import drake_cable_arm.controllers.tde as tde
-from conftest import run_subprocess
+from conftest import run_in_process, run_subprocess
 from drake_cable_arm import plugins
 from drake_cable_arm.cli import main
 
@@ -98,10 +100,12 @@ def test_the_laws_against_their_equations_and_the_integral_convention():
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """For each plug-in, in a folder of its own: simulate, campaign and tune, each in a fresh
-    interpreter; {name: (folder, {command: CompletedProcess})}."""
+    """For each plug-in, in a folder of its own: simulate, campaign and tune (the 0.2 one each
+    in a fresh interpreter, the public one in this process); {name: (folder, {command:
+    what it returned, printed and wrote})}."""
     out = {}
     for name, (ref, gain, (low, high)) in PLUGINS.items():
+        run = run_subprocess if name == "pi_sliding" else run_in_process
         work = tmp_path_factory.mktemp(name)
         (work / "campaign.yaml").write_text(
             textwrap.dedent(f"""\
@@ -128,7 +132,7 @@ def runs(tmp_path_factory):
             """)
         )
         done = {
-            "simulate": run_subprocess(
+            "simulate": run(
                 "simulate",
                 "--scenario",
                 "paper-simulation",
@@ -140,7 +144,7 @@ def runs(tmp_path_factory):
                 "runs",
                 cwd=work,
             ),
-            "campaign": run_subprocess(
+            "campaign": run(
                 "campaign",
                 "campaign.yaml",
                 "--out",
@@ -150,9 +154,7 @@ def runs(tmp_path_factory):
                 "--no-figures",
                 cwd=work,
             ),
-            "tune": run_subprocess(
-                "tune", "tune.yaml", "--out", "tuned", "--workers", "1", cwd=work
-            ),
+            "tune": run("tune", "tune.yaml", "--out", "tuned", "--workers", "1", cwd=work),
         }
         out[name] = work, done
     return out
