@@ -423,10 +423,12 @@ def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_pat
     )
     spec, out = campaign(tmp_path, text), tmp_path / "out"
     args = command("campaign", spec, "--out", out, "--no-figures", "--scheduler", scheduler,
-                   "--scheduler-timeout", "8")  # fmt: skip
+                   "--scheduler-timeout", "3")  # fmt: skip
+    # The timeout runs from the loss (the worker joined before the command started): what the
+    # test waits out after the kill, whatever the machine's speed.
     code, err = lose_the_worker(scheduler, tmp_path / "held", args, "a HELD run")
     assert code == 3, err
-    assert "every worker left and none joined within 8 s; 0 of 1 tasks had finished" in err
+    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in err
 
 
 def test_a_result_lost_with_its_worker_while_fetched_is_not_waited_for_for_ever(
