@@ -153,6 +153,8 @@ def test_plugin_and_user_scenario_through_reproduce_on_two_workers(outside, caps
             "0.3",
             "--jobs",
             "2",
+            "--dpi",
+            "50",  # the figures' names and count are checked here, not their resolution
             "--out",
             "study",
         ]
