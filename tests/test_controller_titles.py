@@ -14,7 +14,7 @@ import io
 from pathlib import Path
 from types import SimpleNamespace
 
-from conftest import run_subprocess
+from conftest import run_in_process
 from drake_cable_arm.controllers import BUILTIN
 from drake_cable_arm.studies.campaign.summary import paired_markdown
 from drake_cable_arm.studies.reproduce import reproduce
@@ -94,7 +94,7 @@ def test_campaign_summary_names_controllers_by_title(tmp_path):
         "grid: {plant.payload_mass: [0.0, 0.5]}\n"
     )
     out = tmp_path / "out"
-    done = run_subprocess(
+    done = run_in_process(
         "campaign", spec, "--out", out, "--workers", "1", "--no-figures", cwd=tmp_path
     )
     assert done.returncode == 0, done.stderr

@@ -157,11 +157,11 @@ def test_a_plugin_that_raises_mid_run_is_a_controller_error_row_with_its_text(tm
 
 
 def test_the_command_line_names_it_on_one_line(tmp_path):
-    from conftest import run_subprocess
+    from conftest import run_in_process
 
     path = tmp_path / "raises.py"
     path.write_text(PLUGIN)
-    done = run_subprocess(
+    done = run_in_process(
         "simulate",
         "--scenario",
         "paper-simulation",

@@ -6,7 +6,7 @@ the paper's experiment gains."""
 import pytest
 from numpy.testing import assert_allclose
 
-from conftest import run_subprocess
+from conftest import run_in_process
 from drake_cable_arm.controllers import load_gains
 from drake_cable_arm.controllers.cnftsm_sta import PRESETS
 from drake_cable_arm.scenario import load_scenario, resolve_run
@@ -70,7 +70,7 @@ def test_a_scenario_file_with_a_wrong_map_exits_2_on_one_line(tmp_path):
     path.write_text(
         "base: three-joint-demo\ngains: {cnftsm_sta: {preset: paper-experiment, joints: [1, 2]}}\n"
     )
-    done = run_subprocess("validate", path, "--controller", "cnftsm_sta", cwd=tmp_path)
+    done = run_in_process("validate", path, "--controller", "cnftsm_sta", cwd=tmp_path)
     assert done.returncode == 2
     assert "gains.cnftsm_sta.joints = [1.0, 2.0] has 2 entries but the arm has 3 joints" in (
         done.stdout + done.stderr

@@ -9,7 +9,7 @@ import itertools
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import run_subprocess
+from conftest import run_in_process, run_subprocess
 from drake_cable_arm.studies.margin import load_margin, margin_from_data
 from drake_cable_arm.studies.margin.run import failure_cause, is_stable
 from drake_cable_arm.studies.margin.search import Search, depth_for, midpoint, run_searches
@@ -128,7 +128,7 @@ def test_the_builtin_study_loads():
 def test_the_cli_refuses_a_bad_spec_on_one_line(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text("parameter: delay_samples\nrange: [0, six]\n")
-    done = run_subprocess("margin", path, "--out", tmp_path / "out", cwd=tmp_path)
+    done = run_in_process("margin", path, "--out", tmp_path / "out", cwd=tmp_path)
     assert done.returncode == 2
     assert done.stderr.startswith("drake-cable-arm: error: range = [0, 'six'] must be")
     assert done.stderr.count("\n") == 1
@@ -170,7 +170,7 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
     assert '<img src="figures/margins.png"' in page and 'href="margins.csv"' in page
     assert "<figcaption>" in page and "| Controller 2" not in page
     assert "<td>Controller 2 (TDE + SM + STA)</td>" in page
-    again = run_subprocess("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    again = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert "5 runs (5 reused)" in again.stdout
     with open(out / "margins.csv") as f:

@@ -10,7 +10,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import run_subprocess
+from conftest import run_in_process
 from drake_cable_arm.reporting.margin_figure import CRITERION_LABEL, build_margin_figure
 from drake_cable_arm.studies.margin import margin_from_data
 from drake_cable_arm.studies.margin.report import margin_rows
@@ -186,7 +186,7 @@ def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_p
     path = tmp_path / "m.yaml"
     path.write_text(SPEC_150.format(scenario=scenario))
     out = tmp_path / "out"
-    done = run_subprocess("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    done = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     with open(out / "margins.csv") as f:
         (row,) = list(csv.DictReader(f))
@@ -197,7 +197,7 @@ def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_p
     summary = (out / "summary.md").read_text()
     assert "(`fail_on`: diverged, growing)" in summary
     path.write_text(SPEC_150.format(scenario=scenario) + "fail_on: [diverged]\n")
-    again = run_subprocess("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    again = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert "2 runs (2 reused)" in again.stdout
     with open(out / "margins.csv") as f:
@@ -214,7 +214,7 @@ def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_p
         ),
         part,
     )
-    refused = run_subprocess("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    refused = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert refused.returncode == 2
     assert refused.stderr.strip().splitlines() == [
         f"drake-cable-arm: error: --out {str(out)!r}: runs.parquet/{part.name} lacks the "
