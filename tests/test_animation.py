@@ -9,7 +9,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from conftest import chromium_screenshot, one_error_line, run_subprocess
+from conftest import chromium_screenshot, one_error_line, run_in_process, run_subprocess
 from drake_cable_arm import cli
 from drake_cable_arm.plant.arm_model import default_urdf_path
 from drake_cable_arm.reporting import animation
@@ -168,7 +168,7 @@ def test_a_failed_page_after_the_run_keeps_the_logs(tmp_path, capsys, monkeypatc
 
 
 def test_bad_animation_path_is_refused_before_the_run(tmp_path):
-    proc = run_subprocess(
+    proc = run_in_process(
         "simulate",
         "--scenario",
         "paper-simulation",
