@@ -22,16 +22,14 @@ import os
 import re
 import subprocess
 import sys
-from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
-from io import StringIO
 from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from conftest import all_files, run_subprocess
+from conftest import all_files, run_in_process, run_subprocess
 from drake_cable_arm.cli import main
 from drake_cable_arm.controllers import CONTROLLERS as SPECS
 from drake_cable_arm.scenario import BUILTIN
@@ -110,16 +108,8 @@ def simulated(request, tmp_path_factory):
         "--out",
         work / "out",
     )
-    if how == "subprocess":
-        return scenario, controller, work, run_subprocess(*args, cwd=work)
-    with (
-        pytest.MonkeyPatch.context() as monkeypatch,
-        redirect_stdout(StringIO()) as out,
-        redirect_stderr(StringIO()) as err,
-    ):
-        monkeypatch.chdir(work)
-        code = main([str(a) for a in args])
-    return scenario, controller, work, Done(code, out.getvalue(), err.getvalue())
+    run = run_subprocess if how == "subprocess" else run_in_process
+    return scenario, controller, work, run(*args, cwd=work)
 
 
 def test_simulate_exits_zero_and_reports(simulated):
