@@ -4,7 +4,7 @@ import argparse
 import math
 
 
-def _number(text: str) -> float:
+def number(text: str) -> float:
     """``float(text)``, or the argparse error that it is not a number."""
     try:
         return float(text)
@@ -14,7 +14,7 @@ def _number(text: str) -> float:
 
 def _above_zero(text: str) -> float:
     """A number > 0, inf allowed (a caller says the upper end)."""
-    x = _number(text)
+    x = number(text)
     if not x > 0:  # also nan
         raise argparse.ArgumentTypeError(f"{text} is not allowed: must be > 0")
     return x
@@ -32,7 +32,7 @@ def number_in(high, unit=""):
     """An argparse type: a number in (0, high] (its message says that range, with ``unit``)."""
 
     def parse(text):
-        x = _number(text)
+        x = number(text)
         if not (math.isfinite(x) and 0 < x <= high):
             raise argparse.ArgumentTypeError(
                 f"{text} is not allowed: give a number in (0, {high:g}]{' ' + unit if unit else ''}"
@@ -86,6 +86,11 @@ def duration(text: str) -> float:
     return x
 
 
+def add_duration(parser, help):
+    """``--duration`` (``duration``, default None: the scenario's), with its ``help``."""
+    parser.add_argument("--duration", type=duration, default=None, help=help)
+
+
 def jobs(text: str) -> int:
     """A whole number of processes >= 1 (argparse type)."""
     try:
@@ -125,7 +130,7 @@ def add_engine_options(parser):
 def add_study_arguments(parser, spec_help, figures="figures"):
     """SPEC, ``--out`` (re-run to resume), the engine options, ``--no-figures`` and the figure
     options: the command line of a resumable many-run study (campaign, margin);
-    ``study_options`` reads them back."""
+    ``run_study`` reads them back."""
     parser.add_argument("spec", help=spec_help)
     parser.add_argument(
         "--out", required=True, help="output folder (re-run the same SPEC to resume)"
@@ -135,11 +140,18 @@ def add_study_arguments(parser, spec_help, figures="figures"):
     add_figure_options(parser)
 
 
-def study_options(args):
-    """The keyword arguments of ``run_campaign`` / ``run_margin`` from ``add_study_arguments``'s
-    options (ConfigError as ``engine_of``); a new arm's integrator is checked first."""
+def run_study(args, load, run_study_spec) -> int:
+    """The ``run`` of a resumable many-run study command (campaign, margin):
+    ``run_study_spec(load(SPEC), --out, **options)`` with ``add_study_arguments``'s options
+    (the engine's checked first, ConfigError as ``engine_of``; a new arm's integrator is
+    checked first); 0 when it ends."""
+    from ..files import writable_dir
+
     workers, scheduler = engine_of(args)
-    return dict(
+    spec = load(args.spec)
+    run_study_spec(
+        spec,
+        writable_dir(args.out, "--out"),
         workers=workers,
         scheduler=scheduler,
         figures=not args.no_figures,
@@ -147,6 +159,7 @@ def study_options(args):
         dpi=args.dpi,
         first_run_check=True,
     )
+    return 0
 
 
 def engine_of(args):

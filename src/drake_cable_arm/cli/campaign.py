@@ -1,6 +1,6 @@
 """``drake-cable-arm campaign``: a Monte Carlo or grid study over a scenario, resumable."""
 
-from .arguments import add_study_arguments, study_options
+from .arguments import add_study_arguments, run_study
 
 
 def add_parser(sub, name, common):
@@ -14,10 +14,6 @@ def add_parser(sub, name, common):
 
 
 def run(args) -> int:
-    from ..files import writable_dir
     from ..studies.campaign import load_campaign, run_campaign
 
-    options = study_options(args)
-    campaign = load_campaign(args.spec)
-    run_campaign(campaign, writable_dir(args.out, "--out"), **options)
-    return 0
+    return run_study(args, load_campaign, run_campaign)

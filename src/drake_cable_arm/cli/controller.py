@@ -2,7 +2,7 @@
 commands in real time (pair with ``hardware-sim``); latency figures printed and saved. Exit 0
 when it ends, 3 when it stopped on an unsafe output or a diverged loop (its log kept)."""
 
-from .arguments import duration as duration_type
+from .arguments import add_duration
 
 
 def add_parser(sub, name, common):
@@ -38,12 +38,7 @@ def add_parser(sub, name, common):
             f"per joint (default: {'the URDF velocity limit, else ' if 'speed' in what else ''}"
             f"{getattr(blend, default):g}, or 1.5 times the reference's own peak if higher)",
         )
-    p.add_argument(
-        "--duration",
-        type=duration_type,
-        default=None,
-        help="stop this many s after the first status (default: run until SIGINT)",
-    )
+    add_duration(p, "stop this many s after the first status (default: run until SIGINT)")
     return p
 
 
@@ -51,31 +46,20 @@ def run(args) -> int:
     from ..bridge.blend import rejoin_limits, urdf_velocity_limits
     from ..bridge.controller_node import ControllerNode
     from ..bridge.latency import format_summary
-    from ..bridge.limits import (
-        describe_limit,
-        parse_joint_values,
-        parse_torque_limit,
-        per_joint,
-        torque_limit,
-    )
-    from ..bridge.log_stream import LogStream
+    from ..bridge.limits import describe_limit, parse_joint_values, per_joint
     from ..bridge.messages import check_lcm_url
-    from ..bridge.realtime import describe, request_realtime
     from ..bridge.runtime import ReferenceSampler, StopFlag, no_collector_pauses
-    from ..bridge.transport import LcmBus
     from ..errors import SimulationDiverged
-    from ..files import writable_dir
     from ..loop.closed_loop import MakeController
     from ..scenario import load_scenario, resolve_run
-    from .hardware_sim import SAFETY_STOP
+    from .hardware_sim import SAFETY_STOP, open_bus, start_log, torque_limit_of
 
     check_lcm_url(args.lcm)
     run = resolve_run(load_scenario(args.scenario), args.controller, args.gains)
     for note in run.notes:
         print(f"note: {note}", flush=True)
     scenario, n, label = run.scenario, run.num_joints, run.gains_source
-    option = None if args.torque_limit is None else parse_torque_limit(args.torque_limit)
-    tau_max, source = torque_limit(scenario, n, option, allow_none=False)
+    tau_max, source = torque_limit_of(args, run, allow_none=False)
     controller = MakeController(run)
     given = {
         field: None if text is None else per_joint(parse_joint_values(text, field), n, field)
@@ -92,8 +76,7 @@ def run(args) -> int:
         given["--rejoin-speed"],
         given["--rejoin-accel"],
     )
-    bus = LcmBus(args.lcm)  # a port in use or no multicast route: refused before --out is made
-    writable_dir(args.out, "--out")
+    bus = open_bus(args)
     node = ControllerNode(
         scenario,
         controller,
@@ -112,13 +95,9 @@ def run(args) -> int:
         f"{describe_limit(tau_max)} ({source}); {rejoin.describe()}: waiting for statuses",
         flush=True,
     )
-    if args.realtime:
-        print(describe(request_realtime(0)), flush=True)
     code = 0
-    stream = LogStream(
-        args.out, "controller", node.record.columns(), node.log_events(), node.record.progress
-    )
-    print(f"streaming the log to {stream.path}", flush=True)
+    record = node.record
+    stream = start_log(args, 0, "controller", record.columns(), node.log_events(), record.progress)
     with StopFlag() as flag, no_collector_pauses():
         try:
             node.run(args.duration, stop=lambda: flag.stop, on_cycle=stream.tick)

@@ -5,8 +5,7 @@ is saved when it ends. Exit 0 when the run ends, 3 after a safety stop (its log 
 import argparse
 import re
 
-from .arguments import duration as duration_type
-from .arguments import number_in, positive
+from .arguments import add_duration, number, number_in, positive
 
 DEFAULT_OUT = "bridge-logs"
 SAFETY_STOP = 3  # the exit code of a run that stopped safely on a fault
@@ -17,10 +16,7 @@ def bounded_ms(high):
     """An argparse type: a number of ms in [0, high]."""
 
     def parse(text):
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        x = number(text)
         if not 0 <= x <= high:  # also refuses nan and inf
             raise argparse.ArgumentTypeError(f"{text} is outside the allowed range [0, {high:g}]")
         return x
@@ -63,6 +59,40 @@ def add_bridge_options(p, log_name):
     )
 
 
+def torque_limit_of(args, run, **options):
+    """(tau_max, its source in words) of ``--torque-limit`` over the run's scenario
+    (``bridge.limits.torque_limit`` with ``options``)."""
+    from ..bridge.limits import parse_torque_limit, torque_limit
+
+    option = None if args.torque_limit is None else parse_torque_limit(args.torque_limit)
+    return torque_limit(run.scenario, run.num_joints, option, **options)
+
+
+def open_bus(args):
+    """The LcmBus of ``--lcm``, then the ``--out`` folder made: a port in use or no multicast
+    route is refused before --out is made."""
+    from ..bridge.transport import LcmBus
+    from ..files import writable_dir
+
+    bus = LcmBus(args.lcm)
+    writable_dir(args.out, "--out")
+    return bus
+
+
+def start_log(args, cpu, log_name, rows, events, progress):
+    """With ``--realtime``, real-time priority (on ``cpu``, as ``request_realtime`` takes it)
+    and what was granted printed; then the LogStream of ``log_name`` under ``--out``, its path
+    printed."""
+    from ..bridge.log_stream import LogStream
+    from ..bridge.realtime import describe, request_realtime
+
+    if args.realtime:
+        print(describe(request_realtime(cpu)), flush=True)
+    stream = LogStream(args.out, log_name, rows, events, progress)
+    print(f"streaming the log to {stream.path}", flush=True)
+    return stream
+
+
 def add_parser(sub, name, common):
     from ..bridge.messages import COMMAND_CHANNEL, STATUS_CHANNEL
     from ..bridge.watchdog import SAFE_BEHAVIOURS
@@ -78,12 +108,7 @@ def add_parser(sub, name, common):
     )
     p.add_argument("--scenario", required=True, help="built-in name or a .yaml file")
     add_bridge_options(p, "hardware_sim")
-    p.add_argument(
-        "--duration",
-        type=duration_type,
-        default=None,
-        help="run time in s from the first command (default: the scenario's)",
-    )
+    add_duration(p, "run time in s from the first command (default: the scenario's)")
     p.add_argument(
         "--watchdog-ms",
         type=number_in(1000.0, "ms"),
@@ -113,15 +138,11 @@ def add_parser(sub, name, common):
 
 def run(args) -> int:
     from ..bridge.hardware_sim import HardwareSim
-    from ..bridge.limits import describe_limit, parse_torque_limit, torque_limit
-    from ..bridge.log_stream import LogStream
+    from ..bridge.limits import describe_limit
     from ..bridge.messages import check_lcm_url
-    from ..bridge.realtime import describe, request_realtime
     from ..bridge.runtime import StopFlag, no_collector_pauses
-    from ..bridge.transport import LcmBus
     from ..bridge.watchdog import WatchdogConfig
     from ..errors import ConfigError
-    from ..files import writable_dir
     from ..scenario import load_scenario, resolve_run
 
     check_lcm_url(args.lcm)
@@ -129,7 +150,7 @@ def run(args) -> int:
     # lists broadcast, the joint count read once), with any controller's default gains, which
     # the driver never uses (so a scenario's gains for a plug-in cannot stop it).
     run = resolve_run(load_scenario(args.scenario), STATION_CONTROLLER, {}, args.duration)
-    scenario, n = run.scenario, run.num_joints
+    scenario = run.scenario
     if not args.watchdog_ms * 1e-3 >= scenario.period:
         raise ConfigError(
             f"--watchdog-ms {args.watchdog_ms:g} is not allowed: at least one controller "
@@ -138,10 +159,8 @@ def run(args) -> int:
         )
     watchdog = WatchdogConfig(args.watchdog_ms * 1e-3, args.safe, args.damping)
     watchdog.validate(scenario.period)
-    option = None if args.torque_limit is None else parse_torque_limit(args.torque_limit)
-    tau_max, source = torque_limit(scenario, n, option)
-    bus = LcmBus(args.lcm)  # a port in use or no multicast route: refused before --out is made
-    writable_dir(args.out, "--out")
+    tau_max, source = torque_limit_of(args, run)
+    bus = open_bus(args)
     sim = HardwareSim(
         run,
         bus,
@@ -165,10 +184,7 @@ def run(args) -> int:
         ),
         flush=True,
     )
-    if args.realtime:
-        print(describe(request_realtime(-1)), flush=True)
-    stream = LogStream(args.out, "hardware_sim", sim.rows, sim.log_events(), sim.progress)
-    print(f"streaming the log to {stream.path}", flush=True)
+    stream = start_log(args, -1, "hardware_sim", sim.rows, sim.log_events(), sim.progress)
     with StopFlag() as flag, no_collector_pauses():
         logs = sim.run(
             duration, stop=lambda: flag.stop, wait=args.wait_ms * 1e-3, on_sample=stream.tick

@@ -1,7 +1,7 @@
 """``drake-cable-arm margin``: each controller's stability boundary of one scenario parameter,
 by bisection on the campaign engine; resumable, parallel."""
 
-from .arguments import add_study_arguments, study_options
+from .arguments import add_study_arguments, run_study
 
 
 def add_parser(sub, name, common):
@@ -17,10 +17,6 @@ def add_parser(sub, name, common):
 
 
 def run(args) -> int:
-    from ..files import writable_dir
     from ..studies.margin import load_margin, run_margin
 
-    options = study_options(args)
-    spec = load_margin(args.spec)
-    run_margin(spec, writable_dir(args.out, "--out"), **options)
-    return 0
+    return run_study(args, load_margin, run_margin)

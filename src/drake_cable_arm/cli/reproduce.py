@@ -4,7 +4,7 @@ again completes it."""
 
 import argparse
 
-from .arguments import add_figure_options, controller_list, duration, jobs
+from .arguments import add_duration, add_figure_options, controller_list, jobs
 
 
 def replicates(text: str) -> int:
@@ -45,12 +45,7 @@ def add_parser(sub, name, common):
         help="comma-separated names or plug-in references (package.module:NAME, "
         "file.py:NAME; default: the built-ins and installed plug-ins)",
     )
-    p.add_argument(
-        "--duration",
-        type=duration,
-        default=None,
-        help="simulated time of every run in s (default: each scenario's)",
-    )
+    add_duration(p, "simulated time of every run in s (default: each scenario's)")
     p.add_argument(
         "--jobs", type=jobs, default=None, help="parallel processes (default: the number of CPUs)"
     )

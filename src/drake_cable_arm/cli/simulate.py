@@ -4,6 +4,7 @@ metrics saved under ``<out>/<scenario>/``."""
 import os
 
 from ..errors import ConfigError
+from .arguments import add_duration
 from .arguments import duration as duration_type
 
 DEFAULT_OUT = "runs"  # not reproduce's "results": a single run never lands inside a study
@@ -24,12 +25,7 @@ def add_parser(sub, name, common):
         default=None,
         help="a preset name or a .yaml gains file (default: the scenario's)",
     )
-    p.add_argument(
-        "--duration",
-        type=duration_type,
-        default=None,
-        help="simulated time in s (default: the scenario's)",
-    )
+    add_duration(p, "simulated time in s (default: the scenario's)")
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument(
         "--animation",
