@@ -35,6 +35,8 @@ def excerpt(value, limit=EXCERPT_CHARS):
         text = repr(value) if not isinstance(value, str) else repr(value[: limit + 1])
     except RecursionError:  # a self-referencing alias
         text = f"<a recursive {type(value).__name__}>"
+    except Exception:  # noqa: BLE001 - a repr that fails (a plug-in's object) is still named
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 

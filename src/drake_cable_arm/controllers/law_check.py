@@ -11,6 +11,7 @@ import math
 import numbers
 
 from ..errors import ControllerError
+from ..yaml_files import excerpt
 
 # |tau_m| beyond this is no torque a motor gives (N m): the law's output is absurd.
 TORQUE_BOUND = 1e9
@@ -74,13 +75,13 @@ def _checked(out, name, num_integrals, e, e_d, qr_dd, z, t, joint):
 
     if not isinstance(out, (tuple, list)) or len(out) != 3:
         kind = f"{len(out)} values" if isinstance(out, (tuple, list)) else type(out).__name__
-        raise fail(f"returned {kind} ({_short(out)}), not (u, s, integrals)")
+        raise fail(f"returned {kind} ({excerpt(out)}), not (u, s, integrals)")
     u, s, z_next = out
     for label, x in (("u", u), ("s", s)):
         if not _real(x):
-            raise fail(f"returned {label} = {_short(x)} ({type(x).__name__}), not a number")
+            raise fail(f"returned {label} = {excerpt(x)} ({type(x).__name__}), not a number")
     if not isinstance(z_next, (tuple, list)) or not all(_real(x) for x in z_next):
-        raise fail(f"returned integrals = {_short(z_next)}, not a tuple of numbers")
+        raise fail(f"returned integrals = {excerpt(z_next)}, not a tuple of numbers")
     if len(z_next) != num_integrals:
         raise fail(f"returned {len(z_next)} integrals but declares num_integrals = {num_integrals}")
     values = (float(u), float(s), *map(float, z_next))
@@ -105,8 +106,3 @@ def check_torque(name, tau, t, joint, e, e_d, qr_dd, z):
             qr_dd,
             z,
         )
-
-
-def _short(x, limit=60):
-    text = repr(x)
-    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -19,6 +19,7 @@ import sys
 
 from ..errors import ConfigError
 from ..files import check_regular
+from ..yaml_files import excerpt, one_line
 from . import cnftsm_sta, nftsm_fast, sm_sta
 from .spec import ControllerSpec
 
@@ -100,33 +101,25 @@ def _check_spec(spec, ref):
     """What every later step relies on, checked once, named by the reference."""
     problems = []
     if not isinstance(spec.gains_type, type):
-        problems.append(f"gains_type {_short(spec.gains_type)} is not a class")
+        problems.append(f"gains_type {excerpt(spec.gains_type)} is not a class")
     if not isinstance(spec.presets, dict) or not spec.presets:
         problems.append(
-            f"presets = {_short(spec.presets)} must be a non-empty mapping {{name: gains object}}"
+            f"presets = {excerpt(spec.presets)} must be a non-empty mapping {{name: gains object}}"
         )
     elif isinstance(spec.gains_type, type):
         for name, preset in spec.presets.items():
             if not isinstance(name, str) or not isinstance(preset, spec.gains_type):
                 problems.append(
-                    f"presets[{_short(name)}] must be a {spec.gains_type.__name__} under a name"
+                    f"presets[{excerpt(name)}] must be a {spec.gains_type.__name__} under a name"
                 )
                 break
     if not isinstance(spec.title, str):
-        problems.append(f"title = {_short(spec.title)} must be a string")
+        problems.append(f"title = {excerpt(spec.title)} must be a string")
     law_name = getattr(spec.law, "name", None)
     if spec.name is None and not isinstance(law_name, str):
         problems.append("its law has no name and the spec gives none")
     if problems:
         raise ConfigError(f"controller = {ref!r}: {'; '.join(problems)}", path="controller")
-
-
-def _short(value):
-    try:
-        text = repr(value)
-    except Exception:  # noqa: BLE001 - a repr that fails is still named
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _error(err):
@@ -141,9 +134,7 @@ def _error(err):
             where = f" (line {tb.tb_lineno} of {name})"
     if isinstance(err, SystemExit):
         return f"it calls sys.exit({err.code!r}) at import{where}"
-    message = " ".join(str(err).split())
-    if len(message) > 200:
-        message = message[:197] + "..."
+    message = one_line(err, 200)
     return f"{type(err).__name__}{': ' + message if message else ''}{where}"
 
 

@@ -83,7 +83,7 @@ def scenario_files(name_or_path):
         if path in files:
             break
         files.append(path)
-        data, _ = _parse(_read_text(path), path)
+        data, _ = _parse(read_text(path, "scenario"), path)
         ref, relative_to = data.get("base"), path
         if not isinstance(ref, str):
             break
@@ -126,7 +126,7 @@ def _load(ref, chain, relative_to=None):
             path="base",
             file=path,
         )
-    text = _read_text(path)
+    text = read_text(path, "scenario")
     data, base_lines = _parse(text, path)
     base_ref = None
     if "base" in data:
@@ -165,7 +165,7 @@ def _load(ref, chain, relative_to=None):
         )
     except Exception as err:  # noqa: BLE001 - Drake's message, in one line
         raise ConfigError(
-            f"scenario file {path!r}: {_one_line(err)}", path=None, file=path
+            f"scenario file {path!r}: {one_line(err)}", path=None, file=path
         ) from None
     if not is_builtin:  # never a base's name (or figure files): they name the outputs
         if "name" not in data:
@@ -201,10 +201,6 @@ def _stem(path):
     return stem
 
 
-def _read_text(path):
-    return read_text(path, "scenario")
-
-
 def _parse(text, path):
     """(the top-level mapping, the line numbers of its ``base:`` entry); ValueError naming
     the file, line and column of a syntax error or duplicate key."""
@@ -214,7 +210,7 @@ def _parse(text, path):
     if not isinstance(data, dict):
         raise ConfigError(
             f"scenario file {path!r}: the file holds {type(data).__name__} "
-            f"{_short(data)}, not a mapping of scenario keys",
+            f"{excerpt(data)}, not a mapping of scenario keys",
             path=None,
             file=path,
         )
@@ -243,10 +239,6 @@ def _other_key_on(root, line, base_key):
         and (k.start_mark.line == line or v.end_mark.line == line and v.end_mark.column > 0)
         for k, v in root.value
     )
-
-
-_one_line = one_line
-_short = excerpt
 
 
 class _TaggedDumper(yaml.SafeDumper):
@@ -297,7 +289,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
         names = {a.__name__: a for a in options}
         if not isinstance(data, dict):
             return ConfigError(
-                f"{path} = {_short(data)} must be a mapping tagged with one of "
+                f"{path} = {excerpt(data)} must be a mapping tagged with one of "
                 f"{', '.join('!' + n for n in names)}",
                 path=path,
             )
@@ -317,7 +309,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             scalars.append(keys)
             return None
         if not isinstance(data, list):
-            return ConfigError(f"{path} = {_short(data)} must be a list", path=path)
+            return ConfigError(f"{path} = {excerpt(data)} must be a list", path=path)
         for i, item in enumerate(data):
             found = _find_wrong_type(args[0], item, f"{path}[{i}]")
             if found:
@@ -327,7 +319,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
     if fields is not None:
         if not isinstance(data, dict):
             return ConfigError(
-                f"{path or 'the file'} = {_short(data)} must be a mapping of "
+                f"{path or 'the file'} = {excerpt(data)} must be a mapping of "
                 f"{', '.join(sorted(fields))}",
                 path=path or None,
             )
@@ -350,13 +342,13 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
                 )
         return None
     if schema is float and (isinstance(data, bool) or not isinstance(data, (int, float))):
-        return ConfigError(f"{path} = {_short(data)} must be a number", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be a number", path=path)
     if schema is int and (isinstance(data, bool) or not isinstance(data, int)):
-        return ConfigError(f"{path} = {_short(data)} must be a whole number", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be a whole number", path=path)
     if schema is bool and not isinstance(data, bool):
-        return ConfigError(f"{path} = {_short(data)} must be true or false", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be true or false", path=path)
     if schema is str and not isinstance(data, str):
-        return ConfigError(f"{path} = {_short(data)} must be a string", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be a string", path=path)
     return None
 
 
@@ -388,7 +380,7 @@ def _find_untagged_union(options, data, path):
             return _find_wrong_type(option, data, path)
     kinds = [_KINDS.get(typing.get_origin(o) or o, str(o)) for o in options]
     return ConfigError(
-        f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}", path=path
+        f"{path} = {excerpt(data)} must be {' or '.join(dict.fromkeys(kinds))}", path=path
     )
 
 
