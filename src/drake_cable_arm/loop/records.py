@@ -1,11 +1,14 @@
 """A run's record: its aligned logs, the gains it used and its key (``RunResult``), saved as
 ``<out>/<scenario>/<controller>.npz`` (and, on request, ``.csv``) as a unit and loaded back.
 
-The npz is the record (arrays ``t`` and SIGNALS, N x n, compressed; the gains as JSON, their
-source and the run's key); the csv holds the same arrays for a spreadsheet, a unit in each
-column's name (``loop.run_files``).
+The npz is the record (arrays ``t`` and SIGNALS, N x n, every signal in float64, compressed;
+the gains as JSON, their source and the run's key); the csv holds the same arrays to 10
+significant digits for a spreadsheet, a header with a unit in each column's name
+(``t_s,q_ref_1_rad,...``). Both are written as a unit (``files.write_together``), the .npz
+last: a folder never holds a CSV without its .npz, and a run whose .npz is there is complete.
 """
 
+import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -13,8 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers import find_spec
-from ..files import open_regular
-from .run_files import run_file_names, write_run_files
+from ..files import check_outputs, open_regular, write_together
+from .signals import csv_header
 
 # The arrays of every saved run, N x n (units: loop.signals.SIGNAL_UNITS). The plant's v and
 # qdd are in a run's logs but not saved (the default study stays under 40 MB): qdd is
@@ -25,10 +28,10 @@ SIGNALS = (
 )  # fmt: skip
 
 
-def output_names(controller, csv=True):
+def output_names(controller: str, csv: bool = True) -> tuple[str, ...]:
     """The files of one run in its scenario's folder, in the order they are committed (the
     .csv only with ``csv``)."""
-    return run_file_names(controller, csv)
+    return ((f"{controller}.csv",) if csv else ()) + (f"{controller}.npz",)
 
 
 def load_saved_run(out_dir, scenario_name, controller, key, csv=False):
@@ -98,3 +101,32 @@ def saved_gains(npz_path):
     """The gains mapping a saved run recorded ({field: list | float}; ``load_gains`` reads it)."""
     with open_regular(npz_path, "saved log") as f, np.load(f) as data:
         return json.loads(str(data["gains"]))
+
+
+def write_run_files(
+    folder, controller, arrays, recorded, *, csv=True, sliding_unit="rad/s", field="out_dir"
+):
+    """Writes ``arrays`` ({"t": (N,), signal: (N, n)}, in column order) and ``recorded``
+    (0-d arrays: gains, run key) into ``folder``; returns the paths (npz, csv or None)."""
+    paths = check_outputs(folder, output_names(controller, csv), field)
+    npz = paths[-1]
+    buffer = io.BytesIO()  # np.savez seeks, so it writes to memory first
+    np.savez_compressed(buffer, **arrays, **recorded)
+    items = []
+    if csv:
+        signals = [k for k in arrays if k != "t"]
+        n = arrays[signals[0]].shape[1]
+        header = csv_header(signals, n, sliding_unit)
+        table = np.column_stack([arrays["t"]] + [arrays[k] for k in signals])
+        items.append(
+            (
+                paths[0],
+                lambda f: np.savetxt(
+                    f, table, delimiter=",", header=header, comments="", fmt="%.10g"
+                ),
+                False,
+            )
+        )
+    items.append((npz, lambda f: f.write(buffer.getbuffer()), True))
+    write_together(items)
+    return npz, paths[0] if csv else None

@@ -24,7 +24,7 @@ from pydrake.systems.framework import Context
 
 from ..errors import ControllerError, SimulationDiverged
 from ..files import check_outputs, stop_requested
-from ..scenario.run_spec import RunSpec, as_run, check_duration
+from ..scenario.run_spec import RunSpec, check_duration
 from . import failure
 from .closed_loop import ClosedLoop, MakeClosedLoop
 from .failure import (
@@ -135,11 +135,10 @@ def run_scenario(
     error gives the folder (a study that resumes decides what to load instead:
     ``studies.reproduce``). ``csv``: write the .csv beside the .npz.
     """
-    as_run(run)
-    name = run.scenario.name
     start = time.perf_counter()
-    loop = MakeClosedLoop(run)
+    loop = MakeClosedLoop(run)  # a TypeError unless run is a RunSpec
     build = time.perf_counter() - start
+    name = run.scenario.name
     if out_dir is not None:
         check_outputs(os.path.join(out_dir, name), output_names(run.name, csv), out_field)
     logs, wall = run_loop(loop, run.duration, run.scenario.simulator, run.seed)

@@ -35,9 +35,7 @@ def reference_factory(reference):
                     f"reference.waypoints_deg has {len(rows)} rows but the arm has {n} joints",
                     path="reference.waypoints_deg",
                 )
-            return AddQuinticReference(
-                builder, reference.times, [[math.radians(x) for x in row] for row in rows]
-            )
+            return AddQuinticReference(builder, reference.times, [_radians(r) for r in rows])
 
         return add
     if isinstance(reference, JointSinusoidReference):
@@ -66,16 +64,12 @@ def reference_factory(reference):
             reference.sweep_s,
             n,
         )
-
-    def add(builder, n):
-        return AddSumOfSinesReference(
-            builder,
-            [math.radians(a) for a in reference.amplitudes_deg],
-            [2.0 * math.pi * f for f in reference.frequencies_hz],
-            n,
-        )
-
-    return add
+    return lambda builder, n: AddSumOfSinesReference(
+        builder,
+        _radians(reference.amplitudes_deg),
+        [2.0 * math.pi * f for f in reference.frequencies_hz],
+        n,
+    )
 
 
 def _radians(values_deg):
