@@ -38,8 +38,8 @@ COMMANDS = {
     "identify": identify,
     "controller": controller,
     "hardware-sim": hardware_sim,
+    "tune": tune_command,
 }
-COMMANDS["tune"] = tune_command
 
 
 def catalogue() -> str:

@@ -159,6 +159,19 @@ def _is_signal(err):
     return isinstance(err, KeyboardInterrupt) and hasattr(err, "signum")
 
 
+def _is_file(where):  # the module part of a where:NAME reference is a file path
+    return where.endswith(".py") or "/" in where or os.sep in where
+
+
+def _import(where, ref):
+    try:
+        return importlib.import_module(where)
+    except ImportError as err:
+        raise ConfigError(
+            f"controller = {ref!r}: cannot import {where!r} ({err})", path="controller"
+        ) from None
+
+
 def _file_module(path, ref):
     path = os.path.abspath(path)
     check_regular(path, f"controller = {ref!r}: file", field="controller")
@@ -189,22 +202,10 @@ def _load(ref):
         return ref, BUILTIN[ref]
     if ":" in ref:
         where, _, attr = ref.rpartition(":")
-        if where.endswith(".py") or "/" in where or os.sep in where:
+        if _is_file(where):
             module = _file_module(where, ref)
         else:
-            try:
-                module = importlib.import_module(where)
-            except ImportError as err:
-                raise ConfigError(
-                    f"controller = {ref!r}: cannot import {where!r} ({err})", path="controller"
-                ) from None
-            except BaseException as err:  # noqa: BLE001 - see _contained
-                if _is_signal(err):
-                    raise
-                raise ConfigError(
-                    f"controller = {ref!r}: the module {where!r} fails to load: {_error(err)}",
-                    path="controller",
-                ) from None
+            module = _contained(f"the module {where!r}", ref, lambda: _import(where, ref))
         if not hasattr(module, attr):
             raise ConfigError(f"controller = {ref!r}: {where} has no {attr!r}", path="controller")
         spec = _contained(f"{attr} of {where!r}", ref, lambda: _as_spec(getattr(module, attr), ref))
@@ -288,7 +289,7 @@ def canonical_reference(ref, base_dir=None) -> str:
     """``ref`` with a file path made absolute (relative to ``base_dir``, default the current
     directory), so it resolves the same from any working directory."""
     where, sep, attr = ref.rpartition(":")
-    if sep and (where.endswith(".py") or "/" in where or os.sep in where):
+    if sep and _is_file(where):
         return f"{os.path.abspath(os.path.join(base_dir or os.getcwd(), where))}:{attr}"
     return ref
 
@@ -299,7 +300,7 @@ def source_file(ref):
     if not isinstance(ref, str) or ref in BUILTIN:
         return None
     where, sep, _ = ref.rpartition(":")
-    if sep and (where.endswith(".py") or "/" in where or os.sep in where):
+    if sep and _is_file(where):
         return os.path.abspath(where)
     spec = controller_spec(ref)
     module = sys.modules.get(getattr(spec.law, "__module__", "") or "")

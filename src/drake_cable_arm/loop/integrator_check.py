@@ -77,7 +77,7 @@ def check_integrator(
     rows = int(round(duration / scenario.period)) + 1
     if logs is None or logs["q"].shape[0] < rows:
         logs, _ = run_loop(loop, duration, scenario.simulator, scenario.seed)
-    tight, wall = _timed(loop, duration, scenario)
+    tight, wall = run_loop(loop, duration, TIGHT_SIMULATOR, scenario.seed, diagnose=False)
     dev = np.degrees(np.abs(logs["q"][:rows] - tight["q"][:rows]))
     k, i = np.unravel_index(int(np.argmax(dev)), dev.shape)
     return IntegratorCheck(
@@ -89,7 +89,3 @@ def check_integrator(
         float(tight["t"][k]),
         wall,
     )
-
-
-def _timed(loop, duration, scenario):
-    return run_loop(loop, duration, TIGHT_SIMULATOR, scenario.seed, diagnose=False)
