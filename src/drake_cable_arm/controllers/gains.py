@@ -66,12 +66,12 @@ def joint_count(gains):
 
 
 def _number(where, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ConfigError(f"{where} = {value!r} must be a number", path=where)
-    try:
-        return float(value)  # YAML 1.1 reads 2e-3 as a string
-    except ValueError:
-        raise ConfigError(f"{where} = {value!r} must be a number", path=where) from None
+    if not isinstance(value, bool) and isinstance(value, (int, float, str)):
+        try:
+            return float(value)  # YAML 1.1 reads 2e-3 as a string
+        except ValueError:
+            pass
+    raise ConfigError(f"{where} = {value!r} must be a number", path=where)
 
 
 def _key(where, key):
@@ -101,15 +101,7 @@ def _from_mapping(controller, mapping, where, num_joints=None):
     if JOINTS_KEY in values:
         joints = _joint_map(values.pop(JOINTS_KEY), _key(where, JOINTS_KEY), base, base_name)
         base = dataclasses.replace(
-            base,
-            **{
-                f: [
-                    _per_joint(getattr(base, f))[min(j, joint_count_of(base, f)) - 1]
-                    for j in joints
-                ]
-                for f, per_joint in fields.items()
-                if per_joint
-            },
+            base, **{f: _mapped(getattr(base, f), joints) for f, per in fields.items() if per}
         )
     changes = {}
     for key, value in values.items():
@@ -153,14 +145,11 @@ def _from_mapping(controller, mapping, where, num_joints=None):
     return gains if num_joints is None else validated
 
 
-def joint_count_of(gains, f):
-    """How many values the per-joint field ``f`` of ``gains`` holds."""
-    return int(np.size(getattr(gains, f)))
-
-
-def _per_joint(value):
-    """A per-joint gain as a list of floats."""
-    return [float(v) for v in np.asarray(value, dtype=float).reshape(-1)]
+def _mapped(value, joints):
+    """A per-joint gain taken to the joints of ``joints`` (the base's joint numbers, from 1; a
+    gain of one value serves every joint)."""
+    values = [float(v) for v in np.asarray(value, dtype=float).reshape(-1)]
+    return [values[min(j, len(values)) - 1] for j in joints]
 
 
 def _joint_map(value, where, base, base_name):
@@ -220,16 +209,6 @@ def _preset(spec, name, preset, where):
     return copy.deepcopy(spec.presets[preset])  # a caller's edits never reach the preset
 
 
-def _read_file(path, where):
-    from ..yaml_files import load_mapping
-
-    return load_mapping(path, where.removesuffix(" file"), ["gain fields"])
-
-
-def is_gains_file(source):
-    return isinstance(source, (str, os.PathLike)) and str(source).endswith(GAINS_FILE_SUFFIXES)
-
-
 def load_gains(controller, source=None, *, where="gains", num_joints=None):
     """The gains object of ``controller`` (a reference, see ``controllers.registry``);
     with ``num_joints``, validated for an arm of that many joints (its per-joint lists
@@ -248,9 +227,11 @@ def load_gains(controller, source=None, *, where="gains", num_joints=None):
     """
     spec = controller_spec(controller)
     name = controller_name(controller)
-    if is_gains_file(source):
+    if isinstance(source, (str, os.PathLike)) and str(source).endswith(GAINS_FILE_SUFFIXES):
+        from ..yaml_files import load_mapping
+
         path = str(source)
-        data = _read_file(path, "gains file")
+        data = load_mapping(path, "gains", ["gain fields"])
         try:
             return _from_mapping(controller, data, "", num_joints)
         except ConfigError as err:
