@@ -83,7 +83,7 @@ def scenario_files(name_or_path):
         if path in files:
             break
         files.append(path)
-        data, _ = _parse(read_text(path, "scenario"), path)
+        data = _parse(read_text(path, "scenario"), path)
         ref, relative_to = data.get("base"), path
         if not isinstance(ref, str):
             break
@@ -126,8 +126,7 @@ def _load(ref, chain, relative_to=None):
             path="base",
             file=path,
         )
-    text = read_text(path, "scenario")
-    data, base_lines = _parse(text, path)
+    data = _parse(read_text(path, "scenario"), path)
     base_ref = None
     if "base" in data:
         base_ref = data.pop("base")
@@ -139,10 +138,6 @@ def _load(ref, chain, relative_to=None):
                 file=path,
             )
         defaults = _load(base_ref, (*chain, key), relative_to=path)
-        lines = text.splitlines(keepends=True)
-        for i in base_lines:  # blank the base: key, keeping line numbers for Drake's errors
-            lines[i] = "\n"
-        text = "".join(lines)
     else:
         defaults = Scenario()
     scalars = []
@@ -155,9 +150,8 @@ def _load(ref, chain, relative_to=None):
             for key in keys[:-1]:
                 owner = owner[key]
             owner[keys[-1]] = [owner[keys[-1]]]
-    if data:  # Drake reads the values as parsed here (every number spelling a number)
-        text = yaml.dump(data, Dumper=_TaggedDumper, sort_keys=False)
-    try:
+    text = yaml.dump(data, Dumper=_TaggedDumper, sort_keys=False) if data else ""
+    try:  # Drake reads the values as parsed here (every number spelling a number)
         scenario = (
             yaml_load_typed(schema=Scenario, data=text, defaults=defaults)
             if data
@@ -202,11 +196,11 @@ def _stem(path):
 
 
 def _parse(text, path):
-    """(the top-level mapping, the line numbers of its ``base:`` entry); ValueError naming
-    the file, line and column of a syntax error or duplicate key."""
+    """The top-level mapping; ValueError naming the file, line and column of a syntax error or
+    duplicate key, and the line of a ``base:`` entry that shares its lines with another key."""
     data, root = parse_text(text, f"scenario file {path!r}", file=path)
     if data is None:
-        return {}, []
+        return {}
     if not isinstance(data, dict):
         raise ConfigError(
             f"scenario file {path!r}: the file holds {type(data).__name__} "
@@ -214,7 +208,6 @@ def _parse(text, path):
             path=None,
             file=path,
         )
-    base_lines = []
     if isinstance(root, yaml.MappingNode):
         for key_node, value_node in root.value:
             if key_node.value == "base":
@@ -230,7 +223,7 @@ def _parse(text, path):
                         path="base",
                         file=path,
                     )
-    return data, base_lines
+    return data
 
 
 def _other_key_on(root, line, base_key):

@@ -354,38 +354,34 @@ class Scenario:
     tde_qdd_cutoff_hz: Optional[float] = None
 
     def checks(self):
-        """The independent checks of this scenario, as (what, check) pairs: each check raises
-        a ConfigError naming the first field out of range in its part by its YAML path."""
+        """The independent checks of this scenario, one per part (name, figure_prefix, timing,
+        simulator, plant, plant.tau_max, reference, disturbance, sensor, metrics, each figure,
+        loop, figures): each raises a ConfigError naming the first field out of range in its
+        part by its YAML path."""
         return (
             [
-                ("name", lambda: check_name(self.name)),
-                (
-                    "figure_prefix",
-                    lambda: check_name(self.figure_prefix, "figure_prefix", "the figure files"),
-                ),
-                ("timing", self._check_timing),
-                ("simulator", lambda: check_simulator(self.simulator)),
-                ("plant", lambda: self.plant.check("plant")),
-                (
-                    "plant.tau_max",
-                    lambda: _check_list("plant.tau_max", self.plant.tau_max, low=0.0, empty=True),
-                ),
-                ("reference", lambda: self.reference.check("reference")),
-                ("disturbance", lambda: self.disturbance.check("disturbance")),
-                ("sensor", lambda: self.sensor.check("sensor")),
-                ("metrics", lambda: self.metrics.check("metrics")),
+                lambda: check_name(self.name),
+                lambda: check_name(self.figure_prefix, "figure_prefix", "the figure files"),
+                self._check_timing,
+                lambda: check_simulator(self.simulator),
+                lambda: self.plant.check("plant"),
+                lambda: _check_list("plant.tau_max", self.plant.tau_max, low=0.0, empty=True),
+                lambda: self.reference.check("reference"),
+                lambda: self.disturbance.check("disturbance"),
+                lambda: self.sensor.check("sensor"),
+                lambda: self.metrics.check("metrics"),
             ]
             + [
-                (f"figures[{i}]", lambda i=i, fig=fig: fig.check(f"figures[{i}]"))
+                lambda i=i, fig=fig: fig.check(f"figures[{i}]")
                 for i, fig in enumerate(self.figures)
             ]
-            + [("loop", self._check_loop), ("figures", self._check_figures)]
+            + [self._check_loop, self._check_figures]
         )
 
     def errors(self) -> list:
         """Every ConfigError of this scenario, one per part (see ``checks``)."""
         found = []
-        for _, check in self.checks():
+        for check in self.checks():
             try:
                 check()
             except ConfigError as err:
@@ -394,7 +390,7 @@ class Scenario:
 
     def validate(self):
         """Returns self, or raises the first ConfigError of ``errors()``."""
-        for _, check in self.checks():
+        for check in self.checks():
             check()
         return self
 
