@@ -57,7 +57,7 @@ def scenario_errors(ref, controllers):
     """(resolved runs, []) of scenario ``ref``, or (None, every ConfigError found): the
     loading's (the first, which stops it), else one per part of the scenario, then the
     controllers' gains for the arm."""
-    from ..scenario import load_scenario, resolve_run
+    from ..scenario import resolve_run
     from ..scenario.loading import load_unchecked
 
     try:
@@ -68,7 +68,6 @@ def scenario_errors(ref, controllers):
     errors = [err.within(prefix, file=file) for err in scenario.errors()]
     if errors:
         return None, errors
-    scenario = load_scenario(ref)
     runs = []
     for controller in controllers:
         try:

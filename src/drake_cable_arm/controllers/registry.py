@@ -147,16 +147,11 @@ def _contained(what, ref, run):
     except ValueError:
         raise
     except BaseException as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
-        if _is_signal(err):
-            raise
+        if isinstance(err, KeyboardInterrupt) and hasattr(err, "signum"):
+            raise  # the Interrupted of a real SIGINT/SIGTERM (studies.execution)
         raise ConfigError(
             f"controller = {ref!r}: {what} fails to load: {_error(err)}", path="controller"
         ) from None
-
-
-def _is_signal(err):
-    """True for the Interrupted that a real SIGINT/SIGTERM raises (studies.execution)."""
-    return isinstance(err, KeyboardInterrupt) and hasattr(err, "signum")
 
 
 def _is_file(where):  # the module part of a where:NAME reference is a file path

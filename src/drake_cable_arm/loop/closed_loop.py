@@ -138,7 +138,7 @@ def _assemble(station, controller, reference, log) -> ClosedLoop:
     if ctrl.HasInputPort("desired_acceleration"):
         builder.Connect(desired.get_output_port(1), ctrl.GetInputPort("desired_acceleration"))
     builder.Connect(station.GetOutputPort("state_estimated"), ctrl.GetInputPort("estimated_state"))
-    control = ctrl.GetOutputPort(_control_port_name(ctrl))
+    control = ctrl.GetOutputPort(next(n for n in CONTROL_OUTPUTS if ctrl.HasOutputPort(n)))
     builder.Connect(control, station.GetInputPort("actuation"))
     if ctrl.HasInputPort("tau_applied"):
         builder.Connect(station.GetOutputPort("tau_limited"), ctrl.GetInputPort("tau_applied"))
@@ -206,10 +206,6 @@ def add_signal_logs(builder, ports, period):
 # The output a controller's motor torque comes from: ``control`` (a TDE controller, Drake's
 # PidController), else ``actuation`` (Drake's InverseDynamicsController).
 CONTROL_OUTPUTS = ("control", "actuation")
-
-
-def _control_port_name(controller: System) -> str:
-    return next(name for name in CONTROL_OUTPUTS if controller.HasOutputPort(name))
 
 
 def _check_controller_ports(controller: System) -> System:

@@ -189,7 +189,7 @@ def resolve_run(
         # lacks: the plug-in runs its defaults, said in a note (a built-in lacking it is a typo).
         if (
             isinstance(scenario.gains, str)
-            and _is_preset_name(gains)
+            and not gains.lower().endswith((".yaml", ".yml"))
             and gains not in spec.presets
             and controller not in BUILTIN
         ):
@@ -203,7 +203,11 @@ def resolve_run(
         where = gains_field
     check_joint_map(gains, n, where)
     validated = load_gains(controller, gains, where=where, num_joints=n)  # the one check
-    _check_tde_delay(validated, scenario.period, where)
+    # A TDE delay L that is not a whole number m >= 1 of periods, or more than
+    # MAX_DELAY_SAMPLES of them, is refused here (not when a worker builds the controller,
+    # nor by a MemoryError: the TDE holds 2 L of samples).
+    if isinstance(getattr(validated, "L", None), numbers.Real):
+        delay_samples(validated.L, scenario.period, name=f"{where}.L")
     duration = check_duration(
         "duration", scenario.duration if duration is None else duration, scenario.period
     )
@@ -226,10 +230,6 @@ def resolve_run(
         notes=tuple(notes),
         key=key,
     )
-
-
-def _is_preset_name(source: str) -> bool:
-    return not source.lower().endswith((".yaml", ".yml"))
 
 
 def broadcast_per_joint(scenario: Scenario, num_joints: int) -> Scenario:
@@ -271,15 +271,6 @@ def _broadcast(path, values, n, empty_ok=False):
             path=path,
         )
     return values
-
-
-def _check_tde_delay(gains, period, where):
-    """A TDE delay L (a gains field) that is not a whole number m >= 1 of periods, or holds
-    more than MAX_DELAY_SAMPLES of them, is refused here, at resolution (not when a worker
-    builds the controller, nor by a MemoryError: the TDE holds 2 L of samples)."""
-    L = getattr(gains, "L", None)
-    if isinstance(L, numbers.Real):
-        delay_samples(L, period, name=f"{where}.L")
 
 
 def check_duration(name: str, duration, period: float) -> float:
