@@ -15,7 +15,6 @@ import re
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from pydrake.multibody.plant import MultibodyPlant
 
 from conftest import GRAVITY, L1, L2, planar_2r
 from drake_cable_arm.plant.arm_model import AddArmModel
@@ -183,8 +182,3 @@ def test_payload_without_tip_frame_is_refused(tmp_path):
 def test_bad_numbers_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         AddArmModel(**kwargs)
-
-
-def test_discrete_plant_is_refused():
-    with pytest.raises(ValueError, match=r"time_step = 0\.001"):
-        AddArmModel(MultibodyPlant(0.001))

@@ -21,7 +21,7 @@ def default_urdf_path():
     return str(resources.files("drake_cable_arm.models").joinpath(DEFAULT_URDF))
 
 
-def AddArmModel(plant_or_none=None, *, urdf="", payload_mass=0.0, gravity=9.81):
+def AddArmModel(*, urdf="", payload_mass=0.0, gravity=9.81):
     """Builds a continuous MultibodyPlant of the arm and finalizes it.
 
     Gravity is ``gravity`` m/s^2 along -y (the arm moves in the vertical x-y plane). With
@@ -29,8 +29,6 @@ def AddArmModel(plant_or_none=None, *, urdf="", payload_mass=0.0, gravity=9.81):
     payload variant: the same URDF, no copied model).
 
     Args:
-        plant_or_none: an un-finalized continuous MultibodyPlant to load into, or None to
-            create one.
         urdf: path of the URDF; empty for the packaged ``cable_arm_2dof.urdf``.
         payload_mass: tip payload in kg, >= 0.
         gravity: magnitude of gravity in m/s^2, >= 0.
@@ -51,13 +49,7 @@ def AddArmModel(plant_or_none=None, *, urdf="", payload_mass=0.0, gravity=9.81):
     )  # a FIFO or a device: refused (Drake's parser would block)
     check_scalar("payload_mass", payload_mass, low=0.0, low_open=False)
     check_scalar("gravity", gravity, low=0.0, low_open=False)
-    plant = plant_or_none if plant_or_none is not None else MultibodyPlant(0.0)
-    if plant.time_step() != 0.0:
-        raise ConfigError(
-            f"plant time_step = {plant.time_step()}: the link model must be "
-            "continuous (time_step 0)",
-            path=None,
-        )
+    plant = MultibodyPlant(0.0)
     try:
         (instance,) = Parser(plant).AddModels(urdf)
     except Exception as err:  # The parser's own message names the problem in the file.
