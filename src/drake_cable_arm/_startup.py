@@ -42,10 +42,9 @@ def finished():
     _PHASE["now"] = "finished"
 
 
-def is_program(argv=None) -> bool:
+def is_program() -> bool:
     """True when this interpreter runs the ``drake-cable-arm`` program."""
-    argv = sys.argv if argv is None else argv
-    argv0 = argv[0] if argv else ""
+    argv0 = sys.argv[0] if sys.argv else ""
     base = os.path.basename(argv0)
     if base == "__main__.py":
         return os.path.basename(os.path.dirname(os.path.abspath(argv0))) == "drake_cable_arm"

@@ -280,12 +280,12 @@ def controller_name(ref) -> str:
     return _checked(ref)[0]
 
 
-def canonical_reference(ref, base_dir=None) -> str:
-    """``ref`` with a file path made absolute (relative to ``base_dir``, default the current
-    directory), so it resolves the same from any working directory."""
+def canonical_reference(ref) -> str:
+    """``ref`` with a file path made absolute (relative to the current directory), so it
+    resolves the same from any working directory."""
     where, sep, attr = ref.rpartition(":")
     if sep and _is_file(where):
-        return f"{os.path.abspath(os.path.join(base_dir or os.getcwd(), where))}:{attr}"
+        return f"{os.path.abspath(where)}:{attr}"
     return ref
 
 
