@@ -17,14 +17,10 @@ from ..yaml_files import excerpt
 TORQUE_BOUND = 1e9
 
 
-def _inputs(e, e_d, qr_dd, z):
-    return {"e": e, "e_d": e_d, "qr_dd": qr_dd, "z": tuple(z)}
-
-
 def controller_error(name, t, joint, what, e, e_d, qr_dd, z):
     """A ControllerError: controller ``name`` at ``t`` (s) on ``joint`` (0-based) did
     ``what``; the message lists the law's inputs."""
-    inputs = _inputs(e, e_d, qr_dd, z)
+    inputs = {"e": e, "e_d": e_d, "qr_dd": qr_dd, "z": tuple(z)}
     given = ", ".join(
         f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = ({', '.join(f'{x:.6g}' for x in v)})"
         for k, v in inputs.items()
