@@ -19,6 +19,7 @@ import sys
 
 from ..errors import ConfigError
 from ..files import check_regular
+from ..yaml_files import excerpt, one_line
 from . import cnftsm_sta, nftsm_fast, sm_sta
 from .spec import ControllerSpec
 
@@ -100,33 +101,25 @@ def _check_spec(spec, ref):
     """What every later step relies on, checked once, named by the reference."""
     problems = []
     if not isinstance(spec.gains_type, type):
-        problems.append(f"gains_type {_short(spec.gains_type)} is not a class")
+        problems.append(f"gains_type {excerpt(spec.gains_type)} is not a class")
     if not isinstance(spec.presets, dict) or not spec.presets:
         problems.append(
-            f"presets = {_short(spec.presets)} must be a non-empty mapping {{name: gains object}}"
+            f"presets = {excerpt(spec.presets)} must be a non-empty mapping {{name: gains object}}"
         )
     elif isinstance(spec.gains_type, type):
         for name, preset in spec.presets.items():
             if not isinstance(name, str) or not isinstance(preset, spec.gains_type):
                 problems.append(
-                    f"presets[{_short(name)}] must be a {spec.gains_type.__name__} under a name"
+                    f"presets[{excerpt(name)}] must be a {spec.gains_type.__name__} under a name"
                 )
                 break
     if not isinstance(spec.title, str):
-        problems.append(f"title = {_short(spec.title)} must be a string")
+        problems.append(f"title = {excerpt(spec.title)} must be a string")
     law_name = getattr(spec.law, "name", None)
     if spec.name is None and not isinstance(law_name, str):
         problems.append("its law has no name and the spec gives none")
     if problems:
         raise ConfigError(f"controller = {ref!r}: {'; '.join(problems)}", path="controller")
-
-
-def _short(value):
-    try:
-        text = repr(value)
-    except Exception:  # noqa: BLE001 - a repr that fails is still named
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _error(err):
@@ -141,9 +134,7 @@ def _error(err):
             where = f" (line {tb.tb_lineno} of {name})"
     if isinstance(err, SystemExit):
         return f"it calls sys.exit({err.code!r}) at import{where}"
-    message = " ".join(str(err).split())
-    if len(message) > 200:
-        message = message[:197] + "..."
+    message = one_line(err, 200)
     return f"{type(err).__name__}{': ' + message if message else ''}{where}"
 
 
@@ -156,16 +147,24 @@ def _contained(what, ref, run):
     except ValueError:
         raise
     except BaseException as err:  # noqa: BLE001 - a broken plug-in is named, not a traceback
-        if _is_signal(err):
-            raise
+        if isinstance(err, KeyboardInterrupt) and hasattr(err, "signum"):
+            raise  # the Interrupted of a real SIGINT/SIGTERM (studies.execution)
         raise ConfigError(
             f"controller = {ref!r}: {what} fails to load: {_error(err)}", path="controller"
         ) from None
 
 
-def _is_signal(err):
-    """True for the Interrupted that a real SIGINT/SIGTERM raises (studies.execution)."""
-    return isinstance(err, KeyboardInterrupt) and hasattr(err, "signum")
+def _is_file(where):  # the module part of a where:NAME reference is a file path
+    return where.endswith(".py") or "/" in where or os.sep in where
+
+
+def _import(where, ref):
+    try:
+        return importlib.import_module(where)
+    except ImportError as err:
+        raise ConfigError(
+            f"controller = {ref!r}: cannot import {where!r} ({err})", path="controller"
+        ) from None
 
 
 def _file_module(path, ref):
@@ -198,22 +197,10 @@ def _load(ref):
         return ref, BUILTIN[ref]
     if ":" in ref:
         where, _, attr = ref.rpartition(":")
-        if where.endswith(".py") or "/" in where or os.sep in where:
+        if _is_file(where):
             module = _file_module(where, ref)
         else:
-            try:
-                module = importlib.import_module(where)
-            except ImportError as err:
-                raise ConfigError(
-                    f"controller = {ref!r}: cannot import {where!r} ({err})", path="controller"
-                ) from None
-            except BaseException as err:  # noqa: BLE001 - see _contained
-                if _is_signal(err):
-                    raise
-                raise ConfigError(
-                    f"controller = {ref!r}: the module {where!r} fails to load: {_error(err)}",
-                    path="controller",
-                ) from None
+            module = _contained(f"the module {where!r}", ref, lambda: _import(where, ref))
         if not hasattr(module, attr):
             raise ConfigError(f"controller = {ref!r}: {where} has no {attr!r}", path="controller")
         spec = _contained(f"{attr} of {where!r}", ref, lambda: _as_spec(getattr(module, attr), ref))
@@ -293,12 +280,12 @@ def controller_name(ref) -> str:
     return _checked(ref)[0]
 
 
-def canonical_reference(ref, base_dir=None) -> str:
-    """``ref`` with a file path made absolute (relative to ``base_dir``, default the current
-    directory), so it resolves the same from any working directory."""
+def canonical_reference(ref) -> str:
+    """``ref`` with a file path made absolute (relative to the current directory), so it
+    resolves the same from any working directory."""
     where, sep, attr = ref.rpartition(":")
-    if sep and (where.endswith(".py") or "/" in where or os.sep in where):
-        return f"{os.path.abspath(os.path.join(base_dir or os.getcwd(), where))}:{attr}"
+    if sep and _is_file(where):
+        return f"{os.path.abspath(where)}:{attr}"
     return ref
 
 
@@ -308,7 +295,7 @@ def source_file(ref):
     if not isinstance(ref, str) or ref in BUILTIN:
         return None
     where, sep, _ = ref.rpartition(":")
-    if sep and (where.endswith(".py") or "/" in where or os.sep in where):
+    if sep and _is_file(where):
         return os.path.abspath(where)
     spec = controller_spec(ref)
     module = sys.modules.get(getattr(spec.law, "__module__", "") or "")

@@ -83,7 +83,7 @@ def scenario_files(name_or_path):
         if path in files:
             break
         files.append(path)
-        data, _ = _parse(_read_text(path), path)
+        data = _parse(read_text(path, "scenario"), path)
         ref, relative_to = data.get("base"), path
         if not isinstance(ref, str):
             break
@@ -126,8 +126,7 @@ def _load(ref, chain, relative_to=None):
             path="base",
             file=path,
         )
-    text = _read_text(path)
-    data, base_lines = _parse(text, path)
+    data = _parse(read_text(path, "scenario"), path)
     base_ref = None
     if "base" in data:
         base_ref = data.pop("base")
@@ -139,10 +138,6 @@ def _load(ref, chain, relative_to=None):
                 file=path,
             )
         defaults = _load(base_ref, (*chain, key), relative_to=path)
-        lines = text.splitlines(keepends=True)
-        for i in base_lines:  # blank the base: key, keeping line numbers for Drake's errors
-            lines[i] = "\n"
-        text = "".join(lines)
     else:
         defaults = Scenario()
     label = f"scenario file {path!r}: "
@@ -202,7 +197,7 @@ def load_typed(schema, data, defaults=None, label="", prefix="", file=None):
             schema=schema, data=text, defaults=schema() if defaults is None else defaults
         )
     except Exception as err:  # noqa: BLE001 - Drake's message, in one line
-        raise ConfigError(f"{label}{_one_line(err)}", path=None, file=file) from None
+        raise ConfigError(f"{label}{one_line(err)}", path=None, file=file) from None
 
 
 def _stem(path):
@@ -213,24 +208,19 @@ def _stem(path):
     return stem
 
 
-def _read_text(path):
-    return read_text(path, "scenario")
-
-
 def _parse(text, path):
-    """(the top-level mapping, the line numbers of its ``base:`` entry); ValueError naming
-    the file, line and column of a syntax error or duplicate key."""
+    """The top-level mapping; ValueError naming the file, line and column of a syntax error or
+    duplicate key, and the line of a ``base:`` entry that shares its lines with another key."""
     data, root = parse_text(text, f"scenario file {path!r}", file=path)
     if data is None:
-        return {}, []
+        return {}
     if not isinstance(data, dict):
         raise ConfigError(
             f"scenario file {path!r}: the file holds {type(data).__name__} "
-            f"{_short(data)}, not a mapping of scenario keys",
+            f"{excerpt(data)}, not a mapping of scenario keys",
             path=None,
             file=path,
         )
-    base_lines = []
     if isinstance(root, yaml.MappingNode):
         for key_node, value_node in root.value:
             if key_node.value == "base":
@@ -246,7 +236,7 @@ def _parse(text, path):
                         path="base",
                         file=path,
                     )
-    return data, base_lines
+    return data
 
 
 def _other_key_on(root, line, base_key):
@@ -255,10 +245,6 @@ def _other_key_on(root, line, base_key):
         and (k.start_mark.line == line or v.end_mark.line == line and v.end_mark.column > 0)
         for k, v in root.value
     )
-
-
-_one_line = one_line
-_short = excerpt
 
 
 class _TaggedDumper(yaml.SafeDumper):
@@ -309,7 +295,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
         names = {a.__name__: a for a in options}
         if not isinstance(data, dict):
             return ConfigError(
-                f"{path} = {_short(data)} must be a mapping tagged with one of "
+                f"{path} = {excerpt(data)} must be a mapping tagged with one of "
                 f"{', '.join('!' + n for n in names)}",
                 path=path,
             )
@@ -329,7 +315,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
             scalars.append(keys)
             return None
         if not isinstance(data, list):
-            return ConfigError(f"{path} = {_short(data)} must be a list", path=path)
+            return ConfigError(f"{path} = {excerpt(data)} must be a list", path=path)
         for i, item in enumerate(data):
             found = _find_wrong_type(args[0], item, f"{path}[{i}]")
             if found:
@@ -339,7 +325,7 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
     if fields is not None:
         if not isinstance(data, dict):
             return ConfigError(
-                f"{path or 'the file'} = {_short(data)} must be a mapping of "
+                f"{path or 'the file'} = {excerpt(data)} must be a mapping of "
                 f"{', '.join(sorted(fields))}",
                 path=path or None,
             )
@@ -362,13 +348,13 @@ def _find_wrong_type(schema, data, path="", scalars=None, keys=()):
                 )
         return None
     if schema is float and (isinstance(data, bool) or not isinstance(data, (int, float))):
-        return ConfigError(f"{path} = {_short(data)} must be a number", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be a number", path=path)
     if schema is int and (isinstance(data, bool) or not isinstance(data, int)):
-        return ConfigError(f"{path} = {_short(data)} must be a whole number", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be a whole number", path=path)
     if schema is bool and not isinstance(data, bool):
-        return ConfigError(f"{path} = {_short(data)} must be true or false", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be true or false", path=path)
     if schema is str and not isinstance(data, str):
-        return ConfigError(f"{path} = {_short(data)} must be a string", path=path)
+        return ConfigError(f"{path} = {excerpt(data)} must be a string", path=path)
     return None
 
 
@@ -400,7 +386,7 @@ def _find_untagged_union(options, data, path):
             return _find_wrong_type(option, data, path)
     kinds = [_KINDS.get(typing.get_origin(o) or o, str(o)) for o in options]
     return ConfigError(
-        f"{path} = {_short(data)} must be {' or '.join(dict.fromkeys(kinds))}", path=path
+        f"{path} = {excerpt(data)} must be {' or '.join(dict.fromkeys(kinds))}", path=path
     )
 
 
