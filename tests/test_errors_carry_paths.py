@@ -3,8 +3,8 @@
 An AST scan of src/ proves that every ``ConfigError(...)`` passes ``path=`` (None where no
 field is concerned) and every failed run's exception its ``time=``. Then a table of bad inputs
 of each kind (a scenario field, a command-line option, a gains file, a plug-in) gives the YAML
-path or option as ``err.path`` and the file as ``err.file``, with the message never read: the
-fallback that reads a field out of a message is made to fail for the whole module."""
+path or option as ``err.path`` and the file as ``err.file``; nothing reads a field out of a
+message (the regex that did is gone from errors.py)."""
 
 import argparse
 import ast
@@ -26,9 +26,8 @@ SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "drake_cable_arm"
 DATA = pathlib.Path(__file__).resolve().parent / "data"
 PLUGIN = f"{DATA / 'plugin_public.py'}:CONTINUOUS_SM"
 
-# The folders whose raises may still leave their path to be read out of the message (the one
-# place that does: errors._path_read_from_message). Emptied, with that function, at the merge.
-NOT_YET_PASSING_PATH = ("studies/",)
+# The folders whose raises may leave out ``path=``: none (a plug-in's may, outside src/).
+NOT_YET_PASSING_PATH = ()
 
 FAILED_RUN = {"SimulationDiverged", "ClosedLoopUnstable", "IntegratorFailed", "ControllerError"}
 
@@ -68,17 +67,18 @@ def test_every_config_error_outside_the_allow_list_passes_its_path():
     assert missing == [], f"ConfigError without path=: {missing}"
 
 
-def test_only_errors_py_reads_a_field_out_of_a_message():
+def test_nothing_reads_a_field_or_a_time_out_of_a_message():
     users = [
         rel
         for rel, tree in _sources()
         for node in ast.walk(tree)
-        if isinstance(node, (ast.Name, ast.Attribute))
-        and getattr(node, "id", getattr(node, "attr", None))
-        in {"_path_read_from_message", "_FIELD", "_READ_FROM_MESSAGE"}
-        and rel != "errors.py"
+        if isinstance(node, (ast.Name, ast.Attribute, ast.FunctionDef))
+        and getattr(node, "id", getattr(node, "attr", getattr(node, "name", None)))
+        in {"_path_read_from_message", "_FIELD", "_READ_FROM_MESSAGE", "time_of"}
     ]
     assert users == []
+    assert not hasattr(errors_module, "_path_read_from_message")
+    assert ConfigError("a plug-in's refusal").path is None  # optional, never read
 
 
 def _splat_has_time(call, scope):
@@ -105,14 +105,6 @@ def test_every_failed_run_carries_its_time():
                 missing.append(f"{rel}:{call.lineno}")
     assert seen >= 6
     assert missing == [], f"a failed run's exception without time=: {missing}"
-
-
-@pytest.fixture(autouse=True)
-def message_never_read(monkeypatch):
-    def refuse(message):
-        raise AssertionError(f"a field read out of the message: {message}")
-
-    monkeypatch.setattr(errors_module, "_path_read_from_message", refuse)
 
 
 def _write(folder, name, text):

@@ -11,15 +11,9 @@ the message says as attributes: ``time`` (s), ``joint`` (1-based, or None), ``ca
 """
 
 import math
-import re
 
 # The verified causes of a failed run, as campaign and tune rows name them (``failure``).
 FAILURE_CAUSES = ("closed_loop", "integrator", "controller_error")
-
-# What a raiser that passes no ``path`` gets. Every raise outside studies/ passes one (None
-# where no field is concerned); studies/ raises still have theirs read out of the message
-# until they pass it too (tests/test_errors_carry_paths.py: NOT_YET_PASSING_PATH).
-_READ_FROM_MESSAGE = object()
 
 
 class ConfigError(ValueError):
@@ -28,14 +22,14 @@ class ConfigError(ValueError):
     Attributes:
         path: the field by its YAML path (``plant.motor.Ks[0]``, in ``file`` where that is
             set), or the option (``--duration``), that the refusal is about; None where it is
-            about no field (a whole file, an arm, a run).
+            about no field (a whole file, an arm, a run). Every raise in the package passes it
+            (``path=None`` where no field is concerned); it stays optional for plug-ins, and
+            is never read out of the message.
         file: the file it came from, where known; else None.
     """
 
-    def __init__(self, message: str, path=_READ_FROM_MESSAGE, file: str | None = None):
+    def __init__(self, message: str, path: str | None = None, file: str | None = None):
         super().__init__(message)
-        if path is _READ_FROM_MESSAGE:
-            path = _path_read_from_message(message)
         self.path = path
         self.file = file
 
@@ -66,22 +60,6 @@ class ConfigError(ValueError):
 
 def _rebuild_config(cls, message, path, file):
     return cls(message, path=path, file=file)
-
-
-# studies/ only, until its raises pass ``path=``: then delete this and _READ_FROM_MESSAGE
-# (``path`` then defaults to None: a plug-in's ``validated`` raises ConfigError too, and
-# passes its path or none). The field a message starts with:
-# ``plant.motor.Ks[0] = ...``, ``--duration = ...``, optionally after the file it is in
-# (``scenario file 'x.yaml': ...``).
-_FIELD = re.compile(
-    r"^(?:[\w ]*file '[^']*': )?(--[\w-]+|[A-Za-z_][\w-]*(?:\.[\w-]+|\[\d+\])*)"
-    r"(?= (?:=|is|has|must|and|in|:)\b| =)"
-)
-
-
-def _path_read_from_message(message):
-    match = _FIELD.match(message)
-    return match.group(1) if match else None
 
 
 class SimulationDiverged(RuntimeError):

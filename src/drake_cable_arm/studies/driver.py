@@ -109,7 +109,8 @@ class Runner:
             isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
         ):
             raise ConfigError(
-                f"--workers {workers!r} is not allowed: must be a whole number >= 1", "--workers"
+                f"--workers {workers!r} is not allowed: must be a whole number >= 1",
+                path="--workers",
             )
         cpus = os.cpu_count() or 1
         wanted = workers or cpus

@@ -15,7 +15,6 @@ diverged run's metrics are NaN (its ``diverged`` says why) and its verdict ``div
 
 import functools
 import math
-import re
 import time
 from dataclasses import dataclass
 
@@ -141,7 +140,7 @@ def evaluate_run(task: Task) -> dict:
             raise
         row.update(
             diverged=True,
-            diverged_at=err.time if math.isfinite(err.time) else time_of(str(err)),
+            diverged_at=err.time,
             failure=err.cause,
             failure_error=" ".join(str(err).split()),
         )
@@ -206,9 +205,3 @@ def metric_columns(m, num_windows, num_joints):
         out[f"tau_rms_j{j + 1}"] = math.nan if m is None else float(m.tau_rms[j])
         out[f"tau_tv_j{j + 1}"] = math.nan if m is None else float(m.tau_tv[j])
     return out
-
-
-def time_of(message):
-    """The time ``t = ...`` a SimulationDiverged message states (NaN if none)."""
-    found = re.search(r"t = ([-+0-9.eE]+)", message)
-    return float(found.group(1)) if found else math.nan

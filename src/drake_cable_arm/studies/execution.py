@@ -168,7 +168,9 @@ class TaskPool:
 
     def __init__(self, jobs: int = 1):
         if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
-            raise ConfigError(f"jobs = {jobs!r} is not allowed: must be a whole number >= 1")
+            raise ConfigError(
+                f"jobs = {jobs!r} is not allowed: must be a whole number >= 1", path="jobs"
+            )
         self.jobs = jobs
         self._executor = None
         self._workers = []  # the worker processes, kept to say how a lost one ended

@@ -64,7 +64,7 @@ def parse_address(address):
             else "give tcp://HOST:PORT (a host name or IP address and a port)"
         )
         raise ConfigError(
-            f"--scheduler {shown!r} is not a Dask scheduler address: {why}", "--scheduler"
+            f"--scheduler {shown!r} is not a Dask scheduler address: {why}", path="--scheduler"
         )
     return scheme, found.group("host").strip("[]"), port
 
@@ -112,14 +112,14 @@ class Scheduler:
                                 else "accepted the connection and closed it"
                             )
                             + " as a scheduler): check the address and port",
-                            "--scheduler",
+                            path="--scheduler",
                         )
         except OSError as err:
             reason = err.strerror or type(err).__name__
             raise ConfigError(
                 f"--scheduler {self.address}: cannot connect to a Dask scheduler ({reason}): "
                 "check the address and that the scheduler runs",
-                "--scheduler",
+                path="--scheduler",
             ) from None
 
 
@@ -127,7 +127,7 @@ def _no_dask():
     raise ConfigError(
         "--scheduler needs Dask, an optional extra: pip install 'drake-cable-arm[cluster]' "
         "(or dask[distributed])",
-        "--scheduler",
+        path="--scheduler",
     )
 
 
@@ -186,7 +186,7 @@ class DaskPool:
                 f"--scheduler {self.address}: no Dask scheduler answered within "
                 f"{self.timeout:g} s (something accepts connections there but does not reply "
                 "as a scheduler): check the address and port",
-                "--scheduler",
+                path="--scheduler",
             )
         if "error" in done:
             err = done["error"]
@@ -194,7 +194,7 @@ class DaskPool:
                 message = " ".join(str(err).split())[:160] or type(err).__name__
                 raise ConfigError(
                     f"--scheduler {self.address}: cannot connect to a Dask scheduler ({message})",
-                    "--scheduler",
+                    path="--scheduler",
                 ) from None
             raise err
         return done["client"]
@@ -212,7 +212,7 @@ class DaskPool:
                     f"--scheduler {self.address}: no worker joined the scheduler within "
                     f"{self.timeout:g} s (0 arrived): start some (dask worker "
                     f"{self.address}) or raise --scheduler-timeout",
-                    "--scheduler",
+                    path="--scheduler",
                 )
             time.sleep(0.2)
 

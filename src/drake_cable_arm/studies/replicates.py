@@ -42,12 +42,12 @@ def check_replicates(replicates, field="--replicates"):
     """``replicates`` as an int, or ConfigError unless it is a whole number in [1,
     MAX_REPLICATES]."""
     if isinstance(replicates, bool) or not isinstance(replicates, int):
-        raise ConfigError(f"{field} = {replicates!r} is not a whole number", field)
+        raise ConfigError(f"{field} = {replicates!r} is not a whole number", path=field)
     if not 1 <= replicates <= MAX_REPLICATES:
         raise ConfigError(
             f"{field} = {replicates} is outside the allowed range [1, {MAX_REPLICATES}] "
             "(sensor-noise seeds per scenario and controller)",
-            field,
+            path=field,
         )
     return replicates
 

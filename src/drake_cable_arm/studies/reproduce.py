@@ -144,7 +144,8 @@ def plan_study(scenarios, controllers, duration=None):
         if scenario.name in by_name:
             raise ConfigError(
                 f"--scenario {by_name[scenario.name]} and {ref} are both named "
-                f"{scenario.name!r}: their outputs would collide"
+                f"{scenario.name!r}: their outputs would collide",
+                path="--scenario",
             )
         by_name[scenario.name] = ref
     refs = [canonical_reference(c) for c in controllers]
@@ -154,7 +155,8 @@ def plan_study(scenarios, controllers, duration=None):
         if name in names:
             raise ConfigError(
                 f"--controllers {names[name]} and {given} are both filed as "
-                f"{name!r}: their outputs would collide"
+                f"{name!r}: their outputs would collide",
+                path="--controllers",
             )
         names[name] = given
     runs = {}
@@ -163,7 +165,7 @@ def plan_study(scenarios, controllers, duration=None):
             try:
                 runs[ref, c] = resolve_run(scenario, c, duration=duration)
             except ConfigError as err:
-                raise ConfigError(f"scenario {ref}: {err}", path=err.path) from None
+                raise err.within(f"scenario {ref}: ") from None
     return loaded, refs, runs
 
 
@@ -377,7 +379,9 @@ def reproduce(
         for note in run.notes:
             log(f"note: {run.scenario.name} / {run.name}: {note}", flush=True)
     if out_dir is None:
-        raise ConfigError("--out is required: the folder the study's runs are saved in", "--out")
+        raise ConfigError(
+            "--out is required: the folder the study's runs are saved in", path="--out"
+        )
     writable_dir(out_dir, "--out")
     options = {"duration": duration, "replicates": replicates, "csv": csv}
     options.update(figures=figures, figure_format=figure_format, dpi=dpi)
@@ -396,7 +400,7 @@ def reproduce(
             "--out",
         )
     if figures:
-        writable_dir(os.path.join(out_dir, "figures"), "--out: the figures' folder")
+        writable_dir(os.path.join(out_dir, "figures"), "--out", "--out: the figures' folder")
     cpus, count = os.cpu_count() or 1, len(tasks)
     asked = jobs
     jobs = max(1, min(jobs or cpus, cpus, count))

@@ -61,7 +61,7 @@ def load_spec(ref, builtin, builtin_path, what, from_data):
     try:
         return from_data(data, path)
     except ValueError as err:
-        if str(err).startswith(label):
+        if getattr(err, "file", None) == path:  # this file's own refusal, named already
             raise
         field = getattr(err, "path", None)
         where = position(root, field) if field else None

@@ -119,7 +119,7 @@ class StudyStore:
                 raise ConfigError(
                     f"{field} {self.out_dir!r} holds a {other} ({other}.json), not a "
                     f"{self.kind}: choose another folder",
-                    field,
+                    path=field,
                 )
         if os.path.lexists(self.manifest):
             held = self._held(field)
@@ -136,7 +136,7 @@ class StudyStore:
                     f"{field} {self.out_dir!r} holds a different {self.kind} "
                     f"(hash {str(held.get('hash'))[:16]}, this one {self.hash[:16]}): choose "
                     "another folder or empty it",
-                    field,
+                    path=field,
                 )
             return True
         others = (
@@ -148,7 +148,7 @@ class StudyStore:
             raise ConfigError(
                 f"{field} {self.out_dir!r} is not empty and holds no {self.kind} "
                 f"({', '.join(sorted(others)[:3])}...): choose an empty folder",
-                field,
+                path=field,
             )
         return False
 
@@ -161,7 +161,7 @@ class StudyStore:
             f"{field} {self.out_dir!r} holds {label} run with other content "
             f"of {files}{more} (edited since): its records would mix two inputs, so it is not "
             "resumed; restore the file or choose another folder",
-            field,
+            path=field,
         )
 
     def open(self, field="--out"):
@@ -188,24 +188,26 @@ class StudyStore:
         name = os.path.basename(self.manifest)
         try:
             if os.path.islink(self.manifest):
-                raise ConfigError("a symbolic link")
+                raise ConfigError("a symbolic link", path=None)
             raw = read_regular(self.manifest, "it", MAX_MANIFEST_BYTES, named=False)
             held = json.loads(raw.decode("utf-8"))
             if not isinstance(held, dict):
-                raise ConfigError("not a mapping")
+                raise ConfigError("not a mapping", path=None)
             if "hash" not in held and LEGACY_HASH in held:
                 held["hash"] = held[LEGACY_HASH]
         except (OSError, ValueError) as err:
             raise ConfigError(
                 f"{field} {self.out_dir!r}: {name} is damaged ({_short(err, 80)}): the "
                 f"folder's {self.kind} is unknown; empty the folder or choose another",
-                field,
+                path=field,
+                file=self.manifest,
             ) from None
         if not self.shared and not isinstance(held.get("hash"), str):
             raise ConfigError(
                 f"{field} {self.out_dir!r}: {name} holds no {self.kind} hash: the folder's "
                 f"{self.kind} is unknown; empty the folder or choose another",
-                field,
+                path=field,
+                file=self.manifest,
             )
         return held
 
@@ -246,7 +248,7 @@ class StudyStore:
         name = os.path.relpath(path, self.out_dir)
         try:
             if os.path.islink(path):
-                raise ConfigError("a symbolic link")
+                raise ConfigError("a symbolic link", path=None)
             with open_regular(path, "it", named=False) as source:  # a FIFO or device: refused
                 f = pq.ParquetFile(source)
                 meta = f.schema_arrow.metadata or {}
@@ -256,7 +258,8 @@ class StudyStore:
             raise ConfigError(
                 f"{field} {self.out_dir!r}: {name} is damaged ({_short(err)}): remove it and "
                 "run again to redo its records",
-                field,
+                path=field,
+                file=path,
             ) from None
 
     def verify(self, expected=None, field="--out"):
@@ -289,7 +292,8 @@ class StudyStore:
                 raise ConfigError(
                     f"{field} {self.out_dir!r}: {name} holds records outside this "
                     f"{self.kind}'s plan ({', '.join(map(str, outside[0]))}): remove it",
-                    field,
+                    path=field,
+                    file=path,
                 )
 
     def require(self, columns, why, field="--out"):
@@ -305,7 +309,8 @@ class StudyStore:
     def _redo(self, name, what, field):
         raise ConfigError(
             f"{field} {self.out_dir!r}: {name} {what}: remove it and run again to redo its records",
-            field,
+            path=field,
+            file=os.path.join(self.out_dir, name),
         )
 
     def check_stamp(self, path, stamp, field="--out", advice="remove it"):
@@ -325,7 +330,8 @@ class StudyStore:
                 f"{field} {self.out_dir!r}: {os.path.relpath(path, self.out_dir)} is not a part "
                 f"of a {self.kind} (its records are not stamped with their "
                 f"{self.stamp_column}): {advice}",
-                field,
+                path=field,
+                file=path,
             )
         if stamp == self.hash:
             return
@@ -333,7 +339,8 @@ class StudyStore:
             f"{field} {self.out_dir!r}: {os.path.relpath(path, self.out_dir)} is not a part of "
             f"this {self.kind} ({'hash ' + stamp[:16] if stamp else 'no study hash'}, this one "
             f"{self.hash[:16]}): {advice}",
-            field,
+            path=field,
+            file=path,
         )
 
     def key(self, row):

@@ -71,7 +71,8 @@ def make_sample(campaign, index, num_joints=None):
         runs = check_scenario(scenario, num_joints, campaign.controllers)
     except ValueError as err:
         raise ConfigError(
-            f"sample {index} (draw {i}{f', grid point {g}' if campaign.grid else ''}): {err}"
+            f"sample {index} (draw {i}{f', grid point {g}' if campaign.grid else ''}): {err}",
+            path=getattr(err, "path", None),
         ) from None
     return Sample(index, i, g, values, scenario, runs)
 
@@ -89,7 +90,8 @@ def check_scenario(scenario, num_joints=None, controllers=()):
     n = count_joints(scenario.plant.urdf)
     if num_joints is not None and num_joints != n:
         raise ConfigError(
-            f"plant.urdf = {scenario.plant.urdf!r} has {n} joints, not {num_joints}", "plant.urdf"
+            f"plant.urdf = {scenario.plant.urdf!r} has {n} joints, not {num_joints}",
+            path="plant.urdf",
         )
     broadcast_per_joint(copy.deepcopy(scenario), n)
     return {controller: resolve_run(scenario, controller) for controller in controllers}

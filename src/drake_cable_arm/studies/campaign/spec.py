@@ -134,7 +134,11 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     """The Campaign of ``raw`` (a mapping, as ``yaml_files.load_file`` returns it) read from
     ``path``: the file's keys and value types checked here, the rest by ``make_campaign``."""
     if not isinstance(raw, dict):
-        raise ConfigError(f"campaign file {path!r} must be a mapping of {', '.join(KEYS)}", path="")
+        raise ConfigError(
+            f"campaign file {path!r} must be a mapping of {', '.join(KEYS)}",
+            path=None,
+            file=path,
+        )
     specs.check_keys(raw, KEYS, "campaign")
     f = specs.typed(CampaignFile, raw)
     return make_campaign(

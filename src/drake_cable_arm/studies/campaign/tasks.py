@@ -12,7 +12,6 @@ MOVED = {
     "scenario_text": "evaluate",
     "load_task_scenario": "evaluate",
     "task_gains": "evaluate",
-    "time_of": "evaluate",
     "Runner": "driver",
 }
 

@@ -54,10 +54,14 @@ def run_identify(
     scenario.plant.friction.validated(n)
     parameters = parse_fit(fit, scenario.plant, n)
     if not 0.0 < holdout < 1.0:
-        raise ConfigError(f"--holdout = {holdout:g} is outside the allowed range (0, 1)")
+        raise ConfigError(
+            f"--holdout = {holdout:g} is outside the allowed range (0, 1)", path="--holdout"
+        )
     for name, value in (("--segment", segment_s), ("--validation-segment", validation_segment_s)):
         if not (math.isfinite(value) and value > 0):
-            raise ConfigError(f"{name} = {value:g} is outside the allowed range (0, inf) s")
+            raise ConfigError(
+                f"{name} = {value:g} is outside the allowed range (0, inf) s", path=name
+            )
     log = read_log(log_path, n, min_samples=2)
     h = log.period
     length = max(1, int(round(segment_s / h)))
@@ -67,7 +71,9 @@ def run_identify(
         raise ConfigError(
             f"--log {log.path!r} holds {len(log.t)} samples ({log.t[-1] - log.t[0]:g} s): shorter "
             f"than one segment of the fit ({segment_s:g} s) plus one held-out segment "
-            f"({validation_segment_s:g} s) after holding out {holdout:g} of it"
+            f"({validation_segment_s:g} s) after holding out {holdout:g} of it",
+            path="--log",
+            file=log.path,
         )
     check_outputs(out_dir, OUTPUTS, "--out")
     noise = Noise.of(scenario.sensor)

@@ -57,7 +57,7 @@ def read_log(path, num_joints: int, min_samples: int = 2) -> MeasuredLog:
     least ``min_samples`` samples (one segment of the fit)."""
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise ConfigError(f"--log {path!r}: no such file")
+        raise ConfigError(f"--log {path!r}: no such file", path="--log", file=path)
     if path.endswith(".npz"):
         t, q, tau, theta, columns = _read_npz(path)
     elif path.endswith(".csv"):
@@ -65,7 +65,9 @@ def read_log(path, num_joints: int, min_samples: int = 2) -> MeasuredLog:
     else:
         raise ConfigError(
             f"--log {path!r} is neither .npz (a log of simulate, hardware-sim or controller) "
-            f"nor .csv (columns {CSV_COLUMNS})"
+            f"nor .csv (columns {CSV_COLUMNS})",
+            path="--log",
+            file=path,
         )
     log = MeasuredLog(path, t, q, tau, theta, columns)
     _check(log, num_joints, min_samples)
@@ -77,7 +79,9 @@ def _read_npz(path):
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: np.asarray(data[k]) for k in data.files}
     except Exception as err:  # noqa: BLE001 - a broken or foreign file, in one line
-        raise ConfigError(f"--log {path!r} could not be read as .npz: {err}") from None
+        raise ConfigError(
+            f"--log {path!r} could not be read as .npz: {err}", path="--log", file=path
+        ) from None
     angle = next((k for k in NPZ_ANGLES if k in arrays), None)
     torque = next((k for k in NPZ_TORQUES if k in arrays), None)
     for name, found, options in (("t", "t" in arrays, ("t",)), ("angle", angle, NPZ_ANGLES),
@@ -85,7 +89,9 @@ def _read_npz(path):
         if not found:
             raise ConfigError(
                 f"--log {path!r} has no column {' or '.join(options)} ({name}): it holds "
-                f"{', '.join(sorted(arrays)) or 'nothing'}"
+                f"{', '.join(sorted(arrays)) or 'nothing'}",
+                path="--log",
+                file=path,
             )
     theta = arrays.get("theta")
     columns = f"t, {angle}, {torque}" + (", theta" if theta is not None else "")
@@ -102,7 +108,9 @@ def _float(path, name, array):
     try:
         return np.asarray(array, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigError(f"--log {path!r}: column {name} is not numbers") from None
+        raise ConfigError(
+            f"--log {path!r}: column {name} is not numbers", path="--log", file=path
+        ) from None
 
 
 def _read_csv(path, n):
@@ -111,23 +119,31 @@ def _read_csv(path, n):
             header = [h.strip() for h in f.readline().split(",")]
             rows = [line for line in f if line.strip()]
     except (OSError, UnicodeDecodeError) as err:
-        raise ConfigError(f"--log {path!r} could not be read: {err}") from None
+        raise ConfigError(
+            f"--log {path!r} could not be read: {err}", path="--log", file=path
+        ) from None
     index = {h: i for i, h in enumerate(header)}
     joints = sorted(
         int(h[2:]) for h in header if h.startswith("q_") and h[2:].isdigit()
     )  # fmt: skip
     if joints and joints != list(range(1, len(joints) + 1)):
-        raise ConfigError(f"--log {path!r}: the q columns are q_{joints}, not q_1..q_m")
+        raise ConfigError(
+            f"--log {path!r}: the q columns are q_{joints}, not q_1..q_m", path="--log", file=path
+        )
     if len(joints) != n and joints:
         raise ConfigError(
             f"--log {path!r} has {len(joints)} joint columns q_1..q_{len(joints)} but the "
-            f"scenario's arm has {n} joints"
+            f"scenario's arm has {n} joints",
+            path="--log",
+            file=path,
         )
     want = ["t"] + [f"q_{i}" for i in range(1, n + 1)] + [f"tau_m_{i}" for i in range(1, n + 1)]
     missing = [c for c in want if c not in index]
     if missing:
         raise ConfigError(
-            f"--log {path!r} has no column {', '.join(missing)}: a CSV log needs {CSV_COLUMNS}"
+            f"--log {path!r} has no column {', '.join(missing)}: a CSV log needs {CSV_COLUMNS}",
+            path="--log",
+            file=path,
         )
     has_theta = all(f"theta_{i}" in index for i in range(1, n + 1))
     table = []
@@ -135,13 +151,17 @@ def _read_csv(path, n):
         cells = line.split(",")
         if len(cells) != len(header):
             raise ConfigError(
-                f"--log {path!r} line {number} has {len(cells)} values, the header {len(header)}"
+                f"--log {path!r} line {number} has {len(cells)} values, the header {len(header)}",
+                path="--log",
+                file=path,
             )
         try:
             table.append([float(c) for c in cells])
         except ValueError:
             raise ConfigError(
-                f"--log {path!r} line {number} holds a value that is not a number"
+                f"--log {path!r} line {number} holds a value that is not a number",
+                path="--log",
+                file=path,
             ) from None
     table = np.array(table, dtype=float).reshape(-1, len(header))
 
@@ -156,7 +176,11 @@ def _read_csv(path, n):
 def _check(log, n, min_samples):
     path, t = log.path, log.t
     if t.ndim != 1:
-        raise ConfigError(f"--log {path!r}: t has shape {t.shape}, expected one value per sample")
+        raise ConfigError(
+            f"--log {path!r}: t has shape {t.shape}, expected one value per sample",
+            path="--log",
+            file=path,
+        )
     for name, attr in (("q", "q"), ("tau_m", "tau"), ("theta", "theta")):
         x = getattr(log, attr)
         if x is None:
@@ -167,35 +191,51 @@ def _check(log, n, min_samples):
         if x.ndim != 2 or x.shape[0] != t.size:
             raise ConfigError(
                 f"--log {path!r}: {name} has shape {x.shape}, expected ({t.size}, {n}) "
-                "(one row per sample of t)"
+                "(one row per sample of t)",
+                path="--log",
+                file=path,
             )
         if x.shape[1] != n:
             raise ConfigError(
-                f"--log {path!r}: {name} has {x.shape[1]} joints but the scenario's arm has {n}"
+                f"--log {path!r}: {name} has {x.shape[1]} joints but the scenario's arm has {n}",
+                path="--log",
+                file=path,
             )
         bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
         if bad.size:
             raise ConfigError(
                 f"--log {path!r}: {name} is not finite (NaN or inf) at {bad.size} samples, "
-                f"the first at t = {t[bad[0]]:g} s (row {bad[0]})"
+                f"the first at t = {t[bad[0]]:g} s (row {bad[0]})",
+                path="--log",
+                file=path,
             )
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise ConfigError(f"--log {path!r}: t is not finite at row {bad[0]} (t = {t[bad[0]]})")
+        raise ConfigError(
+            f"--log {path!r}: t is not finite at row {bad[0]} (t = {t[bad[0]]})",
+            path="--log",
+            file=path,
+        )
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.flatnonzero(steps <= 0)[0])
         raise ConfigError(
             f"--log {path!r}: t is not strictly increasing: t = {t[k]:g} s at row {k}, then "
-            f"{t[k + 1]:g} s"
+            f"{t[k + 1]:g} s",
+            path="--log",
+            file=path,
         )
     if t.size < min_samples:
         raise ConfigError(
             f"--log {path!r} holds {t.size} samples ({t[-1] - t[0] if t.size else 0:g} s): "
-            f"shorter than one segment of the fit ({min_samples} samples)"
+            f"shorter than one segment of the fit ({min_samples} samples)",
+            path="--log",
+            file=path,
         )
     if steps.size and np.max(np.abs(steps - np.median(steps))) > 1e-6 * np.median(steps) + 1e-9:
         raise ConfigError(
             f"--log {path!r}: t is not evenly sampled (steps from {steps.min():g} to "
-            f"{steps.max():g} s): identify needs one sample per controller period"
+            f"{steps.max():g} s): identify needs one sample per controller period",
+            path="--log",
+            file=path,
         )

@@ -54,16 +54,19 @@ def parse_fit(text: str, plant: PlantConfig, num_joints: int) -> list[Parameter]
     paths = [p.strip() for p in str(text).split(",") if p.strip()]
     if not paths:
         raise ConfigError(
-            f"--fit = {text!r} names no field: give e.g. plant.motor.Ks,plant.payload_mass"
+            f"--fit = {text!r} names no field: give e.g. plant.motor.Ks,plant.payload_mass",
+            path="--fit",
         )
     out = []
     for path in paths:
         if path not in FITTABLE:
             raise ConfigError(
-                f"--fit {path!r} is not a field identify can fit: choose from {', '.join(FITTABLE)}"
+                f"--fit {path!r} is not a field identify can fit: choose from "
+                f"{', '.join(FITTABLE)}",
+                path="--fit",
             )
         if paths.count(path) > 1:
-            raise ConfigError(f"--fit names {path!r} twice")
+            raise ConfigError(f"--fit names {path!r} twice", path="--fit")
         owner, name, unit, per_joint, zero_scale = FITTABLE[path]
         bounds = _BOUNDS[owner][name]
         value = getattr(plant if owner is None else getattr(plant, owner), name)

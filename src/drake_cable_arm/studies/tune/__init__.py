@@ -48,7 +48,8 @@ def run_tune_file(
 
         if budget > MAX_BUDGET:
             raise ConfigError(
-                f"--budget {budget} is not allowed: at most {MAX_BUDGET} simulations", "--budget"
+                f"--budget {budget} is not allowed: at most {MAX_BUDGET} simulations",
+                path="--budget",
             )
         for t in tunes:
             t.budget = t.raw["budget"] = budget

@@ -15,7 +15,8 @@ class GainFilter:
         if controller not in CONDITIONS:
             raise ConfigError(
                 f"{where}: controller {controller} has no gain condition (the paper "
-                f"derives (21)-(22) for {', '.join(CONDITIONS)} only): remove it"
+                f"derives (21)-(22) for {', '.join(CONDITIONS)} only): remove it",
+                path=where,
             )
         self.check = CONDITIONS[controller]
         self.delta1, self.delta2 = gain_condition.delta1, gain_condition.delta2

@@ -92,7 +92,9 @@ class Optimizer:
         if asked.shape != stored.shape or not np.array_equal(asked, stored):
             raise ConfigError(
                 f"{where} does not replay: its candidates are not the ones the SPEC's seed "
-                "draws (the folder was changed, or written by another version): empty it"
+                "draws (the folder was changed, or written by another version): empty it",
+                path=None,
+                file=where,
             )
         self.tell(candidates, objectives)
         return candidates

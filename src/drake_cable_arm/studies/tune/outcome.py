@@ -33,7 +33,7 @@ def check_search_can_move(problem, where=""):
                 f"{where}search.{coordinate.name} = [{coordinate.low:g}, {coordinate.high:g}]: "
                 f"no value of the range is allowed ({reasons[0][:120]}), so every candidate "
                 "would be refused and the search cannot move: give a range within the limits",
-                f"search.{coordinate.name}",
+                path=f"search.{coordinate.name}",
             )
 
 

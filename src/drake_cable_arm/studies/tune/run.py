@@ -90,13 +90,10 @@ def prepare(spec) -> Problem:
     where = spec.source + ": " if spec.source else ""
     try:
         controller_spec(spec.controller)
-    except ValueError as err:
-        raise ConfigError(f"{where}{err}") from None
-    try:
         unmodified = load_scenario(spec.scenario)
         start = load_gains(spec.controller, spec.start, where="start")
     except ValueError as err:
-        raise ConfigError(f"{where}{err}") from None
+        raise _within(err, where) from None
     # The samples are a campaign's: the same draws (common random numbers) for every candidate.
     tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples), where)
     scenario = tuning.scenario
@@ -105,13 +102,16 @@ def prepare(spec) -> Problem:
     try:
         run = resolve_run(scenario, spec.controller, start, gains_field="start")
     except ValueError as err:
-        raise ConfigError(f"{where}start: {err}") from None
+        raise _within(err, f"{where}start: ") from None
     num_joints = run.num_joints
     start = run.gains_mapping()  # validated: one value per joint
-    space = SearchSpace(spec.search, start, num_joints, f"{where}search")
-    condition = None
-    if spec.gain_condition is not None:
-        condition = GainFilter(spec.controller, spec.gain_condition, f"{where}gain_condition")
+    try:
+        space = SearchSpace(spec.search, start, num_joints)
+        condition = None
+        if spec.gain_condition is not None:
+            condition = GainFilter(spec.controller, spec.gain_condition)
+    except ConfigError as err:
+        raise err.within(where) from None
     samples = _samples(tuning, num_joints, where)
     held_out = []
     if spec.held_out:
@@ -129,7 +129,8 @@ def prepare(spec) -> Problem:
         raise ConfigError(
             f"{where}budget = {spec.budget} is too small: the start and one "
             f"generation of {popsize} candidates x {per} runs need "
-            f"{per + popsize * per}"
+            f"{per + popsize * per}",
+            path="budget",
         )
     return Problem(
         spec,
@@ -146,6 +147,13 @@ def prepare(spec) -> Problem:
     )
 
 
+def _within(err, where):
+    """``err`` (a ConfigError, or a plug-in's plain ValueError) after ``where``, path kept."""
+    if isinstance(err, ConfigError):
+        return err.within(where)
+    return ConfigError(f"{where}{err}", path=None)
+
+
 def _campaign(spec, seed, samples, where):
     """The campaign whose samples a tune runs: the SPEC's scenario, set and robust.vary."""
     try:
@@ -159,11 +167,8 @@ def _campaign(spec, seed, samples, where):
             folder=os.path.dirname(spec.source) if spec.source else ".",
         )
     except ConfigError as err:
-        message = str(err)
-        robust = "robust." if message.startswith("vary") else ""
-        raise ConfigError(
-            f"{where}{robust}{message}", robust + err.path if err.path else None
-        ) from None
+        robust = "robust." if (err.path or "").startswith("vary") else ""
+        raise err.within(where, field=robust) from None
 
 
 def _samples(campaign, num_joints, where):
@@ -173,7 +178,9 @@ def _samples(campaign, num_joints, where):
         try:
             sample = make_sample(campaign, i, num_joints)
         except ValueError as err:
-            raise ConfigError(f"{where}robust.vary: {err}") from None
+            field = getattr(err, "path", None) or ""
+            path = "robust." + field if field.startswith("vary") else "robust.vary"
+            raise ConfigError(f"{where}robust.vary: {err}", path=path) from None
         out.append((i, scenario_text(sample.scenario)))
     return out
 

@@ -68,7 +68,9 @@ def search(problem, state, log, stored, total, make_rows, columns):
                 if any(r.get("restart", 0) != restart for r in firsts):
                     raise ConfigError(
                         f"{state.part(generation)} belongs to another CMA-ES run: the folder "
-                        "was changed: empty it"
+                        "was changed: empty it",
+                        path=None,
+                        file=state.part(generation),
                     )
                 xs = [[r[f"x{k}"] for k in range(problem.space.dimension)] for r in firsts]
                 values = [r["objective"] for r in firsts]

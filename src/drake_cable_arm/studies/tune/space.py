@@ -66,12 +66,14 @@ class SearchSpace:
             if name not in self.start:
                 raise ConfigError(
                     f"{path} is not a gain field: use "
-                    f"{', '.join(k for k in self.start if k != 'L')}"
+                    f"{', '.join(k for k in self.start if k != 'L')}",
+                    path=path,
                 )
             if name == "L":
                 raise ConfigError(
                     f"{path}: the TDE delay L is a whole number of sample periods, "
-                    "not searched; set it in the start gains"
+                    "not searched; set it in the start gains",
+                    path=path,
                 )
             per_joint = (
                 isinstance(ranges, list) and ranges and all(isinstance(r, list) for r in ranges)
@@ -81,7 +83,8 @@ class SearchSpace:
                     raise ConfigError(
                         f"{path} has {len(ranges)} ranges but the arm has "
                         f"{num_joints} joints: give one [low, high] for all "
-                        "joints or one per joint"
+                        "joints or one per joint",
+                        path=path,
                     )
                 for j, r in enumerate(ranges):
                     coords.append(_coordinate(f"{path}[{j}]", name, j, r))
@@ -135,9 +138,11 @@ def _coordinate(path, name, joint, r):
         or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
     ):
         raise ConfigError(
-            f"{path} = {r!r} must be [low, high] (numbers) or one such pair per joint"
+            f"{path} = {r!r} must be [low, high] (numbers) or one such pair per joint", path=path
         )
     low, high = float(r[0]), float(r[1])
     if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise ConfigError(f"{path} = [{low:g}, {high:g}] is not a range: low must be below high")
+        raise ConfigError(
+            f"{path} = [{low:g}, {high:g}] is not a range: low must be below high", path=path
+        )
     return Coordinate(name, joint, low, high, uses_log(low, high))
