@@ -14,6 +14,7 @@ import pickle
 import pytest
 
 import drake_cable_arm.errors as errors_module
+from conftest import CAMPAIGN, MARGIN, TUNE
 from drake_cable_arm.bridge.limits import parse_torque_limit
 from drake_cable_arm.bridge.messages import check_lcm_url
 from drake_cable_arm.cli.arguments import engine_of
@@ -21,6 +22,15 @@ from drake_cable_arm.controllers.gains import load_gains
 from drake_cable_arm.errors import ConfigError
 from drake_cable_arm.files import writable_dir
 from drake_cable_arm.scenario import load_scenario, resolve_run
+from drake_cable_arm.studies.campaign.spec import load_campaign
+from drake_cable_arm.studies.driver import Runner
+from drake_cable_arm.studies.execution_dask import parse_address
+from drake_cable_arm.studies.identify.logs import read_log
+from drake_cable_arm.studies.margin.spec import load_margin
+from drake_cable_arm.studies.replicates import check_replicates
+from drake_cable_arm.studies.store import StudyStore
+from drake_cable_arm.studies.tune.run import prepare
+from drake_cable_arm.studies.tune.spec import load_tune_file
 
 SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "drake_cable_arm"
 DATA = pathlib.Path(__file__).resolve().parent / "data"
@@ -144,6 +154,40 @@ def _workers(d):
     return engine_of(argparse.Namespace(workers=0, scheduler=None, scheduler_timeout=30.0))
 
 
+def _store(d, kind="campaign"):
+    return StudyStore(str(d / "out"), kind, "0" * 64, inputs={"s.yaml": "0" * 64})
+
+
+def _not_empty(d):
+    (d / "out").mkdir()
+    _write(d / "out", "notes.txt", "mine\n")
+    return _store(d).check()
+
+
+def _damaged_manifest(d):
+    (d / "out").mkdir()
+    _write(d / "out", "campaign.json", "{not json")
+    return _store(d).check()
+
+
+def _damaged_part(d):
+    store = _store(d)
+    store.open()
+    _write(pathlib.Path(store.parts), "part-0123.parquet", "not a parquet file")
+    return store.verify()
+
+
+def _tune(old, new):
+    return lambda d: prepare(load_tune_file(_write(d, "t.yaml", TUNE.replace(old, new))))
+
+
+def _tune_start(d):
+    _write(d, "g.yaml", "k1: [-1.0]\n")
+    return _tune("popsize: 3", "popsize: 3\nstart: g.yaml")(d)
+
+
+DRAW = "!Uniform {min: -2.0, max: -1.0}"  # every draw of a motor inertia out of range
+
 # (id, what raises given a fresh folder, err.path, err.file: a name in the folder / None)
 ROWS = [
     (
@@ -199,6 +243,56 @@ ROWS = [
     ),
     ("plugin-missing", _resolved("{}\n", "nothere.py:X"), "controller", "nothere.py"),
     ("controller-unknown", _resolved("{}\n", "nonesuch"), "controller", None),
+    # The studies: their files' fields, their options, their folders.
+    (
+        "campaign-field",
+        lambda d: load_campaign(_write(d, "c.yaml", CAMPAIGN + "samples: 0\n")),
+        "samples",
+        "c.yaml",
+    ),
+    (
+        "campaign-vary",
+        lambda d: load_campaign(_write(d, "c.yaml", CAMPAIGN + "vary: {duration: 3}\n")),
+        "vary.duration",
+        "c.yaml",
+    ),
+    (
+        "margin-field",
+        lambda d: load_margin(_write(d, "m.yaml", MARGIN + "range: [5, 1]\n")),
+        "range",
+        "m.yaml",
+    ),
+    ("tune-search", _tune("[0.1, 10.0]", "[10.0, 0.1]"), "search.k1", "t.yaml"),
+    ("tune-search-field", _tune("{k1:", "{k9:"), "search.k9", "t.yaml"),
+    ("tune-budget", _tune("budget: 5", "budget: 2"), "budget", "t.yaml"),
+    ("tune-start-file", _tune_start, "k1[0]", "g.yaml"),
+    (
+        "tune-robust-draw",
+        _tune(
+            "popsize: 3", "popsize: 3\nrobust: {samples: 2, vary: {plant.motor.J: " + DRAW + "}}"
+        ),
+        "robust.vary",
+        "t.yaml",
+    ),
+    (
+        "tune-robust-vary",
+        _tune("popsize: 3", "popsize: 3\nrobust: {samples: 2, vary: {duration: 3}}"),
+        "robust.vary.duration",
+        "t.yaml",
+    ),
+    ("option-replicates", lambda d: check_replicates(0), "--replicates", None),
+    ("option-workers-study", lambda d: Runner(workers=0), "--workers", None),
+    ("option-scheduler", lambda d: parse_address("ftp://host:1"), "--scheduler", None),
+    ("option-log", lambda d: read_log(str(d / "nothere.npz"), 2), "--log", "nothere.npz"),
+    (
+        "option-log-columns",
+        lambda d: read_log(_write(d, "log.csv", "t,q_1,q_3\n0,0,0\n"), 2),
+        "--log",
+        "log.csv",
+    ),
+    ("out-not-empty", _not_empty, "--out", None),
+    ("out-damaged-manifest", _damaged_manifest, "--out", "campaign.json"),
+    ("out-damaged-part", _damaged_part, "--out", "part-0123.parquet"),
 ]
 
 

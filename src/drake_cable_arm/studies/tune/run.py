@@ -93,16 +93,16 @@ def prepare(spec) -> Problem:
         unmodified = load_scenario(spec.scenario)
         start = load_gains(spec.controller, spec.start, where="start")
     except ValueError as err:
-        raise _within(err, where) from None
+        raise _within(err, spec) from None
     # The samples are a campaign's: the same draws (common random numbers) for every candidate.
-    tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples), where)
+    tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples))
     scenario = tuning.scenario
     from ...scenario.run_spec import resolve_run
 
     try:
         run = resolve_run(scenario, spec.controller, start, gains_field="start")
     except ValueError as err:
-        raise _within(err, f"{where}start: ") from None
+        raise _within(err, spec, "start: ") from None
     num_joints = run.num_joints
     start = run.gains_mapping()  # validated: one value per joint
     try:
@@ -111,12 +111,12 @@ def prepare(spec) -> Problem:
         if spec.gain_condition is not None:
             condition = GainFilter(spec.controller, spec.gain_condition)
     except ConfigError as err:
-        raise err.within(where) from None
-    samples = _samples(tuning, num_joints, where)
+        raise _within(err, spec) from None
+    samples = _samples(tuning, num_joints, spec)
     held_out = []
     if spec.held_out:
         held_out = _samples(
-            _campaign(spec, spec.held_out.seed, spec.held_out.samples, where), num_joints, where
+            _campaign(spec, spec.held_out.seed, spec.held_out.samples), num_joints, spec
         )
     check_search_can_move(
         Problem(spec, scenario, unmodified, [], [], space, space.start, None, 0, 0, num_joints),
@@ -131,6 +131,7 @@ def prepare(spec) -> Problem:
             f"generation of {popsize} candidates x {per} runs need "
             f"{per + popsize * per}",
             path="budget",
+            file=spec.source or None,
         )
     return Problem(
         spec,
@@ -147,14 +148,17 @@ def prepare(spec) -> Problem:
     )
 
 
-def _within(err, where):
-    """``err`` (a ConfigError, or a plug-in's plain ValueError) after ``where``, path kept."""
-    if isinstance(err, ConfigError):
-        return err.within(where)
-    return ConfigError(f"{where}{err}", path=None)
+def _within(err, spec, prefix="", field=""):
+    """``err`` (a ConfigError, or a plug-in's plain ValueError) as a refusal of the tune file
+    ``spec.source``: the file and ``prefix`` before the message, ``field`` before the message
+    and the path; its own file (a scenario's, a gains file's) kept where it has one."""
+    where = f"{spec.source}: {prefix}" if spec.source else prefix
+    if not isinstance(err, ConfigError):
+        err = ConfigError(str(err), path=None)
+    return err.within(where, field=field, file=err.file or spec.source or None)
 
 
-def _campaign(spec, seed, samples, where):
+def _campaign(spec, seed, samples):
     """The campaign whose samples a tune runs: the SPEC's scenario, set and robust.vary."""
     try:
         return make_campaign(
@@ -168,19 +172,23 @@ def _campaign(spec, seed, samples, where):
         )
     except ConfigError as err:
         robust = "robust." if (err.path or "").startswith("vary") else ""
-        raise err.within(where, field=robust) from None
+        raise _within(err, spec, field=robust) from None
 
 
-def _samples(campaign, num_joints, where):
+def _samples(campaign, num_joints, spec):
     """[(sample index, scenario YAML text)] of every sample (without vary: the scenario)."""
     out = []
     for i in range(campaign.num_samples):
         try:
             sample = make_sample(campaign, i, num_joints)
         except ValueError as err:
-            field = getattr(err, "path", None) or ""
+            field = getattr(err, "path", None) or ""  # the sample's field: vary.<path>
             path = "robust." + field if field.startswith("vary") else "robust.vary"
-            raise ConfigError(f"{where}robust.vary: {err}", path=path) from None
+            raise ConfigError(
+                f"{spec.source}: robust.vary: {err}" if spec.source else f"robust.vary: {err}",
+                path=path,
+                file=getattr(err, "file", None) or spec.source or None,
+            ) from None
         out.append((i, scenario_text(sample.scenario)))
     return out
 
