@@ -28,6 +28,7 @@ from drake_cable_arm.studies.execution_dask import parse_address
 from drake_cable_arm.studies.identify.logs import read_log
 from drake_cable_arm.studies.margin.spec import load_margin
 from drake_cable_arm.studies.replicates import check_replicates
+from drake_cable_arm.studies.reproduce import reproduce
 from drake_cable_arm.studies.store import StudyStore
 from drake_cable_arm.studies.tune.run import prepare
 from drake_cable_arm.studies.tune.spec import load_tune_file
@@ -186,6 +187,16 @@ def _tune_start(d):
     return _tune("popsize: 3", "popsize: 3\nstart: g.yaml")(d)
 
 
+def _figures_a_file(d):
+    _write(d, "figures", "")  # where the figures' folder goes
+    return _reproduce(d, "{}\n", str(d), figures=True)
+
+
+def _reproduce(d, scenario, out=None, figures=False):
+    ref = _write(d, "s.yaml", scenario)
+    return reproduce(out, 1, 0.05, figures, lambda *a, **k: None, [ref], ["sm_sta"])
+
+
 DRAW = "!Uniform {min: -2.0, max: -1.0}"  # every draw of a motor inertia out of range
 
 # (id, what raises given a fresh folder, err.path, err.file: a name in the folder / None)
@@ -291,6 +302,14 @@ ROWS = [
         "log.csv",
     ),
     ("out-not-empty", _not_empty, "--out", None),
+    ("reproduce-figures", _figures_a_file, "--out", None),
+    ("reproduce-no-out", lambda d: _reproduce(d, "{}\n"), "--out", None),
+    (
+        "reproduce-scenario-gains",
+        lambda d: _reproduce(d, "gains: {sm_sta: {k1: [-1.0]}}\n", str(d / "out")),
+        "gains.sm_sta.k1[0]",
+        None,
+    ),
     ("out-damaged-manifest", _damaged_manifest, "--out", "campaign.json"),
     ("out-damaged-part", _damaged_part, "--out", "part-0123.parquet"),
 ]
