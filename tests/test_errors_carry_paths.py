@@ -3,8 +3,8 @@
 An AST scan of src/ proves that every ``ConfigError(...)`` passes ``path=`` (None where no
 field is concerned) and every failed run's exception its ``time=``. Then a table of bad inputs
 of each kind (a scenario field, a command-line option, a gains file, a plug-in) gives the YAML
-path or option as ``err.path`` and the file as ``err.file``, with the message never read: the
-fallback that reads a field out of a message is made to fail for the whole module."""
+path or option as ``err.path`` and the file as ``err.file``; nothing reads a field out of a
+message (the regex that did is gone from errors.py)."""
 
 import argparse
 import ast
@@ -14,6 +14,7 @@ import pickle
 import pytest
 
 import drake_cable_arm.errors as errors_module
+from conftest import CAMPAIGN, MARGIN, TUNE
 from drake_cable_arm.bridge.limits import parse_torque_limit
 from drake_cable_arm.bridge.messages import check_lcm_url
 from drake_cable_arm.cli.arguments import engine_of
@@ -21,14 +22,23 @@ from drake_cable_arm.controllers.gains import load_gains
 from drake_cable_arm.errors import ConfigError
 from drake_cable_arm.files import writable_dir
 from drake_cable_arm.scenario import load_scenario, resolve_run
+from drake_cable_arm.studies.campaign.spec import load_campaign
+from drake_cable_arm.studies.driver import Runner
+from drake_cable_arm.studies.execution_dask import parse_address
+from drake_cable_arm.studies.identify.logs import read_log
+from drake_cable_arm.studies.margin.spec import load_margin
+from drake_cable_arm.studies.replicates import check_replicates
+from drake_cable_arm.studies.reproduce import reproduce
+from drake_cable_arm.studies.store import StudyStore
+from drake_cable_arm.studies.tune.run import prepare
+from drake_cable_arm.studies.tune.spec import load_tune_file
 
 SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "drake_cable_arm"
 DATA = pathlib.Path(__file__).resolve().parent / "data"
 PLUGIN = f"{DATA / 'plugin_public.py'}:CONTINUOUS_SM"
 
-# The folders whose raises may still leave their path to be read out of the message (the one
-# place that does: errors._path_read_from_message). Emptied, with that function, at the merge.
-NOT_YET_PASSING_PATH = ("studies/",)
+# The folders whose raises may leave out ``path=``: none (a plug-in's may, outside src/).
+NOT_YET_PASSING_PATH = ()
 
 FAILED_RUN = {"SimulationDiverged", "ClosedLoopUnstable", "IntegratorFailed", "ControllerError"}
 
@@ -68,17 +78,18 @@ def test_every_config_error_outside_the_allow_list_passes_its_path():
     assert missing == [], f"ConfigError without path=: {missing}"
 
 
-def test_only_errors_py_reads_a_field_out_of_a_message():
+def test_nothing_reads_a_field_or_a_time_out_of_a_message():
     users = [
         rel
         for rel, tree in _sources()
         for node in ast.walk(tree)
-        if isinstance(node, (ast.Name, ast.Attribute))
-        and getattr(node, "id", getattr(node, "attr", None))
-        in {"_path_read_from_message", "_FIELD", "_READ_FROM_MESSAGE"}
-        and rel != "errors.py"
+        if isinstance(node, (ast.Name, ast.Attribute, ast.FunctionDef))
+        and getattr(node, "id", getattr(node, "attr", getattr(node, "name", None)))
+        in {"_path_read_from_message", "_FIELD", "_READ_FROM_MESSAGE", "time_of"}
     ]
     assert users == []
+    assert not hasattr(errors_module, "_path_read_from_message")
+    assert ConfigError("a plug-in's refusal").path is None  # optional, never read
 
 
 def _splat_has_time(call, scope):
@@ -105,14 +116,6 @@ def test_every_failed_run_carries_its_time():
                 missing.append(f"{rel}:{call.lineno}")
     assert seen >= 6
     assert missing == [], f"a failed run's exception without time=: {missing}"
-
-
-@pytest.fixture(autouse=True)
-def message_never_read(monkeypatch):
-    def refuse(message):
-        raise AssertionError(f"a field read out of the message: {message}")
-
-    monkeypatch.setattr(errors_module, "_path_read_from_message", refuse)
 
 
 def _write(folder, name, text):
@@ -151,6 +154,50 @@ def _out_is_a_file(d):
 def _workers(d):
     return engine_of(argparse.Namespace(workers=0, scheduler=None, scheduler_timeout=30.0))
 
+
+def _store(d, kind="campaign"):
+    return StudyStore(str(d / "out"), kind, "0" * 64, inputs={"s.yaml": "0" * 64})
+
+
+def _not_empty(d):
+    (d / "out").mkdir()
+    _write(d / "out", "notes.txt", "mine\n")
+    return _store(d).check()
+
+
+def _damaged_manifest(d):
+    (d / "out").mkdir()
+    _write(d / "out", "campaign.json", "{not json")
+    return _store(d).check()
+
+
+def _damaged_part(d):
+    store = _store(d)
+    store.open()
+    _write(pathlib.Path(store.parts), "part-0123.parquet", "not a parquet file")
+    return store.verify()
+
+
+def _tune(old, new):
+    return lambda d: prepare(load_tune_file(_write(d, "t.yaml", TUNE.replace(old, new))))
+
+
+def _tune_start(d):
+    _write(d, "g.yaml", "k1: [-1.0]\n")
+    return _tune("popsize: 3", "popsize: 3\nstart: g.yaml")(d)
+
+
+def _figures_a_file(d):
+    _write(d, "figures", "")  # where the figures' folder goes
+    return _reproduce(d, "{}\n", str(d), figures=True)
+
+
+def _reproduce(d, scenario, out=None, figures=False):
+    ref = _write(d, "s.yaml", scenario)
+    return reproduce(out, 1, 0.05, figures, lambda *a, **k: None, [ref], ["sm_sta"])
+
+
+DRAW = "!Uniform {min: -2.0, max: -1.0}"  # every draw of a motor inertia out of range
 
 # (id, what raises given a fresh folder, err.path, err.file: a name in the folder / None)
 ROWS = [
@@ -207,6 +254,64 @@ ROWS = [
     ),
     ("plugin-missing", _resolved("{}\n", "nothere.py:X"), "controller", "nothere.py"),
     ("controller-unknown", _resolved("{}\n", "nonesuch"), "controller", None),
+    # The studies: their files' fields, their options, their folders.
+    (
+        "campaign-field",
+        lambda d: load_campaign(_write(d, "c.yaml", CAMPAIGN + "samples: 0\n")),
+        "samples",
+        "c.yaml",
+    ),
+    (
+        "campaign-vary",
+        lambda d: load_campaign(_write(d, "c.yaml", CAMPAIGN + "vary: {duration: 3}\n")),
+        "vary.duration",
+        "c.yaml",
+    ),
+    (
+        "margin-field",
+        lambda d: load_margin(_write(d, "m.yaml", MARGIN + "range: [5, 1]\n")),
+        "range",
+        "m.yaml",
+    ),
+    ("tune-search", _tune("[0.1, 10.0]", "[10.0, 0.1]"), "search.k1", "t.yaml"),
+    ("tune-search-field", _tune("{k1:", "{k9:"), "search.k9", "t.yaml"),
+    ("tune-budget", _tune("budget: 5", "budget: 2"), "budget", "t.yaml"),
+    ("tune-start-file", _tune_start, "k1[0]", "g.yaml"),
+    (
+        "tune-robust-draw",
+        _tune(
+            "popsize: 3", "popsize: 3\nrobust: {samples: 2, vary: {plant.motor.J: " + DRAW + "}}"
+        ),
+        "robust.vary",
+        "t.yaml",
+    ),
+    (
+        "tune-robust-vary",
+        _tune("popsize: 3", "popsize: 3\nrobust: {samples: 2, vary: {duration: 3}}"),
+        "robust.vary.duration",
+        "t.yaml",
+    ),
+    ("option-replicates", lambda d: check_replicates(0), "--replicates", None),
+    ("option-workers-study", lambda d: Runner(workers=0), "--workers", None),
+    ("option-scheduler", lambda d: parse_address("ftp://host:1"), "--scheduler", None),
+    ("option-log", lambda d: read_log(str(d / "nothere.npz"), 2), "--log", "nothere.npz"),
+    (
+        "option-log-columns",
+        lambda d: read_log(_write(d, "log.csv", "t,q_1,q_3\n0,0,0\n"), 2),
+        "--log",
+        "log.csv",
+    ),
+    ("out-not-empty", _not_empty, "--out", None),
+    ("reproduce-figures", _figures_a_file, "--out", None),
+    ("reproduce-no-out", lambda d: _reproduce(d, "{}\n"), "--out", None),
+    (
+        "reproduce-scenario-gains",
+        lambda d: _reproduce(d, "gains: {sm_sta: {k1: [-1.0]}}\n", str(d / "out")),
+        "gains.sm_sta.k1[0]",
+        None,
+    ),
+    ("out-damaged-manifest", _damaged_manifest, "--out", "campaign.json"),
+    ("out-damaged-part", _damaged_part, "--out", "part-0123.parquet"),
 ]
 
 

@@ -90,33 +90,33 @@ def prepare(spec) -> Problem:
     where = spec.source + ": " if spec.source else ""
     try:
         controller_spec(spec.controller)
-    except ValueError as err:
-        raise ConfigError(f"{where}{err}") from None
-    try:
         unmodified = load_scenario(spec.scenario)
         start = load_gains(spec.controller, spec.start, where="start")
     except ValueError as err:
-        raise ConfigError(f"{where}{err}") from None
+        raise _within(err, spec) from None
     # The samples are a campaign's: the same draws (common random numbers) for every candidate.
-    tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples), where)
+    tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples))
     scenario = tuning.scenario
     from ...scenario.run_spec import resolve_run
 
     try:
         run = resolve_run(scenario, spec.controller, start, gains_field="start")
     except ValueError as err:
-        raise ConfigError(f"{where}start: {err}") from None
+        raise _within(err, spec, "start: ") from None
     num_joints = run.num_joints
     start = run.gains_mapping()  # validated: one value per joint
-    space = SearchSpace(spec.search, start, num_joints, f"{where}search")
-    condition = None
-    if spec.gain_condition is not None:
-        condition = GainFilter(spec.controller, spec.gain_condition, f"{where}gain_condition")
-    samples = _samples(tuning, num_joints, where)
+    try:
+        space = SearchSpace(spec.search, start, num_joints)
+        condition = None
+        if spec.gain_condition is not None:
+            condition = GainFilter(spec.controller, spec.gain_condition)
+    except ConfigError as err:
+        raise _within(err, spec) from None
+    samples = _samples(tuning, num_joints, spec)
     held_out = []
     if spec.held_out:
         held_out = _samples(
-            _campaign(spec, spec.held_out.seed, spec.held_out.samples, where), num_joints, where
+            _campaign(spec, spec.held_out.seed, spec.held_out.samples), num_joints, spec
         )
     check_search_can_move(
         Problem(spec, scenario, unmodified, [], [], space, space.start, None, 0, 0, num_joints),
@@ -129,7 +129,9 @@ def prepare(spec) -> Problem:
         raise ConfigError(
             f"{where}budget = {spec.budget} is too small: the start and one "
             f"generation of {popsize} candidates x {per} runs need "
-            f"{per + popsize * per}"
+            f"{per + popsize * per}",
+            path="budget",
+            file=spec.source or None,
         )
     return Problem(
         spec,
@@ -146,7 +148,17 @@ def prepare(spec) -> Problem:
     )
 
 
-def _campaign(spec, seed, samples, where):
+def _within(err, spec, prefix="", field=""):
+    """``err`` (a ConfigError, or a plug-in's plain ValueError) as a refusal of the tune file
+    ``spec.source``: the file and ``prefix`` before the message, ``field`` before the message
+    and the path; its own file (a scenario's, a gains file's) kept where it has one."""
+    where = f"{spec.source}: {prefix}" if spec.source else prefix
+    if not isinstance(err, ConfigError):
+        err = ConfigError(str(err), path=None)
+    return err.within(where, field=field, file=err.file or spec.source or None)
+
+
+def _campaign(spec, seed, samples):
     """The campaign whose samples a tune runs: the SPEC's scenario, set and robust.vary."""
     try:
         return make_campaign(
@@ -159,21 +171,24 @@ def _campaign(spec, seed, samples, where):
             folder=os.path.dirname(spec.source) if spec.source else ".",
         )
     except ConfigError as err:
-        message = str(err)
-        robust = "robust." if message.startswith("vary") else ""
-        raise ConfigError(
-            f"{where}{robust}{message}", robust + err.path if err.path else None
-        ) from None
+        robust = "robust." if (err.path or "").startswith("vary") else ""
+        raise _within(err, spec, field=robust) from None
 
 
-def _samples(campaign, num_joints, where):
+def _samples(campaign, num_joints, spec):
     """[(sample index, scenario YAML text)] of every sample (without vary: the scenario)."""
     out = []
     for i in range(campaign.num_samples):
         try:
             sample = make_sample(campaign, i, num_joints)
         except ValueError as err:
-            raise ConfigError(f"{where}robust.vary: {err}") from None
+            field = getattr(err, "path", None) or ""  # the sample's field: vary.<path>
+            path = "robust." + field if field.startswith("vary") else "robust.vary"
+            raise ConfigError(
+                f"{spec.source}: robust.vary: {err}" if spec.source else f"robust.vary: {err}",
+                path=path,
+                file=getattr(err, "file", None) or spec.source or None,
+            ) from None
         out.append((i, scenario_text(sample.scenario)))
     return out
 
