@@ -233,10 +233,7 @@ class TaskPool:
             with interrupt_signals() as caught:
                 if self._executor is None:
                     for i, task in enumerate(tasks):
-                        results[i] = fn(*task)
-                        finished.append(i)
-                        if on_result is not None:
-                            on_result(i, results[i])
+                        hand_on([(i, fn(*task))], results, finished, on_result)
                 else:
                     futures = {
                         self._executor.submit(_call, fn, task): i for i, task in enumerate(tasks)
@@ -251,11 +248,7 @@ class TaskPool:
                         with signals_held():
                             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                             ready, failed = take_results(sorted(done, key=futures.get), futures.get)
-                        for i, value in ready:
-                            results[i] = value
-                            finished.append(i)
-                            if on_result is not None:
-                                on_result(i, results[i])
+                        hand_on(ready, results, finished, on_result)
                         if failed is not None:
                             raise failed
         except BaseException as err:
@@ -268,12 +261,7 @@ class TaskPool:
                     f"{len(tasks)} tasks had finished (what they wrote is kept): run the same "
                     "command again to resume"
                 ) from None
-            if not caught.signum and not isinstance(err, Interrupted):
-                raise
-            signum = caught.signum or err.signum
-            raise Interrupted(
-                signum, sorted(finished), [i for i in range(len(tasks)) if i not in set(finished)]
-            ) from None
+            raise_stopped(caught, err, finished, len(tasks))
         return results
 
     def shutdown(self, cancel=False, grace=GRACE_S):
@@ -320,6 +308,27 @@ def take_results(done, position, timeout=None):
         except BaseException as err:
             return ready, err
     return ready, None
+
+
+def hand_on(ready, results, finished, on_result):
+    """Puts each (index, result) of ``ready`` in ``results``, notes it ``finished`` and hands
+    it to ``on_result`` (when given), in order."""
+    for i, value in ready:
+        results[i] = value
+        finished.append(i)
+        if on_result is not None:
+            on_result(i, value)
+
+
+def raise_stopped(caught, err, finished, count):
+    """Re-raises ``err`` (handled by a ``map``), as ``Interrupted`` with the indices of the
+    ``count`` tasks that did and did not finish when a signal (``caught``) stopped the tasks."""
+    if not caught.signum and not isinstance(err, Interrupted):
+        raise err
+    done = set(finished)
+    raise Interrupted(
+        caught.signum or err.signum, sorted(done), [i for i in range(count) if i not in done]
+    ) from None
 
 
 def _release_manager(result_queue, thread, processes):

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError, RunStopped
 from ..files import signals_held
-from .execution import Caught, Interrupted, interrupt_signals, take_results
+from .execution import Caught, hand_on, interrupt_signals, raise_stopped, take_results
 
 DEFAULT_TIMEOUT_S = 30.0
 POLL_S = 0.2
@@ -266,11 +266,7 @@ class DaskPool:
                         failed = None
                     if not done:
                         time.sleep(POLL_S)
-                    for i, value in ready:
-                        results[i] = value
-                        finished.append(i)
-                        if on_result is not None:
-                            on_result(i, results[i])
+                    hand_on(ready, results, finished, on_result)
                     if isinstance(failed, KilledWorker):
                         raise RunStopped(
                             f"--scheduler {self.address}: a task killed every worker it "
@@ -297,12 +293,5 @@ class DaskPool:
         except BaseException as err:
             with contextlib.suppress(Exception):
                 self.client.cancel(futures, force=True)
-            if not caught.signum and not isinstance(err, Interrupted):
-                raise
-            done_set = set(finished)
-            raise Interrupted(
-                caught.signum or err.signum,
-                sorted(done_set),
-                [i for i in range(len(tasks)) if i not in done_set],
-            ) from None
+            raise_stopped(caught, err, finished, len(tasks))
         return results

@@ -78,7 +78,7 @@ def _walk(obj, steps, path, where):
                     f"{', '.join(map(str, obj)) or 'none: it is empty'})",
                     path=f"{where}.{path}",
                 )
-            hint = _value_type(hint)
+            hint = _item_type(hint, dict)
         else:
             names = _fields(obj)
             if names is None or step not in names:
@@ -101,22 +101,16 @@ def _join(steps):
     return out
 
 
-def _item_type(hint):
-    """The item type of a list type (of the list option of a Union: a gain's ``[i]``)."""
+def _item_type(hint, origin=list):
+    """The item type of a list type (of the list option of a Union: a gain's ``[i]``); with
+    ``origin=dict``, the value type of a mapping type (of the mapping option of a Union)."""
     hint = strip_optional(hint)
     if typing.get_origin(hint) is Union:
-        hint = next((a for a in typing.get_args(hint) if typing.get_origin(a) is list), None)
+        hint = next((a for a in typing.get_args(hint) if typing.get_origin(a) is origin), None)
     args = typing.get_args(hint) if hint is not None else ()
+    if origin is dict:
+        return args[1] if len(args) == 2 else None
     return args[0] if args else None
-
-
-def _value_type(hint):
-    """The value type of a mapping type (of the mapping option of a Union)."""
-    hint = strip_optional(hint)
-    if typing.get_origin(hint) is Union:
-        hint = next((a for a in typing.get_args(hint) if typing.get_origin(a) is dict), None)
-    args = typing.get_args(hint) if hint is not None else ()
-    return args[1] if len(args) == 2 else None
 
 
 def strip_optional(hint):

@@ -25,7 +25,7 @@ from ...reporting.stability import COLUMNS as VERDICT_COLUMNS
 from ..campaign.sampling import columns as grid_columns
 from ..driver import run_study
 from ..evaluate import Task, resolve_task_run
-from .search import Search, depth_for
+from .search import Search, asks
 
 
 def stride(spec):
@@ -148,10 +148,8 @@ class MarginStudy:
 
     def ask(self, done, workers):
         searches = self.searches(done)
-        active = [s for s in searches if s.open]
-        if active:
-            depth = depth_for(workers, len(active))
-            return [self.task(s, p) for s in active for p in s.wanted(depth)]
+        if any(s.open for s in searches):
+            return [self.task(s, p) for s, p in asks(searches, workers)]
         spec = self.spec
         confirm = [
             (s, p, k)

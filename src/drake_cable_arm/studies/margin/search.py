@@ -106,18 +106,23 @@ def depth_for(workers, open_searches):
     return max(1, int(math.floor(math.log2(workers / open_searches + 1))))
 
 
+def asks(searches, workers):
+    """[(search, position), ...]: what every open search needs now, enough levels deep to keep
+    ``workers`` busy."""
+    active = [s for s in searches if s.open]
+    depth = depth_for(workers, len(active))
+    return [(s, p) for s in active for p in s.wanted(depth)]
+
+
 def run_searches(searches, evaluate, workers=1):
     """Runs every Search to its end; ``evaluate([(search, position), ...])`` returns
     [stable?, ...] in order (it may take the whole list in parallel). Returns the searches."""
-    while True:
-        active = [s for s in searches if s.open]
-        if not active:
-            return searches
-        depth = depth_for(workers, len(active))
-        asks = [(s, p) for s in active for p in s.wanted(depth)]
-        if not asks:
+    while any(s.open for s in searches):
+        wanted = asks(searches, workers)
+        if not wanted:
             raise RuntimeError("a search that is open asks for nothing")  # a bug, not input
-        for (s, p), stable in zip(asks, evaluate(asks)):
+        for (s, p), stable in zip(wanted, evaluate(wanted)):
             s.results[p] = bool(stable)
-        for s in active:
+        for s in searches:
             s.settle()
+    return searches

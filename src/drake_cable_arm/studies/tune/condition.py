@@ -25,6 +25,3 @@ class GainFilter:
 
     def holds(self, gains):
         return all(r.holds for r in self.rows(gains))
-
-    def min_margin(self, gains):
-        return min(r.margin for r in self.rows(gains))
