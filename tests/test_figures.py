@@ -19,8 +19,13 @@ from PIL import Image
 
 from drake_cable_arm.controllers import CONTROLLERS
 from drake_cable_arm.reporting.figure_style import PLUGIN_PALETTE, controller_styles
-from drake_cable_arm.reporting.figures import draw_figure, figure_title, plot_scenario
+from drake_cable_arm.reporting.figures import draw_figure, figure_title, scenario_figures
 from drake_cable_arm.scenario import load_scenario
+
+
+def _figure_paths(scenario, runs, out_dir, **options):
+    """The paths of ``scenario_figures``' figures."""
+    return [e["path"] for e in scenario_figures(scenario, runs, out_dir, **options)]
 
 
 def _logs(duration=2.0, h=0.01, n=2, offset=0.0):
@@ -158,17 +163,17 @@ def test_figures_have_captions_and_are_redrawn_only_when_their_data_change(tmp_p
     scenario.figures = [f for f in scenario.figures if f.kind in kinds]
     runs = _runs()
     out = tmp_path / "figures"
-    paths = plot_scenario(scenario, runs, str(out), dpi=60)
+    paths = _figure_paths(scenario, runs, str(out), dpi=60)
     record = json.loads((out / "sim_captions.json").read_text())["figures"]
     assert [e["file"] for e in record] == [os.path.basename(p) for p in paths]
     assert len(paths) == 4 and all(len(e["caption"]) > 60 for e in record)
     tde = next(e for e in record if e["kind"] == "tde_error")
     assert "H_true = tau_applied - Mbar qdd" in tde["caption"]
     stamps = {p: os.stat(p).st_mtime_ns for p in paths}
-    plot_scenario(scenario, runs, str(out), dpi=60)
+    _figure_paths(scenario, runs, str(out), dpi=60)
     assert {p: os.stat(p).st_mtime_ns for p in paths} == stamps  # nothing redrawn
     runs["sm_sta"]["tau_m"] = runs["sm_sta"]["tau_m"] + 0.5
-    plot_scenario(scenario, runs, str(out), dpi=60)
+    _figure_paths(scenario, runs, str(out), dpi=60)
     changed = sorted(os.path.basename(p) for p in paths if os.stat(p).st_mtime_ns != stamps[p])
     assert changed == ["sim_fig3_inputs.png"]  # only the figure that shows tau_m
 
@@ -179,7 +184,7 @@ def test_no_h_hat_logged_means_no_figure(tmp_path):
         del logs["H_hat"]
     scenario = load_scenario("three-joint-demo")
     scenario.figures = [f for f in scenario.figures if f.kind in ("tde_estimate", "errors")]
-    paths = plot_scenario(scenario, runs, str(tmp_path))
+    paths = _figure_paths(scenario, runs, str(tmp_path))
     assert [os.path.basename(p) for p in paths] == ["three_errors.png"]
 
 
@@ -209,7 +214,7 @@ def test_formats_and_dpi(tmp_path, fmt, magic):
     scenario = load_scenario("three-joint-demo")
     scenario.figures = scenario.figures[:1]
     runs = _runs(n=3, duration=10.0)
-    (path,) = plot_scenario(scenario, runs, str(tmp_path), fmt=fmt, dpi=100)
+    (path,) = _figure_paths(scenario, runs, str(tmp_path), fmt=fmt, dpi=100)
     assert path.endswith(f"three_tracking.{fmt}") and sorted(os.listdir(tmp_path)) == sorted(
         [os.path.basename(path), "three_captions.json"]
     )
@@ -220,12 +225,12 @@ def test_formats_and_dpi(tmp_path, fmt, magic):
             assert image.info["dpi"] == pytest.approx((100, 100), abs=0.1)
             assert 650 < image.width < 730  # about 7 inches at 100 dpi
         again = tmp_path / "again"
-        plot_scenario(scenario, runs, str(again), fmt=fmt, dpi=200)
+        _figure_paths(scenario, runs, str(again), fmt=fmt, dpi=200)
         with Image.open(again / "three_tracking.png") as image:
             assert 1300 < image.width < 1460
     if fmt in ("svg", "pdf"):  # no date inside: the same runs give the same bytes
         again = tmp_path / "again"
-        plot_scenario(scenario, runs, str(again), fmt=fmt, dpi=100)
+        _figure_paths(scenario, runs, str(again), fmt=fmt, dpi=100)
         assert (again / os.path.basename(path)).read_bytes() == Path(path).read_bytes()
 
 
@@ -238,7 +243,7 @@ def test_formats_and_dpi(tmp_path, fmt, magic):
 )
 def test_bad_format_or_dpi_is_refused(tmp_path, fmt, dpi, message):
     with pytest.raises(ValueError, match=message):
-        plot_scenario(
+        _figure_paths(
             load_scenario("three-joint-demo"), _runs(n=3), str(tmp_path), fmt=fmt, dpi=dpi
         )
     assert not os.listdir(tmp_path) if tmp_path.exists() else True

@@ -1,6 +1,6 @@
 """``reproduce``'s tables and figures, and the whole study in this process and end to end.
 
-These tests guard against ``write_tables`` / ``plot_scenario`` that do not produce their files
+These tests guard against ``write_tables`` / ``scenario_figures`` that do not produce their files
 or write numbers other than the metrics of the logs (synthetic logs with a known error), and a
 ``reproduce`` that leaves a log, table or figure missing, in this process or as a real
 subprocess.
@@ -17,7 +17,7 @@ from numpy.testing import assert_allclose
 from conftest import all_files
 from drake_cable_arm.controllers import BUILTIN
 from drake_cable_arm.loop.records import RunResult
-from drake_cable_arm.reporting.figures import plot_scenario
+from drake_cable_arm.reporting.figures import scenario_figures
 from drake_cable_arm.reporting.metrics import compute_metrics
 from drake_cable_arm.reporting.report import write_tables
 from drake_cable_arm.scenario import PAPER_SCENARIOS, load_scenario
@@ -153,7 +153,8 @@ def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
     )
     out = tmp_path / "figures"
     dpi = 60 if name == "paper-simulation" else 300
-    paths = plot_scenario(scenario, runs, str(out), **({} if dpi == 300 else {"dpi": dpi}))
+    options = {} if dpi == 300 else {"dpi": dpi}
+    paths = [e["path"] for e in scenario_figures(scenario, runs, str(out), **options)]
     assert [os.path.basename(p) for p in paths] == files
     # Exactly these files, no hidden temporaries.
     prefix = files[0].split("_")[0]

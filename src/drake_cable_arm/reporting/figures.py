@@ -216,24 +216,19 @@ def figure_path(scenario, spec, out_dir, fmt="png"):
     return os.path.join(out_dir, f"{scenario.figure_prefix}_{number}{spec.kind}.{fmt}")
 
 
-def plot_scenario(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, specs=None):
-    """All figures the scenario lists, from ``runs`` ({controller: aligned logs}); returns the
-    paths (a figure of a signal no run logged is skipped). ``specs``: as in plot_figure.
-
-    A figure whose inputs (its data, title, window, format and the figure code) are those it
-    was drawn from is not redrawn; ``<prefix>_captions.json`` beside the figures records each
-    figure's caption and that key (see ``scenario_figures``)."""
-    return [entry["path"] for entry in scenario_figures(scenario, runs, out_dir, fmt=fmt,
-                                                         dpi=dpi, specs=specs)]  # fmt: skip
-
-
 def captions_path(scenario, out_dir):
     """The caption file of ``scenario``'s figures in ``out_dir``."""
     return os.path.join(out_dir, f"{scenario.figure_prefix}_captions.json")
 
 
 def scenario_figures(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, specs=None):
-    """plot_scenario's work: a list of {path, file, kind, title, caption, key, drawn}."""
+    """All figures the scenario lists, from ``runs`` ({controller: aligned logs}): a list of
+    {path, file, kind, title, caption, key, drawn} (a figure of a signal no run logged is
+    skipped). ``specs``: as in plot_figure.
+
+    A figure whose inputs (its data, title, window, format and the figure code) are those it
+    was drawn from is not redrawn; ``<prefix>_captions.json`` beside the figures records each
+    figure's caption and that key."""
     check_format(fmt, dpi)
     os.makedirs(out_dir, exist_ok=True)
     run_duration = float(next(iter(runs.values()))["t"][-1])

@@ -124,15 +124,7 @@ def evaluate_run(task: Task) -> dict:
     start = time.perf_counter()
     run = task.run
     windows = run.windows
-    row = {
-        "sample": int(task.sample),
-        "controller": run.controller,
-        "diverged": False,
-        "diverged_at": math.nan,
-        "failure": "",
-        "failure_error": "",
-    }
-    row.update(task.columns or {})
+    row = first_columns(task.sample, run.controller, task.columns)
     n = run.num_joints
     try:
         result = run_scenario(run)
@@ -157,6 +149,14 @@ def evaluate_run(task: Task) -> dict:
         row["t"] = result.logs["t"]
         row["e_deg"] = np.rad2deg(result.logs["q_ref"] - result.logs["q"])
     return row
+
+
+def first_columns(sample, controller, columns=None):
+    """A row's first columns: ``sample``, ``controller``, those of a run that did not fail,
+    then the task's extra ``columns``."""
+    row = {"sample": int(sample), "controller": controller, "diverged": False}
+    row.update(diverged_at=math.nan, failure="", failure_error="")
+    return {**row, **(columns or {})}
 
 
 @dataclass(frozen=True)

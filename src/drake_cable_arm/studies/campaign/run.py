@@ -8,7 +8,7 @@ from ...errors import FAILURE_CAUSES
 from ...files import atomic_write
 from ...reporting.stability import Verdict
 from ..driver import run_study
-from ..evaluate import Task, metric_columns, scenario_text
+from ..evaluate import Task, first_columns, metric_columns, scenario_text
 from ..identity import inputs_comment
 from ..store import schema_of
 from .sampling import columns, make_sample
@@ -49,13 +49,7 @@ class CampaignStudy:
         n = max([r.num_joints for s in samples for r in s.runs.values()] or [1])
         windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
         probe = {
-            "sample": 0,
-            "controller": "",
-            "diverged": False,
-            "diverged_at": 0.0,
-            "failure": "",
-            "failure_error": "",
-            **template,
+            **first_columns(0, "", template),
             **metric_columns(None, windows, n),
             **Verdict("bounded").columns(),
             "wall_time": 0.0,

@@ -59,10 +59,9 @@ def run_tune_file(
         make_store(TuneStudy(t, problem), _folder(spec, out_dir, t)).check()
     if first_run_check:
         from ...loop.first_run import first_run_check as check
-        from ...scenario import resolve_run
 
-        for t, problem in zip(tunes, problems):
-            check(resolve_run(problem.scenario, t.controller, problem.start), log=log)
+        for problem in problems:
+            check(problem.run, log=log)
     if hasattr(scheduler, "probe"):
         scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
     if not isinstance(spec, StudySpec):  # the driver locks the tune's folder

@@ -8,7 +8,6 @@ none. A run stops on convergence (``convergence``: pycma's criteria, the plateau
 (budget - runs per candidate) // (popsize x runs per candidate) generations (``search``).
 """
 
-import math
 import os
 from dataclasses import dataclass, field
 from typing import Optional
@@ -33,7 +32,7 @@ from .optimizer import Candidate, Optimizer
 from .outcome import check_outcome, check_search_can_move
 from .search import ceiling_generations, search, stop_on_integrator, task_key
 from .space import SearchSpace
-from .state import EVALUATIONS, TuneState
+from .state import EVALUATIONS, TuneState, candidate_rows, uniform
 
 
 @dataclass
@@ -51,6 +50,7 @@ class Problem:
     popsize: int
     generations: int
     num_joints: int
+    run: object = None  # the RunSpec of the start on the tuned scenario
 
     def gains(self, mapping):
         """The validated gains object of ``mapping`` (ValueError if a limit is broken)."""
@@ -118,20 +118,10 @@ def prepare(spec) -> Problem:
         held_out = _samples(
             _campaign(spec, spec.held_out.seed, spec.held_out.samples, where), num_joints, where
         )
-    check_search_can_move(
-        Problem(spec, scenario, unmodified, [], [], space, space.start, None, 0, 0, num_joints),
-        where,
-    )
     popsize = spec.popsize or Optimizer.default_popsize(space.dimension)
     per = spec.runs_per_candidate
     generations = (spec.budget - per) // (popsize * per)
-    if generations < 1:
-        raise ConfigError(
-            f"{where}budget = {spec.budget} is too small: the start and one "
-            f"generation of {popsize} candidates x {per} runs need "
-            f"{per + popsize * per}"
-        )
-    return Problem(
+    problem = Problem(
         spec,
         scenario,
         unmodified,
@@ -143,7 +133,16 @@ def prepare(spec) -> Problem:
         popsize,
         generations,
         num_joints,
+        run,
     )
+    check_search_can_move(problem, where)
+    if generations < 1:
+        raise ConfigError(
+            f"{where}budget = {spec.budget} is too small: the start and one "
+            f"generation of {popsize} candidates x {per} runs need "
+            f"{per + popsize * per}"
+        )
+    return problem
 
 
 def _campaign(spec, seed, samples, where):
@@ -192,43 +191,6 @@ class TuneResult:
     records: list = field(default_factory=list)  # convergence.RunRecord of each CMA-ES run
 
 
-def _gain_columns(mapping):
-    out = {}
-    for k, v in mapping.items():
-        if isinstance(v, list):
-            for j, x in enumerate(v):
-                out[f"gains.{k}[{j}]"] = float(x)
-        else:
-            out[f"gains.{k}"] = float(v)
-    return out
-
-
-def _rows(generation, index, candidate, runs, objective, feasible, restart):
-    base = {
-        "restart": restart,
-        "generation": generation,
-        "candidate": index,
-        "objective": objective,
-        "feasible": feasible,
-        "refused": candidate.refused,
-        **{f"x{k}": float(v) for k, v in enumerate(candidate.x)},
-        **_gain_columns(candidate.mapping),
-    }
-    if not runs:
-        return [{**base, "sample": -1}]
-    return [{**base, **run} for run in runs]
-
-
-def _uniform(rows, keys=None):
-    """Rows with one column set, ``keys`` or else every key met (missing values NaN), so that
-    every part of the dataset has one schema."""
-    if keys is None:
-        keys = []
-        for r in rows:
-            keys += [k for k in r if k not in keys]
-    return [{k: r.get(k, math.nan) for k in keys} for r in rows]
-
-
 def identify(spec, problem):
     """Sets ``spec.inputs``, the SHA-256 of every file the tune reads (its scenario chain,
     URDF and gains files, the plug-in module, a start gains file): part of its digest."""
@@ -257,10 +219,7 @@ class TuneStudy:
         return self.spec.digest(), "", self.spec.inputs
 
     def first_runs(self):
-        from ...scenario import resolve_run
-
-        problem = self.problem
-        return [resolve_run(problem.scenario, self.spec.controller, problem.start)]
+        return [self.problem.run]
 
     def opened(self, store, done, log):
         spec, problem = self.spec, self.problem
@@ -297,14 +256,14 @@ class TuneStudy:
             runs = stop_on_integrator([done[task_key(t)] for t in tasks])
             value = problem.objective(runs)
             ok = problem.refusal(problem.start) == ""
-            state.save(0, _uniform(_rows(0, 0, start, runs, value, ok, 0)))
+            state.save(0, uniform(candidate_rows(0, 0, start, runs, value, ok, 0)))
             log(
                 f"[1/{total}] start: objective {value:.6g}"
                 + ("" if ok else f" ({problem.refusal(problem.start)}: not eligible as best)"),
                 flush=True,
             )
         columns = list(state.generation_rows(0)[0])  # the start's run: every column a row has
-        return (yield from search(problem, state, log, max(self.stored, 1), total, _rows, columns))
+        return (yield from search(problem, state, log, max(self.stored, 1), total, columns))
 
     def progress(self, row):
         return ""  # a line per generation (``search``)
@@ -391,7 +350,7 @@ def compare(problem, result, runner, out_dir, log):
             traces[name] = (row.pop("t"), row.pop("e_deg"))
         table.append({"gains": name, "set": where, **row})
     atomic_write(
-        path, lambda f: pq.write_table(pa.Table.from_pylist(_uniform(table)), f), binary=True
+        path, lambda f: pq.write_table(pa.Table.from_pylist(uniform(table)), f), binary=True
     )
     return table, traces
 

@@ -8,13 +8,13 @@ generations. Generations are numbered across the runs (generation 0: the start),
 ``evaluations.parquet`` part each.
 """
 
-import math
 import time
 
 from ...errors import ConfigError, IntegratorFailed
 from .convergence import RunRecord, generation_row, stop_reason
 from .objective import REFUSED_COST
 from .optimizer import Optimizer
+from .state import candidate_rows, uniform
 
 
 def plan(problem):
@@ -42,7 +42,7 @@ def _candidates_of(rows):
     return [out[k] for k in sorted(out)]
 
 
-def search(problem, state, log, stored, total, make_rows, columns):
+def search(problem, state, log, stored, total, columns):
     """Runs (or replays) every CMA-ES run of ``problem``: a generator that yields the tasks of
     each generation to run (``TuneStudy.ask``) and is sent back {key: row} of the rows done;
     returns (the RunRecords, the generations reached).
@@ -51,7 +51,6 @@ def search(problem, state, log, stored, total, make_rows, columns):
         state: the TuneState; generations below ``stored`` are replayed from it.
         log: progress lines.
         total: the ceiling of generations over all runs, the start's included (for the log).
-        make_rows: ``(generation, index, candidate, runs, value, feasible, restart) -> rows``.
         columns: the columns of every part.
     """
     spec = problem.spec
@@ -93,9 +92,11 @@ def search(problem, state, log, stored, total, make_rows, columns):
                     runs = [] if c.refused else [next(results) for _ in problem.samples]
                     value = REFUSED_COST if c.refused else problem.objective(runs)
                     values.append(value)
-                    rows += make_rows(generation, k + 1, c, runs, value, not c.refused, restart)
+                    rows += candidate_rows(
+                        generation, k + 1, c, runs, value, not c.refused, restart
+                    )
                 optimizer.tell(candidates, values)
-                state.save(generation, [{k: r.get(k, math.nan) for k in columns} for r in rows])
+                state.save(generation, uniform(rows, columns))
                 ran = len(tasks)
                 feasible = [not c.refused for c in candidates]
             simulations += ran

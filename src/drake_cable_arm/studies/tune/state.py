@@ -12,6 +12,7 @@ Every part is written to a temporary name and renamed, so a kill leaves whole ge
 generations stored are the parts 0, 1, ... present without a gap.
 """
 
+import math
 import os
 
 from ...files import writable_dir
@@ -70,3 +71,43 @@ class TuneState:
         for g in range(generations):
             out += self.generation_rows(g)
         return out
+
+
+def gain_columns(mapping):
+    """{``gains.K`` or ``gains.K[j]``: value} of a gains mapping (a part's gain columns)."""
+    out = {}
+    for k, v in mapping.items():
+        if isinstance(v, list):
+            for j, x in enumerate(v):
+                out[f"gains.{k}[{j}]"] = float(x)
+        else:
+            out[f"gains.{k}"] = float(v)
+    return out
+
+
+def candidate_rows(generation, index, candidate, runs, objective, feasible, restart):
+    """The stored rows of one candidate: one per run, or one (``sample`` -1) when it did not
+    run (refused)."""
+    base = {
+        "restart": restart,
+        "generation": generation,
+        "candidate": index,
+        "objective": objective,
+        "feasible": feasible,
+        "refused": candidate.refused,
+        **{f"x{k}": float(v) for k, v in enumerate(candidate.x)},
+        **gain_columns(candidate.mapping),
+    }
+    if not runs:
+        return [{**base, "sample": -1}]
+    return [{**base, **run} for run in runs]
+
+
+def uniform(rows, keys=None):
+    """Rows with one column set, ``keys`` or else every key met (missing values NaN), so that
+    every part of the dataset has one schema."""
+    if keys is None:
+        keys = []
+        for r in rows:
+            keys += [k for k in r if k not in keys]
+    return [{k: r.get(k, math.nan) for k in keys} for r in rows]
