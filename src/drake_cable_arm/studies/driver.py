@@ -145,17 +145,9 @@ class Runner:
         from . import evaluate
 
         if fn is None:
-            tasks = [_resolved(i, task) for i, task in enumerate(tasks)]
+            tasks = [evaluate.resolved_task(task, f"tasks[{i}]") for i, task in enumerate(tasks)]
             fn = evaluate.evaluate_task  # looked up now: a test may stand in for it
         return self._pool.map(fn, [(task,) for task in tasks], on_row)
-
-
-def _resolved(i, task):
-    from .evaluate import RunTask, Task
-
-    if not isinstance(task, (Task, RunTask)):
-        raise TypeError(f"tasks[{i}] = {type(task).__name__} must be a Task or RunTask")
-    return task.resolved()
 
 
 class Session:

@@ -187,11 +187,16 @@ class RunTask:
         return Task(run, self.sample, self.columns, self.keep_error)
 
 
+def resolved_task(task, name="task"):
+    """The ``Task`` of ``task`` (a ``RunTask`` resolved here); TypeError for anything else."""
+    if not isinstance(task, (Task, RunTask)):
+        raise TypeError(f"{name} = {type(task).__name__} must be a Task or RunTask")
+    return task.resolved()
+
+
 def evaluate_task(task) -> dict:
     """The row of a ``Task`` (or of a ``RunTask``, resolved here)."""
-    if not isinstance(task, (Task, RunTask)):
-        raise TypeError(f"task = {type(task).__name__} must be a Task or RunTask")
-    return evaluate_run(task.resolved())
+    return evaluate_run(resolved_task(task))
 
 
 def metric_columns(m, num_windows, num_joints):

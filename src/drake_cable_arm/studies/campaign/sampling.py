@@ -79,11 +79,10 @@ def make_sample(campaign, index, num_joints=None):
 def check_scenario(scenario, num_joints=None, controllers=()):
     """Every range the scenario's own loading, the plant's construction and the gains of
     ``controllers`` check, named by its YAML path (``plant.motor.J[0]``,
-    ``gains.cnftsm_sta.k4[0]``), without building anything; returns {controller: RunSpec}."""
-    import copy
-
+    ``gains.cnftsm_sta.k4[0]``), without building anything; returns {controller: RunSpec}
+    (``resolve_run`` checks the per-joint lists against the arm's joints)."""
     from ...plant.arm_model import count_joints
-    from ...scenario.run_spec import broadcast_per_joint, resolve_run
+    from ...scenario.run_spec import resolve_run
 
     scenario.validate()
     n = count_joints(scenario.plant.urdf)
@@ -91,7 +90,6 @@ def check_scenario(scenario, num_joints=None, controllers=()):
         raise ConfigError(
             f"plant.urdf = {scenario.plant.urdf!r} has {n} joints, not {num_joints}", "plant.urdf"
         )
-    broadcast_per_joint(copy.deepcopy(scenario), n)
     return {controller: resolve_run(scenario, controller) for controller in controllers}
 
 
