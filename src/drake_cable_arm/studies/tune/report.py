@@ -68,7 +68,7 @@ def best_key(result):
     return min(best)
 
 
-def summary_text(result, wall_time=None):
+def summary_text(result):
     """summary.md's text."""
     problem, spec = result.problem, result.problem.spec
     n = problem.num_joints
@@ -94,7 +94,7 @@ def summary_text(result, wall_time=None):
         f"{evaluated} simulations (a ceiling of {spec.budget} per CMA-ES run), "
         f"{len(result.rows) - evaluated} candidates refused without running (gain condition "
         "or limits).",
-        f" Wall time {wall_time:.0f} s." if wall_time else "",
+        f" Wall time {result.wall_time:.0f} s." if result.wall_time else "",
     )
     doc.add(stopped_lines(result) + [""])
     doc.para(
@@ -179,7 +179,7 @@ def write_outputs(result, out_dir):
     from ...reporting.tune_figures import plot_tune
 
     plot_tune(result, os.path.join(out_dir, "figures"))
-    text = summary_text(result, result.wall_time)
+    text = summary_text(result)
     generations = [g for r in result.records for g in r.generations]
     files = [("best_gains.yaml", best_gains_text(result))]
     files += [("convergence.csv", rows_to_csv(generations)), ("summary.md", text)]

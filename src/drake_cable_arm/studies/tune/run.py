@@ -74,11 +74,9 @@ class Problem:
         mapping = self.space.mapping(np.clip(x, 0.0, 1.0))
         return Candidate(x, mapping, self.refusal(mapping, x))
 
-    def tasks(self, mapping, samples=None, columns=None):
-        return [
-            RunTask(text, self.spec.controller, mapping, i, columns)
-            for i, text in (self.samples if samples is None else samples)
-        ]
+    def tasks(self, mapping, columns=None):
+        controller = self.spec.controller
+        return [RunTask(text, controller, mapping, i, columns) for i, text in self.samples]
 
     def objective(self, rows):
         weight = self.spec.robust.worst_weight if self.spec.robust.samples else 0.0
