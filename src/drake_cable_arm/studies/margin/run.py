@@ -175,6 +175,7 @@ class MarginStudy:
         )
 
     def report(self, rows, out_dir, session):
+        from ...reporting.tables import rows_to_markdown
         from .report import margin_rows, write_report
 
         spec, log = self.spec, session.log
@@ -182,7 +183,7 @@ class MarginStudy:
         margins = margin_rows(spec, self.searches(by_key), by_key)
         wall = session.wall
         paths = write_report(spec, margins, rows, out_dir, wall, *self.figures, session.reused)
-        log(margins_text(margins), flush=True)
+        log(rows_to_markdown(margins), flush=True)  # the margins, one line per search
         log(f"wrote {', '.join(paths)}", flush=True)
         log(
             f"margin {spec.name}: {len(rows)} runs ({session.reused} reused) in {wall:.1f} s wall",
@@ -196,10 +197,3 @@ def run_margin(spec, out_dir, *, figures=True, figure_format="png", dpi=300, **r
     rows, every run's row). ``run``: ``driver.run_study``'s ``workers``, ``scheduler``,
     ``log`` and ``first_run_check``."""
     return run_study(MarginStudy(spec, figures, figure_format, dpi), out_dir, **run)
-
-
-def margins_text(margins):
-    """The margins as lines, one per search."""
-    from ...reporting.tables import rows_to_markdown
-
-    return rows_to_markdown(margins)
