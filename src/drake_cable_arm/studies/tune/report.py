@@ -56,24 +56,12 @@ def _candidate_runs(rows, generation, candidate):
     ]
 
 
-def best_key(result):
-    eligible = {}
-    for r in result.rows:
-        eligible.setdefault((r["generation"], r["candidate"]), r)
-    best = [
-        k
-        for k, r in eligible.items()
-        if r["objective"] == result.best_objective and (r["feasible"] or k == (0, 0))
-    ]
-    return min(best)
-
-
 def summary_text(result):
     """summary.md's text."""
     problem, spec = result.problem, result.problem.spec
     n = problem.num_joints
     start_runs = _candidate_runs(result.rows, 0, 0)
-    best_runs = _candidate_runs(result.rows, *best_key(result))
+    best_runs = _candidate_runs(result.rows, *result.best_key)
     tuned_on = {
         "start": {"objective": result.start_objective, **metric_summary(start_runs)},
         "tuned": {"objective": result.best_objective, **metric_summary(best_runs)},

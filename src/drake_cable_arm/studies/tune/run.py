@@ -187,6 +187,7 @@ class TuneResult:
     traces: dict = field(default_factory=dict)  # {"start"|"tuned": (t, e_deg)}
     wall_time: float = 0.0
     records: list = field(default_factory=list)  # convergence.RunRecord of each CMA-ES run
+    best_key: tuple = (0, 0)  # (generation, candidate) of the best gains
 
 
 def identify(spec, problem):
@@ -316,7 +317,13 @@ def _result(problem, rows):
         else:
             mapping[k] = float(best[f"gains.{k}"])
     return TuneResult(
-        problem, rows, sorted(history.items()), start["objective"], best["objective"], mapping
+        problem,
+        rows,
+        sorted(history.items()),
+        start["objective"],
+        best["objective"],
+        mapping,
+        best_key=(best["generation"], best["candidate"]),
     )
 
 
