@@ -123,15 +123,7 @@ def evaluate_run(task: Task) -> dict:
     start = time.perf_counter()
     run = task.run
     windows = run.windows
-    row = {
-        "sample": int(task.sample),
-        "controller": run.controller,
-        "diverged": False,
-        "diverged_at": math.nan,
-        "failure": "",
-        "failure_error": "",
-    }
-    row.update(task.columns or {})
+    row = first_columns(task.sample, run.controller, task.columns)
     n = run.num_joints
     try:
         result = run_scenario(run)
@@ -156,6 +148,14 @@ def evaluate_run(task: Task) -> dict:
         row["t"] = result.logs["t"]
         row["e_deg"] = np.rad2deg(result.logs["q_ref"] - result.logs["q"])
     return row
+
+
+def first_columns(sample, controller, columns=None):
+    """A row's first columns: ``sample``, ``controller``, those of a run that did not fail,
+    then the task's extra ``columns``."""
+    row = {"sample": int(sample), "controller": controller, "diverged": False}
+    row.update(diverged_at=math.nan, failure="", failure_error="")
+    return {**row, **(columns or {})}
 
 
 @dataclass(frozen=True)
@@ -186,11 +186,16 @@ class RunTask:
         return Task(run, self.sample, self.columns, self.keep_error)
 
 
+def resolved_task(task, name="task"):
+    """The ``Task`` of ``task`` (a ``RunTask`` resolved here); TypeError for anything else."""
+    if not isinstance(task, (Task, RunTask)):
+        raise TypeError(f"{name} = {type(task).__name__} must be a Task or RunTask")
+    return task.resolved()
+
+
 def evaluate_task(task) -> dict:
     """The row of a ``Task`` (or of a ``RunTask``, resolved here)."""
-    if not isinstance(task, (Task, RunTask)):
-        raise TypeError(f"task = {type(task).__name__} must be a Task or RunTask")
-    return evaluate_run(task.resolved())
+    return evaluate_run(resolved_task(task))
 
 
 def metric_columns(m, num_windows, num_joints):
