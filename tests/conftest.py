@@ -92,8 +92,8 @@ def paper_logs():
     return logs
 
 
-# The dpi of the figures of the shared reproduced study (tests check figure sizes once, at the
-# default 300 dpi, in tests/test_reproduce.py::test_plot_scenario_writes_pngs).
+# The dpi of the figures of the shared reproduced study (tests check a figure's size once at the
+# default 300 dpi: tests/test_reproduce.py::test_a_figure_at_the_default_dpi_has_its_printed_size).
 STUDY_DPI = 50
 
 

@@ -106,6 +106,26 @@ def test_write_tables(tmp_path, synthetic_runs):
     assert [m.controller for m in metrics] == list(synthetic_runs)
 
 
+def _experiment_runs(duration):
+    return {
+        c: _synthetic_logs(duration, 0.02, [1.0, 1.0], 0.5, 0.01 * (i + 1))
+        for i, c in enumerate(CONTROLLERS)
+    }
+
+
+def _assert_printed_size(path, dpi):
+    """About 7 x 4.25 inches (tight bounding box) at ``dpi``: a row per joint; inputs and s a
+    row per joint and controller (6 rows, about 7 x 7.3 inches)."""
+    import matplotlib.image
+
+    data = Path(path).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000 * (dpi / 300) ** 2
+    height, width = matplotlib.image.imread(path).shape[:2]
+    stacked = path.endswith(("_inputs.png", "_sliding.png"))
+    low, high = (6.5, 7.8) if stacked else (3.6, 4.6)
+    assert 6.5 * dpi < width < 7.3 * dpi and low * dpi < height < high * dpi, (path, width, height)
+
+
 @pytest.mark.parametrize(
     "name, files",
     [
@@ -137,37 +157,28 @@ def test_write_tables(tmp_path, synthetic_runs):
     ],
 )
 def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
-    """The simulation study's figures at 60 dpi, experiment two's at the default 300 dpi (the
-    suite's one check of the figures' printed size)."""
-    import matplotlib.image
-
+    """Every figure of the scenario at 50 dpi, each of its printed size; the size at the
+    default 300 dpi is the next test's (one figure: the suite's one check at that dpi)."""
     scenario = load_scenario(name)
-    duration = scenario.duration
-    runs = (
-        synthetic_runs
-        if duration == 15.0
-        else {
-            c: _synthetic_logs(duration, 0.02, [1.0, 1.0], 0.5, 0.01 * (i + 1))
-            for i, c in enumerate(CONTROLLERS)
-        }
-    )
+    runs = synthetic_runs if scenario.duration == 15.0 else _experiment_runs(scenario.duration)
     out = tmp_path / "figures"
-    dpi = 60 if name == "paper-simulation" else 300
-    paths = plot_scenario(scenario, runs, str(out), **({} if dpi == 300 else {"dpi": dpi}))
+    paths = plot_scenario(scenario, runs, str(out), dpi=50)
     assert [os.path.basename(p) for p in paths] == files
     # Exactly these files, no hidden temporaries.
     prefix = files[0].split("_")[0]
     assert sorted(os.listdir(out)) == sorted(files + [f"{prefix}_captions.json"])
     for p in paths:
-        data = Path(p).read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000 * (dpi / 300) ** 2
-        image = matplotlib.image.imread(p)
-        # About 7 x 4.25 inches (tight bounding box) at the dpi: a row per joint; inputs and s
-        # a row per joint and controller (6 rows, about 7 x 7.3 inches).
-        height, width = image.shape[:2]
-        stacked = p.endswith(("_inputs.png", "_sliding.png"))
-        low, high = (6.5, 7.8) if stacked else (3.6, 4.6)
-        assert 6.5 * dpi < width < 7.3 * dpi and low * dpi < height < high * dpi, image.shape
+        _assert_printed_size(p, 50)
+
+
+def test_a_figure_at_the_default_dpi_has_its_printed_size(tmp_path):
+    """Experiment two's errors at the default dpi (300, unset): 7 x 4.25 inches at 300 dpi."""
+    from drake_cable_arm.reporting.figures import plot_figure
+
+    runs = _experiment_runs(load_scenario("paper-experiment-2").duration)
+    path = plot_figure("errors", runs, str(tmp_path / "exp2_errors.png"), title="Errors")
+    assert path == str(tmp_path / "exp2_errors.png") and os.listdir(tmp_path) == ["exp2_errors.png"]
+    _assert_printed_size(path, 300)
 
 
 def _check_reproduced(folder, text, figures=True):
