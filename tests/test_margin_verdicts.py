@@ -235,14 +235,17 @@ def test_each_decisive_point_is_replicated_over_seeds_and_confirmed_longer(tmp_p
         dict(
             BASE,
             set={"duration": 0.5, "sensor.noise_std_deg": [0.01]},
-            range=[0, 3],
+            range=[0, 2],  # runs 0, 2, 1: one diverged run to diagnose before the trials
             replicates=2,
             confirm_duration=1.0,
         ),
         str(tmp_path / "m.yaml"),
     )
     lines = []
-    (row,), runs = run_margin(m, str(tmp_path / "out"), workers=1, log=lambda *a, **k: None)
+    # No figure (the margin figure is tests/test_margin.py's end-to-end run's).
+    (row,), runs = run_margin(
+        m, str(tmp_path / "out"), figures=False, workers=1, log=lambda *a, **k: None
+    )
     assert (row["stable_up_to"], row["unstable_from"], row["criterion"]) == (1, 2, "diverged")
     assert (row["verdict_stable"], row["verdict_unstable"]) == ("bounded", "diverged")
     assert (row["seeds_held"], row["confirm_held"], row["note"]) == ("4/4", "yes", "")
@@ -254,6 +257,8 @@ def test_each_decisive_point_is_replicated_over_seeds_and_confirmed_longer(tmp_p
     assert all(trials[(2, k)]["failure"] == "closed_loop" for k in (1, 2, 3))
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "was run again with seed 1; with seed 2; over 1 s" in summary
-    _, again = run_margin(m, str(tmp_path / "out"), workers=1, log=lambda *a, **k: lines.append(a))
-    assert len(again) == len(runs) == 4 + 6
-    assert any("10 runs (10 reused)" in str(a) for a in lines)
+    _, again = run_margin(
+        m, str(tmp_path / "out"), figures=False, workers=1, log=lambda *a, **k: lines.append(a)
+    )
+    assert len(again) == len(runs) == 3 + 6
+    assert any("9 runs (9 reused)" in str(a) for a in lines)
