@@ -139,12 +139,13 @@ def test_the_cli_refuses_a_bad_spec_on_one_line(tmp_path):
 @pytest.mark.slow
 def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path):
     """sm_sta with the paper's simulation gains: stable with one sample of loop delay,
-    unstable with two (the closed loop's, verified); 5 runs (0, 6, 3, 1, 2); a re-run into
+    unstable with two (the closed loop's, verified); 3 runs (0, 2, 1: the ends, then a midpoint;
+    each diverged run is diagnosed by a tight re-simulation, the costly part); a re-run into
     the same folder re-uses all of them."""
     path = tmp_path / "m.yaml"
     path.write_text(
         "scenario: paper-simulation\nset: {duration: 1.5}\ncontrollers: [sm_sta]\n"
-        "parameter: delay_samples\nrange: [0, 6]\n"
+        "parameter: delay_samples\nrange: [0, 2]\n"
     )
     out = tmp_path / "out"
     done = run_subprocess("margin", path, "--out", out, "--workers", "2", cwd=tmp_path)
@@ -156,14 +157,8 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
     assert (row["stable_up_to"], row["unstable_from"], row["cause"]) == ("1", "2", "closed_loop")
     assert float(row["fails_at_s"]) == pytest.approx(0.69, abs=0.01)
     runs = pq.read_table(out / "runs.parquet").to_pylist()
-    assert sorted(r["value"] for r in runs) == [0, 1, 2, 3, 6]
-    assert {r["value"]: r["failure"] for r in runs} == {
-        0: "",
-        1: "",
-        2: "closed_loop",
-        3: "closed_loop",
-        6: "closed_loop",
-    }
+    assert sorted(r["value"] for r in runs) == [0, 1, 2]
+    assert {r["value"]: r["failure"] for r in runs} == {0: "", 1: "", 2: "closed_loop"}
     summary = (out / "summary.md").read_text()
     assert summary.count("| Controller 2 (TDE + SM + STA) | delay_samples | 1 | 2 |") == 1
     assert (out / "figures" / "margins.png").stat().st_size > 1000
@@ -173,6 +168,6 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
     assert "<td>Controller 2 (TDE + SM + STA)</td>" in page
     again = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
     assert again.returncode == 0, again.stderr
-    assert "5 runs (5 reused)" in again.stdout
+    assert "3 runs (3 reused)" in again.stdout
     with open(out / "margins.csv") as f:
         assert list(csv.DictReader(f)) == [row]
