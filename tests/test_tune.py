@@ -1,11 +1,9 @@
 """drake-cable-arm tune: CMA-ES over gains, under the gain condition, resumable, reported.
 
-Short scenarios (1 s, metrics over 0.5-1 s) and budgets of 13-14 simulations."""
+Short scenarios (0.6 s, metrics over 0.3-0.6 s) and budgets of 4-14 simulations."""
 
 import glob
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.common.yaml import yaml_load
 
+from conftest import run_in_process
 from drake_cable_arm.cli import main
 from drake_cable_arm.controllers import load_gains
 from drake_cable_arm.controllers.gain_condition import p1
@@ -21,7 +20,7 @@ from drake_cable_arm.studies.tune import run_tune_file
 
 SPEC = """\
 scenario: paper-experiment-1
-set: {{duration: 1.0, metrics.windows: [[0.5, 1.0]]}}
+set: {{duration: 0.6, metrics.windows: [[0.3, 0.6]]}}
 controller: cnftsm_sta
 start: paper-experiment
 search:
@@ -207,12 +206,8 @@ def test_a_gain_condition_for_a_controller_without_one_is_refused(tmp_path):
         .replace("  k4: [0.0, 20.0]\n", "")
     )
     spec = write_spec(str(tmp_path), text=text)
-    done = subprocess.run(
-        [sys.executable, "-m", "drake_cable_arm", "tune", spec, "--out", str(tmp_path / "out")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    # In this process: a tune in a fresh interpreter is tests/test_plugin_api.py's.
+    done = run_in_process("tune", spec, "--out", tmp_path / "out", cwd=tmp_path)
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1
     assert f"{spec}: gain_condition: controller sm_sta has no gain condition" in done.stderr
@@ -241,15 +236,14 @@ def test_start_and_tuned_are_rerun_on_held_out_samples_and_the_unmodified_scenar
     from drake_cable_arm.studies.evaluate import evaluate, scenario_text
 
     short = load_scenario("paper-experiment-1")
-    short.duration, short.metrics.windows = 1.0, [[0.5, 1.0]]
+    short.duration, short.metrics.windows = 1.0, [[0.5, 1.0]]  # the tune's set: 0.6 s
     (tmp_path / "short.yaml").write_text(scenario_text(short))
+    # One run a candidate (the held-out arms are drawn from robust.vary all the same): the
+    # start and one generation of 3, the smallest budget.
     text = (
-        SPEC.format(budget=8, seed=3)
+        SPEC.format(budget=4, seed=3)
+        .replace("  samples: 2\n", "  samples: 1\n")
         .replace("scenario: paper-experiment-1", "scenario: short.yaml")
-        .replace(
-            "{duration: 1.0, metrics.windows: [[0.5, 1.0]]}",
-            "{duration: 0.6, metrics.windows: [[0.3, 0.6]]}",
-        )
         + "held_out: {samples: 2, seed: 11}\ncompare_unmodified: true\n"
     )
     (result,) = run_tune_file(
