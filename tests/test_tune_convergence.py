@@ -217,7 +217,8 @@ def test_a_study_compares_every_arm_on_the_same_held_out_samples_with_scipy(tmp_
     from scipy.stats import wilcoxon
 
     out = tmp_path / "out"
-    results = run_tune_file(write(tmp_path, STUDY, "study.yaml"), str(out), workers=2, log=quiet)
+    # One worker: the same tune on two workers is tests/test_tune.py's (two_workers_give_...).
+    results = run_tune_file(write(tmp_path, STUDY, "study.yaml"), str(out), workers=1, log=quiet)
     arms = {}
     for c in ("sm_sta", "nftsm_fast"):
         for r in pq.read_table(out / c / "comparison.parquet").to_pylist():
