@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from conftest import files_under
+from conftest import files_under, run_in_process
 
 PROGRAM = [sys.executable, "-m", "drake_cable_arm"]
 CONSOLE = [os.path.join(os.path.dirname(sys.executable), "drake-cable-arm")]  # the script
@@ -123,15 +123,13 @@ def test_a_signal_inside_a_long_simulation_step_stops_the_run(tmp_path, text, si
 def test_a_plant_whose_derivatives_overflow_fails_at_once(tmp_path):
     """payload_mass 1e300: the error-controlled re-simulation of the failure (and the first
     run's integrator check) would shrink its step for ever on non-finite derivatives; the
-    derivatives are checked first, so the run fails in one line, in bounded time."""
+    derivatives are checked first, so the run fails in one line, in bounded time. (In this
+    process: the command's exit code and line, not its process, are the point.)"""
     scenario = tmp_path / "heavy.yaml"
     scenario.write_text(HEAVY)
-    done = subprocess.run(
-        PROGRAM + ["simulate", "--scenario", str(scenario), "--controller", "sm_sta", "--out",
-                   str(tmp_path / "out")],
-        capture_output=True,
-        text=True,
-        timeout=240,
+    done = run_in_process(
+        "simulate", "--scenario", scenario, "--controller", "sm_sta", "--out", tmp_path / "out",
+        cwd=tmp_path,
     )  # fmt: skip
     (line,) = done.stderr.strip().splitlines()
     assert done.returncode == 2, line
