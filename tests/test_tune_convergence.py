@@ -3,7 +3,8 @@
 These tests guard against a tune that spends its whole budget when it has converged, a
 ``stopped:`` line or convergence.csv that does not say what happened, a resumed converging tune
 that differs from an uninterrupted one, restarts that do not run or report, and a resume that
-unpickles a planted file. Short scenarios (0.5 s, metrics over 0.25-0.5 s), one run a candidate.
+unpickles a planted file. Short scenarios (0.5 s, metrics over 0.25-0.5 s; 0.3 s for restarts and
+the study), one run a candidate.
 """
 
 import os
@@ -31,6 +32,14 @@ budget: 400
 stop: {plateau_generations: 3, plateau_tolerance: 0.01}
 seed: 2
 """
+
+
+# Where what is asserted is the machinery (restarts, the paired comparison), not how far a
+# tune gets: 0.3 s runs (the smooth tune's convergence keeps its 0.5 s).
+SHORT = (
+    "set: {duration: 0.5, metrics.windows: [[0.25, 0.5]]}",
+    "set: {duration: 0.3, metrics.windows: [[0.15, 0.3]]}",
+)
 
 
 def quiet(*args, **kwargs):
@@ -173,8 +182,10 @@ def test_a_folder_whose_evaluations_do_not_replay_is_refused(converged, tmp_path
 
 @pytest.mark.slow
 def test_restarts_run_with_twice_the_population_and_report_their_agreement(tmp_path):
-    text = SMOOTH.replace("budget: 400", "budget: 25").replace(
-        "seed: 2", "seed: 2\nrestarts: 1\nrestart_mode: ipop"
+    text = (
+        SMOOTH.replace("budget: 400", "budget: 25")
+        .replace("seed: 2", "seed: 2\nrestarts: 1\nrestart_mode: ipop")
+        .replace(SHORT[0], SHORT[1])
     )
     (result,) = run_tune_file(write(tmp_path, text), str(tmp_path / "out"), workers=1, log=quiet)
     first, second = result.records
@@ -218,7 +229,8 @@ def test_a_study_compares_every_arm_on_the_same_held_out_samples_with_scipy(tmp_
 
     out = tmp_path / "out"
     # One worker: the same tune on two workers is tests/test_tune.py's (two_workers_give_...).
-    results = run_tune_file(write(tmp_path, STUDY, "study.yaml"), str(out), workers=1, log=quiet)
+    study = write(tmp_path, STUDY.replace(SHORT[0], SHORT[1]), "study.yaml")
+    results = run_tune_file(study, str(out), workers=1, log=quiet)
     arms = {}
     for c in ("sm_sta", "nftsm_fast"):
         for r in pq.read_table(out / c / "comparison.parquet").to_pylist():
