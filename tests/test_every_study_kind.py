@@ -52,7 +52,12 @@ SPECS = {
         "popsize: 3\nbudget: 4\n"
     ),
 }
-BIG_GRID = "grid: {seed: [" + ", ".join(map(str, range(20_000))) + "]}\n"
+# 101 x 100 = 10 100 combinations, above the bound of 10 000 (a file of 200 values to read,
+# not one of 20 000).
+BIG_GRID = (
+    "grid: {seed: [" + ", ".join(map(str, range(101))) + "], "
+    "sensor.velocity_cutoff_hz: [" + ", ".join(f"{f}.0" for f in range(1, 101)) + "]}\n"
+)
 EDITS = {  # case: (file, old text, new text)
     "urdf": ("arm.urdf", '<mass value="2.5"/>', '<mass value="5.0"/>'),
     "plugin": ("tde_pd.py", "lambda: [100.0]", "lambda: [150.0]"),
