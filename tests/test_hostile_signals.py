@@ -26,6 +26,13 @@ HEAVY = (
 )
 
 
+def _as_from_a_terminal():
+    """In the child before it starts: SIGINT as a terminal's program has it. A suite started in
+    the background (``nohup``, ``make test &``) passes SIGINT on ignored, and a program that
+    inherits it ignored keeps ignoring it, rightly, which is not the case under test."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _after_line(argv, until, signum, env=None, stream="stdout", program=PROGRAM):
     """Starts the program, reads ``stream`` until a line for which ``until(line)`` holds, sends
     ``signum``; returns (exit code, the rest of stdout, all of stderr's lines)."""
@@ -35,6 +42,7 @@ def _after_line(argv, until, signum, env=None, stream="stdout", program=PROGRAM)
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, **(env or {})},
+        preexec_fn=_as_from_a_terminal,
     )
     seen = []
     try:
