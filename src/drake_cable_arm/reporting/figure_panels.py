@@ -144,3 +144,86 @@ def _mark_detail(ax, main_ax, window, last, titled=True):
         ax.set_xlabel("time $t$ (s)")
     else:
         ax.tick_params(labelbottom=False)
+
+
+PAD_IN = 0.04  # between the page's edge and what is drawn on it
+GAP_PT = 3.0  # between the texts of neighbouring panels (and the legend), points
+
+
+def fit_panels(fig, main, legend):
+    """Places the panels of a run figure and its ``legend`` on the page without a layout
+    engine and without drawing the figure: the extents of the texts around the panels (tick
+    labels, axis labels, offsets, the detail title) and of the legend are measured with the
+    figure's renderer, and the grid's margins and gaps set from them, so that nothing
+    overlaps or leaves the page; the legend sits above the panels, centred under the top edge.
+    The figure is then drawn once, when it is saved."""
+    renderer = fig.canvas.get_renderer()
+    dpi = fig.dpi
+    height = fig.get_size_inches()[1]
+    details = [ax for ax in fig.axes if ax not in main]
+    columns = [main] + ([details] if details else [])
+    gap = GAP_PT / 72.0
+    # The legend's box PAD_IN under the top edge (it hangs borderaxespad font sizes below its
+    # anchor), then the panels' texts.
+    hang = legend.borderaxespad * legend.prop.get_size_in_points() / 72.0
+    legend.set_bbox_to_anchor((0.5, 1.0 - (PAD_IN - hang) / height), transform=fig.transFigure)
+    head = PAD_IN + legend.get_window_extent(renderer).height / dpi + gap
+    # A first guess near the outcome, so that the tick labels measured are those drawn (the
+    # number of ticks follows the panels' size).
+    _place(fig, main, 0.75, 0.12, 0.45 if details else 0.0, 0.42, head + 0.15, 0.08)
+
+    def extents(ax, last):
+        """(left, right, bottom, top) inches that ax's texts reach beyond its frame (the
+        time axis is labelled on the last row only)."""
+        frame = ax.get_window_extent(renderer)
+        boxes = [ax.yaxis.get_tightbbox(renderer)]
+        if last:
+            boxes.append(ax.xaxis.get_tightbbox(renderer))
+        if ax.title.get_text():
+            boxes.append(ax.title.get_window_extent(renderer))
+        boxes = [b for b in boxes if b is not None and b.width > 0]
+        return tuple(
+            max(0.0, d / dpi)
+            for d in (
+                frame.x0 - min(b.x0 for b in boxes),
+                max(b.x1 for b in boxes) - frame.x1,
+                frame.y0 - min(b.y0 for b in boxes),
+                max(b.y1 for b in boxes) - frame.y1,
+            )
+        )
+
+    reach = [[extents(ax, ax is column[-1]) for ax in column] for column in columns]
+    rows_gap = 0.0
+    if len(main) > 1:  # what hangs below a row and above the next one
+        below = max(e[2] for column in reach for e in column[:-1])
+        rows_gap = below + max(e[3] for column in reach for e in column[1:]) + gap
+    _place(
+        fig,
+        main,
+        left=max(e[0] for e in reach[0]) + PAD_IN,
+        right=max(e[1] for e in reach[-1]) + PAD_IN,
+        between=max(e[0] for e in reach[1]) + max(e[1] for e in reach[0]) + gap if details else 0,
+        bottom=max(column[-1][2] for column in reach) + PAD_IN,
+        top=head + max(column[0][3] for column in reach),
+        rows_gap=rows_gap,
+    )
+
+
+def _place(fig, main, left, right, between, bottom, top, rows_gap):
+    """Sets the grid of ``main`` to these margins, column gap and row gap (inches) and moves
+    every panel to its cell."""
+    width, height = fig.get_size_inches()
+    grid = main[0].get_subplotspec().get_gridspec()
+    nrows, ncols = grid.get_geometry()
+    cell_w = (width - left - right - between) / ncols
+    cell_h = (height - top - bottom - rows_gap * (nrows - 1)) / nrows
+    grid.update(
+        left=left / width,
+        right=1.0 - right / width,
+        bottom=bottom / height,
+        top=1.0 - top / height,
+        wspace=between / cell_w,
+        hspace=rows_gap / cell_h,
+    )
+    for ax in fig.axes:
+        ax.set_position(ax.get_subplotspec().get_position(fig))

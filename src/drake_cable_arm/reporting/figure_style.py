@@ -16,6 +16,7 @@ from ..errors import ConfigError
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 
 from ..controllers import CONTROLLERS, find_spec  # noqa: E402
 from ..files import atomic_write  # noqa: E402
@@ -67,7 +68,7 @@ STYLE = {
     "axes.grid": True,
     "grid.alpha": 0.35,
     "legend.frameon": False,
-    "savefig.bbox": "tight",
+    "savefig.bbox": "standard",  # the page as laid out (figure_panels.fit_panels): one draw
     "savefig.pad_inches": 0.03,
     "svg.hashsalt": "drake-cable-arm",
 }
@@ -128,12 +129,15 @@ def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
     the bounding box of what is drawn, a legend outside the axes included). A png is stored
     with a palette of 256 colours (``palette_png``): line figures look the same at a third of
     the bytes."""
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        fig.set_layout_engine(None)  # laid out once (tight_layout): saving need not draw twice
     meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})  # same bytes
     how = dict(dpi=dpi, format=fmt, metadata=meta, **({"bbox_inches": "tight"} if tight else {}))
     try:
         if fmt == "png":
             buffer = io.BytesIO()
-            fig.savefig(buffer, **how)
+            # Stored uncompressed: palette_png decodes it and encodes the palette image.
+            fig.savefig(buffer, **how, pil_kwargs={"compress_level": 0})
             data = palette_png(buffer.getvalue())
             atomic_write(path, lambda f: f.write(data), binary=True)
         else:
@@ -141,6 +145,11 @@ def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
     finally:
         plt.close(fig)
     return path
+
+
+# zlib level of the palette PNG: measured on a 300 dpi control-input figure, level 9
+# (optimize) takes 0.40 s for 215 kB, 8 0.18 s for 227 kB, 6 0.06 s for 241 kB.
+PNG_LEVEL = 8
 
 
 def palette_png(data: bytes) -> bytes:
@@ -154,5 +163,6 @@ def palette_png(data: bytes) -> bytes:
         colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
     )
     out = io.BytesIO()
-    quantised.save(out, format="PNG", optimize=True, dpi=image.info.get("dpi", (DEFAULT_DPI,) * 2))
+    dpi = image.info.get("dpi", (DEFAULT_DPI,) * 2)
+    quantised.save(out, format="PNG", compress_level=PNG_LEVEL, dpi=dpi)
     return out.getvalue()

@@ -21,7 +21,7 @@ import numpy as np
 from ..controllers import CONTROLLERS, find_spec
 from ..files import atomic_write, read_regular
 from ..scenario.schema import FIGURE_KINDS
-from .figure_panels import detail_window, draw_overlaid, draw_stacked
+from .figure_panels import detail_window, draw_overlaid, draw_stacked, fit_panels
 from .figure_style import (
     DEFAULT_DPI,
     HEADER_IN,
@@ -103,7 +103,7 @@ def plot_figure(
     (e.g. H_hat of a controller without that output).
     """
     check_format(fmt, dpi)
-    with journal_style():  # saving reads the style too (tight bounding box, svg ids)
+    with journal_style():  # saving reads the style too (the whole page, svg ids)
         fig = draw_figure(kind, runs, title=title, metrics=metrics, window=window, specs=specs)
         return None if fig is None else save(fig, path, fmt, dpi)
 
@@ -150,7 +150,7 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
     rows = n * len(data) if stacked else n
     with journal_style():
         row_in = ROW_IN * (0.62 if stacked else 1.0)
-        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows), layout="constrained")
+        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows))
         if stacked:
             main = draw_stacked(fig, t, mask, data, styles, n, detail)
         else:
@@ -165,16 +165,17 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
                 if lab not in labels:
                     handles.append(h)
                     labels.append(lab)
-        fig.legend(
+        legend = fig.legend(
             handles,
             labels,
-            loc="outside upper center",
+            loc="upper center",
             ncol=2,
             title=title,
             title_fontsize=9,
             handlelength=2.6,
             columnspacing=2.0,
         )
+        fit_panels(fig, main, legend)  # no layout engine: the figure is drawn once, saved
     return fig
 
 
