@@ -187,7 +187,9 @@ def tune_figures(folder):
         "tune: convergence": lambda: tf.plot_convergence(
             records, 12.0, "bench", os.path.join(folder, "convergence.png")
         ),
-        "tune: errors": lambda: tf.plot_errors(result, os.path.join(folder, "errors.png"), "bench"),
+        "tune: errors": lambda: tf.plot_errors(
+            result, os.path.join(folder, "tune_errors.png"), "bench"
+        ),
     }
 
 

@@ -128,12 +128,11 @@ def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
     """Writes ``fig`` to ``path`` atomically in ``fmt`` at ``dpi`` and closes it (``tight``:
     the bounding box of what is drawn, a legend outside the axes included). A png is stored
     with a palette of 256 colours (``palette_png``): line figures look the same at a third of
-    the bytes."""
-    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
-        fig.set_layout_engine(None)  # laid out once (tight_layout): saving need not draw twice
+    the bytes. The figure is drawn once (``one_draw``)."""
     meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})  # same bytes
-    how = dict(dpi=dpi, format=fmt, metadata=meta, **({"bbox_inches": "tight"} if tight else {}))
     try:
+        box = one_draw(fig, tight)
+        how = dict(dpi=dpi, format=fmt, metadata=meta, **({"bbox_inches": box} if box else {}))
         if fmt == "png":
             buffer = io.BytesIO()
             # Stored uncompressed: palette_png decodes it and encodes the palette image.
@@ -145,6 +144,22 @@ def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
     finally:
         plt.close(fig)
     return path
+
+
+def one_draw(fig, tight=False):
+    """Makes the saving of ``fig`` draw it once: its layout engine (constrained, or what
+    tight_layout left) is run here, once, and removed, so that savefig neither lays the
+    figure out at each draw nor draws it first to do so; with ``tight``, returns the bounding
+    box (inches) of what is drawn, padded by savefig.pad_inches, that savefig would otherwise
+    measure by drawing the figure an extra time."""
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        if not isinstance(engine, PlaceHolderLayoutEngine):
+            engine.execute(fig)
+        fig.set_layout_engine(None)
+    if not tight:
+        return None
+    return fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
 
 
 # zlib level of the palette PNG: measured on a 300 dpi control-input figure, level 9
