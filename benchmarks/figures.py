@@ -203,9 +203,9 @@ def identify_figure(folder):
     return {"identify: validation": lambda: plot_validation(t, measured, predicted, path)}
 
 
-def reproduce_studies(folder):
-    """{scenario: callable drawing all its figures} of the paper scenarios (redrawn each time:
-    a fresh folder, so that no figure is kept)."""
+def reproduce_studies(folder, sizes):
+    """{scenario: callable drawing all its figures} of the paper scenarios at 300 dpi, each
+    time into a fresh folder (no figure kept), the bytes of its pngs stored in ``sizes``."""
     from drake_cable_arm.reporting.figures import plot_scenario
     from drake_cable_arm.scenario import PAPER_SCENARIOS, load_scenario
 
@@ -213,12 +213,14 @@ def reproduce_studies(folder):
     for ref in PAPER_SCENARIOS:
         scenario = load_scenario(ref)
         runs = synthetic_runs(scenario.duration)
+        name = f"{ref} ({len(scenario.figures)} figures)"
 
-        def draw(scenario=scenario, runs=runs):
+        def draw(scenario=scenario, runs=runs, name=name):
             with tempfile.TemporaryDirectory(dir=folder) as where:
-                return plot_scenario(scenario, runs, where)
+                paths = plot_scenario(scenario, runs, where)
+                sizes[name] = sum(os.path.getsize(p) for p in paths)
 
-        out[f"{ref} ({len(scenario.figures)} figures)"] = draw
+        out[name] = draw
     return out
 
 
@@ -232,10 +234,10 @@ def measure(repeats):
             draw()  # warm: imports, fonts, caches
             cpu, draws = timed(draw, repeats)
             per_figure[name] = {"cpu_s": cpu, "draws": draws}
-        studies = {}
-        for name, draw in reproduce_studies(folder).items():
+        studies, sizes = {}, {}
+        for name, draw in reproduce_studies(folder, sizes).items():
             cpu, draws = timed(draw, 1)
-            studies[name] = {"cpu_s": cpu, "draws": draws}
+            studies[name] = {"cpu_s": cpu, "draws": draws, "png_bytes": sizes[name]}
     return {
         "claim": "every figure drawn once (one Figure.draw per figure saved)",
         "met": all(f["draws"] == 1 for f in per_figure.values()),
@@ -254,7 +256,10 @@ def print_figures(s):
     for name, f in s["per_figure"].items():
         print(f"  {name:32s} {f['cpu_s']:6.2f} s CPU, drawn {f['draws']}x")
     for name, f in s["reproduce"].items():
-        print(f"  reproduce {name:32s} {f['cpu_s']:6.2f} s CPU ({f['draws']} draws)")
+        print(
+            f"  reproduce {name:32s} {f['cpu_s']:6.2f} s CPU ({f['draws']} draws, "
+            f"{f['png_bytes'] / 1e6:.2f} MB of png)"
+        )
     print(f"  reproduce, all figures           {s['reproduce_cpu_s']:6.2f} s CPU")
 
 

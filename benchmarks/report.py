@@ -72,7 +72,18 @@ def print_startup(s):
     printer(s)
 
 
-PRINTERS = {"speed": print_speed, "campaign": print_campaign, "startup": print_startup}
+def print_figures(s):
+    from figures import print_figures as printer
+
+    printer(s)
+
+
+PRINTERS = {
+    "speed": print_speed,
+    "campaign": print_campaign,
+    "startup": print_startup,
+    "figures": print_figures,
+}
 
 
 def main(argv=None):
