@@ -162,9 +162,10 @@ def one_draw(fig, tight=False):
     return fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
 
 
-# zlib level of the palette PNG: measured on a 300 dpi control-input figure, level 9
-# (optimize) takes 0.40 s for 215 kB, 8 0.18 s for 227 kB, 6 0.06 s for 241 kB.
-PNG_LEVEL = 8
+# zlib level of the palette PNG: measured on the default study's 22 figures at 300 dpi,
+# optimize (level 9) takes 7.8 s of CPU for 4.50 MB, level 8 3.0 s for 4.67 MB, 7 1.1 s for
+# 4.90 MB, 6 0.85 s for 4.98 MB.
+PNG_LEVEL = 7
 
 
 def palette_png(data: bytes) -> bytes:

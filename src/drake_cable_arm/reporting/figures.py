@@ -104,7 +104,9 @@ def plot_figure(
     """
     check_format(fmt, dpi)
     with journal_style():  # saving reads the style too (the whole page, svg ids)
-        fig = draw_figure(kind, runs, title=title, metrics=metrics, window=window, specs=specs)
+        fig = draw_figure(
+            kind, runs, title=title, metrics=metrics, window=window, specs=specs, dpi=dpi
+        )
         return None if fig is None else save(fig, path, fmt, dpi)
 
 
@@ -132,8 +134,10 @@ def figure_detail(kind, runs, window=None):
     return detail_window(t, curves)
 
 
-def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
-    """The matplotlib Figure of ``plot_figure`` (the caller closes it), or None."""
+def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi=None):
+    """The matplotlib Figure of ``plot_figure`` (the caller closes it), or None; ``dpi``: the
+    resolution it will be saved at, if known (its texts are then measured for the layout at
+    that resolution, and the saving reuses those measures)."""
     data = figure_data(kind, runs)
     if not data:
         return None
@@ -150,7 +154,7 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
     rows = n * len(data) if stacked else n
     with journal_style():
         row_in = ROW_IN * (0.62 if stacked else 1.0)
-        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows))
+        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows), dpi=dpi)
         if stacked:
             main = draw_stacked(fig, t, mask, data, styles, n, detail)
         else:
