@@ -155,11 +155,13 @@ def fit_panels(fig, main, legend):
     engine and without drawing the figure: the extents of the texts around the panels (tick
     labels, axis labels, offsets, the detail title) and of the legend are measured with the
     figure's renderer, and the grid's margins and gaps set from them, so that nothing
-    overlaps or leaves the page; the legend sits above the panels, centred under the top edge.
-    The figure is then drawn once, when it is saved."""
+    overlaps or leaves the page; the legend sits above the panels, centred under the top edge,
+    and the labels of the main column are aligned on one line (as ``align_ylabels`` would,
+    without measuring every panel's ticks again for each label). The figure is then drawn
+    once, when it is saved."""
     renderer = fig.canvas.get_renderer()
     dpi = fig.dpi
-    height = fig.get_size_inches()[1]
+    width, height = fig.get_size_inches()
     details = [ax for ax in fig.axes if ax not in main]
     columns = [main] + ([details] if details else [])
     gap = GAP_PT / 72.0
@@ -171,6 +173,9 @@ def fit_panels(fig, main, legend):
     # A first guess near the outcome, so that the tick labels measured are those drawn (the
     # number of ticks follows the panels' size).
     _place(fig, main, 0.75, 0.12, 0.45 if details else 0.0, 0.42, head + 0.15, 0.08)
+    labels = [ax.yaxis.label for ax in main]
+    for label in labels:  # measured on their own: the tick labels first
+        label.set_visible(False)
 
     def extents(ax, last):
         """(left, right, bottom, top) inches that ax's texts reach beyond its frame (the
@@ -193,6 +198,11 @@ def fit_panels(fig, main, legend):
         )
 
     reach = [[extents(ax, ax is column[-1]) for ax in column] for column in columns]
+    for label in labels:
+        label.set_visible(True)
+    ticks = max(e[0] for e in reach[0])
+    pad = main[0].yaxis.labelpad / 72.0
+    label_w = max(label.get_window_extent(renderer).width for label in labels) / dpi
     rows_gap = 0.0
     if len(main) > 1:  # what hangs below a row and above the next one
         below = max(e[2] for column in reach for e in column[:-1])
@@ -200,13 +210,16 @@ def fit_panels(fig, main, legend):
     _place(
         fig,
         main,
-        left=max(e[0] for e in reach[0]) + PAD_IN,
+        left=PAD_IN + label_w + pad + ticks,
         right=max(e[1] for e in reach[-1]) + PAD_IN,
         between=max(e[0] for e in reach[1]) + max(e[1] for e in reach[0]) + gap if details else 0,
         bottom=max(column[-1][2] for column in reach) + PAD_IN,
         top=head + max(column[0][3] for column in reach),
         rows_gap=rows_gap,
     )
+    panel_w = main[0].get_position().width * width
+    for ax in main:  # one line for every label, left of the widest tick labels
+        ax.yaxis.set_label_coords(-(ticks + pad) / panel_w, 0.5)
 
 
 def _place(fig, main, left, right, between, bottom, top, rows_gap):

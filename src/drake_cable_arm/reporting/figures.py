@@ -160,7 +160,6 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi
         else:
             main = draw_overlaid(fig, t, mask, data, styles, first, kind, detail)
         main[-1].set_xlabel("time $t$ (s)")
-        fig.align_ylabels(main)
         main[0].set_xlim(t[mask][0], t[mask][-1])
         # Above the panels, outside the data: one legend for every row, under the title.
         handles, labels = [], []
