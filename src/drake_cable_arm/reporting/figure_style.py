@@ -16,6 +16,7 @@ from ..errors import ConfigError
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 
 from ..controllers import CONTROLLERS, find_spec  # noqa: E402
 from ..files import atomic_write  # noqa: E402
@@ -67,7 +68,7 @@ STYLE = {
     "axes.grid": True,
     "grid.alpha": 0.35,
     "legend.frameon": False,
-    "savefig.bbox": "tight",
+    "savefig.bbox": "standard",  # the page as laid out (figure_panels.fit_panels): one draw
     "savefig.pad_inches": 0.03,
     "svg.hashsalt": "drake-cable-arm",
 }
@@ -127,13 +128,15 @@ def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
     """Writes ``fig`` to ``path`` atomically in ``fmt`` at ``dpi`` and closes it (``tight``:
     the bounding box of what is drawn, a legend outside the axes included). A png is stored
     with a palette of 256 colours (``palette_png``): line figures look the same at a third of
-    the bytes."""
+    the bytes. The figure is drawn once (``one_draw``)."""
     meta = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}.get(fmt, {})  # same bytes
-    how = dict(dpi=dpi, format=fmt, metadata=meta, **({"bbox_inches": "tight"} if tight else {}))
     try:
+        box = one_draw(fig, tight)
+        how = dict(dpi=dpi, format=fmt, metadata=meta, **({"bbox_inches": box} if box else {}))
         if fmt == "png":
             buffer = io.BytesIO()
-            fig.savefig(buffer, **how)
+            # Stored uncompressed: palette_png decodes it and encodes the palette image.
+            fig.savefig(buffer, **how, pil_kwargs={"compress_level": 0})
             data = palette_png(buffer.getvalue())
             atomic_write(path, lambda f: f.write(data), binary=True)
         else:
@@ -141,6 +144,28 @@ def save(fig, path, fmt="png", dpi=DEFAULT_DPI, tight=False):
     finally:
         plt.close(fig)
     return path
+
+
+def one_draw(fig, tight=False):
+    """Makes the saving of ``fig`` draw it once: its layout engine (constrained, or what
+    tight_layout left) is run here, once, and removed, so that savefig neither lays the
+    figure out at each draw nor draws it first to do so; with ``tight``, returns the bounding
+    box (inches) of what is drawn, padded by savefig.pad_inches, that savefig would otherwise
+    measure by drawing the figure an extra time."""
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        if not isinstance(engine, PlaceHolderLayoutEngine):
+            engine.execute(fig)
+        fig.set_layout_engine(None)
+    if not tight:
+        return None
+    return fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
+
+
+# zlib level of the palette PNG: measured on the default study's 22 figures at 300 dpi,
+# optimize (level 9) takes 7.8 s of CPU for 4.50 MB, level 8 3.0 s for 4.67 MB, 7 1.1 s for
+# 4.90 MB, 6 0.85 s for 4.98 MB.
+PNG_LEVEL = 7
 
 
 def palette_png(data: bytes) -> bytes:
@@ -154,5 +179,6 @@ def palette_png(data: bytes) -> bytes:
         colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
     )
     out = io.BytesIO()
-    quantised.save(out, format="PNG", optimize=True, dpi=image.info.get("dpi", (DEFAULT_DPI,) * 2))
+    dpi = image.info.get("dpi", (DEFAULT_DPI,) * 2)
+    quantised.save(out, format="PNG", compress_level=PNG_LEVEL, dpi=dpi)
     return out.getvalue()

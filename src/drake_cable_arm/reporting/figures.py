@@ -21,7 +21,7 @@ import numpy as np
 from ..controllers import CONTROLLERS, find_spec
 from ..files import atomic_write, read_regular
 from ..scenario.schema import FIGURE_KINDS
-from .figure_panels import detail_window, draw_overlaid, draw_stacked
+from .figure_panels import detail_window, draw_overlaid, draw_stacked, fit_panels
 from .figure_style import (
     DEFAULT_DPI,
     HEADER_IN,
@@ -103,8 +103,10 @@ def plot_figure(
     (e.g. H_hat of a controller without that output).
     """
     check_format(fmt, dpi)
-    with journal_style():  # saving reads the style too (tight bounding box, svg ids)
-        fig = draw_figure(kind, runs, title=title, metrics=metrics, window=window, specs=specs)
+    with journal_style():  # saving reads the style too (the whole page, svg ids)
+        fig = draw_figure(
+            kind, runs, title=title, metrics=metrics, window=window, specs=specs, dpi=dpi
+        )
         return None if fig is None else save(fig, path, fmt, dpi)
 
 
@@ -132,8 +134,10 @@ def figure_detail(kind, runs, window=None):
     return detail_window(t, curves)
 
 
-def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
-    """The matplotlib Figure of ``plot_figure`` (the caller closes it), or None."""
+def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi=None):
+    """The matplotlib Figure of ``plot_figure`` (the caller closes it), or None; ``dpi``: the
+    resolution it will be saved at, if known (its texts are then measured for the layout at
+    that resolution, and the saving reuses those measures)."""
     data = figure_data(kind, runs)
     if not data:
         return None
@@ -150,13 +154,12 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
     rows = n * len(data) if stacked else n
     with journal_style():
         row_in = ROW_IN * (0.62 if stacked else 1.0)
-        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows), layout="constrained")
+        fig = plt.figure(figsize=(WIDTH_IN, HEADER_IN + row_in * rows), dpi=dpi)
         if stacked:
             main = draw_stacked(fig, t, mask, data, styles, n, detail)
         else:
             main = draw_overlaid(fig, t, mask, data, styles, first, kind, detail)
         main[-1].set_xlabel("time $t$ (s)")
-        fig.align_ylabels(main)
         main[0].set_xlim(t[mask][0], t[mask][-1])
         # Above the panels, outside the data: one legend for every row, under the title.
         handles, labels = [], []
@@ -165,16 +168,17 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None):
                 if lab not in labels:
                     handles.append(h)
                     labels.append(lab)
-        fig.legend(
+        legend = fig.legend(
             handles,
             labels,
-            loc="outside upper center",
+            loc="upper center",
             ncol=2,
             title=title,
             title_fontsize=9,
             handlelength=2.6,
             columnspacing=2.0,
         )
+        fit_panels(fig, main, legend)  # no layout engine: the figure is drawn once, saved
     return fig
 
 
