@@ -257,7 +257,7 @@ def test_benchmarks_stay_small():
         if name.endswith(".py"):
             with open(os.path.join(folder, name), encoding="utf-8") as f:
                 lines += len(f.read().splitlines())
-    assert lines <= 1300  # one claim per module; 0.3 adds start-up and the bridge per side
+    assert lines <= 1400  # one claim per module; 0.3 adds start-up, the bridge per side, figures
 
 
 def test_every_yaml_example_in_the_docs_loads(tmp_path):
