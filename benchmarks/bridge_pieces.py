@@ -58,7 +58,7 @@ def pieces(samples=SAMPLES):
 
     run = resolve_run(load_scenario(SCENARIO), CONTROLLER, None)
     sc, n = run.scenario, run.num_joints
-    sim = HardwareSim(sc, LcmBus("memq://"), tau_max=[50.0] * n)
+    sim = HardwareSim(run, LcmBus("memq://"), tau_max=[50.0] * n)
     sim.simulator.Initialize()
     step, reference = TdeStep(MakeController(run)), ReferenceSampler(sc.reference, n)
     times = {k: [] for k in ("sensors", "plant step", "encode status")}
