@@ -337,16 +337,40 @@ def test_controller_refuses_no_torque_limit_and_an_unbounded_duration(tmp_path, 
 
 def test_realtime_request_reports_what_was_granted_or_why_not():
     """In a child process (the scheduler, memory lock and affinity are process-wide): each of
-    the three is granted or refused with the system's reason, never silently skipped."""
+    the four is granted or refused with the system's reason, never silently skipped."""
     import multiprocessing
 
     ctx = multiprocessing.get_context("spawn")
     with ctx.Pool(1) as pool:
         granted = pool.apply(request_realtime, (0,))  # the first CPU allowed
-    assert set(granted) == {"scheduler", "memory", "cpu"}
+    assert set(granted) == {"scheduler", "memory", "cpu", "idle"}
     assert granted["scheduler"].startswith(("SCHED_FIFO priority 50", "refused: "))
     assert granted["memory"].startswith(("locked", "refused: "))
     assert granted["cpu"].startswith(("pinned to CPU [", "refused: "))
+    assert granted["idle"].startswith(("latency held at 0 us (/dev/cpu_dma_latency)", "refused: "))
+
+
+def test_the_idle_latency_is_held_while_the_process_lives_and_a_refusal_is_named(tmp_path):
+    """The PM QoS request is 0 written as a 32-bit integer to a file kept open (closing it ends
+    the request); asked twice, it is written once; an unwritable path is refused by reason."""
+    from drake_cable_arm.bridge import realtime
+
+    target = tmp_path / "cpu_dma_latency"
+    target.write_bytes(b"")
+    held = list(realtime._held)
+    realtime._held.clear()
+    try:
+        assert realtime._hold_idle_latency(str(target)) == f"latency held at 0 us ({target})"
+        assert realtime._hold_idle_latency(str(target)).startswith("latency held at 0 us")
+        assert target.read_bytes() == (0).to_bytes(4, sys.byteorder, signed=True)
+        fd = realtime._held[0]
+        assert os.fstat(fd).st_ino == target.stat().st_ino  # still open
+    finally:
+        for fd in realtime._held:
+            os.close(fd)
+        realtime._held[:] = held
+    with pytest.raises(OSError):
+        realtime._hold_idle_latency(str(tmp_path / "missing" / "cpu_dma_latency"))
 
 
 THREADS_CHILD = """

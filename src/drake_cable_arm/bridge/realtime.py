@@ -7,8 +7,16 @@ and locking) each new mapping whole when it is made: the nodes' logs grow by abo
 each new 1 MiB arena of Python's allocator, populated at once, stalled the loop for 0.3-1.5 ms
 about every 1.2 s (in 10 s at SCHED_FIFO: 7-9 appends over 300 us with MCL_FUTURE alone, 0-1
 with MCL_ONFAULT). A kernel without it (before Linux 4.4) gets ``MCL_CURRENT | MCL_FUTURE``.
-Each request that the system refuses (no CAP_SYS_NICE, a memlock limit, a single CPU) is
-reported as refused, with the reason, and the process runs on.
+It also holds the CPUs' idle exit latency at 0 us while the process lives (the kernel's PM QoS
+interface: ``/dev/cpu_dma_latency`` written 0 and kept open, as ``cyclictest`` does): an idle CPU
+then polls instead of halting, so a message or a deadline wakes the node without the exit from a
+halted state, which in a virtual machine is a return of the vCPU through the host's scheduler.
+On this 2-core VM, idle, 6 s of the bridged loop with both nodes ``--realtime``: status transit
+p99 181 -> 84 us, 99.4 -> 99.8 % of commands no older than one period (an idle machine's
+halted vCPUs had made the loop worse idle than under a busy loop per CPU, 80.5 % against
+99.5 % in one 10 s run). Each request that the system refuses (no CAP_SYS_NICE, a memlock
+limit, a single CPU, no write access to ``/dev/cpu_dma_latency``) is reported as refused, with
+the reason, and the process runs on.
 
 The scheduler and the CPU are asked for every thread of the process (``/proc/self/task``), not
 only the calling one (which is all that ``sched_setscheduler(0)`` changes on Linux): the LCM
@@ -37,6 +45,21 @@ import threading
 
 FIFO_PRIORITY = 50  # of 1..99: above every normal process, below the kernel's threads
 MCL_CURRENT, MCL_FUTURE, MCL_ONFAULT = 1, 2, 4
+PM_QOS = "/dev/cpu_dma_latency"
+_held = []  # the PM QoS file, open for the life of the process (closing it ends the request)
+
+
+def _hold_idle_latency(path=PM_QOS):
+    """Holds the CPUs' idle exit latency at 0 us for as long as this process lives."""
+    if not _held:
+        fd = os.open(path, os.O_WRONLY | os.O_CLOEXEC)
+        try:
+            os.write(fd, struct.pack("i", 0))
+        except OSError:
+            os.close(fd)
+            raise
+        _held.append(fd)
+    return f"latency held at 0 us ({path})"
 
 
 def _mlockall():
@@ -98,7 +121,8 @@ def request_short_slice(slice_ns=SHORT_SLICE):
 
 
 def request_realtime(which=-1, priority=FIFO_PRIORITY):
-    """Asks for the three; returns {request: what was granted, or 'refused: why'}.
+    """Asks for the four (scheduler, memory, cpu, idle); returns {request: what was granted,
+    or 'refused: why'}.
 
     Args:
         which: the CPU to pin to, as an index into the CPUs this process may use
@@ -129,6 +153,10 @@ def request_realtime(which=-1, priority=FIFO_PRIORITY):
         granted["cpu"] = f"pinned to CPU {sorted(os.sched_getaffinity(0))} of {allowed} ({count})"
     except (OSError, AttributeError) as err:
         granted["cpu"] = f"refused: {err}"
+    try:
+        granted["idle"] = _hold_idle_latency()
+    except OSError as err:
+        granted["idle"] = f"refused: {err}"
     return granted
 
 
