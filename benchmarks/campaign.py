@@ -82,7 +82,7 @@ def main(argv=None):
     from drake_cable_arm.reporting.metrics import compute_metrics
     from drake_cable_arm.scenario import resolve_run
     from drake_cable_arm.studies.campaign import load_campaign, plan, run_campaign
-    from drake_cable_arm.studies.campaign.run import _local_pool
+    from drake_cable_arm.studies.execution import TaskPool
 
     quiet = lambda *a, **k: None  # noqa: E731
     tmp = tempfile.mkdtemp(prefix="campaign-bench-")
@@ -106,7 +106,7 @@ def main(argv=None):
             r["workers1_wall_s"], r["workers1_cpu_s"] = since(start)
         r["engine_pct"] = 100 * (r["workers1_cpu_s"] - inside.cpu) / inside.cpu
         start = clocks()
-        with _local_pool(2) as pool:
+        with TaskPool(2) as pool:
             pool.map(_import_package, [(), ()])
         r["pool_startup_s"] = since(start)[0]
         start, child = clocks(), children_cpu()

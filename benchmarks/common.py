@@ -26,6 +26,18 @@ def arguments(doc, quick_help):
     return parser
 
 
+def run_benchmark(doc, name, measure, show, repeats):
+    """The ``main`` of a one-section benchmark: ``measure(repeats)`` (``repeats = (quick,
+    full)``, by ``--quick``), ``show`` it, and store it as section ``name`` under ``--out``."""
+    quick, full = repeats
+    args = arguments(doc, f"{quick} repeats instead of {full}").parse_args()
+    section = measure(quick if args.quick else full)
+    show(section)
+    if args.out:
+        store(args.out, name, section)
+    return 0
+
+
 def machine():
     """What the numbers were measured on, and when: stored beside every section."""
     from importlib.metadata import version

@@ -22,7 +22,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from common import arguments, machine, store
+from common import machine, run_benchmark
 
 CONTROLLERS = ("cnftsm_sta", "sm_sta", "nftsm_fast")
 
@@ -206,7 +206,7 @@ def identify_figure(folder):
 def reproduce_studies(folder, sizes):
     """{scenario: callable drawing all its figures} of the paper scenarios at 300 dpi, each
     time into a fresh folder (no figure kept), the bytes of its pngs stored in ``sizes``."""
-    from drake_cable_arm.reporting.figures import plot_scenario
+    from drake_cable_arm.reporting.figures import scenario_figures
     from drake_cable_arm.scenario import PAPER_SCENARIOS, load_scenario
 
     out = {}
@@ -217,7 +217,7 @@ def reproduce_studies(folder, sizes):
 
         def draw(scenario=scenario, runs=runs, name=name):
             with tempfile.TemporaryDirectory(dir=folder) as where:
-                paths = plot_scenario(scenario, runs, where)
+                paths = [e["path"] for e in scenario_figures(scenario, runs, where)]
                 sizes[name] = sum(os.path.getsize(p) for p in paths)
 
         out[name] = draw
@@ -264,12 +264,7 @@ def print_figures(s):
 
 
 def main():
-    args = arguments(__doc__, "1 drawing per figure instead of 3").parse_args()
-    section = measure(1 if args.quick else 3)
-    print_figures(section)
-    if args.out:
-        store(args.out, "figures", section)
-    return 0
+    return run_benchmark(__doc__, "figures", measure, print_figures, (1, 3))
 
 
 if __name__ == "__main__":

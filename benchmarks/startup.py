@@ -16,7 +16,7 @@ import subprocess
 import sys
 import time
 
-from common import arguments, machine, store
+from common import machine, run_benchmark
 
 LIMIT_S = 0.3
 BARE = [sys.executable, "-c", "import pydrake.systems.framework, pydrake.multibody.plant"]
@@ -64,12 +64,7 @@ def print_startup(s):
 
 
 def main():
-    args = arguments(__doc__, "3 pairs instead of 15").parse_args()
-    section = measure(3 if args.quick else 15)
-    print_startup(section)
-    if args.out:
-        store(args.out, "startup", section)
-    return 0
+    return run_benchmark(__doc__, "startup", measure, print_startup, (3, 15))
 
 
 if __name__ == "__main__":
