@@ -262,3 +262,29 @@ def test_each_decisive_point_is_replicated_over_seeds_and_confirmed_longer(tmp_p
     )
     assert len(again) == len(runs) == 3 + 6
     assert any("9 runs (9 reused)" in str(a) for a in lines)
+
+
+@pytest.mark.parametrize(
+    "over, repeat",
+    [
+        ({"replicates": 2}, True),  # the simulation study draws no noise: the same run again
+        ({"replicates": 0}, False),
+        ({"replicates": 2, "set": {"sensor.noise_std_deg": [0.01]}}, False),
+        ({"replicates": 2, "grid": {"sensor.noise_std_deg": [[0.0], [0.01]]}}, False),
+    ],
+)
+def test_replicates_that_cannot_differ_are_named(over, repeat):
+    from drake_cable_arm.studies.margin.run import replicates_repeat
+
+    assert replicates_repeat(_spec(**over)) is repeat
+
+
+def test_replicates_of_a_search_over_the_noise_itself_can_differ(tmp_path):
+    from drake_cable_arm.studies.margin.run import replicates_repeat
+
+    scenario = tmp_path / "quiet.yaml"
+    scenario.write_text("base: paper-simulation\nsensor:\n  noise_std_deg: [0.0]\n")
+    quiet = dict(BASE, scenario=str(scenario), replicates=2)
+    over_noise = dict(quiet, parameter="sensor.noise_std_deg[0]", range=[0.0, 0.1])
+    assert replicates_repeat(margin_from_data(over_noise, "m.yaml")) is False
+    assert replicates_repeat(margin_from_data(quiet, "m.yaml")) is True  # sigma 0: no noise
