@@ -260,6 +260,35 @@ def test_benchmarks_stay_small():
     assert lines <= 1400  # one claim per module; 0.3 adds start-up, the bridge per side, figures
 
 
+def test_every_package_name_a_benchmark_imports_exists():
+    """benchmarks/ import the package's names inside their functions (``make bench`` only runs
+    them): each ``from drake_cable_arm... import name`` must still resolve, so that a rename
+    in the package cannot leave a benchmark broken until someone runs it."""
+    import ast
+    import importlib
+
+    folder = os.path.join(ROOT, "benchmarks")
+    missing, seen = [], 0
+    for name in sorted(os.listdir(folder)):
+        if not name.endswith(".py"):
+            continue
+        with open(os.path.join(folder, name), encoding="utf-8") as f:
+            tree = ast.parse(f.read())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                "drake_cable_arm"
+            ):
+                module = importlib.import_module(node.module)
+                for alias in node.names:
+                    seen += 1
+                    if not hasattr(module, alias.name):
+                        try:
+                            importlib.import_module(f"{node.module}.{alias.name}")
+                        except ImportError:
+                            missing.append(f"{name}: {node.module}.{alias.name}")
+    assert seen > 20 and not missing
+
+
 def test_every_yaml_example_in_the_docs_loads(tmp_path):
     """A YAML block of the README or the docs is a file a reader can save and use: it loads as
     a scenario, campaign, tune, margin or gains file (a block that starts ``# excerpt`` is a
