@@ -22,6 +22,19 @@ from ..scenario.sensors import has_noise
 from .identity import input_digests, input_files
 
 MAX_REPLICATES = 1000
+NOISE_FIELD = "sensor.noise_std_deg"  # what the seed draws, and all it draws
+
+
+def seed_matters(scenario, varied=()):
+    """Whether the runs of ``scenario`` depend on its seed: the seed draws the sensor noise
+    and nothing else, so they do when the scenario draws some, or when one of ``varied`` (the
+    dotted fields a study sets run by run) is that noise."""
+    return has_noise(scenario.sensor) or any(k.startswith(NOISE_FIELD) for k in varied)
+
+
+def no_noise_note(scenario, consequence):
+    """The line a study prints when its seeds cannot differ: what that means for it."""
+    return f"note: {scenario.name} draws no sensor noise ({NOISE_FIELD}){consequence}"
 
 
 def replicate_seed(scenario, replicate):
@@ -86,7 +99,7 @@ def replicate_runs(runs, replicates=1):
     out = []
     for run in runs:
         out.append((run, 0))
-        if not has_noise(run.scenario.sensor):
+        if not seed_matters(run.scenario):
             continue
         for i in range(1, replicates):
             scenario = dataclasses.replace(run.scenario, seed=replicate_seed(run.scenario, i))

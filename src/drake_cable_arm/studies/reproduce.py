@@ -38,14 +38,15 @@ from ..reporting.study_pages import write_reproduce_page
 from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import resolve_run
-from ..scenario.sensors import has_noise
 from .driver import make_store, run_study
 from .execution import Interrupted
 from .identity import file_digest
 from .replicates import (
     check_replicates,
+    no_noise_note,
     replicate_dir,
     replicate_runs,
+    seed_matters,
     study_identity,
 )
 
@@ -414,10 +415,9 @@ def reproduce(
     )
     if replicates > 1:
         for s in scenarios.values():
-            if not has_noise(s.sensor):
+            if not seed_matters(s):
                 log(
-                    f"note: {s.name} draws no sensor noise (sensor.noise_std_deg): its runs "
-                    "do not depend on the seed, so it runs once",
+                    no_noise_note(s, ": its runs do not depend on the seed, so it runs once"),
                     flush=True,
                 )
     text = run_study(study, out_dir, workers=jobs, log=log, first_run_check=first_run_check)

@@ -22,21 +22,17 @@ run again in the trials the spec asks for (``replicates`` seeds, ``confirm_durat
 import math
 
 from ...reporting.stability import COLUMNS as VERDICT_COLUMNS
-from ...scenario.sensors import has_noise
 from ..campaign.sampling import columns as grid_columns
 from ..driver import run_study
 from ..evaluate import Task, resolve_task_run
+from ..replicates import no_noise_note, seed_matters
 from .search import Search, asks
 
 
 def replicates_repeat(spec):
     """True when ``spec`` asks for replicates that cannot differ: its scenario draws no sensor
     noise (the seed draws only that) and neither its parameter nor its grid sets any."""
-    noise = "sensor.noise_std_deg"
-    varied = [spec.parameter, *spec.grid]
-    return bool(spec.replicates) and not (
-        has_noise(spec.scenario.sensor) or any(k.startswith(noise) for k in varied)
-    )
+    return bool(spec.replicates) and not seed_matters(spec.scenario, [spec.parameter, *spec.grid])
 
 
 def stride(spec):
@@ -130,13 +126,12 @@ class MarginStudy:
             flush=True,
         )
         if replicates_repeat(spec):
-            log(
-                f"note: {spec.scenario.name} draws no sensor noise (sensor.noise_std_deg) and "
-                f"the margin varies none: its {spec.replicates} replicate "
-                f"seed{'s repeat' if spec.replicates > 1 else ' repeats'} each decisive point's "
-                "run (seeds_held counts the same run again)",
-                flush=True,
+            repeat = "s repeat" if spec.replicates > 1 else " repeats"
+            consequence = (
+                f" and the margin varies none: its {spec.replicates} replicate seed{repeat} "
+                "each decisive point's run (seeds_held counts the same run again)"
             )
+            log(no_noise_note(spec.scenario, consequence), flush=True)
 
     def searches(self, done):
         """Every search, walked down its bracket as far as the rows ``done`` take it."""
