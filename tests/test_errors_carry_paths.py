@@ -25,7 +25,7 @@ from drake_cable_arm.scenario import load_scenario, resolve_run
 from drake_cable_arm.studies.campaign.spec import load_campaign
 from drake_cable_arm.studies.driver import Runner
 from drake_cable_arm.studies.execution_dask import parse_address
-from drake_cable_arm.studies.identify.logs import read_log
+from drake_cable_arm.identify.logs import read_log
 from drake_cable_arm.studies.margin.spec import load_margin
 from drake_cable_arm.studies.replicates import check_replicates
 from drake_cable_arm.studies.reproduce import reproduce

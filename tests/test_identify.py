@@ -236,7 +236,7 @@ def test_an_npz_log_without_torques_and_an_unknown_field_are_refused(tmp_path, c
 
 
 def test_every_log_kind_is_read_in_one_convention(tmp_path):
-    from drake_cable_arm.studies.identify.logs import read_log
+    from drake_cable_arm.identify.logs import read_log
 
     rng = np.random.default_rng(1)
     t = np.arange(500) * 1e-3
@@ -268,7 +268,7 @@ def test_profiled_information_is_the_parameter_block_of_the_full_inverse():
 
     from scipy import sparse
 
-    from drake_cable_arm.studies.identify.fit import Shooting
+    from drake_cable_arm.identify.fit import Shooting
 
     rng = np.random.default_rng(7)
     S, rows_per, F, p = 5, 14, 3, 2  # segments, residuals per segment, states, parameters
@@ -283,9 +283,9 @@ def test_profiled_information_is_the_parameter_block_of_the_full_inverse():
 
 def test_an_interval_past_the_allowed_range_is_not_identifiable():
     from drake_cable_arm.plant.params import PlantConfig
-    from drake_cable_arm.studies.identify.fit import FitResult
-    from drake_cable_arm.studies.identify.parameters import parse_fit
-    from drake_cable_arm.studies.identify.report import parameter_rows
+    from drake_cable_arm.identify.fit import FitResult
+    from drake_cable_arm.identify.parameters import parse_fit
+    from drake_cable_arm.identify.report import parameter_rows
 
     params = parse_fit("plant.motor.Dm", PlantConfig(), 2)  # Dm >= 0 (the schema's range)
     assert [(p.low, p.high) for p in params] == [(0.0, math.inf)] * 2

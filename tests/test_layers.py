@@ -29,7 +29,7 @@ RANKS = [
     ["scenario"],
     ["loop"],
     ["reporting"],
-    ["studies", "bridge"],
+    ["studies", "bridge", "identify"],
     ["cli"],
 ]
 LAYERS = [layer for rank in RANKS for layer in rank]

@@ -8,8 +8,11 @@ Packages, in the direction imports run (each uses only those above it):
 - ``plugins``: the kept API for controller plug-ins (docs/controllers.md);
 - ``scenario``: what a run is made of (schema, loading, references, sensors);
 - ``loop``: building and running one closed loop, its logs;
-- ``studies``: many runs (the paper's reproduction, execution on a pool);
 - ``reporting``: metrics, tables and figures;
+- ``studies``: many runs (the paper's reproduction, campaigns, margins, tuning; execution on a
+  pool or a Dask cluster);
+- ``bridge``: the LCM bridge to a robot (the controller and a simulated-hardware node);
+- ``identify``: the arm's parameters fitted from a log of it;
 - ``cli``: the ``drake-cable-arm`` command.
 """
 
@@ -44,6 +47,7 @@ _MODULES = [
     "cli",
     "controllers",
     "errors",
+    "identify",
     "loop",
     "plant",
     "plugins",

@@ -4,12 +4,12 @@ from .arguments import jobs, positive
 
 
 def add_parser(sub, name, common):
-    from ..studies.identify import (
+    from ..identify import (
         DEFAULT_HOLDOUT,
         DEFAULT_SEGMENT_S,
         DEFAULT_VALIDATION_SEGMENT_S,
     )
-    from ..studies.identify.parameters import FITTABLE
+    from ..identify.parameters import FITTABLE
 
     p = sub.add_parser(
         name,
@@ -59,7 +59,7 @@ def add_parser(sub, name, common):
 
 
 def run(args) -> int:
-    from ..studies.identify import run_identify
+    from ..identify import run_identify
 
     out = run_identify(
         args.log,

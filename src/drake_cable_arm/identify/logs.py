@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import ConfigError
+from ..errors import ConfigError
 
 # (measured angle, applied torque) of each npz kind, first choice first: what the encoders gave
 # (q_meas) where the log holds it, and the torque that reached the plant.

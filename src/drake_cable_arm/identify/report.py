@@ -9,8 +9,8 @@ import os
 import numpy as np
 import yaml
 
-from ...reporting.summary import Summary
-from ...reporting.summary import write_outputs as write_outputs_together
+from ..reporting.summary import Summary
+from ..reporting.summary import write_outputs as write_outputs_together
 from .parameters import fitted_fields
 
 NOT_IDENTIFIABLE = "not identifiable from this log"

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import ConfigError
-from ...plant.params import FrictionParams, MotorCableParams, PlantConfig
+from ..errors import ConfigError
+from ..plant.params import FrictionParams, MotorCableParams, PlantConfig
 
 # path: (owner of the field within PlantConfig, field, unit, per joint, the scale of a value
 # when the start is zero)

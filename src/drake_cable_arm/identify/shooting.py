@@ -15,10 +15,10 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from ...plant.cable_arm import AddCableArmPlant
-from ...plant.params import PlantConfig
-from ...scenario.schema import Disturbance
-from ...scenario.sources import disturbance_factory
+from ..plant.cable_arm import AddCableArmPlant
+from ..plant.params import PlantConfig
+from ..scenario.schema import Disturbance
+from ..scenario.sources import disturbance_factory
 
 SIMULATOR_FIELDS = (
     "integration_scheme",

@@ -5,9 +5,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...controllers import CONTROLLERS
-from ...plant.cable_arm import CableArmPlant
-from ...scenario import resolve_run
+from ..controllers import CONTROLLERS
+from ..plant.cable_arm import CableArmPlant
+from ..scenario import resolve_run
 from .fit import Shooting
 
 MAX_CONDITION_SAMPLES = 400  # logged postures at which M(q) is evaluated

@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from ...errors import ConfigError
-from ...files import FolderLock, check_outputs
-from ..execution import TaskPool
+from ..errors import ConfigError
+from ..files import FolderLock, check_outputs
+from ..studies.execution import TaskPool
 from .logs import read_log
 from .parameters import parse_fit, with_values
 
@@ -40,8 +40,8 @@ def run_identify(
     Every input is checked before anything runs (ConfigError naming it)."""
     # The fit's modules (SciPy's optimiser, signal and sparse: about 1 s to import) load here,
     # not when the command line is built (--help).
-    from ...plant.arm_model import count_joints
-    from ...scenario import load_scenario
+    from ..plant.arm_model import count_joints
+    from ..scenario import load_scenario
     from .fit import Engine, Model, Noise, Shooting
     from .report import OUTPUTS, identified_yaml, summary_markdown, write_outputs
     from .shooting import ModelSpec
@@ -124,7 +124,7 @@ def run_identify(
     yaml_text = identified_yaml(scenario, scenario_ref, out_dir, result, n)
 
     def figure(path):
-        from ...reporting.identify_figure import plot_validation
+        from ..reporting.identify_figure import plot_validation
 
         flat = {k: _joined(p.t, p.predicted) for k, p in predictions.items()}
         t, measured = _joined(predictions["start"].t, predictions["start"].measured)
