@@ -21,11 +21,11 @@ from drake_cable_arm.cli.arguments import engine_of
 from drake_cable_arm.controllers.gains import load_gains
 from drake_cable_arm.errors import ConfigError
 from drake_cable_arm.files import writable_dir
+from drake_cable_arm.identify.logs import read_log
 from drake_cable_arm.scenario import load_scenario, resolve_run
 from drake_cable_arm.studies.campaign.spec import load_campaign
 from drake_cable_arm.studies.driver import Runner
 from drake_cable_arm.studies.execution_dask import parse_address
-from drake_cable_arm.identify.logs import read_log
 from drake_cable_arm.studies.margin.spec import load_margin
 from drake_cable_arm.studies.replicates import check_replicates
 from drake_cable_arm.studies.reproduce import reproduce

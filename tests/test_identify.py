@@ -282,10 +282,10 @@ def test_profiled_information_is_the_parameter_block_of_the_full_inverse():
 
 
 def test_an_interval_past_the_allowed_range_is_not_identifiable():
-    from drake_cable_arm.plant.params import PlantConfig
     from drake_cable_arm.identify.fit import FitResult
     from drake_cable_arm.identify.parameters import parse_fit
     from drake_cable_arm.identify.report import parameter_rows
+    from drake_cable_arm.plant.params import PlantConfig
 
     params = parse_fit("plant.motor.Dm", PlantConfig(), 2)  # Dm >= 0 (the schema's range)
     assert [(p.low, p.high) for p in params] == [(0.0, math.inf)] * 2
