@@ -9,10 +9,13 @@ STAMP := $(VENV)/.installed
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
-# The venv's own pip (23.2 with Python 3.11) installs the package editable (PEP 660): no
-# upgrade of pip first (it cost 2.4 s CPU, measured).
+# The package installs editable (PEP 660) with uv, put into the venv by its own pip: uv fetches
+# in parallel and, like pip's --no-compile, leaves byte-compiling to the first import of a module
+# (pip compiling every installed package was most of an install's CPU: see docs/speed.md). Where
+# uv cannot be had, the venv's pip does the same install, still without compiling.
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/pip install --quiet -e '.[test,lint]'
+	( $(BIN)/pip install --quiet uv && $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test,lint]' ) \
+		|| $(BIN)/pip install --quiet --no-compile -e '.[test,lint]'
 	touch $(STAMP)
 
 demo: $(STAMP)
