@@ -1,7 +1,7 @@
 """What the study files (campaign, margin, tune) share: reading one with the strict loader,
-its keys, whole numbers and numbers in ranges, controller lists, files relative to the file,
-the scenario a study starts from, grids and ``vary`` distributions. Every ConfigError names
-the field by its YAML path (``path=``: ``samples``, ``grid.seed[2]``, ``robust.vary.x.min``).
+its keys, ranges, controller lists, files relative to the file, the scenario a study starts
+from, grids and ``vary`` distributions. Every ConfigError names the field by its YAML path
+(``path=``: ``samples``, ``grid.seed[2]``, ``robust.vary.x.min``).
 
 A spec's fields are a dataclass whose defaults are the file's; ``whole(low, high)`` and
 ``number(low, high)`` in a field's metadata state its range (``check_ranges`` checks a file's
@@ -10,13 +10,16 @@ values against them, before ``scenario.loading.load_typed`` loads the file's typ
 
 import copy
 import dataclasses
+import hashlib
+import json
 import math
 import os
 import typing
+from importlib import resources
 from typing import Union
 
-import numpy as np
 from pydrake.common import schema
+from pydrake.common.yaml import yaml_dump_typed
 
 from .._validation import check_scalar
 from ..controllers import CONTROLLERS, controller_spec
@@ -39,25 +42,50 @@ def whole(low, high):
     return {"range": ("whole", low, high, False)}
 
 
+def number(low=None, high=None, low_open=True):
+    """Field metadata: a finite number in (low, high] ([low, high] when not ``low_open``)."""
+    return {"range": ("number", low, high, low_open)}
+
+
 def own(default=None):
     """A field checked by the spec's own code (its message or its type depends on other
     fields), given as it is in the file: not loaded by type."""
     return dataclasses.field(default=default, metadata={"own": True})
 
 
-def number(low=None, high=None, low_open=True):
-    """Field metadata: a finite number in (low, high] ([low, high] when not ``low_open``)."""
-    return {"range": ("number", low, high, low_open)}
+class GridStudy:
+    """What the campaign and margin specs share: the points of their ``grid`` and their hash,
+    of everything that decides the rows (``decides()`` adds a kind's own)."""
+
+    @property
+    def grid_points(self):
+        """Every combination of the grid's values, [{path: value}], the last path fastest."""
+        points = [{}]
+        for key, values in self.grid.items():
+            points = [dict(p, **{key: v}) for p in points for v in values]
+        return points
+
+    def canonical(self):
+        """Everything that decides the rows, as text (its hash keys the output folder)."""
+        data = {"scenario": yaml_dump_typed(self.scenario), "controllers": self.controllers}
+        data.update(grid=self.grid, inputs=self.inputs, **self.decides())
+        return json.dumps(data, sort_keys=True, default=str)
+
+    def hash(self):
+        return hashlib.sha256(self.canonical().encode()).hexdigest()[:16]
 
 
-def load_spec(ref, builtin, builtin_path, what, from_data):
-    """``from_data(data, path)`` of a built-in study by name or a YAML file, read by the one
-    strict loader (duplicate keys, number spellings, aliases, size); every error starts with
+def load_spec(ref, builtin, package, what, from_data):
+    """``from_data(data, path)`` of a built-in study by name (``package``'s NAME.yaml) or a
+    YAML file, read by the one strict loader (duplicate keys, number spellings, aliases,
+    size); every error starts with
     ``{what} file '<path>': ``, then the line and column of its field where the file holds
     it, and keeps its field path."""
-    path = os.path.abspath(builtin_or_file(ref, builtin, builtin_path, what))
+    path = builtin_or_file(
+        ref, builtin, lambda name: str(resources.files(package).joinpath(f"{name}.yaml")), what
+    )
+    path = os.path.abspath(path)
     data, root = read_mapping(path, what)
-    label = f"{what} file {path!r}"
     try:
         return from_data(data, path)
     except ValueError as err:
@@ -66,7 +94,7 @@ def load_spec(ref, builtin, builtin_path, what, from_data):
         field = getattr(err, "path", None)
         where = position(root, field) if field else None
         where = f"{where}: " if where else ""
-        raise ConfigError(f"{label}: {where}{err}", path=field, file=path) from None
+        raise ConfigError(f"{what} file {path!r}: {where}{err}", path=field, file=path) from None
 
 
 def check_keys(data, allowed, what, prefix=""):
@@ -85,26 +113,37 @@ def check_ranges(spec_type, data, prefix=""):
     out = dict(data)
     hints = typing.get_type_hints(spec_type)
     for f in dataclasses.fields(spec_type):
-        value = out.get(f.name)
-        if value is None:
-            continue
-        name = f"{prefix}{f.name}"
-        kind = f.metadata.get("range")
+        value, name = out.get(f.name), f"{prefix}{f.name}"
         nested = paths.strip_optional(hints[f.name])
-        if kind is not None:
-            check = whole_number if kind[0] == "whole" else in_range
-            out[f.name] = check(name, value, *kind[1:])
-        elif dataclasses.is_dataclass(nested) and isinstance(value, dict):
+        if value is not None and "range" in f.metadata:
+            out[f.name] = in_range(name, value, *f.metadata["range"])
+        elif value is not None and dataclasses.is_dataclass(nested) and isinstance(value, dict):
             out[f.name] = check_ranges(nested, value, f"{name}.")
     return out
+
+
+def in_range(name, value, kind, low=None, high=None, low_open=True):
+    """``value`` as a whole number in [low, high] (``kind`` "whole"), or as a finite float in
+    (low, high] ([low, ...] when not ``low_open``)."""
+    if kind == "whole":
+        if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
+            value = int(value)  # 1e3 is a whole number
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ConfigError(
+                f"{name} = {excerpt(value)} must be a whole number in [{low}, {high}]", path=name
+            )
+        return value
+    if isinstance(value, bool):
+        raise ConfigError(f"{name} = {value!r} is not a number", path=name)
+    return check_scalar(name, value, low=low, high=high, low_open=low_open, high_open=False)
 
 
 def typed(spec_type, data, prefix="", defaults=None):
     """``data`` checked by ``check_ranges`` and loaded into the dataclass ``spec_type`` (over
     ``defaults``) by ``load_typed``; a group of fields given as null keeps its defaults. A
-    field annotated a bare ``dict`` or ``list`` (a scenario
-    path's value, a gains mapping, a controller reference) or made by ``own`` is given as it
-    is in the file: the spec's own code checks it."""
+    field annotated a bare ``dict`` or ``list`` (a scenario path's value, a gains mapping, a
+    controller reference) or made by ``own`` is given as it is in the file: the spec's own
+    code checks it."""
     data = check_ranges(spec_type, data, prefix)
     hints = typing.get_type_hints(spec_type)
     for key in [k for k, v in data.items() if v is None and dataclasses.is_dataclass(hints.get(k))]:
@@ -117,35 +156,16 @@ def typed(spec_type, data, prefix="", defaults=None):
     return spec
 
 
-def whole_number(name, value, low, high, _=False):
-    if isinstance(value, float) and value.is_integer() and abs(value) < 2**63:
-        value = int(value)  # 1e3 is a whole number
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ConfigError(
-            f"{name} = {excerpt(value)} must be a whole number in [{low}, {high}]", path=name
-        )
+def text(name, value):
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{name} = {excerpt(value)} must be a non-empty string", path=name)
     return value
 
 
-def in_range(name, value, low=None, high=None, low_open=True):
-    """A finite number in (low, high] ([low, ...] when not ``low_open``), as a float."""
-    if isinstance(value, bool):
-        raise ConfigError(f"{name} = {value!r} is not a number", path=name)
-    try:
-        return check_scalar(name, value, low=low, high=high, low_open=low_open, high_open=False)
-    except ValueError as err:
-        raise ConfigError(str(err), path=name) from None
-
-
-def text(name, value, nonempty=False):
-    if not isinstance(value, str) or (nonempty and not value):
-        kind = "a non-empty string" if nonempty else "a string"
-        raise ConfigError(f"{name} = {excerpt(value)} must be {kind}", path=name)
-    return value
-
-
-def dotted_mapping(name, value):
-    """``value`` (None: empty) as {dotted path: value}."""
+def dotted_mapping(name, value, folder=None):
+    """``value`` (None: empty) as {dotted path: value}; with ``folder``, each gains file at a
+    ``gains`` path relative to it, as a scenario file's relative gains file is to its own (a
+    list: each of a grid's values)."""
     value = value or {}
     if not isinstance(value, dict):
         raise ConfigError(
@@ -154,7 +174,20 @@ def dotted_mapping(name, value):
     for p in value:
         if not isinstance(p, str):
             raise ConfigError(f"{name}: key {excerpt(p)} must be a dotted path", path=name)
-    return dict(value)
+
+    def resolved(v):
+        if isinstance(v, list):
+            return [resolved(x) for x in v]
+        if isinstance(v, dict):
+            return {k: resolved(x) for k, x in v.items()}
+        found = relative(v, folder)
+        return os.path.normpath(found) if found is not v else v
+
+    if folder is None:
+        return dict(value)
+    return {
+        p: resolved(v) if p == "gains" or p.startswith("gains.") else v for p, v in value.items()
+    }
 
 
 def controller_list(value, name="controllers"):
@@ -183,24 +216,6 @@ def relative(value, folder):
     if isinstance(value, str) and value.endswith(YAML) and not os.path.isabs(value):
         return os.path.join(folder, value)
     return value
-
-
-def relative_gains(values, folder):
-    """{path: value} with each gains file at a ``gains`` path relative to ``folder``, as a
-    scenario file's relative gains file is to its own (a list: each of a grid's values)."""
-
-    def resolved(value):
-        if isinstance(value, list):
-            return [resolved(v) for v in value]
-        if isinstance(value, dict):
-            return {k: resolved(v) for k, v in value.items()}
-        found = relative(value, folder)
-        return os.path.normpath(found) if found is not value else value
-
-    return {
-        p: (resolved(v) if p == "gains" or str(p).startswith("gains.") else v)
-        for p, v in values.items()
-    }
 
 
 def study_scenario(ref, values, controllers, gain_paths, per_joint=False):
@@ -233,9 +248,7 @@ def explicit_gains(scenario_gains, controllers, joints=None):
     from ..controllers.gains import scenario_gains as gains_of
 
     def written_out(value):
-        if joints and isinstance(value, list) and len(value) == 1:
-            return value * joints
-        return value
+        return value * joints if joints and isinstance(value, list) and len(value) == 1 else value
 
     try:
         return {
@@ -268,16 +281,13 @@ def check_grid(scenario, grid, special=None):
             )
         if special is not None and special(key, values):
             out[key] = list(values)
-        else:  # each value must fit the field: coerced now, so the file is refused before a run
-            out[key] = [coerced(scenario, key, v, f"grid.{key}[{i}]") for i, v in enumerate(values)]
+            continue
+        out[key] = []  # each value must fit the field: coerced now, before a run
+        for i, v in enumerate(values):
+            probe = copy.deepcopy(scenario)
+            paths.set_path(probe, key, v, "grid", f"grid.{key}[{i}]")
+            out[key].append(paths.get_path(probe, key, "grid"))
     return out, points
-
-
-def coerced(scenario, path, value, name):
-    """``value`` as the field at ``path`` holds it (ConfigError naming ``name``)."""
-    probe = copy.deepcopy(scenario)
-    paths.set_path(probe, path, value, "grid", name)
-    return paths.get_path(probe, path, "grid")
 
 
 def overlaps(a, b):
@@ -343,8 +353,8 @@ class Vary:
 
 def load_vary(data, prefix="vary"):
     """{dotted path: distribution} of a file's ``vary`` mapping (as the strict loader read
-    it), each tag's keys and parameters checked, loaded by ``load_typed``; ConfigError naming
-    ``prefix.<path>``."""
+    it), each tag's keys, parameters and ranges checked (min < max, stddev >= 0, sizes that
+    match), loaded by ``load_typed``; ConfigError naming ``prefix.<path>``."""
     data = data or {}
     if not isinstance(data, dict):
         raise ConfigError(
@@ -375,38 +385,30 @@ def load_vary(data, prefix="vary"):
                     path=name,
                 )
             _check_parameter(f"{name}.{k}", tag, node[k])
-    typed_vary = load_typed(Vary, {"vary": data}, label=f"{prefix}: ").vary
-    for p, dist in typed_vary.items():
-        _check_distribution(f"{prefix}.{p}", dist)
-    return dict(typed_vary)
-
-
-def _is_number(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+        problem = _range_problem(tag, *(node[k] for k in keys))
+        if problem:
+            raise ConfigError(f"{name}: {problem}", path=name)
+    return dict(load_typed(Vary, {"vary": data}, label=f"{prefix}: ").vary)
 
 
 def is_finite(x):
     """True for a finite number (not a bool)."""
-    return _is_number(x) and math.isfinite(x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def _check_parameter(name, tag, value):
     """A distribution's parameter has the type the tag takes (a number, or for a ...Vector and
     ``!UniformDiscrete`` a list of numbers): ConfigError naming it, before Drake converts it."""
-    if tag.endswith("Vector") or tag == "UniformDiscrete":
-        if not isinstance(value, list) or not all(_is_number(v) for v in value):
-            raise ConfigError(
-                f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a list of numbers "
-                "here, such as [0.0, 1.0]",
-                path=name,
-            )
-        bad = [v for v in value if not math.isfinite(v)]
-    elif not _is_number(value):
+    listed = tag.endswith("Vector") or tag == "UniformDiscrete"
+    numbers = value if isinstance(value, list) else [value]
+    if listed != isinstance(value, list) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in numbers
+    ):
+        kind = "a list of numbers here, such as [0.0, 1.0]" if listed else "a number here"
         raise ConfigError(
-            f"{name} = {excerpt(value)} is not allowed: a !{tag} takes a number here", path=name
+            f"{name} = {excerpt(value)} is not allowed: a !{tag} takes {kind}", path=name
         )
-    else:
-        bad = [] if math.isfinite(value) else [value]
+    bad = [v for v in numbers if not math.isfinite(v)]
     if bad:
         raise ConfigError(
             f"{name} = {excerpt(value)} is not allowed: {bad[0]} is not finite "
@@ -415,47 +417,26 @@ def _check_parameter(name, tag, value):
         )
 
 
-def _check_distribution(name, d):
-    """The ranges of a loaded distribution: min < max, stddev >= 0, sizes that match."""
-    if isinstance(d, schema.Uniform) and not d.min < d.max:
-        problem = f"!Uniform min = {d.min:g} must be < max = {d.max:g}"
-    elif isinstance(d, schema.Gaussian) and not d.stddev >= 0:
-        problem = f"!Gaussian stddev = {d.stddev:g} must be >= 0"
-    elif isinstance(d, schema.UniformDiscrete) and len(d.values) == 0:
-        problem = "!UniformDiscrete values must not be empty"
-    elif isinstance(d, (schema.UniformVectorX, schema.GaussianVectorX)):
-        problem = _vector_problem(d)
-    else:
-        problem = None
-    if problem:
-        raise ConfigError(f"{name}: {problem}", path=name)
-
-
-def _vector_problem(d):
-    uniform = isinstance(d, schema.UniformVectorX)
-    tag, (a, b) = (
-        ("!UniformVector", ("min", "max")) if uniform else ("!GaussianVector", ("mean", "stddev"))
-    )
-    lo, hi = np.asarray(getattr(d, a)), np.asarray(getattr(d, b))
-    if lo.size != hi.size or lo.size == 0:
+def _range_problem(tag, a, b=None):
+    """What a distribution's parameters ``a`` (min, mean, value, values) and ``b`` (max,
+    stddev) break: min < max, stddev >= 0, a list not empty, vectors of one size."""
+    if tag == "Uniform" and not a < b:
+        return f"!Uniform min = {a:g} must be < max = {b:g}"
+    if tag == "Gaussian" and not b >= 0:
+        return f"!Gaussian stddev = {b:g} must be >= 0"
+    if tag == "UniformDiscrete" and not a:
+        return "!UniformDiscrete values must not be empty"
+    if tag not in ("UniformVector", "GaussianVector"):
+        return None
+    x, y = TAGS[tag]
+    if len(a) != len(b) or not a:
         return (
-            f"{tag} {a} has {lo.size} values and {b} {hi.size}: give the same number, at least one"
+            f"!{tag} {x} has {len(a)} values and {y} {len(b)}: give the same number, at least one"
         )
-    if not uniform:
-        return None if (hi >= 0).all() else f"{tag} stddev = {hi.tolist()} must be >= 0"
-    for i in range(lo.size):
-        if not lo[i] < hi[i]:
-            return f"{tag} min[{i}] = {lo[i]:g} must be < max[{i}] = {hi[i]:g}"
-    return None
-
-
-def distribution_size(d):
-    """The number of values a draw of ``d`` has (None: a scalar)."""
-    for vector, attribute in (
-        (schema.UniformVectorX, "min"),
-        (schema.GaussianVectorX, "mean"),
-        (schema.DeterministicVectorX, "value"),
-    ):
-        if isinstance(d, vector):
-            return len(getattr(d, attribute))
+    if tag == "GaussianVector":
+        stddev = [float(v) for v in b]
+        return None if min(stddev) >= 0 else f"!{tag} stddev = {stddev} must be >= 0"
+    for i, (low, high) in enumerate(zip(a, b)):
+        if not low < high:
+            return f"!{tag} min[{i}] = {low:g} must be < max[{i}] = {high:g}"
     return None

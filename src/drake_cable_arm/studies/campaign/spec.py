@@ -1,32 +1,18 @@
 """Campaign files as data: which scenario, which controllers, how many samples, what is set,
-varied (a ``pydrake.common.schema`` distribution per dotted path) and gridded.
+varied (a ``pydrake.common.schema`` distribution per dotted path) and gridded; the format is
+in docs/campaigns.md ("The campaign file").
 
-    scenario: paper-experiment-1        # built-in scenario name, or a file (relative to this)
-    set: {duration: 20.0, metrics.windows: [[10.0, 20.0]]}
-    controllers: [cnftsm_sta, sm_sta, nftsm_fast]
-    samples: 64
-    seed: 7
-    vary:
-      plant.payload_mass: !Uniform {min: 0.0, max: 1.0}
-      plant.motor.Ks: !UniformVector {min: [1.4e4, 7.0e3], max: [2.6e4, 1.3e4]}
-    grid:
-      sensor.velocity_cutoff_hz: [null, 20.0, 50.0]
-    paired_metrics: [rmse_deg_w0_sum]   # optional: the metrics paired.csv tests (default all)
-
-The file's keys and defaults are ``CampaignFile``, loaded as a scenario is (``specs``:
-the strict loader, then ``yaml_load_typed``); ``vary`` holds typed distributions
+The file's keys and defaults are ``CampaignFile``, loaded as a scenario is (``specs``: the
+strict loader, then ``yaml_load_typed``); ``vary`` holds typed distributions
 (``specs.load_vary``); ``set`` and ``grid`` hold plain values whose types the scenario's
-fields decide (``paths.coerce``). Every check names the key by its YAML path, e.g.
-``vary.plant.payload_mass``.
+fields decide (``paths.coerce``). Every check names the key by its YAML path.
 """
 
-import hashlib
-import json
 import os
 import re
 from dataclasses import dataclass, field
-from importlib import resources
 
+import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
 from ...controllers import CONTROLLERS
@@ -34,15 +20,6 @@ from ...errors import ConfigError
 from ...scenario.schema import Scenario
 from .. import specs
 from ..identity import input_digests, input_files
-from ..specs import (  # noqa: F401 - the campaign's names of the shared pieces
-    MAX_CONTROLLERS,
-    MAX_GRID_POINTS,
-    Distribution,
-    check_overlaps,
-    distribution_size,
-    explicit_gains,
-    load_vary,
-)
 from . import paths
 from .builtin import NAMES
 
@@ -74,7 +51,7 @@ KEYS = tuple(f for f in CampaignFile.__dataclass_fields__)
 
 
 @dataclass
-class Campaign(CampaignFile):
+class Campaign(CampaignFile, specs.GridStudy):
     """One campaign. ``scenario`` is the base scenario after ``set`` (a Scenario);
     ``scenario_ref`` is what the file named; ``vary`` {path: schema distribution}."""
 
@@ -84,71 +61,35 @@ class Campaign(CampaignFile):
     inputs: dict = field(default_factory=dict)  # {file: SHA-256}: every file it reads
 
     @property
-    def grid_points(self):
-        """Every combination of the grid's values, [{path: value}], the last path fastest."""
-        return grid_points(self.grid)
-
-    @property
     def num_samples(self):
         """Samples over all grid points (global indices 0 .. num_samples - 1)."""
         return self.samples * len(self.grid_points)
 
-    def canonical(self):
-        """Everything that decides the rows, as text (its hash names the campaign)."""
-        return json.dumps(
-            {
-                "scenario": yaml_dump_typed(self.scenario),
-                "controllers": self.controllers,
-                "samples": self.samples,
-                "seed": self.seed,
-                "vary": yaml_dump_typed(specs.Vary(vary=self.vary)) if self.vary else "",
-                "grid": self.grid,
-                "inputs": self.inputs,
-            },
-            sort_keys=True,
-            default=str,
-        )
-
-    def hash(self):
-        return hashlib.sha256(self.canonical().encode()).hexdigest()[:16]
-
-
-def grid_points(grid):
-    """Every combination of ``grid``'s values, [{key: value}], the last key fastest."""
-    points = [{}]
-    for key, values in grid.items():
-        points = [dict(p, **{key: v}) for p in points for v in values]
-    return points
-
-
-def builtin_path(name):
-    return str(resources.files("drake_cable_arm.studies.campaign.builtin").joinpath(f"{name}.yaml"))
+    def decides(self):
+        vary = yaml_dump_typed(specs.Vary(vary=self.vary)) if self.vary else ""
+        return {"samples": self.samples, "seed": self.seed, "vary": vary}
 
 
 def load_campaign(name_or_path) -> Campaign:
     """A built-in campaign by name, or a YAML file; ConfigError naming the first bad key."""
-    return specs.load_spec(name_or_path, BUILTIN, builtin_path, "campaign", campaign_from_data)
+    return specs.load_spec(
+        name_or_path, BUILTIN, f"{__package__}.builtin", "campaign", campaign_from_data
+    )
 
 
 def campaign_from_data(raw, path="<campaign>") -> Campaign:
     """The Campaign of ``raw`` (a mapping, as ``yaml_files.load_file`` returns it) read from
     ``path``: the file's keys and value types checked here, the rest by ``make_campaign``."""
-    if not isinstance(raw, dict):
-        raise ConfigError(
-            f"campaign file {path!r} must be a mapping of {', '.join(KEYS)}",
-            path=None,
-            file=path,
-        )
     specs.check_keys(raw, KEYS, "campaign")
     f = specs.typed(CampaignFile, raw)
     return make_campaign(
         f.scenario,
-        set=specs.dotted_mapping("set", f.set),
+        set=f.set,
         controllers=f.controllers,
         samples=f.samples,
         seed=f.seed,
-        vary=load_vary(f.vary),
-        grid=specs.dotted_mapping("grid", f.grid),
+        vary=specs.load_vary(f.vary),
+        grid=f.grid,
         name=f.name or os.path.splitext(os.path.basename(path))[0],
         description=f.description,
         paired_metrics=f.paired_metrics,
@@ -170,30 +111,18 @@ def make_campaign(
     paired_metrics: list | None = None,
     folder: str = ".",
 ) -> Campaign:
-    """A checked Campaign from typed parts: the one constructor of campaign files and of the
-    studies that draw a campaign's samples (a tune's robust and held-out samples).
-
-    Args:
-        scenario: a built-in scenario name or a scenario file (relative to ``folder``).
-        set: {dotted path: value} applied to the scenario, loaded as a scenario file would.
-        controllers: controller names or plug-in references, at least one, none twice.
-        samples, seed: samples per grid point and the seed of their draws.
-        vary: {dotted path: distribution} as ``load_vary`` returns it (typed schema objects).
-        grid: {dotted path: [values]}.
-        name, description: the campaign's (not in its hash).
-        paired_metrics: the metrics ``paired.csv`` tests (None: every one; not in the hash).
-        folder: where relative files of ``scenario``, ``set`` and ``grid`` are found.
-
-    ConfigError names the key by its path (``set.x``, ``vary.x``, ``grid.x[i]``, ...).
-    """
+    """A checked Campaign from typed parts (the fields of a campaign file; ``vary`` as
+    ``specs.load_vary`` returns it): the one constructor of campaign files and of a tune's
+    robust and held-out samples. Relative files of ``scenario``, ``set`` and ``grid`` are
+    found in ``folder``. ConfigError names the key by its path (``set.x``, ``grid.x[i]``)."""
     folder = os.path.abspath(folder)
     c = Campaign(name=name, description=description, samples=samples, seed=seed)
     c.scenario_ref = ref = specs.relative(scenario, folder)
     c.controllers = specs.controller_list(controllers)
     c.vary = dict(vary or {})
-    c.set = specs.relative_gains(dict(set or {}), folder)
-    c.grid = specs.relative_gains(dict(grid or {}), folder)
-    check_overlaps({"set": c.set, "grid": c.grid, "vary": c.vary})
+    c.set = specs.dotted_mapping("set", set, folder)
+    c.grid = specs.dotted_mapping("grid", grid, folder)
+    specs.check_overlaps({"set": c.set, "grid": c.grid, "vary": c.vary})
     c.scenario, named = specs.study_scenario(ref, c.set, c.controllers, [*c.set, *c.grid, *c.vary])
     c.grid, points = specs.check_grid(c.scenario, c.grid)
     runs = c.samples * points * len(c.controllers)
@@ -237,8 +166,8 @@ def _check_size(scenario, p, d):
     the same list written in a scenario file; the sample's check counts the joints) or a
     scalar (one value: every joint); a single number takes a scalar only."""
     current = paths.get_path(scenario, p, "vary")
-    size = distribution_size(d)
-    if not isinstance(current, list) and size is not None:
+    size = np.size(d.Mean())
+    if not isinstance(current, list) and np.ndim(d.Mean()):
         raise ConfigError(
             f"vary.{p}: a ...Vector distribution ({size} values) cannot fill a "
             f"single number: use a scalar one",

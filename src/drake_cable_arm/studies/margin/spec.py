@@ -1,37 +1,15 @@
 """Margin files as data: for each controller, where one parameter of a scenario stops being
-stable.
-
-    scenario: paper-simulation          # built-in scenario name, or a file (relative to this)
-    set: {duration: 15.0}               # optional, as a campaign's
-    controllers: [cnftsm_sta, sm_sta, nftsm_fast]
-    parameter: delay_samples            # a dotted path: plant.payload_mass, period,
-                                        # gains.cnftsm_sta.Mbar[0], sensor.noise_std_deg[0], ...
-    range: [0, 6]                       # [low, high]; integers for an integer field
-    tolerance: 0.01                     # a float parameter: the bracket's final width
-    rmse_ceiling_deg: 5.0               # optional: a run above it (any joint, metrics
-                                        # window 0) counts as unstable too
-    fail_on: [diverged, growing]        # optional: the verdicts that count as unstable
-                                        # (reporting.stability; + rmse_ceiling with a ceiling)
-    replicates: 3                       # optional: each decisive point re-run with 3 more seeds
-    confirm_duration: 30.0              # optional: ... and once over this longer duration
-    grid:                               # optional: one search per combination
-      gains: [paper-simulation, paper-experiment]
-      gains_scale.Mbar: [0.5, 1.0, 2.0] # every controller's Mbar times this
+stable; the format is in docs/margin.md ("drake-cable-arm margin").
 
 The file's keys and defaults are ``MarginFile``, read as a campaign file is (``specs``: the
 one strict loader, then ``yaml_load_typed``), every error naming its key by its YAML path.
 """
 
-import hashlib
-import json
 import math
 import os
 import sys
 from dataclasses import dataclass, field
-from importlib import resources
 from typing import Optional
-
-from pydrake.common.yaml import yaml_dump_typed
 
 from ...controllers import CONTROLLERS, controller_name, gains_to_mapping
 from ...controllers.gains import scenario_gains
@@ -40,7 +18,6 @@ from ...scenario.schema import MAX_DURATION
 from ...yaml_files import excerpt
 from .. import specs
 from ..campaign import paths
-from ..campaign.spec import grid_points
 from ..identity import input_digests, input_files
 from .builtin import NAMES
 
@@ -77,7 +54,7 @@ KEYS = tuple(MarginFile.__dataclass_fields__)
 
 
 @dataclass
-class MarginSpec(MarginFile):
+class MarginSpec(MarginFile, specs.GridStudy):
     """One margin study (see the module docstring). ``scenario`` is the base scenario after
     ``set``; ``low`` and ``high`` the range; ``integer`` whether the parameter is a whole
     number; ``levels`` the dyadic grid of a float parameter (2^levels positions over it)."""
@@ -125,11 +102,6 @@ class MarginSpec(MarginFile):
             return f"over {values['duration']:g} s"
         return f"with seed {self.scenario.seed} over {self.scenario.duration:g} s"
 
-    @property
-    def grid_points(self):
-        """Every combination of the grid's values, [{key: value}], the last key fastest."""
-        return grid_points(self.grid)
-
     def task(self, point, controller, position, trial=0):
         """(values set on the scenario, gains mapping or None) of one run."""
         values = {k: v for k, v in point.items() if not k.startswith(SCALE_PREFIX)}
@@ -138,46 +110,31 @@ class MarginSpec(MarginFile):
         scales = {k[len(SCALE_PREFIX) :]: v for k, v in point.items() if k.startswith(SCALE_PREFIX)}
         if not scales:
             return values, None
-        probe = paths.with_values(self.scenario, {k: v for k, v in values.items()}, "grid")
+        probe = paths.with_values(self.scenario, values, "grid")
         mapping = gains_to_mapping(scenario_gains(probe.gains, controller))
         for f, scale in scales.items():
-            mapping[f] = (
-                [scale * x for x in mapping[f]]
-                if isinstance(mapping[f], list)
-                else (scale * mapping[f])
-            )
+            x = mapping[f]
+            mapping[f] = [scale * v for v in x] if isinstance(x, list) else scale * x
         return values, mapping
 
-    def canonical(self):
-        """Everything that decides the rows, as text (its hash keys the output folder). What
-        only judges them (``fail_on``, ``rmse_ceiling_deg``) is not in it: a study re-judged
-        into its folder re-uses its runs. The confirmation runs enter only when asked for."""
-        data = {
-            "scenario": yaml_dump_typed(self.scenario),
-            "controllers": self.controllers,
-            "parameter": self.parameter,
-            "range": [self.low, self.high],
-            "levels": self.levels,
-            "grid": self.grid,
-        }
+    def decides(self):
+        """What decides the rows besides scenario, controllers, grid and inputs; what only
+        judges them (``fail_on``, ``rmse_ceiling_deg``) is not in it: a study re-judged into
+        its folder re-uses its runs. The confirmation runs enter only when asked for."""
+        data = {"parameter": self.parameter, "range": [self.low, self.high]}
+        data["levels"] = self.levels
         if self.replicates:
             data["replicates"] = self.replicates
         if self.confirm_duration is not None:
             data["confirm_duration"] = self.confirm_duration
-        data["inputs"] = self.inputs
-        return json.dumps(data, sort_keys=True, default=str)
-
-    def hash(self):
-        return hashlib.sha256(self.canonical().encode()).hexdigest()[:16]
-
-
-def builtin_path(name):
-    return str(resources.files("drake_cable_arm.studies.margin.builtin").joinpath(f"{name}.yaml"))
+        return data
 
 
 def load_margin(name_or_path) -> MarginSpec:
     """A built-in margin study by name, or a YAML file; ValueError naming the first bad key."""
-    return specs.load_spec(name_or_path, BUILTIN, builtin_path, "margin", margin_from_data)
+    return specs.load_spec(
+        name_or_path, BUILTIN, f"{__package__}.builtin", "margin", margin_from_data
+    )
 
 
 def margin_from_data(raw, path="<margin>") -> MarginSpec:
@@ -190,8 +147,8 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
     folder = os.path.dirname(os.path.abspath(path))
     m.scenario_ref = ref = specs.relative(f.scenario, folder)
     m.controllers = specs.controller_list(m.controllers)
-    m.set = specs.relative_gains(specs.dotted_mapping("set", m.set), folder)
-    m.grid = specs.relative_gains(specs.dotted_mapping("grid", m.grid), folder)
+    m.set = specs.dotted_mapping("set", m.set, folder)
+    m.grid = specs.dotted_mapping("grid", m.grid, folder)
     paths.parse_path(m.parameter, "parameter")
     for key, value in m.set.items():
         if specs.overlaps(key, m.parameter):
@@ -220,12 +177,10 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
             path="parameter",
         )
     m.integer = isinstance(current, int)
-    m.low, m.high = _range(f.range, m.integer)
-    m.tolerance = _tolerance(f.tolerance, m)
+    _range(m, f.range, f.tolerance)
     m.rmse_ceiling_deg = _positive_or_none(f.rmse_ceiling_deg, "rmse_ceiling_deg")
     m.fail_on = _fail_on(f.fail_on, m.rmse_ceiling_deg)
-    m.replicates = _replicates(f.replicates, m)
-    m.confirm_duration = _confirm_duration(f.confirm_duration, m)
+    _trials(m, f.replicates, f.confirm_duration)
     for i, value in enumerate((m.low, m.high)):
         try:
             paths.with_values(scenario, {m.parameter: value}, "parameter").validate()
@@ -255,32 +210,29 @@ def margin_from_data(raw, path="<margin>") -> MarginSpec:
     return m
 
 
-def _range(value, integer):
+def _range(m, value, tolerance):
+    """Sets ``m.low``, ``m.high`` and, for a float parameter, ``m.tolerance`` (default: a
+    thousandth of the range) and ``m.levels``."""
     if not (isinstance(value, list) and len(value) == 2 and all(map(specs.is_finite, value))):
         raise ConfigError(f"range = {value!r} must be [low, high], two numbers", path="range")
-    low, high = value
-    if not low < high:
+    if not value[0] < value[1]:
         raise ConfigError(f"range = {value} must have low < high", path="range")
-    if integer:
+    if m.integer:
         for i, x in enumerate(value):
             if float(x) != int(x):
                 raise ConfigError(
                     f"range[{i}] = {x!r} must be a whole number: the parameter is",
                     path=f"range[{i}]",
                 )
-        return int(low), int(high)
-    return float(low), float(high)
-
-
-def _tolerance(value, m):
-    if m.integer:
-        if value is not None:
+        if tolerance is not None:
             raise ConfigError(
-                f"tolerance = {value!r}: {m.parameter} is a whole number, searched exactly; "
+                f"tolerance = {tolerance!r}: {m.parameter} is a whole number, searched exactly; "
                 "drop tolerance",
                 path="tolerance",
             )
-        return None
+        m.low, m.high = int(value[0]), int(value[1])
+        return
+    m.low, m.high = float(value[0]), float(value[1])
     width = m.high - m.low
     if not math.isfinite(width):
         raise ConfigError(
@@ -288,10 +240,9 @@ def _tolerance(value, m):
             f"finite number (at most {sys.float_info.max:.3g})",
             path="range",
         )
-    tol = _positive_or_none(value, "tolerance")
-    if tol is None:
-        tol = width / 1000  # the default, a thousandth of the range: always below its width
-    elif tol >= width:
+    tol = _positive_or_none(tolerance, "tolerance")
+    tol = width / 1000 if tol is None else tol  # the default: always below the width
+    if tol >= width:
         raise ConfigError(
             f"tolerance = {tol:g} is not allowed: it must be in (0, {width:g}) (below the "
             f"width of range [{m.low:g}, {m.high:g}])",
@@ -304,7 +255,7 @@ def _tolerance(value, m):
             f"{width / 2**MAX_LEVELS:.3g}",
             path="tolerance",
         )
-    return tol
+    m.tolerance = tol
 
 
 def _positive_or_none(value, key):
@@ -331,62 +282,53 @@ def _fail_on(value, ceiling):
                 path=f"fail_on[{i}]",
             )
     if len(set(value)) != len(value):
-        raise ConfigError(f"fail_on = {value} lists a criterion twice", path="fail_on")
-    if "diverged" not in value:
-        raise ConfigError(
-            f"fail_on = {value} must list diverged: a failed run has no other verdict",
-            path="fail_on",
+        problem = "lists a criterion twice"
+    elif "diverged" not in value:
+        problem = "must list diverged: a failed run has no other verdict"
+    elif "rmse_ceiling" in value and ceiling is None:
+        problem = "lists rmse_ceiling but rmse_ceiling_deg is not set: set it"
+    elif "rmse_ceiling" not in value and ceiling is not None:
+        problem = (
+            f"does not list rmse_ceiling but rmse_ceiling_deg = {ceiling:g} is set: list it "
+            "or drop rmse_ceiling_deg"
         )
-    if "rmse_ceiling" in value and ceiling is None:
-        raise ConfigError(
-            f"fail_on = {value} lists rmse_ceiling but rmse_ceiling_deg is not set: set it",
-            path="fail_on",
-        )
-    if "rmse_ceiling" not in value and ceiling is not None:
-        raise ConfigError(
-            f"fail_on = {value} does not list rmse_ceiling but rmse_ceiling_deg = {ceiling:g} "
-            "is set: list it or drop rmse_ceiling_deg",
-            path="fail_on",
-        )
-    return tuple(c for c in FAIL_ON if c in value)
+    else:
+        return tuple(c for c in FAIL_ON if c in value)
+    raise ConfigError(f"fail_on = {value} {problem}", path="fail_on")
 
 
-def _replicates(value, m):
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_REPLICATES:
-        raise ConfigError(
-            f"replicates = {value!r} is outside the allowed range [0, {MAX_REPLICATES}]: a "
-            "whole number of extra seeds per decisive point",
-            path="replicates",
+def _trials(m, replicates, confirm):
+    """Sets ``m.replicates`` and ``m.confirm_duration``: the runs that test a boundary."""
+    seed, duration = m.scenario.seed, m.scenario.duration
+    whole = isinstance(replicates, int) and not isinstance(replicates, bool)
+    if not whole or not 0 <= replicates <= MAX_REPLICATES:
+        problem = (
+            f" is outside the allowed range [0, {MAX_REPLICATES}]: a whole number of extra "
+            "seeds per decisive point"
         )
-    if value and m.parameter == "seed":
+    elif replicates and m.parameter == "seed":
+        problem = ": they vary the seed, which is the parameter"
+    elif replicates and seed + replicates >= 2**32:
+        problem = f": the seeds {seed + 1} .. {seed + replicates} pass the allowed range [0, 2^32)"
+    else:
+        problem = None
+    if problem:
+        raise ConfigError(f"replicates = {replicates!r}{problem}", path="replicates")
+    m.replicates = replicates
+    if confirm is None:
+        return
+    if not specs.is_finite(confirm) or not duration < confirm <= MAX_DURATION:
         raise ConfigError(
-            f"replicates = {value}: they vary the seed, which is the parameter", path="replicates"
-        )
-    if value and m.scenario.seed + value >= 2**32:
-        raise ConfigError(
-            f"replicates = {value}: the seeds {m.scenario.seed + 1} .. "
-            f"{m.scenario.seed + value} pass the allowed range [0, 2^32)",
-            path="replicates",
-        )
-    return value
-
-
-def _confirm_duration(value, m):
-    if value is None:
-        return None
-    duration = m.scenario.duration
-    if not specs.is_finite(value) or not duration < value <= MAX_DURATION:
-        raise ConfigError(
-            f"confirm_duration = {value!r} is outside the allowed range ({duration:g}, "
+            f"confirm_duration = {confirm!r} is outside the allowed range ({duration:g}, "
             f"{MAX_DURATION:g}] s: longer than the scenario's duration",
             path="confirm_duration",
         )
     if m.parameter == "duration":
         raise ConfigError(
-            f"confirm_duration = {value:g}: the duration is the parameter searched",
+            f"confirm_duration = {confirm:g}: the duration is the parameter searched",
             path="confirm_duration",
         )
-    return float(value)
+    m.confirm_duration = float(confirm)
 
 
 def _check_scale(key, values, scenario, controllers):

@@ -1,26 +1,6 @@
-"""Tune files as data: what is tuned, against what, and with how many simulations.
-
-    scenario: paper-experiment-1        # built-in name, or a file (relative to this file)
-    set: {duration: 12.0, metrics.windows: [[4.0, 12.0]]}
-    controller: cnftsm_sta
-    start: paper-experiment             # preset, or a gains file (relative to this file)
-    search:                             # gain field -> [low, high]: one value for all joints,
-      k1: [0.1, 10.0]                   #   or [[low, high], ...]: one value per joint
-      Mbar: [[0.003, 0.1], [0.003, 0.1]]
-    objective: {rmse: 1.0, tau_total_variation: 1.0e-5}   # window 0, summed over joints
-    robust: {samples: 4, worst_weight: 0.5, vary: {plant.payload_mass: !Uniform {min: 0, max: 1}}}
-    gain_condition: {delta1: 0.01, delta2: 0.01}          # cnftsm_sta only: (21)-(22) hold
-    budget: 200                # a ceiling of simulations per CMA-ES run, the start's included
-    stop: {plateau_generations: 5, plateau_tolerance: 0.01}  # and pycma's own criteria
-    restarts: 0                # further CMA-ES runs from the start gains ...
-    restart_mode: ipop         # ... each with twice the population (ipop) or a new seed (seeds)
-    seed: 1
-    held_out: {samples: 16, seed: 1001}  # optional: start and best re-evaluated afterwards
-    compare_unmodified: false            # true: also on the scenario as named, nothing set
-
-A *study* file has the same keys with ``controllers: {name: {key: value, ...}, ...}`` in place
-of ``controller``: one tune per controller, each entry overriding the shared keys (e.g. its own
-``start`` and ``search``) while budget, objective, scenario and samples stay common.
+"""Tune files as data: what is tuned, against what, and with how many simulations; every key
+is in docs/tuning.md. A *study* file has ``controllers: {name: {key: value, ...}, ...}`` in
+place of ``controller``: one tune per controller, each entry overriding the shared keys.
 
 The dataclasses below are the file's keys and defaults, loaded as a scenario is (``specs``:
 the one strict loader, then ``yaml_load_typed``; distributions are ``pydrake.common.schema``'s);
@@ -32,7 +12,6 @@ import hashlib
 import json
 import os
 from dataclasses import dataclass, field
-from importlib import resources
 from typing import Optional
 
 from ...errors import ConfigError
@@ -151,14 +130,10 @@ class StudySpec:
     source: str = ""
 
 
-def builtin_study_path(name):
-    return str(resources.files("drake_cable_arm.studies.tune").joinpath(f"{name}.yaml"))
-
-
 def load_tune_file(name_or_path):
     """A TuneSpec or StudySpec from a built-in study name or a YAML file; ValueError naming the
     file and the key otherwise."""
-    return specs.load_spec(name_or_path, BUILTIN_STUDIES, builtin_study_path, "tune", _load)
+    return specs.load_spec(name_or_path, BUILTIN_STUDIES, __package__, "tune", _load)
 
 
 def _load(data, path):
@@ -195,11 +170,9 @@ def _tune(path, data, prefix):
         if key not in data:
             raise ConfigError(f"{prefix}{key} is missing", path=prefix + key)
     folder = os.path.dirname(path)
-    scenario = specs.relative(specs.text(f"{prefix}scenario", data["scenario"], True), folder)
-    start = specs.relative(
-        specs.text(f"{prefix}start", data.get("start", TuneSpec.start), True), folder
-    )
-    specs.text(f"{prefix}controller", data["controller"], True)
+    scenario = specs.relative(specs.text(f"{prefix}scenario", data["scenario"]), folder)
+    start = specs.relative(specs.text(f"{prefix}start", data.get("start", TuneSpec.start)), folder)
+    specs.text(f"{prefix}controller", data["controller"])
     search = data["search"]
     if not isinstance(search, dict) or not search:
         raise ConfigError(
@@ -217,7 +190,12 @@ def _tune(path, data, prefix):
     spec.set = specs.dotted_mapping(f"{prefix}set", spec.set)
     spec.robust.vary = specs.load_vary(vary, f"{prefix}robust.vary")
     spec.scenario, spec.start, spec.source = scenario, start, path
-    spec.restart_mode = _choice(f"{prefix}restart_mode", spec.restart_mode, RESTART_MODES)
+    if spec.restart_mode not in RESTART_MODES:
+        name = f"{prefix}restart_mode"
+        raise ConfigError(
+            f"{name} = {spec.restart_mode!r} is not allowed: use {' or '.join(RESTART_MODES)}",
+            path=name,
+        )
     spec.raw = {**plain(data), "scenario": scenario, "start": start}
     _check_values(spec, prefix)
     return spec
@@ -248,11 +226,3 @@ def _check_values(spec, prefix):
                 "seed: held-out samples need another seed",
                 path=f"{prefix}held_out.seed",
             )
-
-
-def _choice(name, value, allowed):
-    if value not in allowed:
-        raise ConfigError(
-            f"{name} = {value!r} is not allowed: use {' or '.join(allowed)}", path=name
-        )
-    return value
