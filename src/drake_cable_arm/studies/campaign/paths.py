@@ -54,44 +54,39 @@ def _fields(obj):
 
 def _walk(obj, steps, path, where):
     """(parent, last step, the last step's type or None) of ``steps`` from ``obj``."""
-    hint = None
+    hint, name = None, f"{where}.{path}"
     for depth, step in enumerate(steps):
         so_far = _join(steps[: depth + 1])
         if isinstance(step, int):
             if not isinstance(obj, list):
-                raise ConfigError(
-                    f"{where}.{path}: {_join(steps[:depth])} is not a list, "
-                    f"so [{step}] does not apply",
-                    path=f"{where}.{path}",
+                problem = f"{_join(steps[:depth])} is not a list, so [{step}] does not apply"
+            elif step >= len(obj):
+                problem = (
+                    f"index [{step}] is outside {_join(steps[:depth])}, which has {len(obj)} values"
                 )
-            if step >= len(obj):
-                raise ConfigError(
-                    f"{where}.{path}: index [{step}] is outside "
-                    f"{_join(steps[:depth])}, which has {len(obj)} values",
-                    path=f"{where}.{path}",
-                )
-            hint = _item_type(hint)
+            else:
+                problem, hint = None, _item_type(hint)
         elif isinstance(obj, dict):
-            if step not in obj:
-                raise ConfigError(
-                    f"{where}.{path}: {so_far} is not a key (use "
-                    f"{', '.join(map(str, obj)) or 'none: it is empty'})",
-                    path=f"{where}.{path}",
-                )
+            known = ", ".join(map(str, obj)) or "none: it is empty"
+            problem = None if step in obj else f"{so_far} is not a key (use {known})"
             hint = _item_type(hint, dict)
         else:
             names = _fields(obj)
-            if names is None or step not in names:
-                known = f" (use {', '.join(names)})" if names else ""
-                raise ConfigError(
-                    f"{where}.{path}: {so_far} is not a scenario field{known}",
-                    path=f"{where}.{path}",
-                )
-            hint = names[step]
+            known = f" (use {', '.join(names)})" if names else ""
+            found = names is not None and step in names
+            problem = None if found else f"{so_far} is not a scenario field{known}"
+            hint = names[step] if found else None
+        if problem:
+            raise ConfigError(f"{name}: {problem}", path=name)
         if depth == len(steps) - 1:
             return obj, step, hint
-        obj = obj[step] if isinstance(step, int) or isinstance(obj, dict) else getattr(obj, step)
-    raise ConfigError(f"{where}: empty path", path=where)
+        obj = _get(obj, step)
+
+
+def _get(parent, step):
+    return (
+        parent[step] if isinstance(step, int) or isinstance(parent, dict) else getattr(parent, step)
+    )
 
 
 def _join(steps):
@@ -124,19 +119,14 @@ def strip_optional(hint):
 def get_path(obj, path, where="path"):
     """The value at ``path`` in ``obj``."""
     parent, step, _ = _walk(obj, parse_path(path, where), path, where)
-    if isinstance(step, int) or isinstance(parent, dict):
-        return parent[step]
-    return getattr(parent, step)
+    return _get(parent, step)
 
 
 def set_path(obj, path, value, where="path", name=None):
     """Sets ``path`` in ``obj`` (in place) to ``value`` checked against the field's type;
     errors name ``where.path`` (a wrong value: ``name`` if given)."""
     parent, step, hint = _walk(obj, parse_path(path, where), path, where)
-    current = (
-        parent[step] if isinstance(step, int) or isinstance(parent, dict) else getattr(parent, step)
-    )
-    value = coerce(value, hint, current, name or f"{where}.{path}")
+    value = coerce(value, hint, _get(parent, step), name or f"{where}.{path}")
     if isinstance(step, int) or isinstance(parent, dict):
         parent[step] = value
     else:
@@ -149,6 +139,18 @@ def with_values(scenario, values, where="set"):
     for path, value in values.items():
         set_path(out, path, value, where)
     return out
+
+
+# What a scalar field takes: its message for a value of another type, and the test.
+_SCALARS = {
+    float: ("must be a number", lambda v: isinstance(v, (int, float))),
+    int: (
+        "must be a whole number",
+        lambda v: isinstance(v, int) or isinstance(v, float) and v.is_integer(),
+    ),
+    bool: ("must be true or false", lambda v: isinstance(v, bool)),
+    str: ("must be a string", lambda v: isinstance(v, str)),
+}
 
 
 def coerce(value, hint, current, name):
@@ -182,30 +184,18 @@ def coerce(value, hint, current, name):
         raise ConfigError(f"{name} = null is not allowed: the field needs a value", path=name)
     if hint is None:
         hint = type(current) if current is not None else None
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name} = {excerpt(value)} must be a number", path=name)
-        if not math.isfinite(value):
+    if hint in _SCALARS:
+        problem, fits = _SCALARS[hint]
+        if (isinstance(value, bool) and hint is not bool) or not fits(value):
+            raise ConfigError(f"{name} = {excerpt(value)} {problem}", path=name)
+        if hint is float and not math.isfinite(value):
             raise ConfigError(f"{name} = {value} is not finite", path=name)
-        return float(value)
-    if hint is int:
-        if isinstance(value, bool) or not (
-            isinstance(value, int) or (isinstance(value, float) and value.is_integer())
-        ):
-            raise ConfigError(f"{name} = {excerpt(value)} must be a whole number", path=name)
-        return int(value)
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name} = {excerpt(value)} must be true or false", path=name)
-        return value
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name} = {excerpt(value)} must be a string", path=name)
-        return value
+        return hint(value)
     if typing.get_origin(hint) is list or hint is list:
         item = _item_type(hint)
         if not isinstance(value, (list, tuple)):
-            if item in (float, int) or (item is None and _numeric(current)):
+            numbers = isinstance(current, list) and current and all(map(_is_number, current))
+            if item in (float, int) or (item is None and numbers):
                 value = [value]  # a scalar is a one-value list: every joint, as in a file
             else:
                 raise ConfigError(f"{name} = {excerpt(value)} must be a list", path=name)
@@ -231,9 +221,5 @@ def coerce(value, hint, current, name):
     return value
 
 
-def _numeric(current):
-    return (
-        isinstance(current, list)
-        and bool(current)
-        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in current)
-    )
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)

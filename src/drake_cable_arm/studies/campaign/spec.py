@@ -82,19 +82,10 @@ def campaign_from_data(raw, path="<campaign>") -> Campaign:
     ``path``: the file's keys and value types checked here, the rest by ``make_campaign``."""
     specs.check_keys(raw, KEYS, "campaign")
     f = specs.typed(CampaignFile, raw)
-    return make_campaign(
-        f.scenario,
-        set=f.set,
-        controllers=f.controllers,
-        samples=f.samples,
-        seed=f.seed,
-        vary=specs.load_vary(f.vary),
-        grid=f.grid,
-        name=f.name or os.path.splitext(os.path.basename(path))[0],
-        description=f.description,
-        paired_metrics=f.paired_metrics,
-        folder=os.path.dirname(os.path.abspath(path)),
-    )
+    fields = {k: getattr(f, k) for k in KEYS if k != "scenario"}
+    fields.update(vary=specs.load_vary(f.vary), folder=os.path.dirname(os.path.abspath(path)))
+    fields["name"] = f.name or os.path.splitext(os.path.basename(path))[0]
+    return make_campaign(f.scenario, **fields)
 
 
 def make_campaign(
@@ -133,8 +124,14 @@ def make_campaign(
             path="samples",
         )
     c.paired_metrics = _paired_metrics(paired_metrics, len(c.scenario.metrics.windows))
-    for p, dist in c.vary.items():
-        _check_size(c.scenario, p, dist)
+    for p, dist in c.vary.items():  # a ...Vector fills a list field (of any length: as in a
+        field = paths.get_path(c.scenario, p, "vary")  # file; the sample's check counts joints)
+        if np.ndim(dist.Mean()) and not isinstance(field, list):
+            raise ConfigError(
+                f"vary.{p}: a ...Vector distribution ({np.size(dist.Mean())} values) cannot "
+                "fill a single number: use a scalar one",
+                path=f"vary.{p}",
+            )
     c.inputs = input_digests(input_files(ref, c.scenario, c.controllers, [named, c.grid, c.set]))
     return c
 
@@ -159,17 +156,3 @@ def _paired_metrics(value, windows):
                 path=f"paired_metrics[{i}]",
             )
     return list(value)
-
-
-def _check_size(scenario, p, d):
-    """A draw of ``d`` fits the field at ``p``: a list field takes a vector of any length (as
-    the same list written in a scenario file; the sample's check counts the joints) or a
-    scalar (one value: every joint); a single number takes a scalar only."""
-    current = paths.get_path(scenario, p, "vary")
-    size = np.size(d.Mean())
-    if not isinstance(current, list) and np.ndim(d.Mean()):
-        raise ConfigError(
-            f"vary.{p}: a ...Vector distribution ({size} values) cannot fill a "
-            f"single number: use a scalar one",
-            path=f"vary.{p}",
-        )
