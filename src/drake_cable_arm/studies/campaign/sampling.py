@@ -1,16 +1,9 @@
-"""Drawing a campaign's samples with common random numbers.
-
-Global sample ``s`` is draw ``s // G`` at grid point ``s % G`` (G grid points): every grid
-point sees the same draws, and the index of a draw does not depend on ``samples``. Each varied
-path of draw ``i`` is sampled by ``schema.Sample`` from its own ``RandomGenerator`` seeded by
-``path_seed(seed, i, path)``, an integer that depends on nothing else: sample i has the same
-values for every controller, whatever ``samples``, the worker count or the order of execution,
-and adding a varied path leaves the others' draws as they were. The scenario's own ``seed``
-(its sensor noise) is ``sample_seed(seed, i)`` unless the campaign sets, varies or grids it,
-or has one draw (``samples: 1``, the default: a campaign with no ``vary`` and no ``grid`` then
-runs the scenario itself, once per controller).
-Generators are made where the draw is made, from integers (a RandomGenerator cannot be
-pickled).
+"""Drawing a campaign's samples with common random numbers (docs/campaigns.md): global sample
+``s`` is draw ``s // G`` at grid point ``s % G``; each varied path of draw ``i`` is sampled by
+``schema.Sample`` from its own ``RandomGenerator`` seeded by ``path_seed(seed, i, path)``. The
+scenario's own ``seed`` (its sensor noise) is ``sample_seed(seed, i)`` unless the campaign
+sets, varies or grids it, or has one draw (``samples: 1``). Generators are made where the
+draw is made, from integers (a RandomGenerator cannot be pickled).
 """
 
 import zlib
@@ -81,18 +74,19 @@ def check_scenario(scenario, num_joints=None, controllers=()):
     """Every range the scenario's own loading, the plant's construction and the gains of
     ``controllers`` check, named by its YAML path (``plant.motor.J[0]``,
     ``gains.cnftsm_sta.k4[0]``), without building anything; returns {controller: RunSpec}
-    (``resolve_run`` checks the per-joint lists against the arm's joints)."""
-    from ...plant.arm_model import count_joints
+    (``resolve_run`` validates the scenario and reads the arm's joints, which must be
+    ``num_joints`` when given)."""
     from ...scenario.run_spec import resolve_run
 
-    scenario.validate()
-    n = count_joints(scenario.plant.urdf)
-    if num_joints is not None and num_joints != n:
-        raise ConfigError(
-            f"plant.urdf = {scenario.plant.urdf!r} has {n} joints, not {num_joints}",
-            path="plant.urdf",
-        )
-    return {controller: resolve_run(scenario, controller) for controller in controllers}
+    runs = {controller: resolve_run(scenario, controller) for controller in controllers}
+    for run in runs.values():
+        if num_joints is not None and run.num_joints != num_joints:
+            raise ConfigError(
+                f"plant.urdf = {scenario.plant.urdf!r} has {run.num_joints} joints, not "
+                f"{num_joints}",
+                path="plant.urdf",
+            )
+    return runs
 
 
 def columns(values):
