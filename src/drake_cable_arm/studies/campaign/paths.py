@@ -18,6 +18,7 @@ from typing import Union
 import numpy as np
 
 from ...errors import ConfigError
+from ...scenario.loading import _schema_fields  # the one reader of a schema's fields
 from ...yaml_files import excerpt
 
 _STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
@@ -45,11 +46,7 @@ def parse_path(path, where="path"):
 
 def _fields(obj):
     """{name: type} of a dataclass instance or a pydrake struct, else None."""
-    if dataclasses.is_dataclass(obj):
-        return typing.get_type_hints(type(obj))
-    if hasattr(type(obj), "__fields__"):
-        return {f.name: f.type for f in type(obj).__fields__}
-    return None
+    return _schema_fields(type(obj))
 
 
 def _walk(obj, steps, path, where):
