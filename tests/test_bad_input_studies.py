@@ -166,7 +166,7 @@ def test_a_damaged_sample_file_is_rewritten_from_the_plan(tmp_path, capsys):
 
 
 def test_a_tune_with_no_feasible_candidate_or_no_move_has_no_answer():
-    from drake_cable_arm.studies.tune.outcome import check_outcome
+    from drake_cable_arm.studies.tune.run import check_outcome
 
     class Problem:
         class spec:

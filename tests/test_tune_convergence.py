@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from drake_cable_arm.studies.tune import run_tune_file
-from drake_cable_arm.studies.tune.convergence import plateau
+from drake_cable_arm.studies.tune.search import plateau
 
 SMOOTH = """\
 scenario: paper-experiment-1

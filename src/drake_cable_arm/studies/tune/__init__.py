@@ -1,18 +1,20 @@
 """Gain tuning: CMA-ES over a controller's gains on a scenario (optionally robust over campaign
-samples, under the gain condition), resumable, with a report; and studies of several tunes.
+samples, under the gain condition), resumable, with a report; and studies of several tunes
+(docs/tuning.md).
 
     from drake_cable_arm.studies.tune import run_tune_file
     run_tune_file("fair-comparison", "out/fair", workers=2)
 
-Modules: spec (tune files), space (normalised coordinates), condition (gain condition filter),
-optimizer (pycma ask/tell, replay), objective, state (on disk: data only, never a pickle),
-search (the CMA-ES runs and restarts), convergence (when a run stops, convergence.csv), run
-(prepare, tune, compare: a kind of study on the one driver, ``studies.driver``), report
-(one tune's outputs), study (a study's paired comparison).
+Modules: spec (tune files), space (normalised coordinates), search (pycma ask/tell and replay,
+the CMA-ES runs, restarts and when each stops), objective, state (on disk: data only, never a
+pickle), run (prepare, tune, compare: a kind of study on the one driver, ``studies.driver``),
+report (one tune's outputs), study (a study's paired comparison).
 """
 
+import hashlib
 import os
 import time
+from types import SimpleNamespace
 
 from ...controllers import controller_name
 from ...errors import ConfigError
@@ -37,12 +39,16 @@ def run_tune_file(
     different SPEC for the stored hash). ``first_run_check``: check the integrator on each
     tuned scenario first when its arm or simulator block is new (``loop.first_run``). Returns
     the TuneResults."""
-    from ..driver import make_store
+    from ...reporting.study_pages import write_tune_page
+    from ..driver import make_store, open_store
     from .run import TuneStudy, identify, prepare
+    from .state import EVALUATIONS
+    from .study import write_study
 
     start = time.perf_counter()
     spec = load_tune_file(spec_ref)
-    tunes = spec.tunes if isinstance(spec, StudySpec) else [spec]
+    study = isinstance(spec, StudySpec)
+    tunes = spec.tunes if study else [spec]
     if budget is not None:
         from .spec import MAX_BUDGET
 
@@ -54,48 +60,45 @@ def run_tune_file(
         for t in tunes:
             t.budget = t.raw["budget"] = budget
     problems = [prepare(t) for t in tunes]
+    # A study's tune folder is named by the controller's name (a plain file name), never by
+    # its reference, which may be a path.
+    folders = [inside(out_dir, controller_name(t.controller)) if study else out_dir for t in tunes]
     for t, problem in zip(tunes, problems):  # the identity holds every input file's content
         identify(t, problem)
-    for t, problem in zip(tunes, problems):  # another tune, or this one edited: refused now
-        make_store(TuneStudy(t, problem), _folder(spec, out_dir, t)).check()
+    for t, problem, folder in zip(tunes, problems, folders):  # another tune, or this one
+        make_store(TuneStudy(t, problem), folder).check()  # edited: refused now
     if first_run_check:
         from ...loop.first_run import first_run_check as check
 
         for problem in problems:
             check(problem.run, log=log)
+    if not study:  # the driver probes the scheduler and locks the tune's folder
+        return _run(tunes, problems, folders, workers, scheduler, log)
     if hasattr(scheduler, "probe"):
         scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
-    if not isinstance(spec, StudySpec):  # the driver locks the tune's folder
-        return _run(spec, tunes, problems, out_dir, workers, scheduler, log, start)
     with FolderLock(out_dir, "--out"):  # a study's; each tune's folder in it by the driver
-        return _run(spec, tunes, problems, out_dir, workers, scheduler, log, start)
+        # The study's own store: the hash of its tunes' digests and every tune's inputs.
+        digest = hashlib.sha256("".join(t.digest() for t in tunes).encode()).hexdigest()
+        inputs = {p: d for t in tunes for p, d in t.inputs.items()}
+        name, identity = f"study {spec.name}", lambda: (digest, "", inputs)
+        open_store(
+            SimpleNamespace(kind="tune", name=name, table=EVALUATIONS, keys=(), identity=identity),
+            out_dir,
+        )
+        results = _run(tunes, problems, folders, workers, scheduler, log)
+        text = write_study(spec, results, out_dir, time.perf_counter() - start)
+        write_tune_page(out_dir, f"tune study {spec.name}")
+        log(text, flush=True)
+    return results
 
 
-def _folder(spec, out_dir, t):
-    """A study's tune folder is named by the controller's name (a plain file name), never by
-    its reference, which may be a path; a single tune's is ``out_dir``."""
-    return (
-        inside(out_dir, controller_name(t.controller)) if isinstance(spec, StudySpec) else out_dir
-    )
-
-
-def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):
+def _run(tunes, problems, folders, workers, scheduler, log):
     from ...reporting.study_pages import write_tune_page
     from .report import write_outputs
     from .run import tune
-    from .study import write_study
 
-    if isinstance(spec, StudySpec):
-        import hashlib
-
-        from .state import claim
-
-        digest = hashlib.sha256("".join(t.digest() for t in tunes).encode()).hexdigest()
-        inputs = {p: d for t in tunes for p, d in t.inputs.items()}
-        claim(out_dir, digest, f"study {spec.name}", inputs)
     results = []
-    for t, problem in zip(tunes, problems):
-        folder = _folder(spec, out_dir, t)
+    for t, problem, folder in zip(tunes, problems, folders):
         result = tune(t, folder, workers, scheduler, log, problem)
         write_outputs(result, folder)
         write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
@@ -106,8 +109,4 @@ def _run(spec, tunes, problems, out_dir, workers, scheduler, log, start):
             flush=True,
         )
         results.append(result)
-    if isinstance(spec, StudySpec):
-        text = write_study(spec, results, out_dir, time.perf_counter() - start)
-        write_tune_page(out_dir, f"tune study {spec.name}")
-        log(text, flush=True)
     return results

@@ -1,14 +1,13 @@
-"""A tune from its SPEC: check everything, evaluate the start, run CMA-ES generation by
-generation (each generation's runs in parallel), keep the best, then compare start and best on
-held-out samples and on the unmodified scenario.
-
-Budget: a ceiling of ``budget`` simulations per CMA-ES run, the start's included; a candidate
-costs one run per robust sample (one run when ``robust.samples`` is 0), a refused candidate
-none. A run stops on convergence (``convergence``: pycma's criteria, the plateau rule) or at
-(budget - runs per candidate) // (popsize x runs per candidate) generations (``search``).
+"""A tune from its SPEC (docs/tuning.md): check everything, evaluate the start, run CMA-ES
+generation by generation (``search``; each generation's runs in parallel, every run a ``Task``
+whose RunSpec is resolved here, in the parent), keep the best, then compare start and best on
+held-out samples and on the unmodified scenario. A search that cannot move is refused before it
+runs; a tune that ends without a feasible candidate stops with one line (``RunStopped``, exit 3)
+instead of writing a ``best_gains.yaml`` that fails its own condition.
 """
 
 import os
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -17,22 +16,45 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...controllers import controller_spec, load_gains
+from ...controllers.gain_condition import check_gain_condition
 from ...controllers.gains import validate
-from ...errors import ConfigError
+from ...errors import ConfigError, RunStopped
 from ...files import atomic_write
-from ...scenario import load_scenario
+from ...scenario import load_scenario, resolve_run
 from ..campaign import make_sample
 from ..campaign.spec import make_campaign
 from ..driver import run_study
-from ..evaluate import RunTask, scenario_text
+from ..evaluate import Task
 from ..identity import input_digests, input_files
-from .condition import GainFilter
 from .objective import candidate_objective, metric_summary
-from .optimizer import Candidate, Optimizer
-from .outcome import check_outcome, check_search_can_move
-from .search import ceiling_generations, search, stop_on_integrator, task_key
+from .search import Candidate, Optimizer, plan, search, stop_on_integrator, task_key
 from .space import SearchSpace
 from .state import EVALUATIONS, TuneState, candidate_rows, uniform
+
+# Controllers whose paper derives a gain condition, and the check that states it.
+CONDITIONS = {"cnftsm_sta": check_gain_condition}
+PROBES = (0.0, 0.25, 0.5, 0.75, 1.0)  # positions tried along each searched coordinate
+
+
+class GainFilter:
+    """The gain condition a tune may impose, (21)-(22) for the proposed controller: ``holds``
+    when every inequality holds for validated ``gains`` (``controllers.gain_condition``)."""
+
+    def __init__(self, controller, gain_condition, where="gain_condition"):
+        if controller not in CONDITIONS:
+            raise ConfigError(
+                f"{where}: controller {controller} has no gain condition (the paper "
+                f"derives (21)-(22) for {', '.join(CONDITIONS)} only): remove it",
+                path=where,
+            )
+        self.check = CONDITIONS[controller]
+        self.delta1, self.delta2 = gain_condition.delta1, gain_condition.delta2
+
+    def rows(self, gains):
+        return self.check(gains, self.delta1, self.delta2)
+
+    def holds(self, gains):
+        return all(r.holds for r in self.rows(gains))
 
 
 @dataclass
@@ -42,7 +64,7 @@ class Problem:
     spec: object
     scenario: object  # the tuned scenario (``set`` applied)
     unmodified: object  # the scenario as named, nothing set
-    samples: list  # [(sample index, scenario YAML text)]
+    samples: list  # [(sample index, its Scenario)]
     held_out: list  # the same for the held-out samples
     space: SearchSpace
     start: dict  # the start gains mapping
@@ -74,9 +96,13 @@ class Problem:
         mapping = self.space.mapping(np.clip(x, 0.0, 1.0))
         return Candidate(x, mapping, self.refusal(mapping, x))
 
+    def task(self, scenario, mapping, sample=0, columns=None, keep_error=False):
+        """The Task of gains ``mapping`` on ``scenario``, its RunSpec resolved here."""
+        run = resolve_run(scenario, self.spec.controller, mapping, gains_field="gains")
+        return Task(run, sample, columns, keep_error)
+
     def tasks(self, mapping, columns=None):
-        controller = self.spec.controller
-        return [RunTask(text, controller, mapping, i, columns) for i, text in self.samples]
+        return [self.task(scenario, mapping, i, columns) for i, scenario in self.samples]
 
     def objective(self, rows):
         weight = self.spec.robust.worst_weight if self.spec.robust.samples else 0.0
@@ -94,43 +120,36 @@ def prepare(spec) -> Problem:
         raise _within(err, spec) from None
     # The samples are a campaign's: the same draws (common random numbers) for every candidate.
     tuning = _campaign(spec, spec.seed, max(1, spec.robust.samples))
-    scenario = tuning.scenario
-    from ...scenario.run_spec import resolve_run
-
     try:
-        run = resolve_run(scenario, spec.controller, start, gains_field="start")
+        run = resolve_run(tuning.scenario, spec.controller, start, gains_field="start")
     except ValueError as err:
         raise _within(err, spec, "start: ") from None
-    num_joints = run.num_joints
-    start = run.gains_mapping()  # validated: one value per joint
+    n = run.num_joints
     try:
-        space = SearchSpace(spec.search, start, num_joints)
+        space = SearchSpace(spec.search, run.gains_mapping(), n)  # validated: one per joint
         condition = None
         if spec.gain_condition is not None:
             condition = GainFilter(spec.controller, spec.gain_condition)
     except ConfigError as err:
         raise _within(err, spec) from None
-    samples = _samples(tuning, num_joints, spec)
     held_out = []
     if spec.held_out:
-        held_out = _samples(
-            _campaign(spec, spec.held_out.seed, spec.held_out.samples), num_joints, spec
-        )
+        held_out = _samples(_campaign(spec, spec.held_out.seed, spec.held_out.samples), n, spec)
     popsize = spec.popsize or Optimizer.default_popsize(space.dimension)
     per = spec.runs_per_candidate
     generations = (spec.budget - per) // (popsize * per)
     problem = Problem(
         spec,
-        scenario,
+        tuning.scenario,
         unmodified,
-        samples,
+        _samples(tuning, n, spec),
         held_out,
         space,
         space.start,
         condition,
         popsize,
         generations,
-        num_joints,
+        n,
         run,
     )
     check_search_can_move(problem, where)
@@ -173,20 +192,74 @@ def _campaign(spec, seed, samples):
 
 
 def _samples(campaign, num_joints, spec):
-    """[(sample index, scenario YAML text)] of every sample (without vary: the scenario)."""
+    """[(sample index, its Scenario)] of every sample (without vary: the scenario)."""
     out = []
     for i in range(campaign.num_samples):
         try:
-            sample = make_sample(campaign, i, num_joints)
+            out.append((i, make_sample(campaign, i, num_joints).scenario))
         except ValueError as err:
             field = getattr(err, "path", None) or ""  # the sample's field: vary.<path>
-            path = "robust." + field if field.startswith("vary") else "robust.vary"
             raise ConfigError(
                 f"{spec.source}: robust.vary: {err}" if spec.source else f"robust.vary: {err}",
-                path=path,
+                path="robust." + field if field.startswith("vary") else "robust.vary",
                 file=getattr(err, "file", None) or spec.source or None,
             ) from None
-        out.append((i, scenario_text(sample.scenario)))
+    return out
+
+
+def check_search_can_move(problem, where=""):
+    """ConfigError naming ``search.<field>`` when no value of its range is within the gain's
+    limits (every candidate would be refused and "tuned" would be the start)."""
+    space = problem.space
+    x0 = np.clip(space.position(problem.start), 0.0, 1.0)
+    for k, coordinate in enumerate(space.coords):
+        reasons = []
+        for p in PROBES:
+            x = x0.copy()
+            x[k] = p
+            try:
+                problem.gains(space.mapping(x))
+                break  # one allowed value: the search can move along it
+            except ValueError as err:
+                reasons.append(str(err))
+        else:
+            raise ConfigError(
+                f"{where}search.{coordinate.name} = [{coordinate.low:g}, {coordinate.high:g}]: "
+                f"no value of the range is allowed ({reasons[0][:120]}), so every candidate "
+                "would be refused and the search cannot move: give a range within the limits",
+                path=f"search.{coordinate.name}",
+            )
+
+
+def check_outcome(problem, rows):
+    """RunStopped when no evaluated candidate is feasible (the start included), or when every
+    candidate besides the start was refused: there is no tuned answer to stand by."""
+    by_candidate = _by_candidate(rows)
+    start = by_candidate.get((0, 0))
+    others = [r for key, r in by_candidate.items() if key != (0, 0)]
+    if any(r["feasible"] for r in others):
+        return
+    reasons = Counter(str(r["refused"] or "not feasible")[:80] for r in others)
+    summary = "; ".join(f"{n} x {reason}" for reason, n in reasons.most_common(2))
+    name = problem.spec.controller
+    if start is None or not start["feasible"]:
+        why = problem.refusal(problem.start) or "not feasible"
+        raise RunStopped(
+            f"tune {name}: no candidate is feasible, the start neither ({why[:80]}); "
+            f"{len(others)} candidates refused ({summary}): no best_gains.yaml is written; "
+            "loosen gain_condition or move the search ranges"
+        )
+    raise RunStopped(
+        f"tune {name}: the search could not move: all {len(others)} candidates were refused "
+        f"({summary}); the start is the only feasible gains, so no tuned gains are written"
+    )
+
+
+def _by_candidate(rows):
+    """{(generation, candidate): its first row}."""
+    out = {}
+    for r in rows:
+        out.setdefault((r["generation"], r["candidate"]), r)
     return out
 
 
@@ -201,7 +274,7 @@ class TuneResult:
     comparison: list = field(default_factory=list)  # rows of start/tuned re-evaluated
     traces: dict = field(default_factory=dict)  # {"start"|"tuned": (t, e_deg)}
     wall_time: float = 0.0
-    records: list = field(default_factory=list)  # convergence.RunRecord of each CMA-ES run
+    records: list = field(default_factory=list)  # search.RunRecord of each CMA-ES run
     best_key: tuple = (0, 0)  # (generation, candidate) of the best gains
 
 
@@ -260,20 +333,17 @@ class TuneStudy:
 
     def _rounds(self):
         problem, state, log = self.problem, self.state, self.log
-        total = ceiling_generations(problem) + 1
+        total = sum(p[3] for p in plan(problem)) + 1
         if self.stored == 0:
-            x0 = problem.space.position(problem.start)
-            start = Candidate(x0, problem.start, "")
-            keys = {"restart": 0, "generation": 0, "candidate": 0}
-            tasks = problem.tasks(problem.start, columns=keys)
+            start = Candidate(problem.space.position(problem.start), problem.start, "")
+            tasks = problem.tasks(problem.start, {"restart": 0, "generation": 0, "candidate": 0})
             done = yield tasks
             runs = stop_on_integrator([done[task_key(t)] for t in tasks])
-            value = problem.objective(runs)
-            ok = problem.refusal(problem.start) == ""
-            state.save(0, uniform(candidate_rows(0, 0, start, runs, value, ok, 0)))
+            value, why = problem.objective(runs), problem.refusal(problem.start)
+            state.save(0, uniform(candidate_rows(0, 0, start, runs, value, not why, 0)))
             log(
                 f"[1/{total}] start: objective {value:.6g}"
-                + ("" if ok else f" ({problem.refusal(problem.start)}: not eligible as best)"),
+                + (f" ({why}: not eligible as best)" if why else ""),
                 flush=True,
             )
         columns = list(state.generation_rows(0)[0])  # the start's run: every column a row has
@@ -287,13 +357,14 @@ class TuneStudy:
         (``search``); an interrupted one is run again."""
 
     def report(self, rows, out_dir, session):
-        problem = self.problem
         records, reached = self.outcome
         rows = self.state.rows(reached)
-        check_outcome(problem, rows)
-        result = _result(problem, rows)
+        check_outcome(self.problem, rows)
+        result = _result(self.problem, rows)
         result.records = records
-        result.comparison, result.traces = compare(problem, result, session, out_dir, session.log)
+        result.comparison, result.traces = compare(
+            self.problem, result, session, out_dir, session.log
+        )
         result.wall_time = session.wall
         return result
 
@@ -305,20 +376,13 @@ def tune(
     problem = problem or prepare(spec)
     if not spec.inputs:
         identify(spec, problem)
-    return run_study(
-        TuneStudy(spec, problem),
-        out_dir,
-        workers=workers,
-        scheduler=scheduler,
-        log=log,
-        first_run_check=first_run_check,
-    )
+    study = TuneStudy(spec, problem)
+    run = {"workers": workers, "scheduler": scheduler, "log": log}
+    return run_study(study, out_dir, first_run_check=first_run_check, **run)
 
 
 def _result(problem, rows):
-    by_candidate = {}
-    for r in rows:
-        by_candidate.setdefault((r["generation"], r["candidate"]), r)
+    by_candidate = _by_candidate(rows)
     history = {}
     for (g, _), r in sorted(by_candidate.items()):
         history.setdefault(g, []).append(r["objective"])
@@ -346,32 +410,28 @@ def compare(problem, result, runner, out_dir, log):
     """Start and tuned gains re-run on the held-out samples and on the unmodified scenario
     (``compare_unmodified``) or else the tuned one without samples (``nominal``); rows in
     ``DIR/comparison.parquet``, error traces from the last."""
-    path = os.path.join(out_dir, "comparison.parquet")
     reference = "unmodified" if problem.spec.compare_unmodified else "nominal"
-    text = scenario_text(problem.unmodified if reference == "unmodified" else problem.scenario)
-    which = {"start": problem.start, "tuned": result.best}
+    scenario = problem.unmodified if reference == "unmodified" else problem.scenario
     tasks, labels = [], []
-    for name, mapping in which.items():
-        for i, sample_text in problem.held_out:
-            tasks.append(RunTask(sample_text, problem.spec.controller, mapping, i))
+    for name, mapping in (("start", problem.start), ("tuned", result.best)):
+        for i, sample in problem.held_out:
+            tasks.append(problem.task(sample, mapping, i))
             labels.append((name, "held_out"))
-        tasks.append(RunTask(text, problem.spec.controller, mapping, 0, None, True))
+        tasks.append(problem.task(scenario, mapping, 0, None, True))
         labels.append((name, reference))
     log(
         f"comparing start and tuned: {len(tasks)} runs ({len(problem.held_out)} held-out "
         f"samples and the {reference} scenario each)",
         flush=True,
     )
-    rows = runner.map(tasks)
-    traces = {}
-    table = []
-    for (name, where), row in zip(labels, rows):
+    traces, table = {}, []
+    for (name, where), row in zip(labels, runner.map(tasks)):
         if "t" in row:
             traces[name] = (row.pop("t"), row.pop("e_deg"))
         table.append({"gains": name, "set": where, **row})
-    atomic_write(
-        path, lambda f: pq.write_table(pa.Table.from_pylist(uniform(table)), f), binary=True
-    )
+    data = pa.Table.from_pylist(uniform(table))
+    path = os.path.join(out_dir, "comparison.parquet")
+    atomic_write(path, lambda f: pq.write_table(data, f), binary=True)
     return table, traces
 
 

@@ -1,26 +1,175 @@
-"""The CMA-ES runs of a tune, generation by generation, each stopped by its criteria
-(``convergence``), with optional restarts; what is stored is replayed, what is not is run.
+"""The CMA-ES runs of a tune (docs/tuning.md: the search, when a run stops, restarts, resume):
+pycma driven ask/tell, each run stopped by its criteria, what is stored replayed, what is not
+run.
 
-Run r (0 .. restarts) starts from the start gains with ``sigma0``; restart_mode ``ipop`` gives
-it popsize x 2^r and seed + r, ``seeds`` the same popsize and seed + r. Each run may use up to
-``budget`` simulations: (budget - runs per candidate) // (popsize_r x runs per candidate)
-generations. Generations are numbered across the runs (generation 0: the start), one
-``evaluations.parquet`` part each.
+pycma draws its samples from a generator of its own (``Optimizer.random``, seeded from the
+run's seed) and anything else from NumPy's global one, whose state is kept with the optimiser
+and swapped in only while asking and telling: the optimiser is a function of (seed, the
+objectives told), so a resume rebuilds it by asking again and telling the stored objectives
+(``replay``); nothing of it is saved or unpickled, and it is the same bits whether it ran
+through or was resumed, whatever else uses NumPy meanwhile.
 """
 
+import math
 import time
+from dataclasses import dataclass, field
+
+import cma
+import numpy as np
 
 from ...errors import ConfigError, IntegratorFailed
-from .convergence import RunRecord, generation_row, stop_reason
 from .objective import REFUSED_COST
-from .optimizer import Optimizer
 from .state import candidate_rows, uniform
 
 
+@dataclass
+class Candidate:
+    x: np.ndarray
+    mapping: dict  # the gains mapping
+    refused: str = ""  # why it is not simulated ("" when it runs)
+
+
+class Optimizer:
+    """CMA-ES from x0 with step ``sigma0`` (both normalised) and ``popsize`` candidates."""
+
+    def __init__(self, x0, sigma0, popsize, seed):
+        self.random = np.random.RandomState(int(seed))
+        opts = {"seed": int(seed) + 1, "randn": self.random.randn, "popsize": int(popsize)}
+        opts.update(verbose=-9, verb_disp=0, verb_log=0, verb_filenameprefix="", CMA_mirrors=0)
+        self.rng = np.random.get_state()  # restored as it is by ``_swapped``
+        x0 = np.asarray(x0, dtype=float)
+        self.es = self._swapped(lambda: cma.CMAEvolutionStrategy(x0, float(sigma0), opts))
+
+    def _swapped(self, step):
+        """``step()`` with NumPy's global state the optimiser's (kept for the next step)."""
+        saved = np.random.get_state()
+        np.random.set_state(self.rng)
+        try:
+            out = step()
+            self.rng = np.random.get_state()
+        finally:
+            np.random.set_state(saved)
+        return out
+
+    @staticmethod
+    def default_popsize(dimension):
+        return int(4 + 3 * np.log(dimension))
+
+    @property
+    def sigma(self):
+        """The overall step size (normalised coordinates)."""
+        return float(self.es.sigma)
+
+    def ask(self, make, max_tries):
+        """``popsize`` Candidates; ``make(x) -> Candidate`` says whether x is refused (then it
+        is redrawn, up to ``max_tries`` times, and else kept refused)."""
+
+        def draw():
+            out = []
+            while len(out) < self.es.popsize:
+                for _ in range(max_tries):
+                    candidate = make(self.es.ask(1)[0])
+                    if not candidate.refused:
+                        break
+                out.append(candidate)
+            return out
+
+        return self._swapped(draw)
+
+    def tell(self, candidates, objectives):
+        self._swapped(lambda: self.es.tell([c.x for c in candidates], list(objectives)))
+
+    def replay(self, make, max_tries, xs, objectives, where):
+        """Asks again and tells the stored ``objectives``: the asked points must be ``xs``,
+        bit for bit (ValueError naming ``where`` otherwise); returns the Candidates."""
+        candidates = self.ask(make, max_tries)
+        asked, stored = np.array([c.x for c in candidates]), np.asarray(xs, dtype=float)
+        if asked.shape != stored.shape or not np.array_equal(asked, stored):
+            raise ConfigError(
+                f"{where} does not replay: its candidates are not the ones the SPEC's seed "
+                "draws (the folder was changed, or written by another version): empty it",
+                path=None,
+                file=where,
+            )
+        self.tell(candidates, objectives)
+        return candidates
+
+
+@dataclass
+class RunRecord:
+    """One CMA-ES run of a tune: its settings, its generations (rows of ``convergence.csv``:
+    restart, generation, restart_generation, simulations, best, median, sigma, popsize), why
+    it stopped."""
+
+    restart: int
+    popsize: int
+    seed: int
+    ceiling: int  # generations the budget allows
+    generations: list = field(default_factory=list)
+    stopped: str = ""
+    best: float = math.inf
+    best_key: tuple = None  # (generation, candidate) of its best feasible candidate
+    best_x: np.ndarray = None
+
+    def add(self, generation, simulations, values, feasible, candidates, optimizer, stop):
+        """Records one generation (``values`` its candidates' objectives, of which the
+        ``feasible`` ones may be the best) and why the run stops after it ("": go on)."""
+        for k, (v, ok) in enumerate(zip(values, feasible)):
+            if ok and v < self.best:
+                self.best, self.best_key, self.best_x = v, (generation, k + 1), candidates[k].x
+        previous = self.generations[-1]["best"] if self.generations else math.inf
+        eligible = [v for v, ok in zip(values, feasible) if ok]
+        self.generations.append(
+            {
+                "restart": self.restart,
+                "generation": generation,
+                "restart_generation": len(self.generations) + 1,
+                "simulations": simulations,
+                "best": min([previous] + eligible),
+                "median": float(np.median(values)),
+                "sigma": optimizer.sigma,
+                "popsize": self.popsize,
+            }
+        )
+        reasons = {str(k): v for k, v in optimizer.es.stop().items()}  # pycma's criteria met
+        bests = [g["best"] for g in self.generations]
+        self.stopped = (
+            "pycma " + ", ".join(f"{k} ({_short(v)})" for k, v in sorted(reasons.items()))
+            if reasons
+            else plateau(bests, stop.plateau_generations, stop.plateau_tolerance)
+            or (
+                f"budget (the ceiling of {self.ceiling} generations was reached)"
+                if len(self.generations) >= self.ceiling
+                else ""
+            )
+        )
+
+
+def plateau(bests, generations, tolerance):
+    """The plateau rule on ``bests`` (the run's best objective after each generation): a
+    reason (text) when the best improved by less than ``tolerance`` x |best| over the last
+    ``generations`` generations, else ""."""
+    if generations <= 0 or len(bests) <= generations:
+        return ""
+    before, now = bests[-1 - generations], bests[-1]
+    if not (math.isfinite(before) and math.isfinite(now)) or before - now > tolerance * abs(before):
+        return ""
+    share = (before - now) / abs(before) if before else 0.0
+    return (
+        f"plateau (the best improved by {100 * share:.2g} % over the last {generations} "
+        f"generations, less than {100 * tolerance:g} %)"
+    )
+
+
+def _short(v):
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
 def plan(problem):
-    """[(restart, popsize, seed, generation ceiling)] of every run the SPEC allows."""
-    spec = problem.spec
-    per = spec.runs_per_candidate
+    """[(restart, popsize, seed, generation ceiling)] of every run the SPEC allows: run r has
+    popsize x 2^r (``ipop``) or popsize (``seeds``) and seed + r, and up to (budget - runs per
+    candidate) // (popsize_r x runs per candidate) generations."""
+    spec, per = problem.spec, problem.spec.runs_per_candidate
     out = []
     for r in range(spec.restarts + 1):
         popsize = problem.popsize * (2**r if spec.restart_mode == "ipop" else 1)
@@ -30,29 +179,12 @@ def plan(problem):
     return out
 
 
-def ceiling_generations(problem):
-    return sum(p[3] for p in plan(problem))
-
-
-def _candidates_of(rows):
-    """{candidate index: first row} of one generation's rows, in order."""
-    out = {}
-    for r in rows:
-        out.setdefault(r["candidate"], r)
-    return [out[k] for k in sorted(out)]
-
-
 def search(problem, state, log, stored, total, columns):
-    """Runs (or replays) every CMA-ES run of ``problem``: a generator that yields the tasks of
-    each generation to run (``TuneStudy.ask``) and is sent back {key: row} of the rows done;
-    returns (the RunRecords, the generations reached).
-
-    Args:
-        state: the TuneState; generations below ``stored`` are replayed from it.
-        log: progress lines.
-        total: the ceiling of generations over all runs, the start's included (for the log).
-        columns: the columns of every part.
-    """
+    """Runs (or replays: generations below ``stored``, from the TuneState ``state``) every
+    CMA-ES run of ``problem``: a generator that yields the tasks of each generation to run
+    (``TuneStudy.ask``) and is sent back {key: row} of the rows done; returns (the RunRecords,
+    the generations reached). ``total``: the ceiling of generations, the start's included (for
+    the log); ``columns``: the columns of every part."""
     spec = problem.spec
     x0 = problem.space.position(problem.start)
     records, generation, simulations = [], 1, spec.runs_per_candidate
@@ -63,7 +195,8 @@ def search(problem, state, log, stored, total, columns):
             t0 = time.perf_counter()
             if generation < stored:
                 rows = state.generation_rows(generation)
-                firsts = _candidates_of(rows)
+                firsts = {r["candidate"]: r for r in reversed(rows)}  # each one's first row
+                firsts = [firsts[k] for k in sorted(firsts)]
                 if any(r.get("restart", 0) != restart for r in firsts):
                     raise ConfigError(
                         f"{state.part(generation)} belongs to another CMA-ES run: the folder "
@@ -85,30 +218,22 @@ def search(problem, state, log, stored, total, columns):
                     t
                     for k, c in enumerate(candidates)
                     if not c.refused
-                    for t in problem.tasks(c.mapping, columns=dict(keys, candidate=k + 1))
+                    for t in problem.tasks(c.mapping, dict(keys, candidate=k + 1))
                 ]
                 done = yield tasks
                 results = iter(stop_on_integrator([done[task_key(t)] for t in tasks]))
                 rows, values = [], []
                 for k, c in enumerate(candidates):
                     runs = [] if c.refused else [next(results) for _ in problem.samples]
-                    value = REFUSED_COST if c.refused else problem.objective(runs)
-                    values.append(value)
+                    values.append(REFUSED_COST if c.refused else problem.objective(runs))
                     rows += candidate_rows(
-                        generation, k + 1, c, runs, value, not c.refused, restart
+                        generation, k + 1, c, runs, values[-1], not c.refused, restart
                     )
                 optimizer.tell(candidates, values)
                 state.save(generation, uniform(rows, columns))
-                ran = len(tasks)
-                feasible = [not c.refused for c in candidates]
+                ran, feasible = len(tasks), [not c.refused for c in candidates]
             simulations += ran
-            row = generation_row(record, generation, simulations, values, feasible, optimizer.sigma)
-            for k, (v, ok) in enumerate(zip(values, feasible)):
-                if ok and v < record.best:
-                    record.best, record.best_key = v, (generation, k + 1)
-                    record.best_x = candidates[k].x
-            record.generations.append(row)
-            record.stopped = stop_reason(record, optimizer, spec.stop)
+            record.add(generation, simulations, values, feasible, candidates, optimizer, spec.stop)
             if generation >= stored:
                 log(
                     f"[{generation + 1}/{total}] generation {generation}"

@@ -1,9 +1,7 @@
-"""The search space: normalised coordinates x in [0, 1], one per searched gain field (shared by
-every joint) or one per field and joint, mapped to gains mappings.
-
-A range [low, high] with 0 < low and high / low >= 10 spans decades and is searched in log
-coordinates (value = low (high / low)^x); any other range is linear (value = low + x (high -
-low)). CMA-ES then sees every coordinate on the same scale, so one step size fits all.
+"""The search space (docs/tuning.md): normalised coordinates x in [0, 1], one per searched gain
+field (shared by every joint) or one per field and joint, mapped to gains mappings. A range
+[low, high] with 0 < low and high / low >= 10 is searched in log coordinates (value = low
+(high / low)^x), any other linearly (value = low + x (high - low)).
 """
 
 import math
@@ -36,17 +34,11 @@ class Coordinate:
 
     def position(self, value):
         """x of ``value`` (outside [0, 1] when the value is outside the range)."""
-        if self.log:
-            return (
-                math.log(value / self.low) / math.log(self.high / self.low)
-                if value > 0
-                else -math.inf
-            )
-        return (value - self.low) / (self.high - self.low)
-
-
-def uses_log(low, high):
-    return low > 0 and high / low >= 10.0
+        if not self.log:
+            return (value - self.low) / (self.high - self.low)
+        return (
+            math.log(value / self.low) / math.log(self.high / self.low) if value > 0 else -math.inf
+        )
 
 
 class SearchSpace:
@@ -54,43 +46,35 @@ class SearchSpace:
     the gains mapping ``start`` ({field: list per joint, or a float})."""
 
     def __init__(self, search, start, num_joints, where="search"):
-        self.num_joints = num_joints
+        self.num_joints = n = num_joints
         # Per-joint fields as one value per joint, so every mapping has the same entries.
-        self.start = {
-            k: (_per_joint(v, num_joints) if isinstance(v, (list, tuple, np.ndarray)) else v)
-            for k, v in start.items()
-        }
-        coords = []
+        self.start = {k: _per_joint(v, n) if _is_list(v) else v for k, v in start.items()}
+        self.coords = []
         for name, ranges in search.items():
             path = f"{where}.{name}"
             if name not in self.start:
-                raise ConfigError(
-                    f"{path} is not a gain field: use "
-                    f"{', '.join(k for k in self.start if k != 'L')}",
-                    path=path,
-                )
+                fields = ", ".join(k for k in self.start if k != "L")
+                raise ConfigError(f"{path} is not a gain field: use {fields}", path=path)
             if name == "L":
                 raise ConfigError(
                     f"{path}: the TDE delay L is a whole number of sample periods, "
                     "not searched; set it in the start gains",
                     path=path,
                 )
-            per_joint = (
+            if not (
                 isinstance(ranges, list) and ranges and all(isinstance(r, list) for r in ranges)
-            )
-            if per_joint:
-                if len(ranges) != num_joints:
-                    raise ConfigError(
-                        f"{path} has {len(ranges)} ranges but the arm has "
-                        f"{num_joints} joints: give one [low, high] for all "
-                        "joints or one per joint",
-                        path=path,
-                    )
-                for j, r in enumerate(ranges):
-                    coords.append(_coordinate(f"{path}[{j}]", name, j, r))
+            ):
+                self.coords.append(_coordinate(path, name, None, ranges))
+            elif len(ranges) != n:
+                raise ConfigError(
+                    f"{path} has {len(ranges)} ranges but the arm has {n} joints: give one "
+                    "[low, high] for all joints or one per joint",
+                    path=path,
+                )
             else:
-                coords.append(_coordinate(path, name, None, ranges))
-        self.coords = coords
+                self.coords += [
+                    _coordinate(f"{path}[{j}]", name, j, r) for j, r in enumerate(ranges)
+                ]
 
     @property
     def dimension(self):
@@ -106,12 +90,11 @@ class SearchSpace:
         """The gains mapping at x: ``start`` with every searched value replaced."""
         out = {k: (list(v) if isinstance(v, list) else v) for k, v in self.start.items()}
         for c, xi in zip(self.coords, x):
-            v = c.value(float(xi))
             values = _per_joint(out[c.field], self.num_joints)
             if c.joint is None:
-                values = [v] * self.num_joints
+                values = [c.value(float(xi))] * self.num_joints
             else:
-                values[c.joint] = v
+                values[c.joint] = c.value(float(xi))
             out[c.field] = values
         return out
 
@@ -126,17 +109,18 @@ class SearchSpace:
         return np.array(x)
 
 
+def _is_list(value):
+    return isinstance(value, (list, tuple, np.ndarray))
+
+
 def _per_joint(value, n):
-    values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    values = list(value) if _is_list(value) else [value]
     return [float(v) for v in (values * n if len(values) == 1 else values)]
 
 
 def _coordinate(path, name, joint, r):
-    if (
-        not isinstance(r, list)
-        or len(r) != 2
-        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
-    ):
+    numbers = isinstance(r, list) and len(r) == 2
+    if not (numbers and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)):
         raise ConfigError(
             f"{path} = {r!r} must be [low, high] (numbers) or one such pair per joint", path=path
         )
@@ -145,4 +129,4 @@ def _coordinate(path, name, joint, r):
         raise ConfigError(
             f"{path} = [{low:g}, {high:g}] is not a range: low must be below high", path=path
         )
-    return Coordinate(name, joint, low, high, uses_log(low, high))
+    return Coordinate(name, joint, low, high, low > 0 and high / low >= 10.0)
