@@ -1,22 +1,9 @@
-"""A margin study as a study kind (``driver.Study``): every run a task of the single-run engine
-(``evaluate``), resolved here, run and stored by the driver on the same workers (local
-processes or Dask) in the same resumable folder layout; the searches are ``search``'s
-bisection, asked round by round from the rows done so far.
-
-    DIR/margin.json                 the study's identity (written first)
-    DIR/runs.parquet/part-*.parquet every run: sample (= (trial * grid points + search) *
-                                    stride + position), controller, search, value, trial,
-                                    the grid values, the campaign row's columns (its verdict)
-    DIR/margins.csv, DIR/summary.md, DIR/figures/margins.<format>
-
-A re-run of the same study into DIR re-uses every stored run (the searches replay the same
-path), so an interrupted study completes what was missing; one that only judges them otherwise
-(``fail_on``, ``rmse_ceiling_deg``) re-uses them too. A folder written before runs had
-verdicts (a part lacking the ``verdict`` column) is refused by name: its rows cannot be judged.
-
-After the searches, each decisive point (the two sides of a boundary, or the range's ends) is
-run again in the trials the spec asks for (``replicates`` seeds, ``confirm_duration``), and
-``report`` says whether its verdict held.
+"""A margin study as a study kind (``driver.Study``, docs/margin.md): its searches
+(``search``'s bisection) asked round by round from the rows done so far, every run a ``Task``
+of the single-run engine resolved here, run and stored by the driver; then the confirmation
+trials of each decisive point. ``DIR/runs.parquet``: every run, its sample (= (trial x grid
+points + search) x (top + 1) + position), controller, search, value, trial, the grid values and
+the engine's row (its verdict).
 """
 
 import math
@@ -35,11 +22,6 @@ def replicates_repeat(spec):
     return bool(spec.replicates) and not seed_matters(spec.scenario, [spec.parameter, *spec.grid])
 
 
-def stride(spec):
-    """Sample indices of one search: search * stride + position."""
-    return spec.top + 1
-
-
 def unstable_by(spec, row):
     """The criteria of ``spec.fail_on`` that hold for ``row``, in FAIL_ON's order: a failed
     run is ``diverged``; ``growing``, ``limit_cycle`` and ``saturated`` are its verdicts
@@ -49,42 +31,36 @@ def unstable_by(spec, row):
         return ["diverged"]
     held = set(str(row.get("verdicts") or "").split())
     out = [c for c in spec.fail_on if c in held]
-    if "rmse_ceiling" in spec.fail_on:
-        rmse = [v for k, v in row.items() if k.startswith("rmse_deg_w0_j")]
-        if not all(math.isfinite(v) and v <= spec.rmse_ceiling_deg for v in rmse):
-            out.append("rmse_ceiling")
+    rmse = [v for k, v in row.items() if k.startswith("rmse_deg_w0_j")]
+    ceiling = spec.rmse_ceiling_deg
+    if "rmse_ceiling" in spec.fail_on and not all(math.isfinite(v) and v <= ceiling for v in rmse):
+        out.append("rmse_ceiling")
     return out
 
 
 def is_stable(spec, row):
-    """A run counts as stable unless a criterion of ``spec.fail_on`` holds for it."""
     return not unstable_by(spec, row)
 
 
 def criterion(spec, row):
     """The criterion that makes a run unstable (the first of ``unstable_by``), or ""."""
-    found = unstable_by(spec, row)
-    return found[0] if found else ""
+    return (unstable_by(spec, row) or [""])[0]
 
 
 def failure_cause(spec, row):
     """Why a run counts as unstable: its verified failure cause, or the criterion."""
-    if row["diverged"]:
-        return row["failure"] or "diverged"
-    return criterion(spec, row)
+    return (row["failure"] or "diverged") if row["diverged"] else criterion(spec, row)
 
 
 def sample_of(spec, search, position, trial=0):
-    """The sample index of a run: (trial * grid points + search) * stride + position."""
-    return (trial * len(spec.grid_points) + search) * stride(spec) + position
+    """The sample index of a run: (trial * grid points + search) * (top + 1) + position."""
+    return (trial * len(spec.grid_points) + search) * (spec.top + 1) + position
 
 
 def decisive(search):
     """The positions a search's answer rests on: the two sides of its boundary, or the
     range's two ends when it found none."""
-    if search.outcome == "boundary":
-        return [search.stable, search.unstable]
-    return [0, search.top]
+    return [search.stable, search.unstable] if search.outcome == "boundary" else [0, search.top]
 
 
 class MarginStudy:
@@ -115,14 +91,12 @@ class MarginStudy:
         return row["sample"], row["controller"]
 
     def opened(self, store, done, log):
-        out_dir = store.out_dir
-        spec, points = self.spec, self.spec.grid_points
-        self.log = log
+        self.log, spec, points = log, self.spec, self.spec.grid_points
         log(
             f"margin {spec.name} ({spec.hash()}): {spec.parameter} over [{spec.low:g}, "
             f"{spec.high:g}] for {len(spec.controllers)} controllers x {len(points)} grid "
             f"point{'s' if len(points) > 1 else ''}"
-            + (f"; resuming from {len(done)} stored runs in {out_dir}" if done else ""),
+            + (f"; resuming from {len(done)} stored runs in {store.out_dir}" if done else ""),
             flush=True,
         )
         if replicates_repeat(spec):
@@ -140,23 +114,20 @@ class MarginStudy:
             Search((g, c), spec.top) for g in range(len(spec.grid_points)) for c in spec.controllers
         ]
         by_key = {s.key: s for s in searches}
-        first_trial = len(spec.grid_points) * stride(spec)  # the samples of trial 0
         for (sample, c), row in done.items():
-            if sample < first_trial and (sample // stride(spec), c) in by_key:
-                g, p = divmod(sample, stride(spec))
+            g, p = divmod(sample, spec.top + 1)  # trial 0's samples: g a grid point
+            if (g, c) in by_key:
                 by_key[g, c].results[p] = is_stable(spec, row)
         for s in searches:
             s.settle()
         return searches
 
     def task(self, search, position, trial=0):
-        spec = self.spec
-        g, c = search.key
-        point = spec.grid_points[g]
-        values, gains = spec.task(point, c, position, trial)
+        (g, c), spec = search.key, self.spec
+        values, gains = spec.task(spec.grid_points[g], c, position, trial)
         # A list-valued grid value is stored as columns path[0], path[1], ... (a campaign's).
         columns = {"search": g, "value": spec.value(position), "trial": trial}
-        columns.update(grid_columns(point))
+        columns.update(grid_columns(spec.grid_points[g]))
         run = resolve_task_run(spec.scenario, c, gains, values)
         return Task(run, sample_of(spec, g, position, trial), columns)
 
@@ -192,10 +163,9 @@ class MarginStudy:
         from ...reporting.tables import rows_to_markdown
         from .report import margin_rows, write_report
 
-        spec, log = self.spec, session.log
+        spec, log, wall = self.spec, session.log, session.wall
         by_key = {(r["sample"], r["controller"]): r for r in rows}
         margins = margin_rows(spec, self.searches(by_key), by_key)
-        wall = session.wall
         paths = write_report(spec, margins, rows, out_dir, wall, *self.figures, session.reused)
         log(rows_to_markdown(margins), flush=True)  # the margins, one line per search
         log(f"wrote {', '.join(paths)}", flush=True)

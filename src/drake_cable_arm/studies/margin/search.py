@@ -1,17 +1,9 @@
-"""The bisection of one stability boundary, on integer positions, independent of how the runs
-are made.
-
-A search runs over positions 0 .. ``top`` (an integer parameter: its values from the range's
-low end; a float one: a dyadic grid fine enough for its tolerance, see ``MarginSpec``). Its
-two ends are evaluated first: a single boundary must lie between them (one end stable, the
-other not), else the search ends there and says so. Then it bisects the bracket [stable side,
-unstable side] until the two are adjacent positions.
-
-``run_searches`` drives many searches in rounds: each round asks every open search for the
-midpoint of its bracket and, when there are more workers than open searches, for the midpoints
-of the next levels as well (speculation). It then walks every search down its bracket with the
-results it has. The path taken is the plain bisection's, so the answer, and every position it
-rests on, is the same whatever the number of workers; speculation only spends idle workers.
+"""The bisection of one stability boundary on integer positions 0 .. ``top``, independent of
+how the runs are made (docs/margin.md). Its two ends are evaluated first: a single boundary
+must lie between them (one end stable, the other not), else the search ends there and says so;
+then it bisects the bracket [stable side, unstable side] until the two are adjacent. ``asks``
+gives every open search's midpoint and, with more workers than open searches, those of the next
+levels (speculation): the path taken is plain bisection's whatever the number of workers.
 """
 
 import math
@@ -20,17 +12,10 @@ from dataclasses import dataclass, field
 
 @dataclass
 class Search:
-    """One boundary search over positions 0 .. top.
-
-    Attributes:
-        key: what the caller knows it by (e.g. (grid point, controller)).
-        top: the last position.
-        stable: the position on the stable side of the bracket (None: not known yet / none).
-        unstable: the position on the unstable side (None likewise).
-        outcome: "" while open, then "boundary", "stable" (the whole range), "unstable"
-            (the whole range) or "not single" (stable at neither end... see ``settle``).
-        results: {position: stable?} of every position evaluated.
-    """
+    """One boundary search over positions 0 .. top, known as ``key`` (e.g. (grid point,
+    controller)): the bracket's ``stable`` and ``unstable`` sides (None: not known yet, or
+    none); ``outcome`` "" while open, then "boundary", "stable" or "unstable" (the whole
+    range); ``results`` {position: stable?} of every position evaluated."""
 
     key: object
     top: int
@@ -65,31 +50,25 @@ class Search:
         return out
 
     def settle(self):
-        """Walks down the bracket with the results known (True: it moved or ended)."""
+        """Walks down the bracket as far as the results known take it."""
         if not self.open or 0 not in self.results or self.top not in self.results:
-            return False
-        moved = False
+            return
         if self.stable is None and self.unstable is None:
             low, high = self.results[0], self.results[self.top]
-            if low and high:
-                self.outcome, self.stable = "stable", self.top
-                return True
-            if not low and not high:
-                self.outcome, self.unstable = "unstable", 0
-                return True
+            if low == high:  # no single boundary in the range
+                self.outcome = "stable" if low else "unstable"
+                self.stable, self.unstable = (self.top, None) if low else (None, 0)
+                return
             self.stable, self.unstable = (0, self.top) if low else (self.top, 0)
-            moved = True
         while abs(self.unstable - self.stable) > 1:
             m = midpoint(self.stable, self.unstable)
             if m not in self.results:
-                return moved
+                return
             if self.results[m]:
                 self.stable = m
             else:
                 self.unstable = m
-            moved = True
         self.outcome = "boundary"
-        return True
 
 
 def midpoint(a, b):
