@@ -4,7 +4,7 @@ kept whole (``figure_style.save(tight=True)``):
 - ``objective.png``: the objective of every simulated candidate per generation, the best so
   far and the start;
 - ``convergence.png``: per CMA-ES run the best and median objective and the step size per
-  generation (``studies.tune.convergence``'s records);
+  generation (``studies.tune.search``'s records);
 - ``errors.png``: the tracking errors with the start and the tuned gains (where the tune kept
   their traces).
 
