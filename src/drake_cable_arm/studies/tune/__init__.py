@@ -25,13 +25,7 @@ __all__ = ["StudySpec", "TuneSpec", "load_tune_file", "run_tune_file"]
 
 
 def run_tune_file(
-    spec_ref,
-    out_dir,
-    workers=None,
-    scheduler=None,
-    log=print,
-    budget=None,
-    first_run_check=False,
+    spec_ref, out_dir, workers=None, scheduler=None, log=print, budget=None, first_run_check=False
 ):
     """Runs the tune or study ``spec_ref`` (a built-in name or a YAML file) into ``out_dir``:
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
@@ -40,8 +34,9 @@ def run_tune_file(
     tuned scenario first when its arm or simulator block is new (``loop.first_run``). Returns
     the TuneResults."""
     from ...reporting.study_pages import write_tune_page
-    from ..driver import make_store, open_store
-    from .run import TuneStudy, identify, prepare
+    from ..driver import make_store, open_store, run_study
+    from .report import write_outputs
+    from .run import TuneStudy, prepare
     from .state import EVALUATIONS
     from .study import write_study
 
@@ -59,12 +54,10 @@ def run_tune_file(
             )
         for t in tunes:
             t.budget = t.raw["budget"] = budget
-    problems = [prepare(t) for t in tunes]
+    problems = [prepare(t) for t in tunes]  # each with its identity: every input's content
     # A study's tune folder is named by the controller's name (a plain file name), never by
     # its reference, which may be a path.
     folders = [inside(out_dir, controller_name(t.controller)) if study else out_dir for t in tunes]
-    for t, problem in zip(tunes, problems):  # the identity holds every input file's content
-        identify(t, problem)
     for t, problem, folder in zip(tunes, problems, folders):  # another tune, or this one
         make_store(TuneStudy(t, problem), folder).check()  # edited: refused now
     if first_run_check:
@@ -72,8 +65,24 @@ def run_tune_file(
 
         for problem in problems:
             check(problem.run, log=log)
+
+    def run_tunes():
+        results = []
+        for t, problem, folder in zip(tunes, problems, folders):
+            run = {"workers": workers, "scheduler": scheduler, "log": log}
+            results.append(result := run_study(TuneStudy(t, problem), folder, **run))
+            write_outputs(result, folder)
+            write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
+            log(
+                f"{t.controller}: objective {result.start_objective:.6g} (start) -> "
+                f"{result.best_objective:.6g} (tuned) in {result.wall_time:.0f} s; "
+                f"wrote {os.path.join(folder, 'best_gains.yaml')}",
+                flush=True,
+            )
+        return results
+
     if not study:  # the driver probes the scheduler and locks the tune's folder
-        return _run(tunes, problems, folders, workers, scheduler, log)
+        return run_tunes()
     if hasattr(scheduler, "probe"):
         scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
     with FolderLock(out_dir, "--out"):  # a study's; each tune's folder in it by the driver
@@ -85,28 +94,8 @@ def run_tune_file(
             SimpleNamespace(kind="tune", name=name, table=EVALUATIONS, keys=(), identity=identity),
             out_dir,
         )
-        results = _run(tunes, problems, folders, workers, scheduler, log)
+        results = run_tunes()
         text = write_study(spec, results, out_dir, time.perf_counter() - start)
         write_tune_page(out_dir, f"tune study {spec.name}")
         log(text, flush=True)
-    return results
-
-
-def _run(tunes, problems, folders, workers, scheduler, log):
-    from ...reporting.study_pages import write_tune_page
-    from .report import write_outputs
-    from .run import tune
-
-    results = []
-    for t, problem, folder in zip(tunes, problems, folders):
-        result = tune(t, folder, workers, scheduler, log, problem)
-        write_outputs(result, folder)
-        write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
-        log(
-            f"{t.controller}: objective {result.start_objective:.6g} (start) -> "
-            f"{result.best_objective:.6g} (tuned) in {result.wall_time:.0f} s; "
-            f"wrote {os.path.join(folder, 'best_gains.yaml')}",
-            flush=True,
-        )
-        results.append(result)
     return results

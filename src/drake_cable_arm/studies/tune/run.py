@@ -23,7 +23,6 @@ from ...files import atomic_write
 from ...scenario import load_scenario, resolve_run
 from ..campaign import make_sample
 from ..campaign.spec import make_campaign
-from ..driver import run_study
 from ..evaluate import Task
 from ..identity import input_digests, input_files
 from .objective import candidate_objective, metric_summary
@@ -66,13 +65,24 @@ class Problem:
     unmodified: object  # the scenario as named, nothing set
     samples: list  # [(sample index, its Scenario)]
     held_out: list  # the same for the held-out samples
-    space: SearchSpace
-    start: dict  # the start gains mapping
+    space: SearchSpace  # its ``start``: the start gains mapping
     condition: Optional[GainFilter]
     popsize: int
-    generations: int
-    num_joints: int
-    run: object = None  # the RunSpec of the start on the tuned scenario
+    run: object  # the RunSpec of the start on the tuned scenario
+
+    @property
+    def generations(self):
+        """The generations of the first CMA-ES run (``search.plan``: of run r)."""
+        per = self.spec.runs_per_candidate
+        return (self.spec.budget - per) // (self.popsize * per)
+
+    @property
+    def start(self):
+        return self.space.start
+
+    @property
+    def num_joints(self):
+        return self.space.num_joints
 
     def gains(self, mapping):
         """The validated gains object of ``mapping`` (ValueError if a limit is broken)."""
@@ -136,24 +146,13 @@ def prepare(spec) -> Problem:
     if spec.held_out:
         held_out = _samples(_campaign(spec, spec.held_out.seed, spec.held_out.samples), n, spec)
     popsize = spec.popsize or Optimizer.default_popsize(space.dimension)
-    per = spec.runs_per_candidate
-    generations = (spec.budget - per) // (popsize * per)
+    samples = _samples(tuning, n, spec)
     problem = Problem(
-        spec,
-        tuning.scenario,
-        unmodified,
-        _samples(tuning, n, spec),
-        held_out,
-        space,
-        space.start,
-        condition,
-        popsize,
-        generations,
-        n,
-        run,
+        spec, tuning.scenario, unmodified, samples, held_out, space, condition, popsize, run
     )
     check_search_can_move(problem, where)
-    if generations < 1:
+    per = spec.runs_per_candidate
+    if problem.generations < 1:
         raise ConfigError(
             f"{where}budget = {spec.budget} is too small: the start and one "
             f"generation of {popsize} candidates x {per} runs need "
@@ -161,6 +160,10 @@ def prepare(spec) -> Problem:
             path="budget",
             file=spec.source or None,
         )
+    # The identity: the SHA-256 of every file the tune reads (its scenario chain, URDF and
+    # gains files, the plug-in module, a start gains file), part of its digest.
+    files = input_files(spec.scenario, problem.scenario, [spec.controller], [spec.start])
+    spec.inputs = input_digests(files)
     return problem
 
 
@@ -278,14 +281,6 @@ class TuneResult:
     best_key: tuple = (0, 0)  # (generation, candidate) of the best gains
 
 
-def identify(spec, problem):
-    """Sets ``spec.inputs``, the SHA-256 of every file the tune reads (its scenario chain,
-    URDF and gains files, the plug-in module, a start gains file): part of its digest."""
-    spec.inputs = input_digests(
-        input_files(spec.scenario, problem.scenario, [spec.controller], [spec.start])
-    )
-
-
 class TuneStudy:
     """A tune as a ``driver.Study``: the start, then CMA-ES generation by generation (each a
     round of tasks), every generation stored whole as its own part (``state``), replayed from
@@ -367,18 +362,6 @@ class TuneStudy:
         )
         result.wall_time = session.wall
         return result
-
-
-def tune(
-    spec, out_dir, workers=None, scheduler=None, log=print, problem=None, first_run_check=False
-) -> TuneResult:
-    """Runs (or continues) the tune ``spec`` into ``out_dir``; returns the TuneResult."""
-    problem = problem or prepare(spec)
-    if not spec.inputs:
-        identify(spec, problem)
-    study = TuneStudy(spec, problem)
-    run = {"workers": workers, "scheduler": scheduler, "log": log}
-    return run_study(study, out_dir, first_run_check=first_run_check, **run)
 
 
 def _result(problem, rows):
