@@ -239,7 +239,9 @@ def test_a_study_compares_every_arm_on_the_same_held_out_samples_with_scipy(tmp_
                 arms.setdefault(label, {})[r["sample"]] = r
     assert all(sorted(v) == list(range(6)) for v in arms.values())
     # The same held-out arms for both tunes: sample i is the same scenario whatever the tune.
-    first, second = (r.problem.held_out for r in results)
+    from drake_cable_arm.studies.evaluate import scenario_text
+
+    first, second = ([(i, scenario_text(s)) for i, s in r.problem.held_out] for r in results)
     assert first == second and len({text for _, text in first}) == 6
 
     def metric(label, m):

@@ -378,15 +378,9 @@ def _result(problem, rows):
             mapping[k] = [float(best[f"gains.{k}[{j}]"]) for j in range(len(v))]
         else:
             mapping[k] = float(best[f"gains.{k}"])
-    return TuneResult(
-        problem,
-        rows,
-        sorted(history.items()),
-        start["objective"],
-        best["objective"],
-        mapping,
-        best_key=(best["generation"], best["candidate"]),
-    )
+    key, history = (best["generation"], best["candidate"]), sorted(history.items())
+    start, best_value = start["objective"], best["objective"]
+    return TuneResult(problem, rows, history, start, best_value, mapping, best_key=key)
 
 
 def compare(problem, result, runner, out_dir, log):

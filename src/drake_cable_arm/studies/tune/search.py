@@ -119,18 +119,10 @@ class RunRecord:
                 self.best, self.best_key, self.best_x = v, (generation, k + 1), candidates[k].x
         previous = self.generations[-1]["best"] if self.generations else math.inf
         eligible = [v for v, ok in zip(values, feasible) if ok]
-        self.generations.append(
-            {
-                "restart": self.restart,
-                "generation": generation,
-                "restart_generation": len(self.generations) + 1,
-                "simulations": simulations,
-                "best": min([previous] + eligible),
-                "median": float(np.median(values)),
-                "sigma": optimizer.sigma,
-                "popsize": self.popsize,
-            }
-        )
+        row = dict(restart=self.restart, generation=generation)
+        row.update(restart_generation=len(self.generations) + 1, simulations=simulations)
+        row.update(best=min([previous] + eligible), median=float(np.median(values)))
+        self.generations.append(dict(row, sigma=optimizer.sigma, popsize=self.popsize))
         reasons = {str(k): v for k, v in optimizer.es.stop().items()}  # pycma's criteria met
         bests = [g["best"] for g in self.generations]
         self.stopped = (
