@@ -142,11 +142,10 @@ def prepare(spec) -> Problem:
             condition = GainFilter(spec.controller, spec.gain_condition)
     except ConfigError as err:
         raise _within(err, spec) from None
-    held_out = []
+    samples, held_out = _samples(tuning, n, spec), []
     if spec.held_out:
         held_out = _samples(_campaign(spec, spec.held_out.seed, spec.held_out.samples), n, spec)
     popsize = spec.popsize or Optimizer.default_popsize(space.dimension)
-    samples = _samples(tuning, n, spec)
     problem = Problem(
         spec, tuning.scenario, unmodified, samples, held_out, space, condition, popsize, run
     )
@@ -196,18 +195,17 @@ def _campaign(spec, seed, samples):
 
 def _samples(campaign, num_joints, spec):
     """[(sample index, its Scenario)] of every sample (without vary: the scenario)."""
-    out = []
-    for i in range(campaign.num_samples):
-        try:
-            out.append((i, make_sample(campaign, i, num_joints).scenario))
-        except ValueError as err:
-            field = getattr(err, "path", None) or ""  # the sample's field: vary.<path>
-            raise ConfigError(
-                f"{spec.source}: robust.vary: {err}" if spec.source else f"robust.vary: {err}",
-                path="robust." + field if field.startswith("vary") else "robust.vary",
-                file=getattr(err, "file", None) or spec.source or None,
-            ) from None
-    return out
+    try:
+        return [
+            (i, make_sample(campaign, i, num_joints).scenario) for i in range(campaign.num_samples)
+        ]
+    except ValueError as err:
+        field = getattr(err, "path", None) or ""  # the sample's field: vary.<path>
+        raise ConfigError(
+            f"{spec.source}: robust.vary: {err}" if spec.source else f"robust.vary: {err}",
+            path="robust." + field if field.startswith("vary") else "robust.vary",
+            file=getattr(err, "file", None) or spec.source or None,
+        ) from None
 
 
 def check_search_can_move(problem, where=""):
