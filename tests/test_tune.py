@@ -344,3 +344,28 @@ def test_runs_carry_their_verdict_and_a_folder_without_it_continues_its_own_colu
     assert resumed.best == whole.best
     last = pq.read_table(parts[-1])
     assert not [n for n in last.schema.names if n.startswith("verdict")]
+
+
+def test_a_tunes_tasks_carry_runs_resolved_in_the_parent(tmp_path):
+    """A worker gets a whole RunSpec (the sample's arm, the candidate's gains, checked), never
+    scenario text to parse and resolve again."""
+    from drake_cable_arm.scenario.run_spec import RunSpec
+    from drake_cable_arm.studies.evaluate import Task
+    from drake_cable_arm.studies.tune import load_tune_file
+    from drake_cable_arm.studies.tune.run import prepare
+
+    problem = prepare(load_tune_file(write_spec(str(tmp_path))))
+    # search k1 [0.1, 10] (log: 0.1 * 100^0.5 = 1), k4 [0, 20] (linear: 10), Mbar[j] log
+    mapping = problem.space.mapping([0.5, 0.5, 0.0, 1.0])
+    tasks = problem.tasks(mapping, {"restart": 0, "generation": 1, "candidate": 2})
+    assert [t.sample for t in tasks] == [0, 1]
+    masses = set()
+    for task in tasks:
+        assert isinstance(task, Task) and isinstance(task.run, RunSpec)
+        gains = task.run.gains_mapping()
+        assert_allclose(gains["k1"], [1.0, 1.0], rtol=1e-12)
+        assert_allclose(gains["k4"], [10.0, 10.0], rtol=1e-12)
+        assert_allclose(gains["Mbar"], [0.003, 0.1], rtol=1e-12)
+        assert task.columns["candidate"] == 2 and task.run.duration == 0.6
+        masses.add(task.run.scenario.plant.payload_mass)
+    assert len(masses) == 2 and all(0.0 <= m <= 1.0 for m in masses)  # two drawn arms
