@@ -1,4 +1,4 @@
-"""The CMA-ES runs of a tune (docs/tuning.md: the search, when a run stops, restarts, resume):
+"""The CMA-ES runs of a tune (docs/tuning.md, "The search", "When a tune stops"):
 pycma driven ask/tell, each run stopped by its criteria, what is stored replayed, what is not
 run.
 

@@ -1,9 +1,9 @@
-"""A tune on disk (docs/tuning.md, "Resume"): the study store (``studies.store``) of kind
-``tune``, ``DIR/tune.json`` and ``DIR/evaluations.parquet/part-<g>.parquet``, one part per
-generation (0: the start), each written whole, atomically, stamped with the SPEC's hash: every
-run's row with its candidate's normalised coordinates ``x<k>``, objective and gains. The parts
-are the whole state (the optimiser is replayed from them, ``search.Optimizer.replay``): nothing
-is pickled or unpickled; the generations stored are the parts 0, 1, ... present without a gap.
+"""A tune on disk (docs/tuning.md, "Output and resuming"): the study store (``studies.store``)
+of kind ``tune``, ``DIR/tune.json`` and ``DIR/evaluations.parquet/part-<g>.parquet``, one part
+per generation (0: the start), each written whole, atomically, stamped with the SPEC's hash:
+every run's row with its candidate's normalised coordinates ``x<k>``, objective and gains. The
+parts are the whole state (the optimiser is replayed from them, ``search.Optimizer.replay``):
+nothing is pickled or unpickled; the generations stored are the parts 0, 1, ... without a gap.
 """
 
 import math
