@@ -158,7 +158,7 @@ def test_summaries_count_each_cause():
 
 def test_a_tune_stops_on_an_integrator_failure_and_scores_the_others():
     from drake_cable_arm.studies.tune.objective import DIVERGED_COST, run_cost
-    from drake_cable_arm.studies.tune.run import stop_on_integrator
+    from drake_cable_arm.studies.tune.search import stop_on_integrator
     from drake_cable_arm.studies.tune.spec import Objective
 
     closed = {"sample": 0, "controller": "sm_sta", "diverged": True, "failure": "closed_loop"}

@@ -26,9 +26,9 @@ from ..campaign.spec import make_campaign
 from ..evaluate import Task
 from ..identity import input_digests, input_files
 from .objective import candidate_objective, metric_summary
-from .search import Candidate, Optimizer, plan, search, stop_on_integrator, task_key
+from .search import Candidate, Optimizer, evaluate, plan, search
 from .space import SearchSpace
-from .state import EVALUATIONS, TuneState, candidate_rows, uniform
+from .state import EVALUATIONS, TuneState, uniform
 
 # Controllers whose paper derives a gain condition, and the check that states it.
 CONDITIONS = {"cnftsm_sta": check_gain_condition}
@@ -329,11 +329,8 @@ class TuneStudy:
         total = sum(p[3] for p in plan(problem)) + 1
         if self.stored == 0:
             start = Candidate(problem.space.position(problem.start), problem.start, "")
-            tasks = problem.tasks(problem.start, {"restart": 0, "generation": 0, "candidate": 0})
-            done = yield tasks
-            runs = stop_on_integrator([done[task_key(t)] for t in tasks])
-            value, why = problem.objective(runs), problem.refusal(problem.start)
-            state.save(0, uniform(candidate_rows(0, 0, start, runs, value, not why, 0)))
+            why = problem.refusal(problem.start)
+            (value,), _ = yield from evaluate(problem, state, 0, 0, [start], feasible=not why)
             log(
                 f"[1/{total}] start: objective {value:.6g}"
                 + (f" ({why}: not eligible as best)" if why else ""),

@@ -205,25 +205,11 @@ def search(problem, state, log, stored, total, columns):
                 feasible = [bool(r["feasible"]) for r in firsts]
             else:
                 candidates = optimizer.ask(problem.candidate, spec.max_tries)
-                keys = {"restart": restart, "generation": generation}
-                tasks = [
-                    t
-                    for k, c in enumerate(candidates)
-                    if not c.refused
-                    for t in problem.tasks(c.mapping, dict(keys, candidate=k + 1))
-                ]
-                done = yield tasks
-                results = iter(stop_on_integrator([done[task_key(t)] for t in tasks]))
-                rows, values = [], []
-                for k, c in enumerate(candidates):
-                    runs = [] if c.refused else [next(results) for _ in problem.samples]
-                    values.append(REFUSED_COST if c.refused else problem.objective(runs))
-                    rows += candidate_rows(
-                        generation, k + 1, c, runs, values[-1], not c.refused, restart
-                    )
+                values, ran = yield from evaluate(
+                    problem, state, restart, generation, candidates, columns
+                )
                 optimizer.tell(candidates, values)
-                state.save(generation, uniform(rows, columns))
-                ran, feasible = len(tasks), [not c.refused for c in candidates]
+                feasible = [not c.refused for c in candidates]
             simulations += ran
             record.add(generation, simulations, values, feasible, candidates, optimizer, spec.stop)
             if generation >= stored:
@@ -239,6 +225,28 @@ def search(problem, state, log, stored, total, columns):
             generation += 1
         records.append(record)
     return records, generation
+
+
+def evaluate(problem, state, restart, generation, candidates, columns=None, feasible=None):
+    """Runs one generation's ``candidates`` (from 1; the start alone: 0) as ``search`` does,
+    stores its part and returns (the objectives, the runs made)."""
+    first, keys = int(generation > 0), {"restart": restart, "generation": generation}
+    tasks = [
+        t
+        for k, c in enumerate(candidates, first)
+        if not c.refused
+        for t in problem.tasks(c.mapping, dict(keys, candidate=k))
+    ]
+    done = yield tasks
+    results = iter(stop_on_integrator([done[task_key(t)] for t in tasks]))
+    rows, values = [], []
+    for k, c in enumerate(candidates, first):
+        runs = [] if c.refused else [next(results) for _ in problem.samples]
+        values.append(REFUSED_COST if c.refused else problem.objective(runs))
+        ok = not c.refused if feasible is None else feasible
+        rows += candidate_rows(generation, k, c, runs, values[-1], ok, restart)
+    state.save(generation, uniform(rows, columns))
+    return values, len(tasks)
 
 
 def task_key(task):
