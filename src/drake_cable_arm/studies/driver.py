@@ -1,25 +1,15 @@
 """The one driver of every study kind (reproduce, campaign, margin, tune): what they share is
-here, once; a kind says only what is its own (a ``Study``).
+here, once; a kind says only what is its own (a ``Study``). See docs/campaigns.md.
 
-``run_study(study, out_dir, workers=..., scheduler=..., log=..., first_run_check=...)``:
-
-1. probes the scheduler (an unreachable one is refused before the folder is claimed);
-2. takes the folder's lock (``files.FolderLock``: a symbolic link, or a folder another
-   process holds, is refused) and opens the study's store (``store.StudyStore``: the manifest
-   with the study's identity, its hash and the SHA-256 of every input file; a folder of
-   another kind or study, an edited input, a damaged manifest are refused by name);
-3. verifies every stored part (damaged, foreign, lacking a column, outside the plan: refused
-   by name) and reads the rows done;
-4. runs the first-run integrator check (``loop.first_run``) when asked;
-5. asks the study for tasks round by round (``ask(done)``: a plan-only study returns every
-   missing task once, a search the next round from the rows done so far, None when it is
-   finished) and runs them on the ``Runner`` (a spawned pool, or Dask), storing each row in
-   batches of ``BATCH_ROWS`` rows or ``BATCH_SECONDS`` s (whole parts only: a SIGINT or SIGTERM
-   keeps every finished row), with a progress line per row;
-6. hands every row to ``study.report``, within the lock.
-
-A resume replays the same path: the study asks again from the rows stored, and only what is
-missing runs.
+``run_study(study, out_dir, workers=..., scheduler=..., log=..., first_run_check=...)``
+probes the scheduler (before the folder is claimed), takes the folder's lock
+(``files.FolderLock``), opens and verifies the study's store (``store.StudyStore``), runs the
+first-run integrator check (``loop.first_run``) when asked, asks the study for tasks round by
+round (``ask(done)``: every missing task once for a plan, the next round for a search, None when
+finished) and runs them on the ``Runner``, storing the rows in whole parts of ``BATCH_ROWS``
+rows or every ``BATCH_SECONDS`` s (a SIGINT or SIGTERM keeps every finished row) with a
+progress line per row, then hands every row to ``study.report``, within the lock. A resume
+replays the same path: only what is missing runs.
 """
 
 import os
@@ -56,38 +46,53 @@ class Study(Protocol):
     def identity(self) -> tuple:
         """(hash, canonical text, {input file: SHA-256})."""
 
-    def schema(self):
-        """The pyarrow schema of every part (without it: each part typed by its rows)."""
-
-    def expected(self):
-        """{key tuple} a stored record may have (without it: any); another is refused."""
-
     def first_runs(self) -> list:
         """The RunSpecs the first-run integrator check runs."""
 
     def opened(self, store, done, log):
-        """Called once the folder is claimed (``store``), with the rows stored: the heading
-        line."""
+        """Called once the folder is claimed, with the rows stored: the heading line."""
 
     def ask(self, done, workers):
         """The next tasks (none of them in ``done``, {key: row}), or None when finished."""
 
     def progress(self, row) -> str:
-        """What the progress line says of a finished row ("": nothing, for a study whose
-        ``total`` is None)."""
+        """What the progress line says of a finished row ("": nothing)."""
 
     def report(self, rows, out_dir, session):
         """Writes the study's outputs from every row; returns what the caller gets back."""
 
 
-# What a study may add (the driver's default in brackets): ``shared``, ``stamp_column``,
-# ``infer`` (the store's; [False, None, True]); ``required`` ((columns, why) every part must
-# hold [none]); ``order(row)`` (the rows merged into one part in this order [not merged]);
-# ``worker`` (what a worker runs of a task [``evaluate.evaluate_task``]); ``record(task,
-# result)`` (the row stored of a worker's result [the result]); ``write_part(store, rows)``
-# (how a batch is stored [one part]); ``batch_rows`` [BATCH_ROWS]; ``progress_file`` (where
-# the progress lines go [sys.stderr]; None: stdout); ``interrupted(err, tasks)`` (says what
-# a SIGINT or SIGTERM left done, ``err.report``, before it is raised on).
+# What a study may add, and the driver's default: the store's ``shared``, ``stamp_column``,
+# ``infer``; ``schema()`` (every part's pyarrow schema), ``expected()`` ({key tuple} a stored
+# record may have), ``required`` ((columns, why) every part must hold); ``order(row)`` (the
+# rows merged into one part in this order); ``worker`` (what a worker runs of a task);
+# ``record(task, result)`` (the row stored of a result); ``write_part(store, rows)`` (how a
+# batch is stored); ``batch_rows``; ``progress_file`` (None: stdout; default sys.stderr);
+# ``interrupted(err, tasks)`` (sets ``err.report`` before a SIGINT or SIGTERM is raised on).
+OPTIONAL = dict.fromkeys(
+    ("stamp_column", "schema", "expected", "required", "order", "worker", "record")
+    + ("write_part", "interrupted")
+)
+OPTIONAL.update(shared=False, infer=True, batch_rows=BATCH_ROWS)
+
+
+def _hook(study, name):
+    return getattr(study, name, OPTIONAL[name])
+
+
+def capped_workers(asked, work=None, log=None, flag="--workers"):
+    """How many local workers run ``work`` tasks (None: any number) when ``asked`` for (None:
+    one per CPU): at most one per CPU and one per task; ``log`` gets a note when that is fewer
+    than ``asked``."""
+    cpus = os.cpu_count() or 1
+    workers = max(1, min(asked or cpus, cpus, work or asked or cpus))
+    if asked is not None and workers < asked and log:
+        log(
+            f"{flag} {asked}: using {workers} (at most one per CPU, {cpus}, and one per run to "
+            f"do{f', {work}' if work else ''})",
+            flush=True,
+        )
+    return workers
 
 
 class Runner:
@@ -100,11 +105,12 @@ class Runner:
 
         with Runner(workers=2) as runner:
             rows = runner.map([RunTask(text, "sm_sta", {"k1": [2.0]}, 0), ...])
+
+    ``work``: how many tasks there are at most at once (the pool is no larger); ``log``: where
+    a note goes when ``workers`` is capped (by the work or the CPUs).
     """
 
     def __init__(self, workers=None, scheduler=None, work=None, log=None):
-        """``work``: how many tasks there are at most at once (the pool is no larger);
-        ``log``: where a note goes when ``workers`` is capped (by the work or the CPUs)."""
         if workers is not None and (
             isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
         ):
@@ -112,17 +118,12 @@ class Runner:
                 f"--workers {workers!r} is not allowed: must be a whole number >= 1",
                 path="--workers",
             )
-        cpus = os.cpu_count() or 1
-        wanted = workers or cpus
-        self.workers = max(1, min(wanted, cpus, work or wanted))
-        if workers is not None and self.workers < workers and scheduler is None and log:
-            log(
-                f"--workers {workers}: using {self.workers} (at most one per CPU, {cpus}, "
-                f"and one per run to do{f', {work}' if work else ''})",
-                flush=True,
-            )
-        self.scheduler = scheduler
-        self._pool = None
+        self.asked, self.scheduler, self.log, self._pool = workers, scheduler, log, None
+        self._cap(work)
+
+    def _cap(self, work):
+        log = self.log if self.scheduler is None else None  # Dask's workers are the cluster's
+        self.workers = capped_workers(self.asked, work, log)
 
     def __enter__(self):
         if self.scheduler is not None:
@@ -151,53 +152,41 @@ class Runner:
         return self._pool.map(fn, [(task,) for task in tasks], on_row)
 
 
-class Session:
+class Session(Runner):
     """A study's run under way, as ``report`` sees it: its store, the rows stored when it
-    began (``reused``), its wall time so far, and ``map`` (the runner, started when first
-    needed)."""
+    began (``reused``), its wall time so far, and ``map`` (a Runner whose pool starts when
+    first needed; ``workers`` is 1 until then)."""
 
     def __init__(self, store, workers, scheduler, log):
-        self.store = store
-        self.log = log
-        self.reused = 0
-        self.start = time.perf_counter()
-        self._args = (workers, scheduler)
-        self._runner = None
+        super().__init__(workers, scheduler)
+        self.store, self.log, self.reused, self.start = store, log, 0, time.perf_counter()
+        self.workers = 1
 
     @property
     def wall(self):
         return time.perf_counter() - self.start
 
     def runner(self, work=None):
-        if self._runner is None:
-            workers, scheduler = self._args
-            self._runner = Runner(workers, scheduler, work=work, log=self.log).__enter__()
-            where = f"Dask at {scheduler} (" if scheduler is not None else ""
-            plural = "s" if self._runner.workers > 1 else ""
+        if self._pool is None:
+            self._cap(work)
+            self.__enter__()
+            where = f"Dask at {self.scheduler} (" if self.scheduler is not None else ""
             self.log(
-                f"running {f'{work} runs ' if work else ''}on {where}{self._runner.workers} "
-                f"worker{plural}{')' if scheduler is not None else ''}",
+                f"running {f'{work} runs ' if work else ''}on {where}{self.workers} "
+                f"worker{'s' if self.workers > 1 else ''}{')' if where else ''}",
                 flush=True,
             )
-        return self._runner
-
-    @property
-    def workers(self):
-        return self._runner.workers if self._runner is not None else 1
+        return self
 
     def map(self, tasks, on_row=None, fn=None):
-        return self.runner().map(tasks, on_row, fn)
-
-    def close(self, *exc):
-        runner, self._runner = self._runner, None
-        if runner is not None:
-            runner.__exit__(*exc)
+        return Runner.map(self.runner(), tasks, on_row, fn)
 
 
 def make_store(study, out_dir):
     """The study's store in ``out_dir``, not opened yet (``check`` refuses what ``open``
     would, writing nothing)."""
     digest, canonical, inputs = study.identity()
+    names = ("shared", "stamp_column", "infer")
     store = StudyStore(
         out_dir,
         study.kind,
@@ -207,22 +196,27 @@ def make_store(study, out_dir):
         canonical=canonical,
         table=study.table,
         keys=study.keys,
-        shared=getattr(study, "shared", False),
-        stamp_column=getattr(study, "stamp_column", None),
-        infer=getattr(study, "infer", True),
+        **{n: _hook(study, n) for n in names},
     )
-    store.schema = study.schema() if hasattr(study, "schema") else None
+    schema = _hook(study, "schema")
+    store.schema = schema() if schema else None
+    return store
+
+
+def check_store(study, out_dir):
+    """The study's store in ``out_dir``, checked and verified (what ``open_store`` refuses,
+    refused: see the module docstring), not opened: nothing is written."""
+    store = make_store(study, out_dir)
+    store.check()
+    expected = _hook(study, "expected")
+    store.verify(expected() if expected else None, _hook(study, "required"))
     return store
 
 
 def open_store(study, out_dir):
-    """The study's store in ``out_dir``, claimed and verified (see the module docstring)."""
-    store = make_store(study, out_dir)
-    if store.open():
-        store.verify(study.expected() if hasattr(study, "expected") else None)
-        required = getattr(study, "required", None)
-        if required:
-            store.require(*required)
+    """The study's store in ``out_dir``, checked, verified, then claimed."""
+    store = check_store(study, out_dir)
+    store.open()
     return store
 
 
@@ -244,38 +238,33 @@ def run_study(study, out_dir, *, workers=None, scheduler=None, log=print, first_
             session.reused = len(done)
             study.opened(store, done, log)
             _run_rounds(study, session, done)
-            order = getattr(study, "order", None)
-            rows = store.merge(order) if order is not None else store.read()
-            return study.report(rows, out_dir, session)
+            order = _hook(study, "order")
+            return study.report(store.merge(order) if order else store.read(), out_dir, session)
         finally:
-            session.close(*sys.exc_info())
+            session.__exit__(*sys.exc_info())
 
 
 def _run_rounds(study, session, done):
-    store, log = session.store, session.log
-    total, already = study.total, len(done)
-    batch, state = [], {"flushed": time.monotonic(), "shown": 0.0}
-    start = time.monotonic()
+    store, log, total, already = session.store, session.log, study.total, len(done)
     where = getattr(study, "progress_file", sys.stderr)
-    record = getattr(study, "record", None)
-    write = getattr(study, "write_part", None)
+    record, write = _hook(study, "record"), _hook(study, "write_part") or StudyStore.write_part
+    batch, start = [], time.monotonic()
+    state = {"flushed": start, "shown": 0.0}
 
     def flush():
-        write(store, batch) if write is not None else store.write_part(batch)
+        write(store, batch)
         batch.clear()
         state["flushed"] = time.monotonic()
 
     def on_row(index, result):
-        row = record(tasks[index], result) if record is not None else result
+        row = record(tasks[index], result) if record else result
         done[store.key(row)] = row
         batch.append(row)
         now = time.monotonic()
-        limit = getattr(study, "batch_rows", BATCH_ROWS)
-        if len(batch) >= limit or now - state["flushed"] >= BATCH_SECONDS:
+        if len(batch) >= _hook(study, "batch_rows") or now - state["flushed"] >= BATCH_SECONDS:
             flush()
         if total is None:
-            line = study.progress(row)
-            if line:
+            if line := study.progress(row):
                 log(line, file=where, flush=True)
         elif now - state["shown"] >= 1.0 or len(done) == total:
             state["shown"] = now
@@ -290,12 +279,12 @@ def _run_rounds(study, session, done):
     while (tasks := study.ask(done, session.workers)) is not None:
         if not tasks:
             raise RuntimeError(f"the {study.kind} asked for no task and is not finished")  # a bug
-        runner = session.runner(work=len(tasks) if total is not None else None)
+        session.runner(work=len(tasks) if total is not None else None)
         try:
-            runner.map(tasks, on_row, getattr(study, "worker", None))
+            session.map(tasks, on_row, _hook(study, "worker"))
         except Interrupted as err:
-            if hasattr(study, "interrupted"):
-                study.interrupted(err, tasks)
+            if interrupted := _hook(study, "interrupted"):
+                interrupted(err, tasks)
             raise
         finally:
             flush()  # the finished rows are kept, interrupted or not

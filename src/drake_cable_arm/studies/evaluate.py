@@ -14,6 +14,7 @@ diverged run's metrics are NaN (its ``diverged`` says why) and its verdict ``div
 """
 
 import functools
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -69,20 +70,9 @@ def task_gains(controller, scenario, gains):
 def evaluate(
     scenario, controller, gains=None, sample=0, columns=None, keep_error=False, values=None
 ):
-    """Runs one controller on one scenario and returns its row (see the module docstring).
-
-    Args:
-        scenario: YAML text of a scenario, a mapping of one, or a Scenario.
-        controller: a controller name.
-        gains: None (the scenario's preset), a preset name, or a mapping of gain fields
-            (per-joint lists or floats) over the scenario's preset.
-        sample: the sample index the row carries.
-        columns: extra {column: value} copied into the row (e.g. the varied values).
-        keep_error: also return ``t`` and ``e_deg`` (arrays) in the row, for figures.
-        values: {dotted path: value} set on (a copy of) the scenario first.
-    """
-    task = RunTask(scenario, controller, gains, sample, columns, keep_error, values)
-    return evaluate_run(task.resolved())
+    """Runs one controller on one scenario and returns its row (see the module docstring);
+    the arguments are ``RunTask``'s."""
+    return evaluate_task(RunTask(scenario, controller, gains, sample, columns, keep_error, values))
 
 
 def resolve_task_run(scenario, controller, gains=None, values=None):
@@ -114,62 +104,19 @@ class Task:
         return self
 
 
-def evaluate_run(task: Task) -> dict:
-    """The row of one ``Task`` (see the module docstring): a diverged run is a row."""
-    from ..loop.simulate import run_scenario
-    from ..reporting.metrics import compute_metrics
-    from ..reporting.stability import judge, run_verdict
-
-    start = time.perf_counter()
-    run = task.run
-    windows = run.windows
-    row = first_columns(task.sample, run.controller, task.columns)
-    n = run.num_joints
-    try:
-        result = run_scenario(run)
-    except SimulationDiverged as err:
-        if err.cause not in FAILURE_CAUSES:  # run_scenario verifies every failure's cause
-            raise
-        row.update(
-            diverged=True,
-            diverged_at=err.time,
-            failure=err.cause,
-            failure_error=" ".join(str(err).split()),
-        )
-        row.update(metric_columns(None, len(windows), n))
-        row.update(judge(None, None, None, None, err.cause, row["diverged_at"]).columns())
-        row.update(wall_time=time.perf_counter() - start, build_time=math.nan)
-        return row
-    m = compute_metrics(run.controller, result.logs, run.metrics, windows)
-    row.update(metric_columns(m, len(windows), m.rmse_deg.shape[1]))
-    row.update(run_verdict(result.logs, run.scenario.plant.tau_max).columns())
-    row.update(wall_time=result.wall_time, build_time=result.build_time)
-    if task.keep_error:
-        row["t"] = result.logs["t"]
-        row["e_deg"] = np.rad2deg(result.logs["q_ref"] - result.logs["q"])
-    return row
-
-
-def first_columns(sample, controller, columns=None):
-    """A row's first columns: ``sample``, ``controller``, those of a run that did not fail,
-    then the task's extra ``columns``."""
-    row = {"sample": int(sample), "controller": controller, "diverged": False}
-    row.update(diverged_at=math.nan, failure="", failure_error="")
-    return {**row, **(columns or {})}
-
-
 @dataclass(frozen=True)
 class RunTask:
-    """One run as data, the arguments of ``evaluate`` by name: ``resolved()`` is its ``Task``
-    (resolved where it is called: a Runner resolves it in the parent, before it travels).
+    """One run as data, ``resolved()`` to its ``Task`` where it is called (a Runner resolves it
+    in the parent, before it travels).
 
     Attributes:
         scenario: YAML text of a scenario, a mapping of one, or a Scenario.
         controller: a controller name or plug-in reference.
-        gains: None (the scenario's), a preset name, or a mapping of gain fields.
+        gains: None (the scenario's preset), a preset name, or a mapping of gain fields
+            (per-joint lists or floats) over the scenario's preset.
         sample: the sample index the row carries.
-        columns: extra {column: value} copied into the row.
-        keep_error: also return ``t`` and ``e_deg`` in the row.
+        columns: extra {column: value} copied into the row (e.g. the varied values).
+        keep_error: also return ``t`` and ``e_deg`` (arrays) in the row, for figures.
         values: {dotted path: value} set on (a copy of) the scenario first.
     """
 
@@ -194,19 +141,56 @@ def resolved_task(task, name="task"):
 
 
 def evaluate_task(task) -> dict:
-    """The row of a ``Task`` (or of a ``RunTask``, resolved here)."""
-    return evaluate_run(resolved_task(task))
+    """The row of a ``Task`` (or of a ``RunTask``, resolved here; see the module docstring):
+    a diverged run is a row."""
+    from ..loop.simulate import run_scenario
+    from ..reporting.metrics import compute_metrics
+    from ..reporting.stability import judge, run_verdict
+
+    start = time.perf_counter()
+    task = resolved_task(task)
+    run = task.run
+    row = first_columns(task.sample, run.controller, task.columns)
+    try:
+        result = run_scenario(run)
+    except SimulationDiverged as err:
+        if err.cause not in FAILURE_CAUSES:  # run_scenario verifies every failure's cause
+            raise
+        row.update(diverged=True, diverged_at=err.time, failure=err.cause)
+        row.update(failure_error=" ".join(str(err).split()))
+        row.update(metric_columns(None, len(run.windows), run.num_joints))
+        row.update(judge(None, None, None, None, err.cause, row["diverged_at"]).columns())
+        row.update(wall_time=time.perf_counter() - start, build_time=math.nan)
+        return row
+    m = compute_metrics(run.controller, result.logs, run.metrics, run.windows)
+    row.update(metric_columns(m, len(run.windows), m.rmse_deg.shape[1]))
+    row.update(run_verdict(result.logs, run.scenario.plant.tau_max).columns())
+    row.update(wall_time=result.wall_time, build_time=result.build_time)
+    if task.keep_error:
+        row["t"] = result.logs["t"]
+        row["e_deg"] = np.rad2deg(result.logs["q_ref"] - result.logs["q"])
+    return row
+
+
+def first_columns(sample, controller, columns=None):
+    """A row's first columns: ``sample``, ``controller``, those of a run that did not fail,
+    then the task's extra ``columns``."""
+    row = {"sample": int(sample), "controller": controller, "diverged": False}
+    row.update(diverged_at=math.nan, failure="", failure_error="")
+    return {**row, **(columns or {})}
 
 
 def metric_columns(m, num_windows, num_joints):
     """The metric columns of RunMetrics ``m`` (None: NaN, a diverged run)."""
+
+    def value(metric, *at):
+        return math.nan if m is None else float(getattr(m, metric)[at])
+
     out = {}
-    for w in range(num_windows):
-        for j in range(num_joints):
-            out[f"rmse_deg_w{w}_j{j + 1}"] = math.nan if m is None else float(m.rmse_deg[w, j])
-            out[f"max_deg_w{w}_j{j + 1}"] = math.nan if m is None else float(m.max_deg[w, j])
+    for w, j in itertools.product(range(num_windows), range(num_joints)):
+        out[f"rmse_deg_w{w}_j{j + 1}"] = value("rmse_deg", w, j)
+        out[f"max_deg_w{w}_j{j + 1}"] = value("max_deg", w, j)
     for j in range(num_joints):
-        out[f"convergence_s_j{j + 1}"] = math.nan if m is None else float(m.convergence_s[j])
-        out[f"tau_rms_j{j + 1}"] = math.nan if m is None else float(m.tau_rms[j])
-        out[f"tau_tv_j{j + 1}"] = math.nan if m is None else float(m.tau_tv[j])
+        for metric in ("convergence_s", "tau_rms", "tau_tv"):
+            out[f"{metric}_j{j + 1}"] = value(metric, j)
     return out

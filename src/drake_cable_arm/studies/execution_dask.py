@@ -103,17 +103,7 @@ class Scheduler:
                     except TimeoutError:
                         greeting = None
                     if not greeting:
-                        raise ConfigError(
-                            f"--scheduler {self.address}: no Dask scheduler answered within "
-                            f"{self.timeout:g} s (something "
-                            + (
-                                "accepts connections there but does not reply"
-                                if greeting is None
-                                else "accepted the connection and closed it"
-                            )
-                            + " as a scheduler): check the address and port",
-                            path="--scheduler",
-                        )
+                        raise _silent(self.address, self.timeout, greeting is not None)
         except OSError as err:
             reason = err.strerror or type(err).__name__
             raise ConfigError(
@@ -123,10 +113,17 @@ class Scheduler:
             ) from None
 
 
-def _no_dask():
-    raise ConfigError(
-        "--scheduler needs Dask, an optional extra: pip install 'drake-cable-arm[cluster]' "
-        "(or dask[distributed])",
+def _silent(address, timeout, closed=False):
+    """The refusal of an address where something accepts connections but no Dask scheduler
+    answers within ``timeout`` s (``closed``: it closed the connection)."""
+    how = (
+        "accepted the connection and closed it"
+        if closed
+        else "accepts connections there but does not reply"
+    )
+    return ConfigError(
+        f"--scheduler {address}: no Dask scheduler answered within {timeout:g} s (something "
+        f"{how} as a scheduler): check the address and port",
         path="--scheduler",
     )
 
@@ -148,7 +145,11 @@ class DaskPool:
         try:
             from distributed import Client
         except ImportError:
-            _no_dask()
+            raise ConfigError(
+                "--scheduler needs Dask, an optional extra: pip install 'drake-cable-arm[cluster]' "
+                "(or dask[distributed])",
+                path="--scheduler",
+            ) from None
         if isinstance(self.address, Client):
             self.client = self.address
         elif isinstance(self.address, str):
@@ -182,12 +183,7 @@ class DaskPool:
         while helper.is_alive() and time.monotonic() < deadline:
             helper.join(0.2)  # short waits: a signal's handler runs promptly
         if helper.is_alive():
-            raise ConfigError(
-                f"--scheduler {self.address}: no Dask scheduler answered within "
-                f"{self.timeout:g} s (something accepts connections there but does not reply "
-                "as a scheduler): check the address and port",
-                path="--scheduler",
-            )
+            raise _silent(self.address, self.timeout)
         if "error" in done:
             err = done["error"]
             if isinstance(err, (OSError, TimeoutError, ValueError, TypeError)):

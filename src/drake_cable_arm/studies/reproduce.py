@@ -38,7 +38,7 @@ from ..reporting.study_pages import write_reproduce_page
 from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import resolve_run
-from .driver import make_store, run_study
+from .driver import capped_workers, check_store, run_study
 from .execution import Interrupted
 from .identity import file_digest
 from .replicates import (
@@ -140,26 +140,9 @@ def plan_study(scenarios, controllers, duration=None):
     controller that are not valid for it, a duration out of range.
     """
     loaded = {ref: load_scenario(ref) for ref in scenarios}
-    by_name = {}
-    for ref, scenario in loaded.items():
-        if scenario.name in by_name:
-            raise ConfigError(
-                f"--scenario {by_name[scenario.name]} and {ref} are both named "
-                f"{scenario.name!r}: their outputs would collide",
-                path="--scenario",
-            )
-        by_name[scenario.name] = ref
+    _refuse_collisions(loaded, [s.name for s in loaded.values()], "--scenario", "named")
     refs = [canonical_reference(c) for c in controllers]
-    names = {}
-    for given, ref in zip(controllers, refs):
-        name = controller_name(ref)
-        if name in names:
-            raise ConfigError(
-                f"--controllers {names[name]} and {given} are both filed as "
-                f"{name!r}: their outputs would collide",
-                path="--controllers",
-            )
-        names[name] = given
+    _refuse_collisions(controllers, [controller_name(r) for r in refs], "--controllers", "filed as")
     runs = {}
     for ref, scenario in loaded.items():
         for c in refs:
@@ -168,6 +151,18 @@ def plan_study(scenarios, controllers, duration=None):
             except ConfigError as err:
                 raise err.within(f"scenario {ref}: ") from None
     return loaded, refs, runs
+
+
+def _refuse_collisions(given, names, field, verb):
+    seen = {}
+    for ref, name in zip(given, names):
+        if name in seen:
+            raise ConfigError(
+                f"{field} {seen[name]} and {ref} are both {verb} {name!r}: their outputs would "
+                "collide",
+                path=field,
+            )
+        seen[name] = ref
 
 
 def _label(run, replicate):
@@ -391,9 +386,7 @@ def reproduce(
         [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}
     )
     study = ReproduceStudy(scenarios, controllers, runs, tasks, options)
-    store = make_store(study, out_dir)  # refused here, before anything is written
-    store.check()
-    store.verify()
+    check_store(study, out_dir)  # refused here, before anything is written (and in run_study)
     for run, i in tasks:
         check_outputs(
             os.path.join(replicate_dir(out_dir, run, i), run.scenario.name),
@@ -402,11 +395,7 @@ def reproduce(
         )
     if figures:
         writable_dir(os.path.join(out_dir, "figures"), "--out", "--out: the figures' folder")
-    cpus, count = os.cpu_count() or 1, len(tasks)
-    asked = jobs
-    jobs = max(1, min(jobs or cpus, cpus, count))
-    if asked is not None and jobs < asked:
-        log(f"--jobs {asked}: using {jobs} (at most one per CPU, {cpus}, and one per run, {count})")
+    jobs = capped_workers(jobs, len(tasks), log, "--jobs")
     seeds = f" x up to {replicates} noise seeds ({len(tasks)} runs)" if replicates > 1 else ""
     log(
         f"reproduce: {len(scenarios)} scenarios x {len(controllers)} controllers{seeds} on "

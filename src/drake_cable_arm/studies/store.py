@@ -1,15 +1,11 @@
 """The one resume store of every study (reproduce, campaign, margin, tune): a folder claimed by
-a manifest, and records written as Parquet parts, each atomically and stamped with the study's
-hash, read back verified. Nothing is pickled or unpickled: a planted file is data or refused.
+a manifest, and records written as Parquet parts, each atomically (a temporary name with a
+leading ``.``, renamed) and stamped with the study's hash, read back verified. Nothing is
+pickled or unpickled. See docs/campaigns.md ("Interruption and resuming").
 
     DIR/<kind>.json            {"kind", "hash", "name", "inputs", "study"}: written first
     DIR/<table>/part-*.parquet the records: a part per batch of finished runs (campaign,
                                margin), per generation (tune), per saved run (reproduce)
-
-Each part is written to a temporary name (a leading ``.``, which Parquet readers skip) and
-renamed into place, so a kill leaves whole parts only; ``pyarrow.parquet.read_table(DIR /
-table)`` reads the dataset. A re-run of the same study into DIR finds what its parts hold and
-does only the rest.
 
 Refused by name (ConfigError, one line): a folder holding another kind of study, another study
 of this kind (or this one whose input files, named, were edited since), a damaged manifest or
@@ -39,10 +35,6 @@ LEGACY_HASH = "digest"
 MAX_MANIFEST_BYTES = 10_000_000
 
 
-def _ignored(name):
-    return name.startswith(".")
-
-
 def _short(err, n=100):
     return " ".join(str(err).split())[:n]
 
@@ -59,12 +51,10 @@ class StudyStore:
             required, and not empty unless ``shared``, so that no kind can forget its
             identity; a resume after one of them changed is refused, naming it.
         canonical: the study's canonical text, kept in the manifest for a reader.
-        table: the Parquet dataset folder of the records.
-        keys: the columns that identify a record.
+        table: the Parquet dataset folder of the records; keys: the columns of a record's key.
         shared: the folder may hold records of several studies of this kind (reproduce):
             each record is matched by its own key columns, and the manifest names the study
-            last run into the folder (its hash, inputs and canonical text), never refusing
-            another.
+            last run into the folder, never refusing another.
         infer: without ``self.schema``, type the columns by ``schema_of`` (False: by pyarrow).
         stamp_column: a shared store's parts are each stamped with this column of their
             records (reproduce: ``key``); a part whose records hold another value, or lack
@@ -93,17 +83,10 @@ class StudyStore:
                 f"inputs = {inputs!r}: a {kind}'s identity needs the SHA-256 of every file it "
                 "reads ({file: digest}, studies.identity.input_digests)"
             )
-        self.out_dir = out_dir
-        self.kind = kind
-        self.hash = digest
-        self.name = name
-        self.inputs = dict(inputs)
-        self.stamp_column = stamp_column
-        self.canonical = canonical
-        self.table = table
+        self.out_dir, self.kind, self.hash, self.name = out_dir, kind, digest, name
+        self.inputs, self.canonical, self.table = dict(inputs), canonical, table
         self.keys = tuple(keys)
-        self.shared = shared
-        self.infer = infer
+        self.shared, self.infer, self.stamp_column = shared, infer, stamp_column
         self.parts = os.path.join(out_dir, table)
         self.manifest = os.path.join(out_dir, f"{kind}.json")
         self.schema = None  # set by the study: every part is written with it
@@ -114,55 +97,47 @@ class StudyStore:
         """What ``open`` refuses, without writing anything: returns True when the folder
         holds this study already (a resume), False when ``open`` would claim it."""
         for other in KINDS:
-            path = os.path.join(self.out_dir, f"{other}.json")
-            if other != self.kind and os.path.lexists(path):
+            if other != self.kind and os.path.lexists(os.path.join(self.out_dir, f"{other}.json")):
                 raise ConfigError(
                     f"{field} {self.out_dir!r} holds a {other} ({other}.json), not a "
                     f"{self.kind}: choose another folder",
                     path=field,
                 )
-        if os.path.lexists(self.manifest):
-            held = self._held(field)
-            stored = held.get("inputs") if isinstance(held.get("inputs"), dict) else {}
-            # Edited since: a file both read, of other content (a file only one reads makes
-            # another study, refused below by its hash unless the folder is shared).
-            changed = [
-                p for p in changed_inputs(stored, self.inputs) if p in stored and p in self.inputs
-            ]
-            if changed and (self.shared or held.get("name") == self.name):
-                self._refuse_edited(changed, field)
-            if not self.shared and held.get("hash") != self.hash:
+        if not os.path.lexists(self.manifest):
+            others = sorted(n for n in _listing(self.out_dir) if not n.startswith("."))
+            if others and not self.shared:
                 raise ConfigError(
-                    f"{field} {self.out_dir!r} holds a different {self.kind} "
-                    f"(hash {str(held.get('hash'))[:16]}, this one {self.hash[:16]}): choose "
-                    "another folder or empty it",
+                    f"{field} {self.out_dir!r} is not empty and holds no {self.kind} "
+                    f"({', '.join(others[:3])}...): choose an empty folder",
                     path=field,
                 )
-            return True
-        others = (
-            [n for n in os.listdir(self.out_dir) if not _ignored(n)]
-            if os.path.isdir(self.out_dir)
-            else []
-        )
-        if others and not self.shared:
+            return False
+        held = self._held(field)
+        stored = held.get("inputs") if isinstance(held.get("inputs"), dict) else {}
+        # Edited since: a file both read, of other content (a file only one reads makes
+        # another study, refused below by its hash unless the folder is shared).
+        changed = [
+            p for p in changed_inputs(stored, self.inputs) if p in stored and p in self.inputs
+        ]
+        if changed and (self.shared or held.get("name") == self.name):
+            files = ", ".join(repr(p) for p in changed[:3])
+            more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+            named = self.name == self.kind or self.name.startswith(self.kind + " ")  # a tune's
+            label = self.name if named else f"{self.kind} {self.name}"
             raise ConfigError(
-                f"{field} {self.out_dir!r} is not empty and holds no {self.kind} "
-                f"({', '.join(sorted(others)[:3])}...): choose an empty folder",
+                f"{field} {self.out_dir!r} holds {label} run with other content of {files}{more} "
+                "(edited since): its records would mix two inputs, so it is not resumed; restore "
+                "the file or choose another folder",
                 path=field,
             )
-        return False
-
-    def _refuse_edited(self, changed, field):
-        files = ", ".join(repr(p) for p in changed[:3])
-        more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
-        named = self.name == self.kind or self.name.startswith(self.kind + " ")  # a tune's
-        label = self.name if named else f"{self.kind} {self.name}"
-        raise ConfigError(
-            f"{field} {self.out_dir!r} holds {label} run with other content "
-            f"of {files}{more} (edited since): its records would mix two inputs, so it is not "
-            "resumed; restore the file or choose another folder",
-            path=field,
-        )
+        if not self.shared and held.get("hash") != self.hash:
+            raise ConfigError(
+                f"{field} {self.out_dir!r} holds a different {self.kind} "
+                f"(hash {str(held.get('hash'))[:16]}, this one {self.hash[:16]}): choose "
+                "another folder or empty it",
+                path=field,
+            )
+        return True
 
     def open(self, field="--out"):
         """Claims ``out_dir`` for this study (see the module docstring for what is refused).
@@ -173,13 +148,8 @@ class StudyStore:
             return True
         # A shared folder's manifest names the study last run into it (its records keep their
         # own keys): rewritten by every study that opens it.
-        record = {
-            "kind": self.kind,
-            "hash": self.hash or None,
-            "name": self.name,
-            "inputs": self.inputs,
-            "study": self.canonical,
-        }
+        record = {"kind": self.kind, "hash": self.hash or None, "name": self.name}
+        record.update(inputs=self.inputs, study=self.canonical)
         atomic_write(self.manifest, lambda f: json.dump(record, f, indent=1))
         return resumed
 
@@ -196,20 +166,19 @@ class StudyStore:
             if "hash" not in held and LEGACY_HASH in held:
                 held["hash"] = held[LEGACY_HASH]
         except (OSError, ValueError) as err:
-            raise ConfigError(
-                f"{field} {self.out_dir!r}: {name} is damaged ({_short(err, 80)}): the "
-                f"folder's {self.kind} is unknown; empty the folder or choose another",
-                path=field,
-                file=self.manifest,
-            ) from None
+            why = f"is damaged ({_short(err, 80)})"
+            raise self._unknown(name, why, field) from None
         if not self.shared and not isinstance(held.get("hash"), str):
-            raise ConfigError(
-                f"{field} {self.out_dir!r}: {name} holds no {self.kind} hash: the folder's "
-                f"{self.kind} is unknown; empty the folder or choose another",
-                path=field,
-                file=self.manifest,
-            )
+            raise self._unknown(name, f"holds no {self.kind} hash", field)
         return held
+
+    def _unknown(self, name, why, field):
+        return ConfigError(
+            f"{field} {self.out_dir!r}: {name} {why}: the folder's {self.kind} is unknown; "
+            "empty the folder or choose another",
+            path=field,
+            file=self.manifest,
+        )
 
     # -- the records ------------------------------------------------------------------------
 
@@ -218,12 +187,11 @@ class StudyStore:
         return os.path.join(self.parts, f"{part or 'part-' + uuid.uuid4().hex[:12]}.parquet")
 
     def part_files(self):
-        if not os.path.isdir(self.parts):
-            return []
+        names = _listing(self.parts)
         return sorted(
             os.path.join(self.parts, n)
-            for n in os.listdir(self.parts)
-            if n.endswith(".parquet") and not _ignored(n)
+            for n in names
+            if n.endswith(".parquet") and not n.startswith(".")
         )
 
     def write_part(self, rows, part=None, stamp=None):
@@ -236,16 +204,18 @@ class StudyStore:
             table = pa.Table.from_pylist(rows)
         else:
             table = to_table(rows, self.schema)
-        meta = dict(table.schema.metadata or {})
-        meta[STAMP] = (stamp if stamp is not None else self.hash).encode()
+        meta = {
+            **(table.schema.metadata or {}),
+            STAMP: (self.hash if stamp is None else stamp).encode(),
+        }
         table = table.replace_schema_metadata(meta)
         path = self.part_path(part)
         atomic_write(path, lambda f: pq.write_table(table, f), binary=True)
         return path
 
     def read_part(self, path, columns=None, field="--out"):
-        """(the part's stamp, its rows as dicts); ConfigError naming it when damaged."""
-        name = os.path.relpath(path, self.out_dir)
+        """(the part's stamp, its rows as dicts, its schema); ConfigError naming it when
+        damaged."""
         try:
             if os.path.islink(path):
                 raise ConfigError("a symbolic link", path=None)
@@ -255,19 +225,27 @@ class StudyStore:
                 stamp = meta.get(STAMP, meta.get(LEGACY_STAMP, b"")).decode()
                 return stamp, f.read(columns=columns).to_pylist(), f.schema_arrow
         except Exception as err:  # noqa: BLE001 - pyarrow's many errors: one line
-            raise ConfigError(
-                f"{field} {self.out_dir!r}: {name} is damaged ({_short(err)}): remove it and "
-                "run again to redo its records",
-                path=field,
-                file=path,
+            raise self._refused(
+                path,
+                f"is damaged ({_short(err)})",
+                "remove it and run again to redo its records",
+                field,
             ) from None
 
-    def verify(self, expected=None, field="--out"):
+    def _refused(self, path, why, advice, field):
+        return ConfigError(
+            f"{field} {self.out_dir!r}: {os.path.relpath(path, self.out_dir)} {why}: {advice}",
+            path=field,
+            file=path,
+        )
+
+    def verify(self, expected=None, required=None, field="--out"):
         """Refuses, by name, a part that is damaged, of another study, lacking a column of
-        ``self.schema`` or of another type, or holding a record whose key is not in
-        ``expected`` (a set of key tuples; None: any)."""
+        ``self.schema`` or of another type, lacking a column of ``required`` ((columns, why):
+        why such a part lacks them, e.g. written by an older version), or holding a record
+        whose key is not in ``expected`` (a set of key tuples; None: any)."""
+        redo = "remove it and run again to redo its records"
         for path in self.part_files():
-            name = os.path.relpath(path, self.out_dir)
             stamp, _, schema = self.read_part(path, columns=[], field=field)
             self.check_stamp(path, stamp, field)
             if self.schema is not None:
@@ -283,35 +261,19 @@ class StudyStore:
                         if missing
                         else f"has other types in {', '.join(wrong[:3])}"
                     )
-                    self._redo(name, what, field)
+                    raise self._refused(path, what, redo, field)
+            if required:
+                columns, why = required
+                if missing := [c for c in columns if c not in schema.names]:
+                    what = f"lacks the columns {', '.join(missing[:3])} ({why})"
+                    raise self._refused(path, what, redo, field)
             if expected is None:
                 continue
             _, rows, _ = self.read_part(path, columns=list(self.keys), field=field)
-            outside = [k for k in (self.key(r) for r in rows) if k not in expected]
-            if outside:
-                raise ConfigError(
-                    f"{field} {self.out_dir!r}: {name} holds records outside this "
-                    f"{self.kind}'s plan ({', '.join(map(str, outside[0]))}): remove it",
-                    path=field,
-                    file=path,
-                )
-
-    def require(self, columns, why, field="--out"):
-        """Refuses, by name, a part lacking any of ``columns`` (``why``: what such a part is,
-        e.g. written by an older version), when the study does not fix a whole schema."""
-        for path in self.part_files():
-            _, _, schema = self.read_part(path, columns=[], field=field)
-            missing = [c for c in columns if c not in schema.names]
-            if missing:
-                what = f"lacks the columns {', '.join(missing[:3])} ({why})"
-                self._redo(os.path.relpath(path, self.out_dir), what, field)
-
-    def _redo(self, name, what, field):
-        raise ConfigError(
-            f"{field} {self.out_dir!r}: {name} {what}: remove it and run again to redo its records",
-            path=field,
-            file=os.path.join(self.out_dir, name),
-        )
+            if outside := [k for k in map(self.key, rows) if k not in expected]:
+                first = ", ".join(map(str, outside[0]))
+                what = f"holds records outside this {self.kind}'s plan ({first})"
+                raise self._refused(path, what, "remove it", field)
 
     def check_stamp(self, path, stamp, field="--out", advice="remove it"):
         """ConfigError naming the part ``path`` unless its ``stamp`` is this study's hash (a
@@ -326,22 +288,15 @@ class StudyStore:
                 held = None  # no such column: not a part of this kind
             if held and stamp and all(r.get(self.stamp_column) == stamp for r in held):
                 return
-            raise ConfigError(
-                f"{field} {self.out_dir!r}: {os.path.relpath(path, self.out_dir)} is not a part "
-                f"of a {self.kind} (its records are not stamped with their "
-                f"{self.stamp_column}): {advice}",
-                path=field,
-                file=path,
+            why = (
+                f"is not a part of a {self.kind} (its records are not stamped with their "
+                f"{self.stamp_column})"
             )
-        if stamp == self.hash:
-            return
-        raise ConfigError(
-            f"{field} {self.out_dir!r}: {os.path.relpath(path, self.out_dir)} is not a part of "
-            f"this {self.kind} ({'hash ' + stamp[:16] if stamp else 'no study hash'}, this one "
-            f"{self.hash[:16]}): {advice}",
-            path=field,
-            file=path,
-        )
+            raise self._refused(path, why, advice, field)
+        if stamp != self.hash:
+            held = "hash " + stamp[:16] if stamp else "no study hash"
+            why = f"is not a part of this {self.kind} ({held}, this one {self.hash[:16]})"
+            raise self._refused(path, why, advice, field)
 
     def key(self, row):
         """The key tuple of a record (its ``keys`` columns)."""
@@ -351,34 +306,32 @@ class StudyStore:
     def read(self, path=None):
         """Every stored record as a dict (the first of each key), in part order; or the
         records of the one part ``path``."""
-        rows, seen = [], set()
+        rows = {}
         for p in [path] if path else self.part_files():
             for row in self.read_part(p)[1]:
-                key = self.key(row)
-                if key not in seen:
-                    seen.add(key)
-                    rows.append(row)
-        return rows
+                rows.setdefault(self.key(row), row)
+        return list(rows.values())
 
     def done(self):
         """{key tuple} of every stored record."""
-        keys = set()
-        for path in self.part_files():
-            keys.update(self.key(r) for r in self.read_part(path, columns=list(self.keys))[1])
-        return keys
+        return {
+            self.key(r) for p in self.part_files() for r in self.read_part(p, list(self.keys))[1]
+        }
 
     def merge(self, order):
         """Replaces the parts by one, sorted by ``order(row)``; returns the rows."""
         rows = sorted(self.read(), key=order)
-        old = self.part_files()
-        target = self.part_path("part-all")
-        if old == [target]:
-            return rows
-        self.write_part(rows, "part-all")
-        for path in old:  # a kill in between leaves duplicates, which read() drops
-            if path != target:
-                os.unlink(path)
+        old, target = self.part_files(), self.part_path("part-all")
+        if old != [target]:
+            self.write_part(rows, "part-all")
+            for path in old:  # a kill in between leaves duplicates, which read() drops
+                if path != target:
+                    os.unlink(path)
         return rows
+
+
+def _listing(folder):
+    return os.listdir(folder) if os.path.isdir(folder) else []
 
 
 def schema_of(rows_or_columns):

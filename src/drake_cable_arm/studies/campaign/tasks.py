@@ -4,16 +4,11 @@
 import importlib
 import warnings
 
-MOVED = {
-    "RunTask": "evaluate",
-    "evaluate": "evaluate",
-    "evaluate_task": "evaluate",
-    "metric_columns": "evaluate",
-    "scenario_text": "evaluate",
-    "load_task_scenario": "evaluate",
-    "task_gains": "evaluate",
-    "Runner": "driver",
-}
+MOVED = dict.fromkeys(
+    ("RunTask", "evaluate", "evaluate_task", "metric_columns", "scenario_text")
+    + ("load_task_scenario", "task_gains"),
+    "evaluate",
+) | {"Runner": "driver"}
 
 
 def moved(name, where):
