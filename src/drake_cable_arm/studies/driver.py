@@ -27,15 +27,10 @@ BATCH_SECONDS = 20.0  # ... or this often
 
 
 class Study(Protocol):
-    """What a study kind is to the driver.
-
-    Attributes:
-        kind: one of ``store.KINDS`` (names the manifest ``<kind>.json``).
-        name: the study's name, for messages.
-        table: the records' dataset folder; keys: the columns that identify a record.
-        total: how many runs the study makes when it is known ahead (a progress line counts
-            them), else None (a search: one line per run).
-    """
+    """What a study kind is to the driver: ``kind`` (one of ``store.KINDS``), ``name`` (for
+    messages), ``table`` (the records' dataset folder), ``keys`` (the columns of a record's
+    key), ``total`` (how many runs, when known ahead: a progress line counts them; None: a
+    search, one line per run), and the methods below. What it may add is ``OPTIONAL``."""
 
     kind: str
     name: str

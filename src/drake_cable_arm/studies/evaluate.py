@@ -1,16 +1,8 @@
 """The single-run engine of every study: a task (a ``RunSpec`` resolved in the parent, a sample
-index, extra columns) in, one row out. A failed run is a row with
-``diverged = True``, the time it failed at and its verified cause, never an exception.
-
-Row columns: ``sample``, ``controller``, ``diverged`` (the run failed), ``diverged_at`` (s,
-NaN if not), ``failure`` ("" or the verified cause: ``closed_loop``, ``integrator`` or
-``controller_error``, see ``loop.failure``), ``failure_error`` (the failure's one-line message),
-the extra columns (a campaign's varied and gridded fields), ``rmse_deg_w{w}_j{j}`` and
-``max_deg_w{w}_j{j}`` for each metric window w (from 0) and joint j (from 1), then per joint
-``convergence_s_j{j}``, ``tau_rms_j{j}``, ``tau_tv_j{j}``, the run's stability verdict
-(``reporting.stability``: ``verdict``, ``verdicts``, ``verdict_evidence``, ``growth_ratio``,
-``cycle_deg``, ``cycle_hz``, ``saturated_share``), and ``wall_time`` / ``build_time`` (s). A
-diverged run's metrics are NaN (its ``diverged`` says why) and its verdict ``diverged``.
+index, extra columns) in, one row out. A failed run is a row with ``diverged = True``, the time
+it failed at and its verified cause (``loop.failure``), never an exception; its metrics are NaN
+and its verdict ``diverged``. The row's columns: docs/campaigns.md ("Output", ``runs.parquet``),
+then ``build_time`` (s).
 """
 
 import functools

@@ -4,23 +4,12 @@ process pool (``studies.execution``)::
     with DaskPool("tcp://HOST:PORT") as pool:        # or a distributed.Client / LocalCluster
         results = pool.map(fn, tasks, on_result=None)  # fn(*task) per task, in task order
 
-Dask is an optional extra (``pip install drake-cable-arm[cluster]``), imported only here, only
-for ``--scheduler``. Tasks are plain data (they are pickled to the cluster's workers, which
-have this package installed); ``on_result(index, result)`` runs here as each finishes.
-
-Nothing waits for ever (``timeout`` s, 30 by default, ``--scheduler-timeout``):
-
-* the handshake: an address that accepts a connection but never answers as a Dask scheduler
-  is refused after ``timeout`` (ConfigError naming ``--scheduler``);
-* the workers: a scheduler without any is refused after ``timeout``, saying how many arrived;
-* a lost worker: Dask reruns its tasks on the others (also a finished one whose result went
-  with it while it was being fetched: that result is waited for ``RESULT_WAIT_S`` per poll,
-  never for ever); when none is left and none joins within ``timeout``, or a task keeps
-  killing its workers (``KilledWorker``), the run stops with one line (``RunStopped``) that
-  says how many tasks had finished.
-
-On SIGINT/SIGTERM, or when a task raises, the queued and running tasks are cancelled on the
-cluster and the exception is raised here; the cluster itself (the user's) keeps running.
+Dask is an optional extra, imported only here. Tasks are plain data pickled to the cluster's
+workers; ``on_result(index, result)`` runs here as each finishes. Nothing waits for ever
+(``timeout`` s: the handshake, the first worker, a cluster left without workers; a finished
+task's result ``RESULT_WAIT_S`` per poll): see docs/campaigns.md ("Engines that never wait for
+ever"). On SIGINT/SIGTERM, or when a task raises, the queued and running tasks are cancelled on
+the cluster (the user's, which keeps running) and the exception is raised here.
 """
 
 import contextlib

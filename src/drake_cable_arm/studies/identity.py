@@ -31,14 +31,12 @@ def file_digest(path):
 
 
 def _strings(value):
+    """Every string in ``value`` (nested mappings, lists and tuples)."""
     if isinstance(value, str):
-        yield value
-    elif isinstance(value, dict):
-        for v in value.values():
-            yield from _strings(v)
-    elif isinstance(value, (list, tuple)):
-        for v in value:
-            yield from _strings(v)
+        return [value]
+    if isinstance(value, dict):
+        value = list(value.values())
+    return [s for v in value for s in _strings(v)] if isinstance(value, (list, tuple)) else []
 
 
 def input_files(scenario_ref=None, scenario=None, controllers=(), values=()):
@@ -49,12 +47,10 @@ def input_files(scenario_ref=None, scenario=None, controllers=(), values=()):
     files = []
     if scenario_ref is not None:
         files += scenario_files(scenario_ref)
-    strings = []
+    strings = _strings(list(values))
     if scenario is not None:
-        strings.append(scenario.plant.urdf or os.path.abspath(default_urdf_path()))
-        strings += list(_strings(scenario.gains))
-    for value in values:
-        strings += list(_strings(value))
+        urdf = scenario.plant.urdf or os.path.abspath(default_urdf_path())
+        strings = [urdf, *_strings(scenario.gains), *strings]
     for text in strings:
         if text.endswith(_FILE_SUFFIXES) and os.path.isfile(text):
             files.append(os.path.abspath(text))
@@ -111,9 +107,9 @@ def changed_since(path, max_bytes=1_000_000):
         return []
     try:
         stored = json.loads(head[len(INPUTS_COMMENT) :])
+        if not isinstance(stored, dict):
+            raise ValueError("not a mapping")
     except ValueError:
-        return ["(its record of them is damaged)"]
-    if not isinstance(stored, dict):
         return ["(its record of them is damaged)"]
     current = {key: file_digest(_path(str(key))) for key in stored}
     return changed_inputs(stored, current)

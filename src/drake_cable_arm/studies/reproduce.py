@@ -194,7 +194,7 @@ class ReproduceStudy:
         # The longest runs first, so that the workers finish together.
         self.longest_first = sorted(tasks, key=lambda task: -task[0].duration)
         self.results = {run.scenario.name: {} for run, _ in tasks}
-        self.todo, self.asked, self.count, self.log = [], False, 0, print
+        self.todo, self.count, self.log = [], 0, print
 
     def identity(self):
         digest, inputs, canonical = self.identity_
@@ -206,22 +206,17 @@ class ReproduceStudy:
     def opened(self, store, done, log):
         self.log, self.start, self.out_dir = log, time.perf_counter(), store.out_dir
         csv = self.options["csv"]
-        for task in self.longest_first:
-            run, replicate = task
+        for run, replicate in self.longest_first:
             saved = _saved(store, run, replicate, store.out_dir, csv)
             if saved is None:
-                self.todo.append(
-                    (run, replicate_dir(store.out_dir, run, replicate), csv, replicate)
-                )
+                self.todo.append((run, replicate_dir(self.out_dir, run, replicate), csv, replicate))
             else:
-                self.finished(task, saved)
-                key = {"scenario": saved.scenario, "controller": saved.controller}
-                log(self.progress(dict(key, replicate=replicate, seed=run.seed)), flush=True)
+                self.finished(replicate, saved)
+                row = {"scenario": saved.scenario, "controller": saved.controller}
+                log(self.progress(dict(row, replicate=replicate, seed=run.seed)), flush=True)
 
-    def finished(self, task, result):
-        run, replicate = task
+    def finished(self, replicate, result):
         self.results[result.scenario][result.controller, replicate] = result
-        return result
 
     def progress(self, row):
         """The line of a run saved (``row``, its record) or loaded."""
@@ -238,14 +233,12 @@ class ReproduceStudy:
         )
 
     def ask(self, done, workers):
-        if self.asked or not self.todo:
-            return None
-        self.asked = True
-        return self.todo
+        tasks, self.todo = self.todo or None, []  # every run to do, once
+        return tasks
 
     def record(self, task, result):
         run, _, _, replicate = task
-        self.finished((run, replicate), result)
+        self.finished(replicate, result)
         return _record(result, replicate, run.seed)  # its line follows once it is stored
 
     def write_part(self, store, rows):

@@ -19,11 +19,6 @@ def plan(campaign):
     return [make_sample(campaign, i) for i in range(campaign.num_samples)]
 
 
-def row_order(campaign):
-    rank = {c: k for k, c in enumerate(campaign.controllers)}
-    return lambda row: (row["sample"], rank.get(row["controller"], len(rank)))
-
-
 class CampaignStudy:
     """``campaign`` as a ``driver.Study``: its samples planned (drawn, checked, resolved)."""
 
@@ -36,7 +31,8 @@ class CampaignStudy:
         self.name = campaign.name
         self.samples = plan(campaign)  # every draw checked before anything is written
         self.total = campaign.num_samples * len(campaign.controllers)
-        self.order = row_order(campaign)
+        rank = {c: k for k, c in enumerate(campaign.controllers)}
+        self.order = lambda row: (row["sample"], rank.get(row["controller"], len(rank)))
         self.figures = (figures, figure_format, dpi)
 
     def identity(self):
@@ -66,9 +62,8 @@ class CampaignStudy:
         return [resolve_run(self.campaign.scenario, self.campaign.controllers[0])]
 
     def opened(self, store, done, log):
-        out_dir = store.out_dir
-        write_samples(self.campaign, self.samples, out_dir, log)
-        c = self.campaign
+        c, out_dir = self.campaign, store.out_dir
+        write_samples(c, self.samples, out_dir, log)
         log(
             f"campaign {c.name} ({c.hash()}): {c.num_samples} samples x "
             f"{len(c.controllers)} controllers = {self.total} runs"
