@@ -59,13 +59,14 @@ class Study(Protocol):
 
 # What a study may add, and the driver's default: the store's ``shared``, ``stamp_column``,
 # ``infer``; ``schema()`` (every part's pyarrow schema), ``expected()`` ({key tuple} a stored
-# record may have), ``required`` ((columns, why) every part must hold); ``order(row)`` (the
+# record may have), ``required`` ((columns, why) every part must hold); ``checked(store)``
+# (the study's own checks and heading, before the folder is claimed); ``order(row)`` (the
 # rows merged into one part in this order); ``worker`` (what a worker runs of a task);
 # ``record(task, result)`` (the row stored of a result); ``write_part(store, rows)`` (how a
 # batch is stored); ``batch_rows``; ``progress_file`` (None: stdout; default sys.stderr);
 # ``interrupted(err, tasks)`` (sets ``err.report`` before a SIGINT or SIGTERM is raised on).
 OPTIONAL = dict.fromkeys(
-    ("stamp_column", "schema", "expected", "required", "order", "worker", "record")
+    ("stamp_column", "schema", "expected", "required", "checked", "order", "worker", "record")
     + ("write_part", "interrupted")
 )
 OPTIONAL.update(shared=False, infer=True, batch_rows=BATCH_ROWS)
@@ -209,8 +210,11 @@ def check_store(study, out_dir):
 
 
 def open_store(study, out_dir):
-    """The study's store in ``out_dir``, checked, verified, then claimed."""
+    """The study's store in ``out_dir``, checked, verified (and by the study's ``checked``),
+    then claimed."""
     store = check_store(study, out_dir)
+    if checked := _hook(study, "checked"):
+        checked(store)
     store.open()
     return store
 

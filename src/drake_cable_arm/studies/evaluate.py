@@ -49,13 +49,9 @@ def task_gains(controller, scenario, gains):
         return scenario_gains(scenario.gains, controller)
     if isinstance(gains, dict) and PRESET_KEY not in gains:
         merged = gains_to_mapping(scenario_gains(scenario.gains, controller))
-        merged.update(
-            {
-                k: (np.asarray(v, dtype=float).tolist() if np.ndim(v) else v)
-                for k, v in gains.items()
-            }
-        )
-        return load_gains(controller, merged, where="gains")
+        for k, v in gains.items():
+            merged[k] = np.asarray(v, dtype=float).tolist() if np.ndim(v) else v
+        gains = merged
     return load_gains(controller, gains, where="gains")
 
 

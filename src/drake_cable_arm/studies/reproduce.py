@@ -38,7 +38,7 @@ from ..reporting.study_pages import write_reproduce_page
 from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import resolve_run
-from .driver import capped_workers, check_store, run_study
+from .driver import capped_workers, run_study
 from .execution import Interrupted
 from .identity import file_digest
 from .replicates import (
@@ -187,7 +187,7 @@ class ReproduceStudy:
     def __init__(self, scenarios, controllers, runs, tasks, options):
         self.scenarios, self.controllers, self.runs = scenarios, controllers, runs
         self.tasks = tasks
-        self.options = options  # duration, replicates, csv, figures, figure_format, dpi
+        self.options = options  # duration, replicates, csv, jobs, figures, format, dpi, titles
         self.identity_ = study_identity(
             scenarios, controllers, tasks, options["duration"], options["replicates"]
         )
@@ -202,6 +202,28 @@ class ReproduceStudy:
 
     def first_runs(self):
         return [self.runs[ref, self.controllers[0]] for ref in self.scenarios]
+
+    def checked(self, store):
+        """Before the folder is claimed: every run's outputs and the figures' folder can be
+        written; the heading lines."""
+        out_dir, options, tasks, log = store.out_dir, self.options, self.tasks, self.log
+        for run, i in tasks:
+            where = os.path.join(replicate_dir(out_dir, run, i), run.scenario.name)
+            check_outputs(where, output_names(run.name, options["csv"]), "--out")
+        if options["figures"]:
+            writable_dir(os.path.join(out_dir, "figures"), "--out", "--out: the figures' folder")
+        jobs = capped_workers(options["jobs"], len(tasks), log, "--jobs")
+        replicates = options["replicates"]
+        seeds = f" x up to {replicates} noise seeds ({len(tasks)} runs)" if replicates > 1 else ""
+        log(
+            f"reproduce: {len(self.scenarios)} scenarios x {len(self.controllers)} controllers"
+            f"{seeds} on {jobs} process{'es' if jobs > 1 else ''}",
+            flush=True,
+        )
+        for s in self.scenarios.values() if replicates > 1 else ():
+            if not seed_matters(s):
+                note = no_noise_note(s, ": its runs do not depend on the seed, so it runs once")
+                log(note, flush=True)
 
     def opened(self, store, done, log):
         self.log, self.start, self.out_dir = log, time.perf_counter(), store.out_dir
@@ -372,36 +394,15 @@ def reproduce(
             "--out is required: the folder the study's runs are saved in", path="--out"
         )
     writable_dir(out_dir, "--out")
-    options = {"duration": duration, "replicates": replicates, "csv": csv}
+    options = {"duration": duration, "replicates": replicates, "csv": csv, "jobs": jobs}
     options.update(figures=figures, figure_format=figure_format, dpi=dpi)
     # Every table names a controller by its title.
     options["titles"] = distinct_titles(
         [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}
     )
     study = ReproduceStudy(scenarios, controllers, runs, tasks, options)
-    check_store(study, out_dir)  # refused here, before anything is written (and in run_study)
-    for run, i in tasks:
-        check_outputs(
-            os.path.join(replicate_dir(out_dir, run, i), run.scenario.name),
-            output_names(run.name, csv),
-            "--out",
-        )
-    if figures:
-        writable_dir(os.path.join(out_dir, "figures"), "--out", "--out: the figures' folder")
-    jobs = capped_workers(jobs, len(tasks), log, "--jobs")
-    seeds = f" x up to {replicates} noise seeds ({len(tasks)} runs)" if replicates > 1 else ""
-    log(
-        f"reproduce: {len(scenarios)} scenarios x {len(controllers)} controllers{seeds} on "
-        f"{jobs} process{'es' if jobs > 1 else ''}",
-        flush=True,
-    )
-    if replicates > 1:
-        for s in scenarios.values():
-            if not seed_matters(s):
-                log(
-                    no_noise_note(s, ": its runs do not depend on the seed, so it runs once"),
-                    flush=True,
-                )
-    text = run_study(study, out_dir, workers=jobs, log=log, first_run_check=first_run_check)
+    study.log = log
+    workers = capped_workers(jobs, len(tasks))
+    text = run_study(study, out_dir, workers=workers, log=log, first_run_check=first_run_check)
     log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text

@@ -346,8 +346,7 @@ def schema_of(rows_or_columns):
             elif isinstance(v, str):
                 kinds[k] = pa.string()
             elif isinstance(v, bool):
-                kinds.setdefault(k, pa.bool_())
-                if kinds[k] is None:
+                if kinds.get(k) is None:
                     kinds[k] = pa.bool_()
             elif isinstance(v, int) and kinds.get(k) in (None, pa.int64()):
                 kinds[k] = pa.int64()
@@ -363,16 +362,10 @@ def to_table(rows, schema=None):
     """A pyarrow Table of ``rows`` with ``schema`` (None: ``schema_of(rows)``); a NaN in a
     column that is not float64 is stored as null."""
     schema = schema or schema_of(rows)
-    clean = [
-        {
-            k: (
-                None
-                if isinstance(v, float) and math.isnan(v) and schema.field(k).type != pa.float64()
-                else v
-            )
-            for k, v in row.items()
-            if k in schema.names
-        }
-        for row in rows
-    ]
-    return pa.Table.from_pylist(clean, schema=schema)
+    not_float = {f.name for f in schema if f.type != pa.float64()}
+
+    def clean(k, v):
+        return None if k in not_float and isinstance(v, float) and math.isnan(v) else v
+
+    rows = [{k: clean(k, v) for k, v in row.items() if k in schema.names} for row in rows]
+    return pa.Table.from_pylist(rows, schema=schema)
