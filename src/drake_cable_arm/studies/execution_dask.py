@@ -261,10 +261,7 @@ class DaskPool:
                         ) from None
                     if failed is not None:
                         raise failed
-                    if done or not pending:
-                        alone_since = None
-                        continue
-                    if self._count():
+                    if done or not pending or self._count():  # not left without workers
                         alone_since = None
                     elif alone_since is None:
                         alone_since = time.monotonic()
