@@ -114,12 +114,8 @@ class Runner:
                 f"--workers {workers!r} is not allowed: must be a whole number >= 1",
                 path="--workers",
             )
-        self.asked, self.scheduler, self.log, self._pool = workers, scheduler, log, None
-        self._cap(work)
-
-    def _cap(self, work):
-        log = self.log if self.scheduler is None else None  # Dask's workers are the cluster's
-        self.workers = capped_workers(self.asked, work, log)
+        self.asked, self.scheduler, self._pool = workers, scheduler, None
+        self.workers = capped_workers(workers, work, log if scheduler is None else None)
 
     def __enter__(self):
         if self.scheduler is not None:
@@ -164,9 +160,10 @@ class Session(Runner):
 
     def runner(self, work=None):
         if self._pool is None:
-            self._cap(work)
+            local = self.scheduler is None  # Dask's workers are the cluster's
+            self.workers = capped_workers(self.asked, work, self.log if local else None)
             self.__enter__()
-            where = f"Dask at {self.scheduler} (" if self.scheduler is not None else ""
+            where = "" if local else f"Dask at {self.scheduler} ("
             self.log(
                 f"running {f'{work} runs ' if work else ''}on {where}{self.workers} "
                 f"worker{'s' if self.workers > 1 else ''}{')' if where else ''}",

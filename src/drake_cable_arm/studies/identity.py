@@ -23,10 +23,8 @@ def file_digest(path):
         with open_regular(path, "input file") as f:  # a FIFO or device: refused, never read
             for block in iter(lambda: f.read(1 << 20), b""):
                 digest.update(block)
-    except OSError as err:
-        return f"unreadable: {err.strerror or err}"
-    except ValueError as err:
-        return f"unreadable: {err}"
+    except (OSError, ValueError) as err:  # a ConfigError (ValueError) has no strerror
+        return f"unreadable: {getattr(err, 'strerror', None) or err}"
     return digest.hexdigest()
 
 
