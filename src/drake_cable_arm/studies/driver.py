@@ -30,7 +30,13 @@ class Study(Protocol):
     """What a study kind is to the driver: ``kind`` (one of ``store.KINDS``), ``name`` (for
     messages), ``table`` (the records' dataset folder), ``keys`` (the columns of a record's
     key), ``total`` (how many runs, when known ahead: a progress line counts them; None: a
-    search, one line per run), and the methods below. What it may add is ``OPTIONAL``."""
+    search, one line per run); ``identity()``: (hash, canonical text, {input file: SHA-256});
+    ``first_runs()``: the RunSpecs of the first-run integrator check; ``opened(store, done,
+    log)``: called once the folder is claimed, with the rows stored (the heading line);
+    ``ask(done, workers)``: the next tasks (none of them in ``done``, {key: row}), or None
+    when finished; ``progress(row)``: what the progress line says of a finished row ("":
+    nothing); ``report(rows, out_dir, session)``: writes the outputs from every row, returns
+    what the caller gets back. What it may add is ``OPTIONAL``."""
 
     kind: str
     name: str
@@ -38,27 +44,16 @@ class Study(Protocol):
     keys: tuple
     total: int | None
 
-    def identity(self) -> tuple:
-        """(hash, canonical text, {input file: SHA-256})."""
-
-    def first_runs(self) -> list:
-        """The RunSpecs the first-run integrator check runs."""
-
-    def opened(self, store, done, log):
-        """Called once the folder is claimed, with the rows stored: the heading line."""
-
-    def ask(self, done, workers):
-        """The next tasks (none of them in ``done``, {key: row}), or None when finished."""
-
-    def progress(self, row) -> str:
-        """What the progress line says of a finished row ("": nothing)."""
-
-    def report(self, rows, out_dir, session):
-        """Writes the study's outputs from every row; returns what the caller gets back."""
+    def identity(self) -> tuple: ...
+    def first_runs(self) -> list: ...
+    def opened(self, store, done, log): ...
+    def ask(self, done, workers): ...
+    def progress(self, row) -> str: ...
+    def report(self, rows, out_dir, session): ...
 
 
 # What a study may add, and the driver's default: the store's ``shared``, ``stamp_column``,
-# ``infer``; ``schema()`` (every part's pyarrow schema), ``expected()`` ({key tuple} a stored
+# ``infer``; ``schema`` (every part's pyarrow schema), ``expected`` ({key tuple} a stored
 # record may have), ``required`` ((columns, why) every part must hold); ``checked(store)``
 # (the study's own checks and heading, before the folder is claimed); ``order(row)`` (the
 # rows merged into one part in this order); ``worker`` (what a worker runs of a task);
@@ -191,8 +186,7 @@ def make_store(study, out_dir):
         keys=study.keys,
         **{n: _hook(study, n) for n in names},
     )
-    schema = _hook(study, "schema")
-    store.schema = schema() if schema else None
+    store.schema = _hook(study, "schema")
     return store
 
 
@@ -201,8 +195,7 @@ def check_store(study, out_dir):
     refused: see the module docstring), not opened: nothing is written."""
     store = make_store(study, out_dir)
     store.check()
-    expected = _hook(study, "expected")
-    store.verify(expected() if expected else None, _hook(study, "required"))
+    store.verify(_hook(study, "expected"), _hook(study, "required"))
     return store
 
 

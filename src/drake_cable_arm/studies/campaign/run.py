@@ -19,6 +19,21 @@ def plan(campaign):
     return [make_sample(campaign, i) for i in range(campaign.num_samples)]
 
 
+def _schema(samples):
+    """The schema of every part: a row's columns, the samples' varied and gridded ones."""
+    template = columns(samples[0].values) if samples else {}
+    n = max([r.num_joints for s in samples for r in s.runs.values()] or [1])
+    windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
+    probe = {
+        **first_columns(0, "", template),
+        **metric_columns(None, windows, n),
+        **Verdict("bounded").columns(),
+        "wall_time": 0.0,
+        "build_time": 0.0,
+    }
+    return schema_of([probe] + [columns(s.values) for s in samples])
+
+
 class CampaignStudy:
     """``campaign`` as a ``driver.Study``: its samples planned (drawn, checked, resolved)."""
 
@@ -34,27 +49,12 @@ class CampaignStudy:
         rank = {c: k for k, c in enumerate(campaign.controllers)}
         self.order = lambda row: (row["sample"], rank.get(row["controller"], len(rank)))
         self.figures = (figures, figure_format, dpi)
+        self.schema = _schema(self.samples)
+        self.expected = {(s.index, c) for s in self.samples for c in campaign.controllers}
 
     def identity(self):
         c = self.campaign
         return c.hash(), c.canonical(), c.inputs
-
-    def schema(self):
-        samples = self.samples
-        template = columns(samples[0].values) if samples else {}
-        n = max([r.num_joints for s in samples for r in s.runs.values()] or [1])
-        windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
-        probe = {
-            **first_columns(0, "", template),
-            **metric_columns(None, windows, n),
-            **Verdict("bounded").columns(),
-            "wall_time": 0.0,
-            "build_time": 0.0,
-        }
-        return schema_of([probe] + [columns(s.values) for s in samples])
-
-    def expected(self):
-        return {(s.index, c) for s in self.samples for c in self.campaign.controllers}
 
     def first_runs(self):
         from ...scenario import resolve_run
