@@ -4,23 +4,12 @@ process pool (``studies.execution``)::
     with DaskPool("tcp://HOST:PORT") as pool:        # or a distributed.Client / LocalCluster
         results = pool.map(fn, tasks, on_result=None)  # fn(*task) per task, in task order
 
-Dask is an optional extra (``pip install drake-cable-arm[cluster]``), imported only here, only
-for ``--scheduler``. Tasks are plain data (they are pickled to the cluster's workers, which
-have this package installed); ``on_result(index, result)`` runs here as each finishes.
-
-Nothing waits for ever (``timeout`` s, 30 by default, ``--scheduler-timeout``):
-
-* the handshake: an address that accepts a connection but never answers as a Dask scheduler
-  is refused after ``timeout`` (ConfigError naming ``--scheduler``);
-* the workers: a scheduler without any is refused after ``timeout``, saying how many arrived;
-* a lost worker: Dask reruns its tasks on the others (also a finished one whose result went
-  with it while it was being fetched: that result is waited for ``RESULT_WAIT_S`` per poll,
-  never for ever); when none is left and none joins within ``timeout``, or a task keeps
-  killing its workers (``KilledWorker``), the run stops with one line (``RunStopped``) that
-  says how many tasks had finished.
-
-On SIGINT/SIGTERM, or when a task raises, the queued and running tasks are cancelled on the
-cluster and the exception is raised here; the cluster itself (the user's) keeps running.
+Dask is an optional extra, imported only here. Tasks are plain data pickled to the cluster's
+workers; ``on_result(index, result)`` runs here as each finishes. Nothing waits for ever
+(``timeout`` s: the handshake, the first worker, a cluster left without workers; a finished
+task's result ``RESULT_WAIT_S`` per poll): see docs/campaigns.md ("Engines that never wait for
+ever"). On SIGINT/SIGTERM, or when a task raises, the queued and running tasks are cancelled on
+the cluster (the user's, which keeps running) and the exception is raised here.
 """
 
 import contextlib
@@ -103,17 +92,7 @@ class Scheduler:
                     except TimeoutError:
                         greeting = None
                     if not greeting:
-                        raise ConfigError(
-                            f"--scheduler {self.address}: no Dask scheduler answered within "
-                            f"{self.timeout:g} s (something "
-                            + (
-                                "accepts connections there but does not reply"
-                                if greeting is None
-                                else "accepted the connection and closed it"
-                            )
-                            + " as a scheduler): check the address and port",
-                            path="--scheduler",
-                        )
+                        raise _silent(self.address, self.timeout, greeting is not None)
         except OSError as err:
             reason = err.strerror or type(err).__name__
             raise ConfigError(
@@ -123,10 +102,17 @@ class Scheduler:
             ) from None
 
 
-def _no_dask():
-    raise ConfigError(
-        "--scheduler needs Dask, an optional extra: pip install 'drake-cable-arm[cluster]' "
-        "(or dask[distributed])",
+def _silent(address, timeout, closed=False):
+    """The refusal of an address where something accepts connections but no Dask scheduler
+    answers within ``timeout`` s (``closed``: it closed the connection)."""
+    how = (
+        "accepted the connection and closed it"
+        if closed
+        else "accepts connections there but does not reply"
+    )
+    return ConfigError(
+        f"--scheduler {address}: no Dask scheduler answered within {timeout:g} s (something "
+        f"{how} as a scheduler): check the address and port",
         path="--scheduler",
     )
 
@@ -148,7 +134,11 @@ class DaskPool:
         try:
             from distributed import Client
         except ImportError:
-            _no_dask()
+            raise ConfigError(
+                "--scheduler needs Dask, an optional extra: pip install 'drake-cable-arm[cluster]' "
+                "(or dask[distributed])",
+                path="--scheduler",
+            ) from None
         if isinstance(self.address, Client):
             self.client = self.address
         elif isinstance(self.address, str):
@@ -182,12 +172,7 @@ class DaskPool:
         while helper.is_alive() and time.monotonic() < deadline:
             helper.join(0.2)  # short waits: a signal's handler runs promptly
         if helper.is_alive():
-            raise ConfigError(
-                f"--scheduler {self.address}: no Dask scheduler answered within "
-                f"{self.timeout:g} s (something accepts connections there but does not reply "
-                "as a scheduler): check the address and port",
-                path="--scheduler",
-            )
+            raise _silent(self.address, self.timeout)
         if "error" in done:
             err = done["error"]
             if isinstance(err, (OSError, TimeoutError, ValueError, TypeError)):
@@ -276,10 +261,7 @@ class DaskPool:
                         ) from None
                     if failed is not None:
                         raise failed
-                    if done or not pending:
-                        alone_since = None
-                        continue
-                    if self._count():
+                    if done or not pending or self._count():  # not left without workers
                         alone_since = None
                     elif alone_since is None:
                         alone_since = time.monotonic()

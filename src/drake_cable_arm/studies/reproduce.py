@@ -38,7 +38,7 @@ from ..reporting.study_pages import write_reproduce_page
 from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
 from ..scenario.run_spec import resolve_run
-from .driver import make_store, run_study
+from .driver import capped_workers, run_study
 from .execution import Interrupted
 from .identity import file_digest
 from .replicates import (
@@ -140,26 +140,9 @@ def plan_study(scenarios, controllers, duration=None):
     controller that are not valid for it, a duration out of range.
     """
     loaded = {ref: load_scenario(ref) for ref in scenarios}
-    by_name = {}
-    for ref, scenario in loaded.items():
-        if scenario.name in by_name:
-            raise ConfigError(
-                f"--scenario {by_name[scenario.name]} and {ref} are both named "
-                f"{scenario.name!r}: their outputs would collide",
-                path="--scenario",
-            )
-        by_name[scenario.name] = ref
+    _refuse_collisions(loaded, [s.name for s in loaded.values()], "--scenario", "named")
     refs = [canonical_reference(c) for c in controllers]
-    names = {}
-    for given, ref in zip(controllers, refs):
-        name = controller_name(ref)
-        if name in names:
-            raise ConfigError(
-                f"--controllers {names[name]} and {given} are both filed as "
-                f"{name!r}: their outputs would collide",
-                path="--controllers",
-            )
-        names[name] = given
+    _refuse_collisions(controllers, [controller_name(r) for r in refs], "--controllers", "filed as")
     runs = {}
     for ref, scenario in loaded.items():
         for c in refs:
@@ -168,6 +151,18 @@ def plan_study(scenarios, controllers, duration=None):
             except ConfigError as err:
                 raise err.within(f"scenario {ref}: ") from None
     return loaded, refs, runs
+
+
+def _refuse_collisions(given, names, field, verb):
+    seen = {}
+    for ref, name in zip(given, names):
+        if name in seen:
+            raise ConfigError(
+                f"{field} {seen[name]} and {ref} are both {verb} {name!r}: their outputs would "
+                "collide",
+                path=field,
+            )
+        seen[name] = ref
 
 
 def _label(run, replicate):
@@ -192,14 +187,14 @@ class ReproduceStudy:
     def __init__(self, scenarios, controllers, runs, tasks, options):
         self.scenarios, self.controllers, self.runs = scenarios, controllers, runs
         self.tasks = tasks
-        self.options = options  # duration, replicates, csv, figures, figure_format, dpi
+        self.options = options  # duration, replicates, csv, jobs, figures, format, dpi, titles
         self.identity_ = study_identity(
             scenarios, controllers, tasks, options["duration"], options["replicates"]
         )
         # The longest runs first, so that the workers finish together.
         self.longest_first = sorted(tasks, key=lambda task: -task[0].duration)
         self.results = {run.scenario.name: {} for run, _ in tasks}
-        self.todo, self.asked, self.count, self.log = [], False, 0, print
+        self.todo, self.count, self.log = [], 0, print
 
     def identity(self):
         digest, inputs, canonical = self.identity_
@@ -208,25 +203,42 @@ class ReproduceStudy:
     def first_runs(self):
         return [self.runs[ref, self.controllers[0]] for ref in self.scenarios]
 
+    def checked(self, store):
+        """Before the folder is claimed: every run's outputs and the figures' folder can be
+        written; the heading lines."""
+        out_dir, options, tasks, log = store.out_dir, self.options, self.tasks, self.log
+        for run, i in tasks:
+            where = os.path.join(replicate_dir(out_dir, run, i), run.scenario.name)
+            check_outputs(where, output_names(run.name, options["csv"]), "--out")
+        if options["figures"]:
+            writable_dir(os.path.join(out_dir, "figures"), "--out", "--out: the figures' folder")
+        jobs = capped_workers(options["jobs"], len(tasks), log, "--jobs")
+        replicates = options["replicates"]
+        seeds = f" x up to {replicates} noise seeds ({len(tasks)} runs)" if replicates > 1 else ""
+        log(
+            f"reproduce: {len(self.scenarios)} scenarios x {len(self.controllers)} controllers"
+            f"{seeds} on {jobs} process{'es' if jobs > 1 else ''}",
+            flush=True,
+        )
+        for s in self.scenarios.values() if replicates > 1 else ():
+            if not seed_matters(s):
+                note = no_noise_note(s, ": its runs do not depend on the seed, so it runs once")
+                log(note, flush=True)
+
     def opened(self, store, done, log):
         self.log, self.start, self.out_dir = log, time.perf_counter(), store.out_dir
         csv = self.options["csv"]
-        for task in self.longest_first:
-            run, replicate = task
+        for run, replicate in self.longest_first:
             saved = _saved(store, run, replicate, store.out_dir, csv)
             if saved is None:
-                self.todo.append(
-                    (run, replicate_dir(store.out_dir, run, replicate), csv, replicate)
-                )
+                self.todo.append((run, replicate_dir(self.out_dir, run, replicate), csv, replicate))
             else:
-                self.finished(task, saved)
-                key = {"scenario": saved.scenario, "controller": saved.controller}
-                log(self.progress(dict(key, replicate=replicate, seed=run.seed)), flush=True)
+                self.finished(replicate, saved)
+                row = {"scenario": saved.scenario, "controller": saved.controller}
+                log(self.progress(dict(row, replicate=replicate, seed=run.seed)), flush=True)
 
-    def finished(self, task, result):
-        run, replicate = task
+    def finished(self, replicate, result):
         self.results[result.scenario][result.controller, replicate] = result
-        return result
 
     def progress(self, row):
         """The line of a run saved (``row``, its record) or loaded."""
@@ -243,14 +255,12 @@ class ReproduceStudy:
         )
 
     def ask(self, done, workers):
-        if self.asked or not self.todo:
-            return None
-        self.asked = True
-        return self.todo
+        tasks, self.todo = self.todo or None, []  # every run to do, once
+        return tasks
 
     def record(self, task, result):
         run, _, _, replicate = task
-        self.finished((run, replicate), result)
+        self.finished(replicate, result)
         return _record(result, replicate, run.seed)  # its line follows once it is stored
 
     def write_part(self, store, rows):
@@ -384,42 +394,15 @@ def reproduce(
             "--out is required: the folder the study's runs are saved in", path="--out"
         )
     writable_dir(out_dir, "--out")
-    options = {"duration": duration, "replicates": replicates, "csv": csv}
+    options = {"duration": duration, "replicates": replicates, "csv": csv, "jobs": jobs}
     options.update(figures=figures, figure_format=figure_format, dpi=dpi)
     # Every table names a controller by its title.
     options["titles"] = distinct_titles(
         [run.name for run in runs.values()], {run.name: run.title for run in runs.values()}
     )
     study = ReproduceStudy(scenarios, controllers, runs, tasks, options)
-    store = make_store(study, out_dir)  # refused here, before anything is written
-    store.check()
-    store.verify()
-    for run, i in tasks:
-        check_outputs(
-            os.path.join(replicate_dir(out_dir, run, i), run.scenario.name),
-            output_names(run.name, csv),
-            "--out",
-        )
-    if figures:
-        writable_dir(os.path.join(out_dir, "figures"), "--out", "--out: the figures' folder")
-    cpus, count = os.cpu_count() or 1, len(tasks)
-    asked = jobs
-    jobs = max(1, min(jobs or cpus, cpus, count))
-    if asked is not None and jobs < asked:
-        log(f"--jobs {asked}: using {jobs} (at most one per CPU, {cpus}, and one per run, {count})")
-    seeds = f" x up to {replicates} noise seeds ({len(tasks)} runs)" if replicates > 1 else ""
-    log(
-        f"reproduce: {len(scenarios)} scenarios x {len(controllers)} controllers{seeds} on "
-        f"{jobs} process{'es' if jobs > 1 else ''}",
-        flush=True,
-    )
-    if replicates > 1:
-        for s in scenarios.values():
-            if not seed_matters(s):
-                log(
-                    no_noise_note(s, ": its runs do not depend on the seed, so it runs once"),
-                    flush=True,
-                )
-    text = run_study(study, out_dir, workers=jobs, log=log, first_run_check=first_run_check)
+    study.log = log
+    workers = capped_workers(jobs, len(tasks))
+    text = run_study(study, out_dir, workers=workers, log=log, first_run_check=first_run_check)
     log(f"reproduce finished in {time.perf_counter() - start:.1f} s", flush=True)
     return text

@@ -19,9 +19,19 @@ def plan(campaign):
     return [make_sample(campaign, i) for i in range(campaign.num_samples)]
 
 
-def row_order(campaign):
-    rank = {c: k for k, c in enumerate(campaign.controllers)}
-    return lambda row: (row["sample"], rank.get(row["controller"], len(rank)))
+def _schema(samples):
+    """The schema of every part: a row's columns, the samples' varied and gridded ones."""
+    template = columns(samples[0].values) if samples else {}
+    n = max([r.num_joints for s in samples for r in s.runs.values()] or [1])
+    windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
+    probe = {
+        **first_columns(0, "", template),
+        **metric_columns(None, windows, n),
+        **Verdict("bounded").columns(),
+        "wall_time": 0.0,
+        "build_time": 0.0,
+    }
+    return schema_of([probe] + [columns(s.values) for s in samples])
 
 
 class CampaignStudy:
@@ -36,29 +46,15 @@ class CampaignStudy:
         self.name = campaign.name
         self.samples = plan(campaign)  # every draw checked before anything is written
         self.total = campaign.num_samples * len(campaign.controllers)
-        self.order = row_order(campaign)
+        rank = {c: k for k, c in enumerate(campaign.controllers)}
+        self.order = lambda row: (row["sample"], rank.get(row["controller"], len(rank)))
         self.figures = (figures, figure_format, dpi)
+        self.schema = _schema(self.samples)
+        self.expected = {(s.index, c) for s in self.samples for c in campaign.controllers}
 
     def identity(self):
         c = self.campaign
         return c.hash(), c.canonical(), c.inputs
-
-    def schema(self):
-        samples = self.samples
-        template = columns(samples[0].values) if samples else {}
-        n = max([r.num_joints for s in samples for r in s.runs.values()] or [1])
-        windows = max([len(s.scenario.metrics.windows) for s in samples] or [1])
-        probe = {
-            **first_columns(0, "", template),
-            **metric_columns(None, windows, n),
-            **Verdict("bounded").columns(),
-            "wall_time": 0.0,
-            "build_time": 0.0,
-        }
-        return schema_of([probe] + [columns(s.values) for s in samples])
-
-    def expected(self):
-        return {(s.index, c) for s in self.samples for c in self.campaign.controllers}
 
     def first_runs(self):
         from ...scenario import resolve_run
@@ -66,9 +62,8 @@ class CampaignStudy:
         return [resolve_run(self.campaign.scenario, self.campaign.controllers[0])]
 
     def opened(self, store, done, log):
-        out_dir = store.out_dir
-        write_samples(self.campaign, self.samples, out_dir, log)
-        c = self.campaign
+        c, out_dir = self.campaign, store.out_dir
+        write_samples(c, self.samples, out_dir, log)
         log(
             f"campaign {c.name} ({c.hash()}): {c.num_samples} samples x "
             f"{len(c.controllers)} controllers = {self.total} runs"
