@@ -22,10 +22,9 @@ import os
 import numpy as np
 
 from .metrics import clip_windows, compute_metrics
-from .paper import PAPER_TABLE2, PAPER_TABLE3_CHANGE
 from .statistics import bootstrap_ci, stream_seed
 from .summary import write_outputs
-from .tables import _fmt, metrics_rows, rows_to_csv, rows_to_markdown, title_of
+from .tables import _fmt, metrics_rows, paper_number, rows_to_csv, rows_to_markdown, title_of
 
 COLUMNS = (
     "scenario",
@@ -90,22 +89,15 @@ def _paper(scenario, controller, joint, metric):
     """The paper's number for this cell (``metric`` as ``rmse``/``max`` of the first window or
     ``rmse_change_pct``/``max_change_pct``), or NaN."""
     kind, _, what = metric.partition("_")
-    if joint > 2 or kind not in ("rmse", "max"):
-        return math.nan
-    if scenario.paper_table == "table2" and what == "first" and controller in PAPER_TABLE2[kind]:
-        return PAPER_TABLE2[kind][controller][joint - 1]
-    if (
-        scenario.paper_table == "table3"
-        and what == "change_pct"
-        and controller in PAPER_TABLE3_CHANGE["controllers"]
-    ):
-        return PAPER_TABLE3_CHANGE[kind][joint - 1]
+    table = scenario.paper_table
+    if kind in ("rmse", "max") and what == {"table2": "first", "table3": "change_pct"}.get(table):
+        return paper_number(table, kind, controller, joint)
     return math.nan
 
 
 def _first(values, kind):
-    """The values of the first window's ``kind`` (rmse or max) metric, or None."""
-    return next((v for k, v in values.items() if k.startswith(f"{kind}_deg_")), None)
+    """(name, values) of the first window's ``kind`` (rmse or max) metric, or (None, None)."""
+    return next(((k, v) for k, v in values.items() if k.startswith(f"{kind}_deg_")), (None,) * 2)
 
 
 def replicate_rows(scenario, replicates, titles=None, baseline=None):
@@ -122,10 +114,9 @@ def replicate_rows(scenario, replicates, titles=None, baseline=None):
     for (controller, joint), values in found.items():
         paper_key = {}
         for kind in ("rmse", "max"):
-            ours = _first(values, kind)
-            if ours is not None:
-                paper_key[next(k for k in values if k.startswith(f"{kind}_deg_"))] = kind + "_first"
-            theirs = _first(base.get((controller, joint), {}), kind)
+            name, ours = _first(values, kind)
+            paper_key[name] = kind + "_first"
+            theirs = _first(base.get((controller, joint), {}), kind)[1]
             if ours is not None and theirs is not None:
                 n = min(len(ours), len(theirs))
                 values[f"{kind}_change_pct"] = [
@@ -185,17 +176,24 @@ def _interval(row):
 
 
 def _seeds_text(seeds):
-    seeds = list(seeds)
+    seeds = sorted(seeds)
     if len(seeds) <= 3:
         return "seed " + ", ".join(map(str, seeds))
     return f"seeds {seeds[0]}-{seeds[-1]}"
 
 
-def write_replicate_tables(scenario, replicates, out_dir, seeds, titles=None, baseline=None):
-    """Writes <out>/<scenario>/replicates.md and .csv; returns the Markdown text."""
-    rows = replicate_rows(scenario, replicates, titles, baseline)
-    folder = os.path.join(out_dir, scenario.name)
-    os.makedirs(folder, exist_ok=True)
-    md = replicates_markdown(scenario, rows, seeds)
-    write_outputs(folder, [("replicates.csv", rows_to_csv(rows)), ("replicates.md", md)])
-    return md
+def write_replicate_tables(scenarios, every, seeds, out_dir, titles=None):
+    """Writes each scenario's <out>/<scenario>/replicates.md and .csv, of ``every`` ({scenario
+    name: {controller: [RunResult per replicate]}}) and ``seeds`` ({scenario name: its
+    seeds}), a ``table3`` scenario's changes against the study's ``table2`` scenario (the
+    arm without payload); returns the Markdown texts."""
+    base = next((s.name for s in scenarios if s.paper_table == "table2"), None)
+    texts = []
+    for s in scenarios:
+        baseline = every.get(base) if s.paper_table == "table3" and base else None
+        rows = replicate_rows(s, every[s.name], titles, baseline)
+        folder = os.path.join(out_dir, s.name)
+        os.makedirs(folder, exist_ok=True)
+        texts.append(replicates_markdown(s, rows, seeds[s.name]))
+        write_outputs(folder, [("replicates.csv", rows_to_csv(rows)), ("replicates.md", texts[-1])])
+    return texts

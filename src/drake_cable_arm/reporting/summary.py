@@ -6,8 +6,9 @@ it says.
   bullets and the failed runs by verified cause.
 - ``paired_rows`` and ``power_note``: the paired tests as a reader sees them (a campaign's and
   a tune study's alike).
-- ``described``: per group (a controller, an arm) and metric, ``statistics.describe`` of the
-  runs that did not diverge (summary.csv's rows).
+- ``described`` and ``summary_table``: per group (a grid point, a controller, an arm) and
+  metric, ``statistics.describe`` of the runs that did not diverge (summary.csv's rows), and
+  ``median_cell``, a median with its interval as a reader sees it.
 - ``write_outputs``: a folder's files written together (``files.write_together``), summary.md
   last so that a folder holding it is complete. Figures are saved one by one, in a format at
   a dpi, by ``figure_style.save``.
@@ -17,7 +18,7 @@ import os
 
 from ..errors import FAILURE_CAUSES
 from ..files import write_together
-from .statistics import ALPHA, describe, fmt_interval, fmt_p, stream_seed
+from .statistics import ALPHA, _sortable, describe, fmt_interval, fmt_p, stream_seed
 from .tables import escape_cell, rows_to_markdown, title_of
 
 
@@ -146,6 +147,34 @@ def described(runs, metrics, seed, *key):
         m: describe([r[m] for r in ok], stream_seed(seed, *key, m), len(runs) - len(ok))
         for m in metrics
     }
+
+
+def summary_table(rows, metrics, seed, arms, group=(), column="controller", columns=None):
+    """summary.csv's rows: per value of the ``group`` columns (a grid point, in order) and arm
+    of ``arms`` (a ``controller`` of ``rows``), the ``described`` statistics of each metric
+    (seeded by ``seed``, the point and the arm) after the group columns, ``column`` (the arm)
+    and ``metric``. ``columns(runs)`` gives (columns before the statistics, columns after) and
+    None for an arm without runs, which is then left out; without ``columns`` such an arm is
+    described as one (n = 0)."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((tuple(r.get(g) for g in group), r["controller"]), []).append(r)
+    out = []
+    for point in sorted({k[0] for k in groups} or {()}, key=_sortable):
+        for arm in arms:
+            runs = groups.get((point, arm), [])
+            before, after = columns(runs) if columns else ({}, {})
+            if before is None:
+                continue
+            for m, stat in described(runs, metrics, seed, *point, arm).items():
+                head = {**dict(zip(group, point)), column: arm, "metric": m}
+                out.append({**head, **before, **stat, **after})
+    return out
+
+
+def median_cell(entry):
+    """A summary row's median with its interval: ``1.21 [1.18, 1.25]``."""
+    return fmt_interval(entry["median"], entry["median_ci_low"], entry["median_ci_high"])
 
 
 def write_outputs(out_dir, files):

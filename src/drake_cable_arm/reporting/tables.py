@@ -96,6 +96,17 @@ def rows_to_csv(rows):
     return buf.getvalue()
 
 
+def paper_number(table, kind, controller, joint):
+    """The paper's number of ``kind`` (``rmse``, ``max``) for joint ``joint`` (from 1) of
+    ``controller``: its Table 2 error (``table2``, deg) or Table 3 change (``table3``, %); NaN
+    where it prints none."""
+    if joint <= 2 and table == "table2" and controller in PAPER_TABLE2[kind]:
+        return PAPER_TABLE2[kind][controller][joint - 1]
+    if joint <= 2 and table == "table3" and controller in PAPER_TABLE3_CHANGE["controllers"]:
+        return PAPER_TABLE3_CHANGE[kind][joint - 1]
+    return math.nan
+
+
 def paper_table2_rows(runs, titles=None):
     """Ours beside the paper's Table 2 (experiment one): RMSE and max error, 20-40 s."""
     rows = []
@@ -109,9 +120,9 @@ def paper_table2_rows(runs, titles=None):
                     "title": title_of(r.controller, titles),
                     "joint": i + 1,
                     "rmse_deg_ours": float(r.rmse_deg[0, i]),
-                    "rmse_deg_paper": PAPER_TABLE2["rmse"][r.controller][i],
+                    "rmse_deg_paper": paper_number("table2", "rmse", r.controller, i + 1),
                     "max_deg_ours": float(r.max_deg[0, i]),
-                    "max_deg_paper": PAPER_TABLE2["max"][r.controller][i],
+                    "max_deg_paper": paper_number("table2", "max", r.controller, i + 1),
                 }
             )
     return rows
@@ -138,12 +149,8 @@ def payload_change_rows(runs_without, runs_with, titles=None):
                 "max_deg_with": float(r.max_deg[0, i]),
                 "max_change_pct_ours": float(100 * (r.max_deg[0, i] / b.max_deg[0, i] - 1)),
             }
-            if r.controller in PAPER_TABLE3_CHANGE["controllers"] and i < 2:
-                row["rmse_change_pct_paper"] = PAPER_TABLE3_CHANGE["rmse"][i]
-                row["max_change_pct_paper"] = PAPER_TABLE3_CHANGE["max"][i]
-            else:
-                row["rmse_change_pct_paper"] = math.nan
-                row["max_change_pct_paper"] = math.nan
+            for kind in ("rmse", "max"):
+                row[f"{kind}_change_pct_paper"] = paper_number("table3", kind, r.controller, i + 1)
             rows.append(row)
     return rows
 

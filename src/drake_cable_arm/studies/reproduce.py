@@ -100,26 +100,6 @@ def _saved(store, run, replicate, out_dir, csv):
     return load_saved_run(where, run.scenario.name, run.name, run.key, csv)
 
 
-def _replicate_tables(scenarios, every, tasks, out_dir, titles, text):
-    """Writes each scenario's replicates.md and .csv, appends them to tables.md; returns its
-    text."""
-    seeds = {}
-    for run, _ in tasks:
-        seeds.setdefault(run.scenario.name, set()).add(run.seed)
-    base = next((s.name for s in scenarios if s.paper_table == "table2"), None)
-    sections = [text.rstrip() + "\n"]
-    for s in scenarios:
-        baseline = every.get(base) if s.paper_table == "table3" and base else None
-        sections.append(
-            write_replicate_tables(
-                s, every[s.name], out_dir, sorted(seeds[s.name]), titles, baseline
-            )
-        )
-    text = "\n".join(sections)
-    atomic_write(os.path.join(out_dir, "tables.md"), lambda f: f.write(text))
-    return text
-
-
 def _plot(task):
     """A scenario's figures in a worker, ``task`` = (scenario reference, {controller: logs},
     folder, controller references, format, dpi): [(path, drawn?)]."""
@@ -301,7 +281,12 @@ class ReproduceStudy:
                 write_run_tables(scenario, result, out_dir, titles)
         text = write_study_tables(scenarios.values(), all_runs, out_dir, titles)
         if options["replicates"] > 1:
-            text = _replicate_tables(scenarios.values(), every, self.tasks, out_dir, titles, text)
+            seeds = {}
+            for run, _ in self.tasks:
+                seeds.setdefault(run.scenario.name, set()).add(run.seed)
+            tables = write_replicate_tables(scenarios.values(), every, seeds, out_dir, titles)
+            text = "\n".join([text.rstrip() + "\n", *tables])
+            atomic_write(os.path.join(out_dir, "tables.md"), lambda f: f.write(text))
         if options["figures"]:
             self.figures(session, all_runs, out_dir)
         page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs, titles=titles)

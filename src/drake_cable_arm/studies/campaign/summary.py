@@ -1,27 +1,19 @@
-"""A campaign's summary, with its uncertainty.
-
-- ``summary.csv``: per grid point, controller and error metric (each ``rmse_deg_w{w}_j{j}`` /
-  ``max_deg_w{w}_j{j}`` and their sums over the joints, ``..._sum``): ``n`` (runs that did not
-  diverge), median and mean each with a seeded 95 % bootstrap interval, p5, p95, worst (over
-  the runs that did not diverge) and the number of diverged runs
-  (``reporting.statistics.describe``).
-- ``paired.csv``: every pair of controllers on the same samples (common random numbers), per
-  grid point and metric of ``paired_metrics`` (default: every summary metric): the median of a
-  - b with its bootstrap interval, the two-sided Wilcoxon signed-rank p-value
-  (``scipy.stats.wilcoxon(a, b)``), its Holm adjustment over every row of the file and the
-  verdict (``reporting.statistics.paired_comparisons``); a diverged run ranks worst.
-- ``summary.md``: the tables, and a winner only where the tests name one ("no significant
-  difference" elsewhere); with a grid, the winner of each grid point. It names each controller
-  by its title (``ControllerSpec.title``); the CSV files keep the references the campaign
-  lists.
-"""
+"""A campaign's summary.csv, paired.csv and summary.md, with their uncertainty: their columns,
+statistics and tables are stated in docs/campaigns.md ("Statistics")."""
 
 import math
 import os
 
 from ...errors import FAILURE_CAUSES
-from ...reporting.statistics import ALPHA, fmt_interval, paired_comparisons
-from ...reporting.summary import Summary, described, paired_rows, power_note, write_outputs
+from ...reporting.statistics import ALPHA, _sortable, paired_comparisons
+from ...reporting.summary import (
+    Summary,
+    median_cell,
+    paired_rows,
+    power_note,
+    summary_table,
+    write_outputs,
+)
 from ...reporting.tables import distinct_titles, rows_to_csv, title_of
 
 WINNER_METRIC = "rmse_deg_w0_sum"
@@ -66,20 +58,14 @@ def summary_rows(campaign, rows):
     """Long rows: grid values, controller, metric, runs, then ``statistics.DESCRIBE_COLUMNS``
     and the failed runs by verified cause (FAILURE_CAUSES, see ``loop.failure``)."""
     rows = with_sums(rows)
-    out = []
-    metrics = error_metrics(rows)
-    groups = {}
-    for row in rows:
-        groups.setdefault((grid_key(campaign, row), row["controller"]), []).append(row)
-    for point in sorted({k[0] for k in groups}, key=_sortable):
-        for c in campaign.controllers:
-            runs = groups.get((point, c), [])
-            stats = described(runs, metrics, campaign.seed, *point, c) if runs else {}
-            for m, stat in stats.items():
-                entry = dict(zip(campaign.grid, point))
-                entry.update(controller=c, metric=m, runs=len(runs), **stat)
-                out.append({**entry, **failure_counts(runs)})
-    return out
+    return summary_table(
+        rows,
+        error_metrics(rows),
+        campaign.seed,
+        campaign.controllers,
+        campaign.grid,
+        columns=lambda runs: ({"runs": len(runs)}, failure_counts(runs)) if runs else (None,) * 2,
+    )
 
 
 def paired_table(campaign, rows):
@@ -94,9 +80,7 @@ def paired_table(campaign, rows):
 def winner_metric(rows):
     """The metric a winner is named on: the RMSE of window 0 summed over the joints (the one
     joint's RMSE for a 1-joint arm)."""
-    return (
-        WINNER_METRIC if any(WINNER_METRIC in r for r in with_sums(rows[:1])) else "rmse_deg_w0_j1"
-    )
+    return WINNER_METRIC if WINNER_METRIC in error_metrics(rows[:1]) else "rmse_deg_w0_j1"
 
 
 def significant_winners(campaign, paired, metric=WINNER_METRIC):
@@ -127,15 +111,6 @@ def _failures(entry):
     return ", ".join(found) or "none"
 
 
-def titles(campaign):
-    """{controller reference: its title} of the campaign's controllers."""
-    return distinct_titles(campaign.controllers)
-
-
-def _sortable(point):
-    return tuple((v is not None, v if v is not None else 0) for v in point)
-
-
 def _value(v):
     return "null" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -147,17 +122,14 @@ def _fmt(x):
 def _cell(e):
     if e["n"] == 0:
         return "all diverged"
-    return (
-        f"{fmt_interval(e['median'], e['median_ci_low'], e['median_ci_high'])} "
-        f"(p5-p95 {_fmt(e['p5'])}-{_fmt(e['p95'])}, worst {_fmt(e['worst'])})"
-    )
+    return f"{median_cell(e)} (p5-p95 {_fmt(e['p5'])}-{_fmt(e['p95'])}, worst {_fmt(e['worst'])})"
 
 
 def markdown(campaign, rows, long_rows, paired=None):
     """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None)."""
     if paired is None:
         paired = paired_table(campaign, rows)
-    names = titles(campaign)
+    names = distinct_titles(campaign.controllers)
     doc = Summary(f"Campaign {campaign.name}", campaign.description)
     doc.para(
         f"Scenario {campaign.scenario.name} ({campaign.scenario.duration:g} s), "
@@ -209,14 +181,14 @@ def paired_markdown(campaign, paired, names=None):
         f"{len(paired)} rows of paired.csv; a verdict needs p_holm < {ALPHA:g}. A diverged "
         "run ranks worst. Per joint: paired.csv.",
     )
-    names = titles(campaign) if names is None else names
+    names = distinct_titles(campaign.controllers) if names is None else names
     return doc.table(paired_rows(shown, names)).lines
 
 
 def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=None):
     """The winner of each grid point, the controllers named by ``names`` ({controller:
     title}; default: their titles)."""
-    names = titles(campaign) if names is None else names
+    names = distinct_titles(campaign.controllers) if names is None else names
     found = significant_winners(campaign, paired, metric)
     medians = {}
     for e in long_rows:

@@ -1,6 +1,5 @@
-"""A margin study's answer: ``margins.csv`` (one row per controller and grid point: the last
-stable value, the first unstable one and why it is unstable, or that no boundary lies in the
-range), ``summary.md`` and a figure of the boundaries."""
+"""A margin study's answer: ``margins.csv``, ``summary.md`` and a figure of the boundaries
+(their columns and content: docs/margin.md, "Outputs")."""
 
 import os
 
@@ -23,6 +22,13 @@ COLUMNS = (
     "confirm_held",
     "note",
 )
+
+
+_CAUSE_NOTES = {  # a note on a boundary that is not the loop's
+    "integrator": "the unstable side fails by the integrator, not the loop: this boundary is "
+    "the simulator setting's",
+    "controller_error": "the unstable side is a controller error",
+}
 
 
 def _run(spec, rows, search, position, trial=0):
@@ -57,56 +63,38 @@ def _held(spec, rows, search):
 
 
 def margin_rows(spec, searches, rows):
-    """One row per search: the grid values, then COLUMNS with ``title`` after ``controller``
-    (the controller's title, which the Markdown shows in its place): the boundary, ``cause``
-    (the verified failure cause, or the criterion), ``criterion`` (which of ``fail_on``
-    decided the unstable side), ``fails_at_s`` (when the first unstable run failed, s), the
-    verdicts on either side and the unstable side's evidence (the stable side's when there
-    is none), whether the decisive points held over the replicate seeds and the longer run,
-    and ``note`` (what the ends of the range showed, what did not hold)."""
-    points = spec.grid_points
+    """margins.csv's rows, one per search: the grid values, then COLUMNS with ``title`` after
+    ``controller`` (the controller's title, which the Markdown shows in its place)."""
     names = distinct_titles(spec.controllers)
     out = []
     for s in searches:
         g, c = s.key
-        row = dict(points[g])
-        row.update(controller=c, title=names.get(c, c), parameter=spec.parameter)
-        stable = spec.value(s.stable) if s.stable is not None else ""
-        unstable = spec.value(s.unstable) if s.unstable is not None else ""
-        cause, decided, fails_at, note = "", "", "", ""
         good = _run(spec, rows, s, s.stable) if s.stable is not None else None
         bad = _run(spec, rows, s, s.unstable) if s.unstable is not None else None
-        if bad is not None:
-            cause, decided = failure_cause(spec, bad), criterion(spec, bad)
-            fails_at = bad["diverged_at"] if bad["diverged"] else ""
-        span = f"[{spec.value(0):g}, {spec.value(s.top):g}]"
-        if s.outcome == "stable":
-            note = f"no boundary in {span}: stable at both ends"
-        elif s.outcome == "unstable":
-            note = f"no boundary in {span}: unstable at both ends"
+        cause = failure_cause(spec, bad) if bad is not None else ""
+        notes = []
+        if s.outcome in ("stable", "unstable"):
+            span = f"[{spec.value(0):g}, {spec.value(s.top):g}]"
+            notes.append(f"no boundary in {span}: {s.outcome} at both ends")
         elif s.stable > s.unstable:
-            note = f"stable above the boundary: unstable at {span[1:-1].split(', ')[0]}"
-        extra = []
-        if cause == "integrator":
-            extra.append(
-                "the unstable side fails by the integrator, not the loop: this boundary is "
-                "the simulator setting's"
-            )
-        elif cause == "controller_error":
-            extra.append("the unstable side is a controller error")
+            notes.append(f"stable above the boundary: unstable at {spec.value(0):g}")
+        notes += [_CAUSE_NOTES[cause]] if cause in _CAUSE_NOTES else []
         seeds, confirm, broke = _held(spec, rows, s)
-        if broke:
-            extra.append(f"did not hold: {broke}")
-        note = "; ".join([note] + extra if note else extra)
-        row.update(stable_up_to=stable, unstable_from=unstable, cause=cause, criterion=decided)
+        notes += [f"did not hold: {broke}"] if broke else []
+        row = dict(spec.grid_points[g])
+        row.update(controller=c, title=names.get(c, c), parameter=spec.parameter)
         row.update(
-            fails_at_s=fails_at,
+            stable_up_to=spec.value(s.stable) if good is not None else "",
+            unstable_from=spec.value(s.unstable) if bad is not None else "",
+            cause=cause,
+            criterion=criterion(spec, bad) if bad is not None else "",
+            fails_at_s=bad["diverged_at"] if bad is not None and bad["diverged"] else "",
             verdict_stable=good["verdict"] if good is not None else "",
             verdict_unstable=bad["verdict"] if bad is not None else "",
             evidence=(bad if bad is not None else good)["verdict_evidence"],
             seeds_held=seeds,
             confirm_held=confirm,
-            note=note,
+            note="; ".join(notes),
         )
         out.append(row)
     return out

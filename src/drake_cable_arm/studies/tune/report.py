@@ -1,9 +1,6 @@
-"""What a tune leaves in DIR besides its state: ``best_gains.yaml`` (a gains file: a mapping of
-gain fields, read by ``--gains`` and ``check-gains``), ``summary.md`` (start against tuned:
-objective, each metric, the ``stopped:`` line of each CMA-ES run and how far restarts agree, the
-gain condition's margins), ``convergence.csv`` (``convergence``) and the figures
-``figures/objective.png``, ``convergence.png`` and ``errors.png`` (``reporting.tune_figures``);
-a study adds ``comparison.md`` over its tunes (``study``)."""
+"""What a tune leaves in DIR besides its state (docs/tuning.md, "Output and resuming"):
+``best_gains.yaml`` (a gains file), ``summary.md``, ``convergence.csv`` and the figures
+(``reporting.tune_figures``); a study adds ``comparison.md`` over its tunes (``study``)."""
 
 import math
 import os
@@ -66,8 +63,7 @@ def summary_text(result):
         "start": {"objective": result.start_objective, **metric_summary(start_runs)},
         "tuned": {"objective": result.best_objective, **metric_summary(best_runs)},
     }
-    evaluated = sum(1 for r in result.rows if r["sample"] >= 0)
-    generations = sum(len(r.generations) for r in result.records)
+    generations, evaluated = counts(result)
     what = (
         f"{spec.robust.samples} samples of `robust.vary` (seed {spec.seed}), mean + "
         f"{spec.robust.worst_weight:g} x worst"
@@ -122,6 +118,12 @@ def summary_text(result):
             [[a.joint, a.name, _margin(a), _margin(b)] for a, b in zip(start, best)],
         )
     return doc.text()
+
+
+def counts(result):
+    """(CMA-ES generations, simulations) of a tune (a refused candidate's row is not run)."""
+    simulated = sum(1 for r in result.rows if r["sample"] >= 0)
+    return sum(len(r.generations) for r in result.records), simulated
 
 
 def stopped_lines(result):

@@ -1,29 +1,27 @@
-"""A study's answer (several tunes, e.g. the built-in ``fair-comparison``): every controller's
-start and tuned gains on the same held-out samples (the same held-out seed and ``robust.vary``
-give the same draws to every tune: common random numbers), compared pairwise with the paired
-statistics of campaigns (``reporting.statistics``), and on the unmodified scenario (one run
-each: numbers, no test).
-
-    DIR/comparison.md    the tables, which differences are significant, the stop of each tune
-    DIR/summary.csv      per arm (controller and gains) and metric: n, median and mean with 95 %
-                         bootstrap intervals, p5, p95, worst, diverged
-    DIR/paired.csv       every pair of arms per metric: median a - b [interval], Wilcoxon p, Holm
+"""A tune study's comparison.md, summary.csv and paired.csv (docs/tuning.md, "The fair
+comparison"): every arm (a controller with its start or tuned gains) on the same held-out
+samples, compared pairwise as a campaign's controllers are, and on the unmodified scenario.
 
 Metrics per held-out run: ``rmse_deg_w0_sum`` (RMSE summed over the joints, deg),
-``tau_tv_sum`` (total variation of tau_m summed over the joints, N m: chattering) and ``cost``
-(the tune's cost of the run: the objective's weights).
-
-comparison.md names each arm by its controller's title (``arm_titles``); the CSV files keep
-the arm's label of controller references (``arm_label``).
+``tau_tv_sum`` (total variation of tau_m summed over the joints, N m) and ``cost`` (the
+tune's objective of the run). comparison.md names each arm by its controller's title
+(``arm_titles``); the CSV files by its label of controller references (``arm_label``).
 """
 
 import math
 
-from ...reporting.statistics import fmt_interval, paired_comparisons
-from ...reporting.summary import Summary, described, paired_rows, power_note, write_outputs
+from ...reporting.statistics import paired_comparisons
+from ...reporting.summary import (
+    Summary,
+    median_cell,
+    paired_rows,
+    power_note,
+    summary_table,
+    write_outputs,
+)
 from ...reporting.tables import distinct_titles, rows_to_csv
 from .objective import rmse_sum, run_cost, tau_tv_sum
-from .report import fmt_gain
+from .report import counts, fmt_gain
 
 METRICS = ("rmse_deg_w0_sum", "tau_tv_sum", "cost")
 TITLES = {
@@ -84,22 +82,15 @@ def arms(results):
 
 def study_tables(results, seed):
     """(summary rows, paired rows) of the held-out runs."""
-    rows = held_out_rows(results)
-    labels = arms(results)
-    summary = []
-    for label in labels:
-        mine = [r for r in rows if r["controller"] == label]
-        stats = described(mine, METRICS, seed, label)
-        summary += [{"arm": label, "metric": m, **stat} for m, stat in stats.items()]
-    paired = paired_comparisons(rows, METRICS, seed, controllers=labels)
-    return summary, paired
+    rows, labels = held_out_rows(results), arms(results)
+    summary = summary_table(rows, METRICS, seed, labels, column="arm")
+    return summary, paired_comparisons(rows, METRICS, seed, controllers=labels)
 
 
 def _stop_lines(results, names):
     lines = []
     for result in results:
-        simulations = sum(1 for r in result.rows if r["sample"] >= 0)
-        generations = sum(len(r.generations) for r in result.records)
+        generations, simulations = counts(result)
         reasons = "; ".join(f"stopped: {r.stopped}" for r in result.records)
         lines.append(
             f"{names[result.problem.spec.controller]}: {generations} generations, {simulations} "
@@ -133,10 +124,7 @@ def write_study(study, results, out_dir, wall_time):
     table = []
     for label in arms(results):
         mine = {e["metric"]: e for e in summary if e["arm"] == label}
-        cells = [
-            fmt_interval(e["median"], e["median_ci_low"], e["median_ci_high"])
-            for e in (mine[m] for m in METRICS)
-        ]
+        cells = [median_cell(mine[m]) for m in METRICS]
         table.append([shown[label], *cells, mine[METRICS[0]]["diverged"]])
     doc.grid(["arm", *(TITLES[m] for m in METRICS), "diverged"], table)
     doc.section(
