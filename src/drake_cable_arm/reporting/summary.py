@@ -10,8 +10,8 @@ it says.
   metric, ``statistics.describe`` of the runs that did not diverge (summary.csv's rows), and
   ``median_cell``, a median with its interval as a reader sees it.
 - ``write_outputs``: a folder's files written together (``files.write_together``), summary.md
-  last so that a folder holding it is complete. Figures are saved one by one, in a format at
-  a dpi, by ``figure_style.save``.
+  last so that a folder holding it is complete (``write_compared``: a comparison's). Figures
+  are saved one by one, in a format at a dpi, by ``figure_style.save``.
 """
 
 import os
@@ -19,7 +19,7 @@ import os
 from ..errors import FAILURE_CAUSES
 from ..files import write_together
 from .statistics import ALPHA, _sortable, describe, fmt_interval, fmt_p, stream_seed
-from .tables import escape_cell, rows_to_markdown, title_of
+from .tables import pipe_table, rows_to_csv, rows_to_markdown, title_of
 
 
 class Summary:
@@ -85,14 +85,6 @@ class Summary:
 
     def text(self):
         return "\n".join(self.lines).rstrip("\n") + "\n"
-
-
-def pipe_table(header, rows):
-    """The lines of a Markdown table of ``header`` and ``rows`` of cells, each as ``str``
-    gives it with its ``|`` escaped (``tables.escape_cell``)."""
-    lines = [header, *rows]
-    lines = ["| " + " | ".join(map(escape_cell, cells)) + " |" for cells in lines]
-    return [lines[0], "|" + "---|" * len(header), *lines[1:]]
 
 
 def paired_rows(paired, names=None, lower="{} lower"):
@@ -175,6 +167,22 @@ def summary_table(rows, metrics, seed, arms, group=(), column="controller", colu
 def median_cell(entry):
     """A summary row's median with its interval: ``1.21 [1.18, 1.25]``."""
     return fmt_interval(entry["median"], entry["median_ci_low"], entry["median_ci_high"])
+
+
+def by_arm(summary, group=(), column="controller"):
+    """{group values: {arm: {metric: row}}} of ``summary_table`` rows, in their order."""
+    out = {}
+    for e in summary:
+        point = tuple(e.get(g) for g in group)
+        out.setdefault(point, {}).setdefault(e[column], {})[e["metric"]] = e
+    return out
+
+
+def write_compared(out_dir, summary, paired, name, text):
+    """Writes summary.csv, paired.csv and then ``name``, the Markdown ``text`` (together, see
+    ``write_outputs``); returns their paths."""
+    csv = [("summary.csv", rows_to_csv(summary)), ("paired.csv", rows_to_csv(paired))]
+    return write_outputs(out_dir, csv + [(name, text)])
 
 
 def write_outputs(out_dir, files):

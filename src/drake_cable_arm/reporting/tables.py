@@ -63,25 +63,29 @@ def escape_cell(text):
     return str(text).replace("|", "\\|")
 
 
-def _cell(v):
-    return escape_cell(_fmt(v) if isinstance(v, float) else v)
+def pipe_table(header, rows):
+    """The lines of a Markdown table of ``header`` and ``rows`` of cells, each as ``str``
+    gives it with its ``|`` escaped (``escape_cell``)."""
+    lines = ["| " + " | ".join(map(escape_cell, cells)) + " |" for cells in [header, *rows]]
+    return [lines[0], "|" + "---|" * len(header), *lines[1:]]
 
 
 def rows_to_markdown(rows):
-    """A Markdown table of ``rows``; where they have both ``controller`` and ``title``, the
-    ``controller`` column shows the title (the reader's name) and no ``title`` column is
-    drawn."""
+    """A Markdown table of ``rows`` (a float to 4 digits, ``never`` for inf); where they have
+    both ``controller`` and ``title``, the ``controller`` column shows the title (the reader's
+    name) and no ``title`` column is drawn."""
     if not rows:
         return ""
     keys = list(rows[0])
     titled = "controller" in keys and "title" in keys
     if titled:
         keys.remove("title")
-    lines = ["| " + " | ".join(map(escape_cell, keys)) + " |", "|" + "---|" * len(keys)]
-    for row in rows:
-        cells = [row["title"] if titled and k == "controller" else row.get(k, "") for k in keys]
-        lines.append("| " + " | ".join(_cell(v) for v in cells) + " |")
-    return "\n".join(lines)
+
+    def cell(row, k):
+        v = row["title"] if titled and k == "controller" else row.get(k, "")
+        return _fmt(v) if isinstance(v, float) else v
+
+    return "\n".join(pipe_table(keys, [[cell(row, k) for k in keys] for row in rows]))
 
 
 def rows_to_csv(rows):

@@ -37,12 +37,6 @@ def no_noise_note(scenario, consequence):
     return f"note: {scenario.name} draws no sensor noise ({NOISE_FIELD}){consequence}"
 
 
-def replicate_seed(scenario, replicate):
-    """The sensor-noise seed of replicate ``replicate`` of ``scenario``: its ``seed`` plus the
-    replicate's index, modulo 2^32 (replicate 0 is the scenario's own run)."""
-    return (int(scenario.seed) + int(replicate)) % 2**32
-
-
 def replicate_dir(out_dir, run, replicate):
     """The folder a replicate's ``<scenario>/<controller>.npz`` is saved under: ``out_dir``
     itself for replicate 0, ``out_dir/replicates/seed-<seed>`` for the others."""
@@ -71,9 +65,7 @@ def study_identity(scenarios, controllers, tasks, duration, replicates):
     its URDF and gains files, the plug-in modules), ``canonical`` the scenarios as resolved,
     the controllers, the duration, the replicates, every run's key and the inputs; ``hash``
     the first 16 hex digits of the canonical text's SHA-256."""
-    files = []
-    for ref, scenario in scenarios.items():
-        files += input_files(ref, scenario, controllers)
+    files = [f for ref, s in scenarios.items() for f in input_files(ref, s, controllers)]
     inputs = input_digests(list(dict.fromkeys(files)))
     canonical = json.dumps(
         {
@@ -93,15 +85,14 @@ def study_identity(scenarios, controllers, tasks, duration, replicates):
 
 def replicate_runs(runs, replicates=1):
     """[(RunSpec, replicate)] of every RunSpec of ``runs`` and its ``replicates`` - 1 noise
-    replicates (the same run with seed ``replicate_seed(scenario, i)``, i = 1 ..); a run whose
-    scenario draws no sensor noise (``sensor.noise_std_deg`` empty or zero) does not depend on
-    the seed and runs once."""
+    replicates (see the module docstring)."""
     out = []
     for run in runs:
         out.append((run, 0))
         if not seed_matters(run.scenario):
             continue
         for i in range(1, replicates):
-            scenario = dataclasses.replace(run.scenario, seed=replicate_seed(run.scenario, i))
+            seed = (int(run.scenario.seed) + i) % 2**32
+            scenario = dataclasses.replace(run.scenario, seed=seed)
             out.append((resolve_run(scenario, run.controller, duration=run.duration), i))
     return out

@@ -3,18 +3,20 @@ statistics and tables are stated in docs/campaigns.md ("Statistics")."""
 
 import math
 import os
+import re
 
 from ...errors import FAILURE_CAUSES
 from ...reporting.statistics import ALPHA, _sortable, paired_comparisons
 from ...reporting.summary import (
     Summary,
+    by_arm,
     median_cell,
     paired_rows,
     power_note,
     summary_table,
-    write_outputs,
+    write_compared,
 )
-from ...reporting.tables import distinct_titles, rows_to_csv, title_of
+from ...reporting.tables import distinct_titles, title_of
 
 WINNER_METRIC = "rmse_deg_w0_sum"
 
@@ -22,36 +24,25 @@ WINNER_METRIC = "rmse_deg_w0_sum"
 def error_metrics(rows):
     """The error metrics of ``rows``: per window, each joint's RMSE then their sum, each
     joint's maximum error then their sum (``rmse_deg_w0_j1, ..., rmse_deg_w0_sum, ...``)."""
-    keys = list(rows[0]) if rows else []
-    out = []
-    for kind in ("rmse_deg_w", "max_deg_w"):
-        per_window = {}
-        for k in keys:
-            if k.startswith(kind) and "_j" in k:
-                per_window.setdefault(k[len(kind) :].split("_j")[0], []).append(k)
-        for w in sorted(per_window, key=int):  # a sum only where there is more than one joint
-            out += per_window[w] + ([f"{kind}{w}_sum"] if len(per_window[w]) > 1 else [])
-    return sorted(out, key=lambda m: (int(m.split("_w")[1].split("_")[0]), m.startswith("max")))
+    found = {}
+    for k in rows[0] if rows else ():
+        if m := re.fullmatch(r"(rmse|max)_deg_w(\d+)_j\d+", k):
+            found.setdefault((int(m[2]), m[1] == "max", k[: m.end(2)]), []).append(k)
+    # a sum only where there is more than one joint
+    return [k for key, ks in sorted(found.items()) for k in ks + [f"{key[2]}_sum"] * (len(ks) > 1)]
 
 
 def with_sums(rows):
     """``rows`` with ``..._sum`` columns: each metric summed over the joints (NaN where any
     joint's value is missing, as in a diverged run)."""
     metrics = error_metrics(rows)
-    sums = [m for m in metrics if m.endswith("_sum")]
-    out = []
-    for r in rows:
-        extra = {}
-        for s in sums:
-            parts = [r.get(k) for k in metrics if k.startswith(s[: -len("sum")] + "j")]
-            ok = all(v is not None and math.isfinite(v) for v in parts)
-            extra[s] = float(sum(parts)) if ok else math.nan
-        out.append({**r, **extra})
-    return out
+    sums = {m: [k for k in metrics if k.startswith(m[:-3] + "j")] for m in metrics if "_sum" in m}
 
+    def total(values):
+        ok = all(v is not None and math.isfinite(v) for v in values)
+        return float(sum(values)) if ok else math.nan
 
-def grid_key(campaign, row):
-    return tuple(row.get(p) for p in campaign.grid)
+    return [{**r, **{s: total([r.get(k) for k in ks]) for s, ks in sums.items()}} for r in rows]
 
 
 def summary_rows(campaign, rows):
@@ -85,20 +76,12 @@ def winner_metric(rows):
 
 def significant_winners(campaign, paired, metric=WINNER_METRIC):
     """{grid point: controller or None}: the controller whose verdict is lower than every other
-    controller's on ``metric`` at that point (Holm-adjusted, p < 0.05); None where no
-    controller beats all the others significantly."""
-    by = {}
-    for r in paired:
-        if r["metric"] == metric:
-            by.setdefault(tuple(r.get(p) for p in campaign.grid), []).append(r)
-    out = {}
-    for point, pairs in by.items():
-        out[point] = None
-        for c in campaign.controllers:
-            mine = [p for p in pairs if c in (p["a"], p["b"])]
-            if mine and all(p["verdict"] == c for p in mine):
-                out[point] = c
-    return out
+    controller's on ``metric`` at that point (Holm-adjusted, p < 0.05), as the figures mark it
+    (``campaign_figures.cell_winners``); None where no controller beats all the others."""
+    from ...reporting.campaign_figures import cell_winners
+
+    found = cell_winners(paired, list(campaign.grid), list(campaign.controllers))
+    return {point: winner for (m, point), winner in found.items() if m == metric}
 
 
 def failure_counts(runs):
@@ -146,10 +129,7 @@ def markdown(campaign, rows, long_rows, paired=None):
             "with `samples` >= 6 for a paired test to be able to decide."
         )
     shown = [m for m in error_metrics(with_sums(rows)) if m.startswith("rmse_deg_w0")]
-    by = {}
-    for e in long_rows:
-        by.setdefault(grid_key(campaign, e), {}).setdefault(e["controller"], {})[e["metric"]] = e
-    for point, per_controller in by.items():
+    for point, per_controller in by_arm(long_rows, campaign.grid).items():
         if campaign.grid:
             doc.section(", ".join(f"{p} = {_value(v)}" for p, v in zip(campaign.grid, point)))
         table = []
@@ -190,11 +170,6 @@ def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=No
     title}; default: their titles)."""
     names = distinct_titles(campaign.controllers) if names is None else names
     found = significant_winners(campaign, paired, metric)
-    medians = {}
-    for e in long_rows:
-        if e["metric"] == metric:
-            score = e["median"] if e["diverged"] == 0 else math.inf
-            medians.setdefault(grid_key(campaign, e), {})[e["controller"]] = score
     doc = Summary().section("Where each controller wins").add(power_note(paired))
     doc.para(
         "Median RMSE (window 0, summed over the joints) per controller; the winner is the "
@@ -202,11 +177,13 @@ def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=No
         "over every row of paired.csv); elsewhere no significant difference. A controller with "
         "a diverged run at a point shows inf there."
     )
-    table = []
-    for point in sorted(medians, key=_sortable):
+    table, per_point = [], by_arm(long_rows, campaign.grid)
+    for point in sorted(per_point, key=_sortable):
         row = {p: _value(v) for p, v in zip(campaign.grid, point)}
         for c in campaign.controllers:
-            row[names[c]] = _fmt(medians[point].get(c, math.nan))
+            e = per_point[point].get(c, {}).get(metric)
+            median = math.nan if e is None else e["median"] if e["diverged"] == 0 else math.inf
+            row[names[c]] = _fmt(median)
         winner = found.get(point)
         row["winner"] = names[winner] if winner else "no significant difference"
         table.append(row)
@@ -221,14 +198,8 @@ def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dp
 
     long_rows = summary_rows(campaign, rows)
     paired = paired_table(campaign, rows)
-    paths = write_outputs(
-        out_dir,
-        [
-            ("summary.csv", rows_to_csv(long_rows)),
-            ("paired.csv", rows_to_csv(paired)),
-            ("summary.md", markdown(campaign, rows, long_rows, paired)),
-        ],
-    )
+    text = markdown(campaign, rows, long_rows, paired)
+    paths = write_compared(out_dir, long_rows, paired, "summary.md", text)
     if figures:
         # The heat maps and the winner map mark a cell's winner only where the paired test
         # (Holm-adjusted) says so.

@@ -13,13 +13,14 @@ import math
 from ...reporting.statistics import paired_comparisons
 from ...reporting.summary import (
     Summary,
+    by_arm,
     median_cell,
     paired_rows,
     power_note,
     summary_table,
-    write_outputs,
+    write_compared,
 )
-from ...reporting.tables import distinct_titles, rows_to_csv
+from ...reporting.tables import distinct_titles
 from .objective import rmse_sum, run_cost, tau_tv_sum
 from .report import counts, fmt_gain
 
@@ -122,8 +123,7 @@ def write_study(study, results, out_dir, wall_time):
         "Median [95 % bootstrap interval of the median] over the runs that did not diverge.",
     )
     table = []
-    for label in arms(results):
-        mine = {e["metric"]: e for e in summary if e["arm"] == label}
+    for label, mine in by_arm(summary, column="arm")[()].items():
         cells = [median_cell(mine[m]) for m in METRICS]
         table.append([shown[label], *cells, mine[METRICS[0]]["diverged"]])
     doc.grid(["arm", *(TITLES[m] for m in METRICS), "diverged"], table)
@@ -151,13 +151,5 @@ def write_study(study, results, out_dir, wall_time):
         + "`"
         for r in results
     )
-    text = doc.text()
-    write_outputs(
-        out_dir,
-        [
-            ("summary.csv", rows_to_csv(summary)),
-            ("paired.csv", rows_to_csv(paired)),
-            ("comparison.md", text),
-        ],
-    )
-    return text
+    write_compared(out_dir, summary, paired, "comparison.md", doc.text())
+    return doc.text()
