@@ -23,8 +23,8 @@ import numpy as np
 
 from .metrics import clip_windows, compute_metrics
 from .statistics import bootstrap_ci, stream_seed
-from .summary import write_outputs
-from .tables import _fmt, metrics_rows, paper_number, rows_to_csv, rows_to_markdown, title_of
+from .summary import Summary, write_outputs
+from .tables import _fmt, metrics_rows, paper_number, rows_to_csv, title_of
 
 COLUMNS = (
     "scenario",
@@ -150,22 +150,16 @@ def replicates_markdown(scenario, rows, seeds):
         cell[r["metric"]] = _interval(r)
         if not math.isnan(r["paper"]):
             cell[f"{r['metric']} (paper)"] = f"{r['paper']:g}"
-    lines = [
-        f"## {scenario.name} over {n} sensor-noise seed{'s' if n != 1 else ''} "
-        f"({_seeds_text(seeds)})",
-        "",
-        f"Each cell: {INTERVAL}; n = {n} run{'s' if n != 1 else ''} per cell"
-        + (
-            ". This scenario draws no sensor noise (sensor.noise_std_deg), so its runs do "
-            "not depend on the seed: it ran once."
-            if n == 1
-            else "."
-        ),
-        "",
-        rows_to_markdown(list(table.values())),
-        "",
-    ]
-    return "\n".join(lines)
+    s = "s" if n != 1 else ""
+    doc = Summary().section(
+        f"{scenario.name} over {n} sensor-noise seed{s} ({_seeds_text(seeds)})",
+        f"Each cell: {INTERVAL}; n = {n} run{s} per cell",
+        ". This scenario draws no sensor noise (sensor.noise_std_deg), so its runs do not "
+        "depend on the seed: it ran once."
+        if n == 1
+        else ".",
+    )
+    return "\n".join(doc.table(list(table.values())).lines)
 
 
 def _interval(row):
