@@ -10,16 +10,8 @@ tune's objective of the run). comparison.md names each arm by its controller's t
 
 import math
 
+from ...reporting import summary as shared
 from ...reporting.statistics import paired_comparisons
-from ...reporting.summary import (
-    Summary,
-    by_arm,
-    median_cell,
-    paired_rows,
-    power_note,
-    summary_table,
-    write_compared,
-)
 from ...reporting.tables import distinct_titles
 from .objective import rmse_sum, run_cost, tau_tv_sum
 from .report import counts, fmt_gain
@@ -84,7 +76,7 @@ def arms(results):
 def study_tables(results, seed):
     """(summary rows, paired rows) of the held-out runs."""
     rows, labels = held_out_rows(results), arms(results)
-    summary = summary_table(rows, METRICS, seed, labels, column="arm")
+    summary = shared.summary_table(rows, METRICS, seed, labels, column="arm")
     return summary, paired_comparisons(rows, METRICS, seed, controllers=labels)
 
 
@@ -108,7 +100,7 @@ def write_study(study, results, out_dir, wall_time):
     shown = arm_titles(results)
     names = distinct_titles([r.problem.spec.controller for r in results])
     n = max((e["n"] + e["diverged"] for e in summary), default=0)
-    doc = Summary(f"Study {study.name}")
+    doc = shared.Summary(f"Study {study.name}")
     doc.para(
         f"Each controller tuned by CMA-ES with the same ceiling ({spec.budget} simulations per "
         f"run), stop rule (pycma's criteria; plateau: < {100 * spec.stop.plateau_tolerance:g} % "
@@ -123,8 +115,8 @@ def write_study(study, results, out_dir, wall_time):
         "Median [95 % bootstrap interval of the median] over the runs that did not diverge.",
     )
     table = []
-    for label, mine in by_arm(summary, column="arm")[()].items():
-        cells = [median_cell(mine[m]) for m in METRICS]
+    for label, mine in shared.by_arm(summary, column="arm")[()].items():
+        cells = [shared.median_cell(mine[m]) for m in METRICS]
         table.append([shown[label], *cells, mine[METRICS[0]]["diverged"]])
     doc.grid(["arm", *(TITLES[m] for m in METRICS), "diverged"], table)
     doc.section(
@@ -133,7 +125,9 @@ def write_study(study, results, out_dir, wall_time):
         f"signed-rank p (scipy), Holm-adjusted over the {len(paired)} rows of paired.csv; the "
         "verdict names the lower arm where p_holm < 0.05. A diverged run ranks worst.",
     )
-    doc.add(power_note(paired)).table(paired_rows(paired, shown, lower="**{}** lower"))
+    doc.add(shared.power_note(paired)).table(
+        shared.paired_rows(paired, shown, lower="**{}** lower")
+    )
     unmodified = held_out_rows(results, "unmodified")
     if unmodified:
         doc.section(f"Unmodified {results[0].problem.unmodified.name} (one run per arm: no test)")
@@ -151,5 +145,5 @@ def write_study(study, results, out_dir, wall_time):
         + "`"
         for r in results
     )
-    write_compared(out_dir, summary, paired, "comparison.md", doc.text())
+    shared.write_compared(out_dir, summary, paired, "comparison.md", doc.text())
     return doc.text()
