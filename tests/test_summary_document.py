@@ -2,18 +2,24 @@
 failed-runs block, the paired table for a reader, the power note, the files written as a
 unit, and a figure saved with its legend whole (``figure_style.save(tight=True)``)."""
 
+import math
 import os
 
 import pytest
 
 from drake_cable_arm.reporting.summary import (
     Summary,
+    by_arm,
     described,
+    median_cell,
     paired_rows,
     pipe_table,
     power_note,
+    summary_table,
+    write_compared,
     write_outputs,
 )
+from drake_cable_arm.reporting.tables import paper_number, rows_to_markdown
 
 
 def test_a_document_in_order_with_its_tables_escaped():
@@ -77,6 +83,63 @@ def test_described_counts_the_diverged_and_summarises_the_rest():
     (stat,) = described(runs, ["m"], 7, "a").values()
     assert (stat["n"], stat["diverged"], stat["median"], stat["worst"]) == (3, 1, 2.0, 3.0)
     assert stat["median_ci_low"] <= 2.0 <= stat["median_ci_high"]
+
+
+def test_a_summary_table_per_point_and_arm_in_order_with_its_columns():
+    rows = [
+        {"controller": c, "g": g, "diverged": False, "m": v}
+        for g, c, v in [(2, "b", 4.0), (1, "a", 1.0), (1, "a", 3.0), (1, "b", 5.0), (2, "a", 7.0)]
+    ]
+    table = summary_table(
+        rows, ["m"], 7, ["a", "b"], ["g"], columns=lambda runs: ({"runs": len(runs)}, {"x": 0})
+    )
+    assert [(e["g"], e["controller"], e["runs"], e["median"]) for e in table] == [
+        (1, "a", 2, 2.0),
+        (1, "b", 1, 5.0),
+        (2, "a", 1, 7.0),
+        (2, "b", 1, 4.0),
+    ]
+    assert list(table[0])[:4] == ["g", "controller", "metric", "runs"] and list(table[0])[-1] == "x"
+    # seeded as ``described`` of the same runs, the point and the arm
+    assert table[0]["median_ci_low"] == described(rows[1:3], ["m"], 7, 1, "a")["m"]["median_ci_low"]
+
+    def ran(runs):  # an arm without runs: left out where ``columns`` says None
+        return ({}, {}) if runs else (None, None)
+
+    assert len(summary_table(rows, ["m"], 7, ["a", "c"], ["g"], columns=ran)) == 2
+    # ... else described as one without runs
+    (empty,) = summary_table([], ["m"], 7, ["c"], column="arm")
+    assert (empty["arm"], empty["n"], empty["diverged"]) == ("c", 0, 0)
+    assert by_arm(table, ["g"])[(2,)]["b"]["m"]["median"] == 4.0
+    assert median_cell({"median": 1.21, "median_ci_low": 1.18, "median_ci_high": 1.25}) == (
+        "1.21 [1.18, 1.25]"
+    )
+
+
+def test_the_paper_numbers_of_tables_2_and_3():
+    # Table 2 of the paper: RMSE and max error (deg) per joint; Table 3: the proposed
+    # controller's change with the payload (%).
+    assert paper_number("table2", "rmse", "sm_sta", 1) == 0.33
+    assert paper_number("table2", "max", "cnftsm_sta", 2) == 0.80
+    assert paper_number("table3", "rmse", "cnftsm_sta", 1) == -8.0
+    assert paper_number("table3", "max", "cnftsm_sta", 2) == 6.3
+    for missing in [("table3", "rmse", "sm_sta", 1), ("table2", "rmse", "sm_sta", 3),
+                    ("simulation", "rmse", "sm_sta", 1), ("table2", "rmse", "pd", 1)]:  # fmt: skip
+        assert math.isnan(paper_number(*missing))
+
+
+def test_a_markdown_table_formats_floats_and_shows_titles():
+    rows = [{"controller": "x", "title": "T | x", "v": 1.23456, "c": math.inf, "w": math.nan}]
+    assert rows_to_markdown(rows) == (
+        "| controller | v | c | w |\n|---|---|---|---|\n| T \\| x | 1.235 | never | n/a |"
+    )
+
+
+def test_a_comparison_is_written_as_one_unit(tmp_path):
+    paths = write_compared(tmp_path, [{"a": 1.5}], [{"b": "x"}], "comparison.md", "# C\n")
+    assert [os.path.basename(p) for p in paths] == ["summary.csv", "paired.csv", "comparison.md"]
+    assert (tmp_path / "summary.csv").read_bytes() == b"a\r\n1.5\r\n"
+    assert (tmp_path / "paired.csv").read_bytes() == b"b\r\nx\r\n"
 
 
 def test_the_files_are_written_together_or_not_at_all(tmp_path):
