@@ -255,9 +255,12 @@ class ReproduceStudy:
     def every(self):
         """{scenario name: {controller name: [RunResult per replicate]}} in the given order."""
         names = list(dict.fromkeys(run.name for run, _ in self.tasks))
+        counts = max(i for _, i in self.tasks) + 1 if self.tasks else 0
         return {
             scenario: {
-                c: [by_c[k] for k in sorted(by_c) if k[0] == c] for c in names if (c, 0) in by_c
+                c: [by_c[c, i] for i in range(counts) if (c, i) in by_c]
+                for c in names
+                if (c, 0) in by_c
             }
             for scenario, by_c in self.results.items()
         }
