@@ -32,28 +32,22 @@ def _fmt(x):
     return "diverged" if not math.isfinite(x) else f"{x:.4g}"
 
 
-_PER_JOINT = (
-    ("rmse_deg_w0_j{}", "RMSE joint {} (deg)"),
-    ("max_deg_w0_j{}", "max error joint {} (deg)"),
-    ("tau_tv_j{}", "tau_m total variation joint {} (N m)"),
-)
-
-
 def _metric_table(doc, label_values, joints):
     """A {column: summary} table: objective, RMSE, max error, tau TV, diverged runs."""
+    js = range(1, joints + 1)
     names = [("objective", "objective")]
-    names += [(k.format(j), t.format(j)) for k, t in _PER_JOINT for j in range(1, joints + 1)]
-    cols, names = list(label_values), names + [("diverged", "diverged runs")]
+    names += [(f"rmse_deg_w0_j{j}", f"RMSE joint {j} (deg)") for j in js]
+    names += [(f"max_deg_w0_j{j}", f"max error joint {j} (deg)") for j in js]
+    names += [(f"tau_tv_j{j}", f"tau_m total variation joint {j} (N m)") for j in js]
+    names += [("diverged", "diverged runs")]
+    cols = list(label_values)
     rows = [[title] + [_fmt(label_values[c].get(k, math.nan)) for c in cols] for k, title in names]
     return doc.grid(["", *cols], rows)
 
 
 def _candidate_runs(rows, generation, candidate):
-    return [
-        r
-        for r in rows
-        if r["generation"] == generation and r["candidate"] == candidate and r["sample"] >= 0
-    ]
+    key = (generation, candidate)
+    return [r for r in rows if (r["generation"], r["candidate"]) == key and r["sample"] >= 0]
 
 
 def summary_text(result):
