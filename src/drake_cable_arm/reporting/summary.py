@@ -6,19 +6,20 @@ it says.
   bullets and the failed runs by verified cause.
 - ``paired_rows`` and ``power_note``: the paired tests as a reader sees them (a campaign's and
   a tune study's alike).
-- ``described``: per group (a controller, an arm) and metric, ``statistics.describe`` of the
-  runs that did not diverge (summary.csv's rows).
+- ``described`` and ``summary_table``: per group (a grid point, a controller, an arm) and
+  metric, ``statistics.describe`` of the runs that did not diverge (summary.csv's rows), and
+  ``median_cell``, a median with its interval as a reader sees it.
 - ``write_outputs``: a folder's files written together (``files.write_together``), summary.md
-  last so that a folder holding it is complete. Figures are saved one by one, in a format at
-  a dpi, by ``figure_style.save``.
+  last so that a folder holding it is complete (``write_compared``: a comparison's). Figures
+  are saved one by one, in a format at a dpi, by ``figure_style.save``.
 """
 
 import os
 
 from ..errors import FAILURE_CAUSES
 from ..files import write_together
-from .statistics import ALPHA, describe, fmt_interval, fmt_p, stream_seed
-from .tables import escape_cell, rows_to_markdown, title_of
+from .statistics import ALPHA, _sortable, describe, fmt_interval, fmt_p, stream_seed
+from .tables import pipe_table, rows_to_csv, rows_to_markdown, title_of
 
 
 class Summary:
@@ -86,14 +87,6 @@ class Summary:
         return "\n".join(self.lines).rstrip("\n") + "\n"
 
 
-def pipe_table(header, rows):
-    """The lines of a Markdown table of ``header`` and ``rows`` of cells, each as ``str``
-    gives it with its ``|`` escaped (``tables.escape_cell``)."""
-    lines = [header, *rows]
-    lines = ["| " + " | ".join(map(escape_cell, cells)) + " |" for cells in lines]
-    return [lines[0], "|" + "---|" * len(header), *lines[1:]]
-
-
 def paired_rows(paired, names=None, lower="{} lower"):
     """The rows of a paired-comparison table for a reader: ``a - b`` by title (``names``
     {reference: title}, else each one's spec), ``n``, the median difference with its interval,
@@ -146,6 +139,50 @@ def described(runs, metrics, seed, *key):
         m: describe([r[m] for r in ok], stream_seed(seed, *key, m), len(runs) - len(ok))
         for m in metrics
     }
+
+
+def summary_table(rows, metrics, seed, arms, group=(), column="controller", columns=None):
+    """summary.csv's rows: per value of the ``group`` columns (a grid point, in order) and arm
+    of ``arms`` (a ``controller`` of ``rows``), the ``described`` statistics of each metric
+    (seeded by ``seed``, the point and the arm) after the group columns, ``column`` (the arm)
+    and ``metric``. ``columns(runs)`` gives (columns before the statistics, columns after) and
+    None for an arm without runs, which is then left out; without ``columns`` such an arm is
+    described as one (n = 0)."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((tuple(r.get(g) for g in group), r["controller"]), []).append(r)
+    out = []
+    for point in sorted({k[0] for k in groups} or {()}, key=_sortable):
+        for arm in arms:
+            runs = groups.get((point, arm), [])
+            before, after = columns(runs) if columns else ({}, {})
+            if before is None:
+                continue
+            for m, stat in described(runs, metrics, seed, *point, arm).items():
+                head = {**dict(zip(group, point)), column: arm, "metric": m}
+                out.append({**head, **before, **stat, **after})
+    return out
+
+
+def median_cell(entry):
+    """A summary row's median with its interval: ``1.21 [1.18, 1.25]``."""
+    return fmt_interval(entry["median"], entry["median_ci_low"], entry["median_ci_high"])
+
+
+def by_arm(summary, group=(), column="controller"):
+    """{group values: {arm: {metric: row}}} of ``summary_table`` rows, in their order."""
+    out = {}
+    for e in summary:
+        point = tuple(e.get(g) for g in group)
+        out.setdefault(point, {}).setdefault(e[column], {})[e["metric"]] = e
+    return out
+
+
+def write_compared(out_dir, summary, paired, name, text):
+    """Writes summary.csv, paired.csv and then ``name``, the Markdown ``text`` (together, see
+    ``write_outputs``); returns their paths."""
+    csv = [("summary.csv", rows_to_csv(summary)), ("paired.csv", rows_to_csv(paired))]
+    return write_outputs(out_dir, csv + [(name, text)])
 
 
 def write_outputs(out_dir, files):

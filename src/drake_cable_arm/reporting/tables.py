@@ -63,25 +63,29 @@ def escape_cell(text):
     return str(text).replace("|", "\\|")
 
 
-def _cell(v):
-    return escape_cell(_fmt(v) if isinstance(v, float) else v)
+def pipe_table(header, rows):
+    """The lines of a Markdown table of ``header`` and ``rows`` of cells, each as ``str``
+    gives it with its ``|`` escaped (``escape_cell``)."""
+    lines = ["| " + " | ".join(map(escape_cell, cells)) + " |" for cells in [header, *rows]]
+    return [lines[0], "|" + "---|" * len(header), *lines[1:]]
 
 
 def rows_to_markdown(rows):
-    """A Markdown table of ``rows``; where they have both ``controller`` and ``title``, the
-    ``controller`` column shows the title (the reader's name) and no ``title`` column is
-    drawn."""
+    """A Markdown table of ``rows`` (a float to 4 digits, ``never`` for inf); where they have
+    both ``controller`` and ``title``, the ``controller`` column shows the title (the reader's
+    name) and no ``title`` column is drawn."""
     if not rows:
         return ""
     keys = list(rows[0])
     titled = "controller" in keys and "title" in keys
     if titled:
         keys.remove("title")
-    lines = ["| " + " | ".join(map(escape_cell, keys)) + " |", "|" + "---|" * len(keys)]
-    for row in rows:
-        cells = [row["title"] if titled and k == "controller" else row.get(k, "") for k in keys]
-        lines.append("| " + " | ".join(_cell(v) for v in cells) + " |")
-    return "\n".join(lines)
+
+    def cell(row, k):
+        v = row["title"] if titled and k == "controller" else row.get(k, "")
+        return _fmt(v) if isinstance(v, float) else v
+
+    return "\n".join(pipe_table(keys, [[cell(row, k) for k in keys] for row in rows]))
 
 
 def rows_to_csv(rows):
@@ -94,6 +98,17 @@ def rows_to_csv(rows):
                 {k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in row.items()}
             )
     return buf.getvalue()
+
+
+def paper_number(table, kind, controller, joint):
+    """The paper's number of ``kind`` (``rmse``, ``max``) for joint ``joint`` (from 1) of
+    ``controller``: its Table 2 error (``table2``, deg) or Table 3 change (``table3``, %); NaN
+    where it prints none."""
+    if joint <= 2 and table == "table2" and controller in PAPER_TABLE2[kind]:
+        return PAPER_TABLE2[kind][controller][joint - 1]
+    if joint <= 2 and table == "table3" and controller in PAPER_TABLE3_CHANGE["controllers"]:
+        return PAPER_TABLE3_CHANGE[kind][joint - 1]
+    return math.nan
 
 
 def paper_table2_rows(runs, titles=None):
@@ -109,9 +124,9 @@ def paper_table2_rows(runs, titles=None):
                     "title": title_of(r.controller, titles),
                     "joint": i + 1,
                     "rmse_deg_ours": float(r.rmse_deg[0, i]),
-                    "rmse_deg_paper": PAPER_TABLE2["rmse"][r.controller][i],
+                    "rmse_deg_paper": paper_number("table2", "rmse", r.controller, i + 1),
                     "max_deg_ours": float(r.max_deg[0, i]),
-                    "max_deg_paper": PAPER_TABLE2["max"][r.controller][i],
+                    "max_deg_paper": paper_number("table2", "max", r.controller, i + 1),
                 }
             )
     return rows
@@ -138,12 +153,8 @@ def payload_change_rows(runs_without, runs_with, titles=None):
                 "max_deg_with": float(r.max_deg[0, i]),
                 "max_change_pct_ours": float(100 * (r.max_deg[0, i] / b.max_deg[0, i] - 1)),
             }
-            if r.controller in PAPER_TABLE3_CHANGE["controllers"] and i < 2:
-                row["rmse_change_pct_paper"] = PAPER_TABLE3_CHANGE["rmse"][i]
-                row["max_change_pct_paper"] = PAPER_TABLE3_CHANGE["max"][i]
-            else:
-                row["rmse_change_pct_paper"] = math.nan
-                row["max_change_pct_paper"] = math.nan
+            for kind in ("rmse", "max"):
+                row[f"{kind}_change_pct_paper"] = paper_number("table3", kind, r.controller, i + 1)
             rows.append(row)
     return rows
 

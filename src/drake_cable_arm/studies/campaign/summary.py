@@ -1,28 +1,22 @@
-"""A campaign's summary, with its uncertainty.
-
-- ``summary.csv``: per grid point, controller and error metric (each ``rmse_deg_w{w}_j{j}`` /
-  ``max_deg_w{w}_j{j}`` and their sums over the joints, ``..._sum``): ``n`` (runs that did not
-  diverge), median and mean each with a seeded 95 % bootstrap interval, p5, p95, worst (over
-  the runs that did not diverge) and the number of diverged runs
-  (``reporting.statistics.describe``).
-- ``paired.csv``: every pair of controllers on the same samples (common random numbers), per
-  grid point and metric of ``paired_metrics`` (default: every summary metric): the median of a
-  - b with its bootstrap interval, the two-sided Wilcoxon signed-rank p-value
-  (``scipy.stats.wilcoxon(a, b)``), its Holm adjustment over every row of the file and the
-  verdict (``reporting.statistics.paired_comparisons``); a diverged run ranks worst.
-- ``summary.md``: the tables, and a winner only where the tests name one ("no significant
-  difference" elsewhere); with a grid, the winner of each grid point. It names each controller
-  by its title (``ControllerSpec.title``); the CSV files keep the references the campaign
-  lists.
-"""
+"""A campaign's summary.csv, paired.csv and summary.md, with their uncertainty: their columns,
+statistics and tables are stated in docs/campaigns.md ("Statistics")."""
 
 import math
 import os
+import re
 
 from ...errors import FAILURE_CAUSES
-from ...reporting.statistics import ALPHA, fmt_interval, paired_comparisons
-from ...reporting.summary import Summary, described, paired_rows, power_note, write_outputs
-from ...reporting.tables import distinct_titles, rows_to_csv, title_of
+from ...reporting.statistics import ALPHA, _sortable, paired_comparisons
+from ...reporting.summary import (
+    Summary,
+    by_arm,
+    median_cell,
+    paired_rows,
+    power_note,
+    summary_table,
+    write_compared,
+)
+from ...reporting.tables import distinct_titles, title_of
 
 WINNER_METRIC = "rmse_deg_w0_sum"
 
@@ -30,56 +24,39 @@ WINNER_METRIC = "rmse_deg_w0_sum"
 def error_metrics(rows):
     """The error metrics of ``rows``: per window, each joint's RMSE then their sum, each
     joint's maximum error then their sum (``rmse_deg_w0_j1, ..., rmse_deg_w0_sum, ...``)."""
-    keys = list(rows[0]) if rows else []
-    out = []
-    for kind in ("rmse_deg_w", "max_deg_w"):
-        per_window = {}
-        for k in keys:
-            if k.startswith(kind) and "_j" in k:
-                per_window.setdefault(k[len(kind) :].split("_j")[0], []).append(k)
-        for w in sorted(per_window, key=int):  # a sum only where there is more than one joint
-            out += per_window[w] + ([f"{kind}{w}_sum"] if len(per_window[w]) > 1 else [])
-    return sorted(out, key=lambda m: (int(m.split("_w")[1].split("_")[0]), m.startswith("max")))
+    found = {}
+    for k in rows[0] if rows else ():
+        if m := re.fullmatch(r"(rmse|max)_deg_w(\d+)_j\d+", k):
+            found.setdefault((int(m[2]), m[1] == "max", k[: m.end(2)]), []).append(k)
+    # a sum only where there is more than one joint
+    return [k for key, ks in sorted(found.items()) for k in ks + [f"{key[2]}_sum"] * (len(ks) > 1)]
 
 
 def with_sums(rows):
     """``rows`` with ``..._sum`` columns: each metric summed over the joints (NaN where any
     joint's value is missing, as in a diverged run)."""
     metrics = error_metrics(rows)
-    sums = [m for m in metrics if m.endswith("_sum")]
-    out = []
-    for r in rows:
-        extra = {}
-        for s in sums:
-            parts = [r.get(k) for k in metrics if k.startswith(s[: -len("sum")] + "j")]
-            ok = all(v is not None and math.isfinite(v) for v in parts)
-            extra[s] = float(sum(parts)) if ok else math.nan
-        out.append({**r, **extra})
-    return out
+    sums = {m: [k for k in metrics if k.startswith(m[:-3] + "j")] for m in metrics if "_sum" in m}
 
+    def total(values):
+        ok = all(v is not None and math.isfinite(v) for v in values)
+        return float(sum(values)) if ok else math.nan
 
-def grid_key(campaign, row):
-    return tuple(row.get(p) for p in campaign.grid)
+    return [{**r, **{s: total([r.get(k) for k in ks]) for s, ks in sums.items()}} for r in rows]
 
 
 def summary_rows(campaign, rows):
     """Long rows: grid values, controller, metric, runs, then ``statistics.DESCRIBE_COLUMNS``
     and the failed runs by verified cause (FAILURE_CAUSES, see ``loop.failure``)."""
     rows = with_sums(rows)
-    out = []
-    metrics = error_metrics(rows)
-    groups = {}
-    for row in rows:
-        groups.setdefault((grid_key(campaign, row), row["controller"]), []).append(row)
-    for point in sorted({k[0] for k in groups}, key=_sortable):
-        for c in campaign.controllers:
-            runs = groups.get((point, c), [])
-            stats = described(runs, metrics, campaign.seed, *point, c) if runs else {}
-            for m, stat in stats.items():
-                entry = dict(zip(campaign.grid, point))
-                entry.update(controller=c, metric=m, runs=len(runs), **stat)
-                out.append({**entry, **failure_counts(runs)})
-    return out
+    return summary_table(
+        rows,
+        error_metrics(rows),
+        campaign.seed,
+        campaign.controllers,
+        campaign.grid,
+        columns=lambda runs: ({"runs": len(runs)}, failure_counts(runs)) if runs else (None,) * 2,
+    )
 
 
 def paired_table(campaign, rows):
@@ -94,27 +71,17 @@ def paired_table(campaign, rows):
 def winner_metric(rows):
     """The metric a winner is named on: the RMSE of window 0 summed over the joints (the one
     joint's RMSE for a 1-joint arm)."""
-    return (
-        WINNER_METRIC if any(WINNER_METRIC in r for r in with_sums(rows[:1])) else "rmse_deg_w0_j1"
-    )
+    return WINNER_METRIC if WINNER_METRIC in error_metrics(rows[:1]) else "rmse_deg_w0_j1"
 
 
 def significant_winners(campaign, paired, metric=WINNER_METRIC):
     """{grid point: controller or None}: the controller whose verdict is lower than every other
-    controller's on ``metric`` at that point (Holm-adjusted, p < 0.05); None where no
-    controller beats all the others significantly."""
-    by = {}
-    for r in paired:
-        if r["metric"] == metric:
-            by.setdefault(tuple(r.get(p) for p in campaign.grid), []).append(r)
-    out = {}
-    for point, pairs in by.items():
-        out[point] = None
-        for c in campaign.controllers:
-            mine = [p for p in pairs if c in (p["a"], p["b"])]
-            if mine and all(p["verdict"] == c for p in mine):
-                out[point] = c
-    return out
+    controller's on ``metric`` at that point (Holm-adjusted, p < 0.05), as the figures mark it
+    (``campaign_figures.cell_winners``); None where no controller beats all the others."""
+    from ...reporting.campaign_figures import cell_winners
+
+    found = cell_winners(paired, list(campaign.grid), list(campaign.controllers))
+    return {point: winner for (m, point), winner in found.items() if m == metric}
 
 
 def failure_counts(runs):
@@ -125,15 +92,6 @@ def failure_counts(runs):
 def _failures(entry):
     found = [f"{c} {entry[c]}" for c in FAILURE_CAUSES if entry.get(c)]
     return ", ".join(found) or "none"
-
-
-def titles(campaign):
-    """{controller reference: its title} of the campaign's controllers."""
-    return distinct_titles(campaign.controllers)
-
-
-def _sortable(point):
-    return tuple((v is not None, v if v is not None else 0) for v in point)
 
 
 def _value(v):
@@ -147,17 +105,14 @@ def _fmt(x):
 def _cell(e):
     if e["n"] == 0:
         return "all diverged"
-    return (
-        f"{fmt_interval(e['median'], e['median_ci_low'], e['median_ci_high'])} "
-        f"(p5-p95 {_fmt(e['p5'])}-{_fmt(e['p95'])}, worst {_fmt(e['worst'])})"
-    )
+    return f"{median_cell(e)} (p5-p95 {_fmt(e['p5'])}-{_fmt(e['p95'])}, worst {_fmt(e['worst'])})"
 
 
 def markdown(campaign, rows, long_rows, paired=None):
     """summary.md's text (``paired``: paired.csv's rows, computed from ``rows`` if None)."""
     if paired is None:
         paired = paired_table(campaign, rows)
-    names = titles(campaign)
+    names = distinct_titles(campaign.controllers)
     doc = Summary(f"Campaign {campaign.name}", campaign.description)
     doc.para(
         f"Scenario {campaign.scenario.name} ({campaign.scenario.duration:g} s), "
@@ -174,10 +129,7 @@ def markdown(campaign, rows, long_rows, paired=None):
             "with `samples` >= 6 for a paired test to be able to decide."
         )
     shown = [m for m in error_metrics(with_sums(rows)) if m.startswith("rmse_deg_w0")]
-    by = {}
-    for e in long_rows:
-        by.setdefault(grid_key(campaign, e), {}).setdefault(e["controller"], {})[e["metric"]] = e
-    for point, per_controller in by.items():
+    for point, per_controller in by_arm(long_rows, campaign.grid).items():
         if campaign.grid:
             doc.section(", ".join(f"{p} = {_value(v)}" for p, v in zip(campaign.grid, point)))
         table = []
@@ -209,20 +161,15 @@ def paired_markdown(campaign, paired, names=None):
         f"{len(paired)} rows of paired.csv; a verdict needs p_holm < {ALPHA:g}. A diverged "
         "run ranks worst. Per joint: paired.csv.",
     )
-    names = titles(campaign) if names is None else names
+    names = distinct_titles(campaign.controllers) if names is None else names
     return doc.table(paired_rows(shown, names)).lines
 
 
 def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=None):
     """The winner of each grid point, the controllers named by ``names`` ({controller:
     title}; default: their titles)."""
-    names = titles(campaign) if names is None else names
+    names = distinct_titles(campaign.controllers) if names is None else names
     found = significant_winners(campaign, paired, metric)
-    medians = {}
-    for e in long_rows:
-        if e["metric"] == metric:
-            score = e["median"] if e["diverged"] == 0 else math.inf
-            medians.setdefault(grid_key(campaign, e), {})[e["controller"]] = score
     doc = Summary().section("Where each controller wins").add(power_note(paired))
     doc.para(
         "Median RMSE (window 0, summed over the joints) per controller; the winner is the "
@@ -230,11 +177,13 @@ def winners_markdown(campaign, long_rows, paired, metric=WINNER_METRIC, names=No
         "over every row of paired.csv); elsewhere no significant difference. A controller with "
         "a diverged run at a point shows inf there."
     )
-    table = []
-    for point in sorted(medians, key=_sortable):
+    table, per_point = [], by_arm(long_rows, campaign.grid)
+    for point in sorted(per_point, key=_sortable):
         row = {p: _value(v) for p, v in zip(campaign.grid, point)}
         for c in campaign.controllers:
-            row[names[c]] = _fmt(medians[point].get(c, math.nan))
+            e = per_point[point].get(c, {}).get(metric)
+            median = math.nan if e is None else e["median"] if e["diverged"] == 0 else math.inf
+            row[names[c]] = _fmt(median)
         winner = found.get(point)
         row["winner"] = names[winner] if winner else "no significant difference"
         table.append(row)
@@ -249,14 +198,8 @@ def write_summary(campaign, rows, out_dir, figures=True, figure_format="png", dp
 
     long_rows = summary_rows(campaign, rows)
     paired = paired_table(campaign, rows)
-    paths = write_outputs(
-        out_dir,
-        [
-            ("summary.csv", rows_to_csv(long_rows)),
-            ("paired.csv", rows_to_csv(paired)),
-            ("summary.md", markdown(campaign, rows, long_rows, paired)),
-        ],
-    )
+    text = markdown(campaign, rows, long_rows, paired)
+    paths = write_compared(out_dir, long_rows, paired, "summary.md", text)
     if figures:
         # The heat maps and the winner map mark a cell's winner only where the paired test
         # (Holm-adjusted) says so.
