@@ -290,7 +290,7 @@ def substitute(text, subs):
 
 # Real-time bridge processes (deadlines on the wall clock): `make test` runs them alone, after
 # the rest has run on two xdist workers.
-SERIAL_FILES = {"test_bridge_e2e.py"}
+SERIAL_FILES = {"test_bridge_realtime.py"}
 # `make quick` leaves these out (marked slow): whole studies, commands in fresh interpreters,
 # pools, Chromium, the long paper runs. What is left checks the systems, laws, schemas and
 # bad input in this process.
