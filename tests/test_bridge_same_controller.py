@@ -39,9 +39,12 @@ from drake_cable_arm.loop.closed_loop import MakeClosedLoop, MakeController
 from drake_cable_arm.scenario import load_scenario, resolve_run
 
 TAU_MAX = 12.0  # N m: below the 15.8 N m this run asks for at its start, so the limit binds
+# 0.5 s: 500 samples, 49 of them on the limit, the commands without the filter or the feedback
+# 4.7 / 2.7 N m away; the first-run integrator check its new plant settings call for covers
+# min(1 s, its length) (at 1.5 s, 7 s of this module's 15).
 SCENARIO = f"""
 name: realistic-bridge
-duration: 1.5
+duration: 0.5
 reference: !SinusoidReference
   amplitudes_deg: [20.0, 10.0]
   frequencies_hz: [0.5, 0.25]
@@ -57,7 +60,7 @@ tde_qdd_cutoff_hz: 20.0
 seed: 3
 gains: paper-experiment
 metrics:
-  windows: [[0.0, 1.5]]
+  windows: [[0.0, 0.5]]
 """
 
 
@@ -181,5 +184,5 @@ def test_a_controller_that_drops_a_condition_sends_other_commands(realistic, dro
         tau, _ = step(t, logs["q_meas"][k], logs["v_hat"][k], reference(t), fed)
         sent = np.clip(tau, -TAU_MAX, TAU_MAX)
         got.append(sent)
-    # Measured: 5.2 N m without the filter, 2.8 N m without the feedback (tolerance 1e-9).
+    # Measured: 4.7 N m without the filter, 2.7 N m without the feedback (tolerance 1e-9).
     assert np.abs(np.array(got) - np.clip(logs["tau_m"], -TAU_MAX, TAU_MAX)).max() > 0.5
