@@ -65,7 +65,8 @@ def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
         first.wait_for("first status")
         bridge.wait_for_time(1.0)
         first.signal(signal.SIGSTOP)
-        time.sleep(PAUSE_S)  # the fault's length, not a race: any pause over 20 ms will do
+        time.sleep(PAUSE_S)  # the fault's length, not a race: at least this long, longer only
+        # lengthens the hold (held 45 ms of the driver's clock here: --wait-ms slows it)
         first.signal(signal.SIGCONT)
         at, rejoin = rejoin_of(first.wait_for("rejoining the reference over"))
         bridge.wait_for_time(at + rejoin + 1.1)  # 0.5 s of tracking back, from 0.5 s after it
@@ -271,7 +272,7 @@ def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp
         for _ in range(3):
             bus.publish(bridge.status, encode_status(10**12, [0, 0], [0, 0], [0, 0], [0, 0], run1))
             bus.publish(bridge.command, encode_command(0, [30.0, 30.0], run1, 777))
-            time.sleep(0.01)  # spaced: three datagrams, not a burst (what is awaited follows)
+            time.sleep(0.01)  # three datagrams apart, not a race: the lines awaited below decide
         control.wait_for("status from the future refused")
         first.wait_for("second controller 777 on")
         for p in (second, rival):

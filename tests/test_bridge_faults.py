@@ -221,7 +221,10 @@ def test_the_controller_follows_a_restarted_driver_once_the_old_one_is_silent():
     for k in range(5):
         _status(bus, 2_000_000 + k * 1000, run=7, q=(0.2, -0.1), tau=(8.0, 1.0))
         node.cycle(0)
-    time.sleep(0.15)  # the old run falls silent longer than the handover silence (0.1 s)
+    # The old run silent longer than HANDOVER_SILENCE (0.1 s) on the clock receipts are taken
+    # on (perf_counter, the monotonic clock sleep counts on): a sleep is at least this long,
+    # and longer only lengthens the silence, so it decides no race.
+    time.sleep(0.15)
     _status(bus, 0, run=11, state=WAITING)
     node.cycle(0)
     got = _answers(bus, commands)
@@ -275,7 +278,7 @@ def test_a_controller_yields_to_another_that_is_commanding_the_run():
     assert any(
         "controller 99 is commanding run 7 on CABLE_ARM_COMMAND: yielding" in x for x in lines
     )
-    time.sleep(0.15)  # the other one is gone
+    time.sleep(0.15)  # the other one gone: silent over 0.1 s, at least (as above, not a race)
     _status(bus, 200_000, run=7, state=HELD, tau=(8.0, 1.0))
     node.cycle(0)
     mine = [c for c in _answers(bus, commands) if c.controller == node.id]
@@ -297,7 +300,10 @@ def test_the_first_command_after_a_hold_is_the_hold_torque_and_steps_stay_bounde
         node.cycle(0)
     q_h = ref(0.099)[:2]
     G = planar_2r(q_h, np.zeros(2))[2]
-    time.sleep(0.15)  # as long as the silence (a status 0.15 s later right away is refused)
+    # As long as the silence, at least: a status 151 ms of utime later received at once would
+    # be from the future (ahead of the wall clock by more than FUTURE_SLACK); longer changes
+    # nothing (the gap is of utimes), so this sleep decides no race.
+    time.sleep(0.15)
     for k in range(250, 400):
         state = HELD if k < 252 else RUNNING
         bus.publish(STATUS_CHANNEL, encode_status(k * 1000, q_h, [0, 0], G, G, 7, state))

@@ -77,7 +77,8 @@ def paused_run(tmp_path_factory):
         bridge.mark("controller's first status")
         bridge.wait_for_time(PAUSE_AT)
         control.signal(signal.SIGSTOP)
-        time.sleep(PAUSE_S)  # the fault's length (any pause over 20 ms re-initialises)
+        time.sleep(PAUSE_S)  # the fault's length, not a race: at least this long (a hold over
+        # 20 ms re-initialises), longer only lengthens the hold
         control.signal(signal.SIGCONT)
         at, rejoin = rejoin_of(control.wait_for("rejoining the reference over"))
         bridge.wait_for_time(at + rejoin + SETTLE_S)
