@@ -330,6 +330,19 @@ SLOW_FILES = {
 }
 
 
+def pytest_ignore_collect(collection_path, config):
+    """``-m serial`` (make test's second step) imports only the files of SERIAL_FILES: the
+    serial mark is theirs alone (pytest_collection_modifyitems refuses it elsewhere), and
+    importing the other modules to find no serial test in them took 27 s of the step's 41 on a
+    loaded machine. Other runs collect as pytest does (None)."""
+    name = collection_path.name
+    serial_step = config.getoption("markexpr") == "serial"
+    if serial_step and name.startswith("test_") and name.endswith(".py"):
+        if name not in SERIAL_FILES:
+            return True
+    return None
+
+
 @pytest.hookimpl(tryfirst=True)  # before xdist's loadgroup reads the groups
 def pytest_collection_modifyitems(config, items):
     """Marks the real-time tests serial, the files of SLOW_FILES slow, and keeps on one xdist
@@ -344,6 +357,8 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.name in SERIAL_FILES:
             item.add_marker(pytest.mark.serial)
+        elif item.get_closest_marker("serial") is not None:  # `-m serial` would not see it
+            raise pytest.UsageError(f"{item.nodeid}: list its file in SERIAL_FILES instead")
         if item.path.name in SLOW_FILES | SERIAL_FILES:
             item.add_marker(pytest.mark.slow)
         if item.get_closest_marker("xdist_group") is None and _shares_a_fixture(item):
