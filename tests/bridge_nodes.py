@@ -196,12 +196,25 @@ def holds(logs):
     return list(zip(starts, ends + [len(w)] * (len(starts) - len(ends))))
 
 
-def rejoin_of(out):
-    """(t, T) of the controller's last re-initialisation in its output ``out``: the run's
-    time it re-initialised at and the rejoin's duration, s."""
-    line = [x for x in out.splitlines() if "rejoining the reference over" in x][-1]
-    t = float(line.split("re-initialised at t = ")[1].split()[0])
-    return t, float(line.split("rejoining the reference over ")[1].split()[0])
+def rejoin_of(out, after=-np.inf):
+    """(t, T) of the controller's first re-initialisation at t >= ``after`` s in its output
+    ``out`` (a line or all of them): the run's time it re-initialised at and the rejoin's
+    duration, s; None when there is none."""
+    for line in out.splitlines():
+        if "rejoining the reference over" in line:
+            t = float(line.split("re-initialised at t = ")[1].split()[0])
+            if t >= after:
+                return t, float(line.split("rejoining the reference over ")[1].split()[0])
+    return None
+
+
+def wait_for_rejoin(node, after):
+    """(t, T) of ``rejoin_of`` once ``node`` (a controller Process) prints a re-initialisation
+    at t >= ``after`` s (one before it, a late datagram's, is passed over)."""
+    line = node.output.wait_for(
+        lambda x: rejoin_of(x, after) is not None, f"a rejoin from t = {after} s"
+    )
+    return rejoin_of(line, after)
 
 
 def assert_rejoin_within_its_speed_limit(logs, start, out):
@@ -209,7 +222,7 @@ def assert_rejoin_within_its_speed_limit(logs, start, out):
     a rejoin starts to its end (the controller says how long), under the rejoin's limit;
     returns the rejoin's duration, s."""
     assert f"rejoin within [{REJOIN_SPEED:g}, {REJOIN_SPEED:g}] rad/s" in out, out
-    T = rejoin_of(out)[1]
+    T = rejoin_of(out, logs["t"][start] - 0.05)[1]  # the re-initialisation of this release
     end = start + round(T / PERIOD) + 1
     speed = np.abs(np.diff(logs["q"][start - 1 : end], axis=0)) / PERIOD
     assert speed.max() < REJOIN_SPEED, (speed.max(axis=0), T, out)

@@ -35,8 +35,8 @@ from bridge_nodes import (
     error_deg,
     holds,
     in_process,
-    rejoin_of,
     rmse_deg,
+    wait_for_rejoin,
 )
 from drake_cable_arm.bridge.limits import DEFAULT_TAU_MAX, STEP_FRACTION
 from drake_cable_arm.bridge.log_stream import load_log
@@ -68,13 +68,13 @@ def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
         time.sleep(PAUSE_S)  # the fault's length, not a race: at least this long, longer only
         # lengthens the hold (held 45 ms of the driver's clock here: --wait-ms slows it)
         first.signal(signal.SIGCONT)
-        at, rejoin = rejoin_of(first.wait_for("rejoining the reference over"))
+        at, rejoin = wait_for_rejoin(first, 1.0)
         bridge.wait_for_time(at + rejoin + 1.1)  # 0.5 s of tracking back, from 0.5 s after it
         first.signal(signal.SIGTERM)
         code, out1 = first.finish()
         assert code == 0, out1
         second = bridge.start("controller", "c2")  # its start-up: the arm held meanwhile
-        at, rejoin = rejoin_of(second.wait_for("rejoining the reference over"))
+        at, rejoin = wait_for_rejoin(second, 0.0)
         bridge.wait_for_time(at + rejoin + 1.5)  # the last second from 0.5 s after its rejoin
         second.signal(signal.SIGINT)
         driver.signal(signal.SIGINT)
