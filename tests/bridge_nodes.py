@@ -1,9 +1,16 @@
 """The bridge's two commands as a user runs them, for the end-to-end tests
 (tests/test_bridge_e2e.py, in the parallel step, and tests/test_bridge_realtime.py, alone in
-``make test``'s second step): each node a ``drake-cable-arm`` subprocess in its own process
-group on loopback multicast LCM (ttl=0) with a port and a channel pair of each test's own;
-what the tests compare its logs with (the in-process loop with one sample of delay) and the
-statistics they take of them.
+``make test``'s second step): each node the ``drake-cable-arm`` program (``python -m
+drake_cable_arm``'s code: its signal handlers, its exit codes) in a process and a process group
+of its own, on loopback multicast LCM (ttl=0) with a port and a channel pair of each test's
+own; what the tests compare its logs with (the in-process loop with one sample of delay) and
+the statistics they take of them.
+
+A node's process is forked from a multiprocessing forkserver that has imported what a node
+imports (PRELOAD), started by a test process's first node: a fresh interpreter took 3 s to
+reach "waiting for the first command" on the loaded 2-core machine, a forked node 0.5 s, and
+the e2e and real-time files start 16 nodes. What the start-up itself does (its imports, its
+one-line errors) is tests/test_bridge.py's, through real subprocesses.
 
 Every wait is for something the test observes (a line a node printed, a status on the bus, a
 log on disk), bounded only against a hang; ``Bridge.phases`` records when each came, for a
@@ -15,11 +22,13 @@ test to print where its time went (nothing is asserted on it).
     bridge.wait_for_waiting(200)   # 200 statuses of the arm held before any controller
 """
 
+import contextlib
 import json
+import multiprocessing
 import os
 import random
+import runpy
 import signal
-import subprocess
 import sys
 import time
 
@@ -36,19 +45,58 @@ HANG_S = 120  # a bound on a hang of a node on a loaded machine, never a time so
 PERIOD = 1e-3  # paper-simulation's sample period, s
 
 
+# What a node imports, imported once in the forkserver its processes are forked from.
+PRELOAD = (
+    "drake_cable_arm.cli",
+    "drake_cable_arm.cli.controller",
+    "drake_cable_arm.cli.hardware_sim",
+    "drake_cable_arm.bridge.controller_node",
+    "drake_cable_arm.bridge.hardware_sim",
+    "drake_cable_arm.bridge.log_stream",
+    "drake_cable_arm.bridge.realtime",
+    "drake_cable_arm.loop.closed_loop",
+    "drake_cable_arm.scenario",
+)
+_server = {}
+
+
+def _forkserver():
+    """The multiprocessing forkserver context of this test process, its server preloaded
+    with PRELOAD (started by the first node: its import is paid once, not by each node)."""
+    if "context" not in _server:
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(PRELOAD))
+        _server["context"] = context
+    return _server["context"]
+
+
+def _program(args, writer):
+    """In a node's process: a session of its own, stdout and stderr to ``writer`` (a pipe
+    end), then the program as ``python -m drake_cable_arm args`` runs it (its signal handlers,
+    its exit code)."""
+    os.setsid()
+    for fd in (1, 2):
+        os.dup2(writer.fileno(), fd)
+    writer.close()
+    sys.argv = ["drake-cable-arm", *args]
+    runpy.run_module("drake_cable_arm", run_name="__main__", alter_sys=True)
+
+
 class Process:
-    """A ``drake-cable-arm`` subprocess in its own process group, its output read by a thread
+    """A ``drake-cable-arm`` program in a process of its own and its own process group,
+    forked from a server that has imported what it imports (PRELOAD): ``python -m
+    drake_cable_arm`` but for the interpreter's start-up. Its output is read by a thread
     (``waiting.Lines``) so that the test can wait for a line."""
 
     def __init__(self, *args):
-        self.popen = subprocess.Popen(
-            [sys.executable, "-m", "drake_cable_arm", *map(str, args)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
-        )
-        self.output = Lines(self.popen.stdout)
+        reader, writer = multiprocessing.Pipe(duplex=False)
+        self.process = _forkserver().Process(target=_program, args=(list(map(str, args)), writer))
+        self.process.start()
+        writer.close()
+        self.pid = self.process.pid
+        self._stream = os.fdopen(os.dup(reader.fileno()), "r")
+        reader.close()
+        self.output = Lines(self._stream)
 
     def wait_for(self, text, timeout=HANG_S):
         """The first line that holds ``text`` (AssertionError with the output if the node ends
@@ -56,19 +104,26 @@ class Process:
         return self.output.wait_for(lambda line: text in line, repr(text), timeout)
 
     def signal(self, sig):
-        self.popen.send_signal(sig)
+        os.kill(self.pid, sig)
 
     def finish(self, timeout=HANG_S):
         """(exit code, everything the node printed) once it ends by itself or on a signal."""
-        code = self.popen.wait(timeout=timeout)
-        return code, self.output.text(timeout=5).rstrip("\n")
+        self.process.join(timeout)
+        assert self.process.exitcode is not None, f"node {self.pid} still runs after {timeout} s"
+        return self.process.exitcode, self._close().rstrip("\n")
 
     def kill(self):
-        if self.popen.poll() is None:
-            os.killpg(self.popen.pid, signal.SIGKILL)
-            self.popen.wait()
-        self.output.text(timeout=5)  # the reader at the pipe's end: then it can close
-        self.popen.stdout.close()
+        if self.process.exitcode is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.pid, signal.SIGKILL)
+            self.process.join()
+        self._close()
+
+    def _close(self):
+        """Everything the node printed, once the reader is at the pipe's end; the pipe closed."""
+        said = self.output.text(timeout=5)
+        self._stream.close()
+        return said
 
 
 class Bridge:

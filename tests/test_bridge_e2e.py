@@ -1,9 +1,9 @@
-"""Both bridge commands as a user runs them, over loopback multicast LCM (ttl=0, a port and a
-channel pair of each test's own: tests/bridge_nodes.py), with the faults of issue 19 done to
-them: a robot started before its controller, a controller paused for 150 ms, a controller
-replaced once it stopped, bad commands, no torque limit, a second driver and a second
-controller on the channels, a status from the future, a restarted driver, and nodes killed with
-SIGKILL (their streamed logs).
+"""Both bridge commands as a user runs them (the program's code, forked from a preloaded
+server: tests/bridge_nodes.py), over loopback multicast LCM (ttl=0, a port and a channel pair
+of each test's own), with the faults of issue 19 done to them: a robot started before its
+controller, a controller paused for 150 ms, a controller replaced once it stopped, bad
+commands, no torque limit, a second driver and a second controller on the channels, a status
+from the future, a restarted driver, and nodes killed with SIGKILL (their streamed logs).
 
 These tests guard against an arm that falls before its controller connects or while it is
 replaced, a watchdog that does not engage and release, a restart that steps the torque or does

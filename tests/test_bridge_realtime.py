@@ -1,7 +1,8 @@
 """The bridge in real time, with nothing wrong and then a paused controller (issue 27): both
 nodes at ``--realtime`` (every thread SCHED_FIFO, pinned: ``bridge.realtime``; the tests skip
-where the system refuses it), the driver in strict real time (no ``--wait-ms``), as
-``drake-cable-arm`` subprocesses over loopback multicast LCM (tests/bridge_nodes.py). These
+where the system refuses it), the driver in strict real time (no ``--wait-ms``), each the
+``drake-cable-arm`` program in a process of its own over loopback multicast LCM
+(tests/bridge_nodes.py). These
 are the suite's deadline tests: ``make test`` runs this file alone, after the parallel suite.
 
 One run serves both tests (the nodes start once per module): the robot started first (its
