@@ -47,21 +47,21 @@ SETTLE_S = 1.5  # s from the rejoin's end to the driver's stop: the last second 
 LONGEST_S = 20.0  # the driver's --duration, a bound only: the test stops it
 
 
-def _end_real_time_pair(driver, control):
-    """Stops the driver, then the controller (SIGINT, exit 0 each); returns both outputs.
-    Skips the test where the system refused SCHED_FIFO (no CAP_SYS_NICE): the claim is about
-    real-time nodes."""
-    driver.signal(signal.SIGINT)
-    code, out = driver.finish()
+def _skip_unless_real_time(node):
+    """Skips the module's tests at once where the system refused ``node`` SCHED_FIFO (no
+    CAP_SYS_NICE; the line it prints before its log opens): the claim is about real-time
+    nodes."""
+    line = node.wait_for("realtime:")
+    if "scheduler SCHED_FIFO" not in line:
+        pytest.skip(f"SCHED_FIFO not granted: {line}")
+
+
+def _stop(node):
+    """Stops ``node`` (SIGINT: exit 0, its log saved); returns what it printed."""
+    node.signal(signal.SIGINT)
+    code, out = node.finish()
     assert code == 0, out
-    control.signal(signal.SIGINT)
-    code, out_c = control.finish()
-    assert code == 0, out_c
-    for said in (out, out_c):
-        line = next((x for x in said.splitlines() if x.startswith("realtime:")), "")
-        if "scheduler SCHED_FIFO" not in line:
-            pytest.skip(f"SCHED_FIFO not granted: {line or said[-300:]}")
-    return out, out_c
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -71,9 +71,11 @@ def paused_run(tmp_path_factory):
     bridge = Bridge(tmp_path_factory.mktemp("realtime"))
     try:
         driver = bridge.start("hardware-sim", "d", "--duration", LONGEST_S, "--realtime")
+        _skip_unless_real_time(driver)
         driver.wait_for("waiting for the first command")
         bridge.wait_for_waiting(WAITED)
         control = bridge.start("controller", "c", "--realtime")
+        _skip_unless_real_time(control)
         control.wait_for("first status")
         bridge.mark("controller's first status")
         bridge.wait_for_time(PAUSE_AT)
@@ -83,7 +85,7 @@ def paused_run(tmp_path_factory):
         control.signal(signal.SIGCONT)
         at, rejoin = wait_for_rejoin(control, PAUSE_AT)
         bridge.wait_for_time(at + rejoin + SETTLE_S)
-        out, out_c = _end_real_time_pair(driver, control)
+        out, out_c = _stop(driver), _stop(control)
         bridge.mark("both ended")
     finally:
         bridge.kill_all()
