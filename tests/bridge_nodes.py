@@ -9,7 +9,7 @@ the statistics they take of them.
 A node's process is forked from a multiprocessing forkserver that has imported what a node
 imports (PRELOAD), started by a test process's first node: a fresh interpreter took 3 s to
 reach "waiting for the first command" on the loaded 2-core machine, a forked node 0.5 s, and
-the e2e and real-time files start 16 nodes. What the start-up itself does (its imports, its
+the e2e and real-time files start 15 nodes. What the start-up itself does (its imports, its
 one-line errors) is tests/test_bridge.py's, through real subprocesses.
 
 Every wait is for something the test observes (a line a node printed, a status on the bus, a
