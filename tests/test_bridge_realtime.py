@@ -38,7 +38,8 @@ pytestmark = pytest.mark.slow
 
 # Measured on this 2-core machine (load average 4-5 from other jobs), over 1-3 s of a run with
 # the controller first: RMSE [0.0052, 0.0008] deg against [0.0053, 0.0008] in process, 99.4 %
-# of the samples on time. The bound is the issue's: 3x + 0.02 deg.
+# of the samples on time; over TRACK of this run (load 7-14): [0.0073, 0.0006-0.0011] deg
+# against [0.0074, 0.0009], 99.2-99.9 % on time. The bound is the issue's: 3x + 0.02 deg.
 IDLE_FACTOR, IDLE_SLACK_DEG = 3.0, 0.02
 TRACK = (1.0, 2.0)  # s: after the start's transient, before the pause
 PAUSE_AT, PAUSE_S = 2.0, 0.15  # the fault: the controller stopped at t = 2 s for 150 ms
