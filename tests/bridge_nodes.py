@@ -168,10 +168,12 @@ class Bridge:
             self._bus.poll(0.01)
             yield from (decode_status(d, 2) for _, d in self._inbox.take())
 
-    def wait_for_time(self, t, timeout=HANG_S):
-        """Blocks until a driver's status reports its run clock at t s or later (the driver
-        may run slower than real time on a loaded machine)."""
-        if any(s.utime >= t * 1e6 for s in self._statuses(timeout)):
+    def wait_for_time(self, t, timeout=HANG_S, run=None):
+        """Blocks until a driver's status (of the driver run ``run``, if given) reports its run
+        clock at t s or later (the driver may run slower than real time on a loaded
+        machine)."""
+        statuses = self._statuses(timeout)
+        if any(s.utime >= t * 1e6 and run in (None, s.run) for s in statuses):
             self.mark(f"t = {t:.2f} s")
             return
         raise AssertionError(f"no status of t >= {t} s in {timeout} s")
@@ -249,6 +251,13 @@ def holds(logs):
     starts = [i + 1 for i in edges if not w[i]]
     ends = [i + 1 for i in edges if w[i]]
     return list(zip(starts, ends + [len(w)] * (len(starts) - len(ends))))
+
+
+def hold_from(logs, start):
+    """(engage, release) sample indices of the first watchdog hold that begins at ``start`` s
+    or later (one before it, a late datagram's, is passed over); (None, None) if none."""
+    t = logs["t"]
+    return next(((a, b) for a, b in holds(logs) if t[a] >= start - 1e-9), (None, None))
 
 
 def rejoin_of(out, after=-np.inf):

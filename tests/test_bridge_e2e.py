@@ -33,6 +33,7 @@ from bridge_nodes import (
     Bridge,
     assert_rejoin_within_its_speed_limit,
     error_deg,
+    hold_from,
     holds,
     in_process,
     rmse_deg,
@@ -69,27 +70,28 @@ def test_robot_first_then_a_paused_controller_then_a_replaced_one(tmp_path):
         # lengthens the hold (held 45 ms of the driver's clock here: --wait-ms slows it)
         first.signal(signal.SIGCONT)
         at, rejoin = wait_for_rejoin(first, 1.0)
-        bridge.wait_for_time(at + rejoin + 1.1)  # 0.5 s of tracking back, from 0.5 s after it
+        stop_at = at + rejoin + 1.1  # 0.5 s of tracking back, from 0.5 s after the rejoin
+        bridge.wait_for_time(stop_at)
         first.signal(signal.SIGTERM)
         code, out1 = first.finish()
         assert code == 0, out1
         second = bridge.start("controller", "c2")  # its start-up: the arm held meanwhile
         at, rejoin = wait_for_rejoin(second, 0.0)
         bridge.wait_for_time(at + rejoin + 1.5)  # the last second from 0.5 s after its rejoin
-        second.signal(signal.SIGINT)
-        driver.signal(signal.SIGINT)
-        code, out2 = second.finish()
-        assert code == 0, out2
+        driver.signal(signal.SIGINT)  # first: no hold at the end for a controller gone
         code, out = driver.finish()
         assert code == 0, out
+        second.signal(signal.SIGINT)
+        code, out2 = second.finish()
+        assert code == 0, out2
     finally:
         bridge.kill_all()
     print(f"nodes: {bridge.timeline()}")
     logs, summary = bridge.logs("d", "hardware_sim")
     t, tau = logs["t"], logs["tau_m"]
-    runs = holds(logs)
-    assert len(runs) >= 2, (runs, out)
-    (pause, release), (stop, handover) = runs[0], runs[-1]
+    runs = holds(logs)  # those of the pause and the replacement found by when they began
+    (pause, release), (stop, handover) = hold_from(logs, 1.0), hold_from(logs, stop_at)
+    assert pause is not None and stop is not None and stop > release, (runs, out)
 
     # Until the pause: the in-process loop with one sample of delay, from the initial state
     # the arm was held in (no fall while it waited), to the first late datagram if any.
@@ -278,6 +280,7 @@ def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp
         for p in (second, rival):
             p.signal(signal.SIGINT)
             assert p.finish()[0] == 0
+        bridge.wait_for_time(1.0, run=run1)  # 0.8 s of its tracking after 0.2 s, at least
         first.signal(signal.SIGTERM)
         code, out1 = first.finish()
         assert code == 0, out1
@@ -306,6 +309,7 @@ def test_second_driver_second_controller_future_clock_and_a_restarted_driver(tmp
     assert not np.any(np.isclose(logs1["tau_m"], 30.0))
     assert sc["future"] >= 1
     steady = logs1["t"] > 0.2
+    assert steady.sum() >= 790, logs1["t"][-1]  # tracked 1 s at least
     assert np.all(error_deg(logs1, steady) < TRACKING_DEG), error_deg(logs1, steady)
     # The restarted driver: followed as a new run from its initial state, tracking.
     assert f"new driver run {s3['run']} on" in out_c

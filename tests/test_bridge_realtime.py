@@ -26,6 +26,7 @@ import pytest
 from bridge_nodes import (
     Bridge,
     assert_rejoin_within_its_speed_limit,
+    hold_from,
     holds,
     in_process,
     rmse_deg,
@@ -95,13 +96,6 @@ def paused_run(tmp_path_factory):
     return logs, summary, out, out_c, bridge.logs("c", "controller")[1]
 
 
-def _pause(logs):
-    """The (engage, release) sample indices of the watchdog's hold of the pause: the first
-    that begins at PAUSE_AT or later (a late datagram before it may have held the arm too)."""
-    t = logs["t"]
-    return next(((a, b) for a, b in holds(logs) if t[a] >= PAUSE_AT - 1e-9), (None, None))
-
-
 def test_real_time_bridged_loop_tracks_as_the_in_process_loop(paused_run):
     """Over TRACK each joint's RMSE is within 3x + 0.02 deg of the in-process loop's with one
     sample of delay, and every applied torque is finite and within the limit. TRACK is 1 s
@@ -138,7 +132,7 @@ def test_real_time_robot_first_and_a_paused_controller_end_on_the_reference(paus
     assert summary["waiting"] >= WAITED, summary  # held before its controller started
     runs = holds(logs)
     assert "watchdog engaged" in out and "watchdog released" in out, (runs, out)
-    pause, release = _pause(logs)
+    pause, release = hold_from(logs, PAUSE_AT)  # a late datagram's hold before it passed over
     assert pause is not None and release < len(logs["t"]), (runs, out)
     assert logs["t"][release] - logs["t"][pause] >= 0.1, (runs, out)
     assert "re-initialised" in out_c and "bumpless restart" in out_c, out_c
