@@ -146,20 +146,89 @@ def run_subprocess(*args, cwd):
     )
 
 
-def run_in_process(*args, cwd):
+class CommandHung(BaseException):
+    """A command run by ``run_in_process`` still running at its timeout (a BaseException, so
+    that no ``except Exception`` of the command swallows it): the test fails, as a hung
+    subprocess fails ``run_subprocess`` by its timeout."""
+
+
+# The modules of plug-in files (controllers/registry.py names them so): a fresh interpreter
+# loads each file anew, and so does a command run in this process.
+PLUGIN_MODULES = "_drake_cable_arm_plugin_"
+
+
+def run_in_process(*args, cwd, timeout=300):
     """The command run by ``cli.main`` in this process, from the folder ``cwd``: what a test
     whose point is not the process boundary checks (its exit code, what it printed, its files)
     without the start of a fresh interpreter. Returns what ``run_subprocess`` does (returncode,
-    stdout, stderr)."""
+    stdout, stderr), and catches what a fresh interpreter would print or do:
+
+    - stderr holds the warnings the command lets through (its DeprecationWarnings for a
+      plug-in's old paths; every other warning is still an error, as everywhere in the suite)
+      and what is logged at WARNING and above (Drake's messages among them), as Python's last
+      resort handler prints them in a fresh interpreter;
+    - a ``sys.exit`` gives its exit code; an uncaught exception propagates (the test fails
+      with its traceback, where a subprocess would print it and exit 1);
+    - plug-in files are loaded anew (their import-time warnings printed again), as each fresh
+      interpreter does; what this process had loaded is back afterwards;
+    - a command still running after ``timeout`` seconds raises CommandHung (the bound a
+      subprocess gets from its timeout)."""
     import contextlib
     import io
+    import logging
+    import signal
+    import threading
+    import warnings
     from types import SimpleNamespace
 
     from drake_cable_arm.cli import main
+    from drake_cable_arm.controllers import registry
 
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.chdir(cwd), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in args])
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        err.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+    def hung(signum, frame):
+        raise CommandHung(f"{' '.join(map(str, args))}: still running after {timeout} s")
+
+    handler = logging.StreamHandler(err)
+    handler.setLevel(logging.WARNING)
+    loaded = {k: sys.modules.pop(k) for k in list(sys.modules) if k.startswith(PLUGIN_MODULES)}
+    resolved = dict(registry._RESOLVED)
+    registry._RESOLVED.clear()
+    registry._resolve.cache_clear()
+    alarm = timeout is not None and threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGALRM, hung) if alarm else None
+    logging.getLogger().addHandler(handler)
+    try:
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(contextlib.chdir(cwd))
+            stack.enter_context(contextlib.redirect_stdout(out))
+            stack.enter_context(contextlib.redirect_stderr(err))
+            stack.enter_context(warnings.catch_warnings())
+            warnings.showwarning = show
+            if alarm:
+                signal.setitimer(signal.ITIMER_REAL, timeout)
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as done:  # as the interpreter turns it into an exit code
+                code = done.code if isinstance(done.code, int) else 0 if done.code is None else 1
+                if not isinstance(done.code, int | None):
+                    print(done.code, file=sys.stderr)
+            finally:
+                if alarm:
+                    signal.setitimer(signal.ITIMER_REAL, 0)
+    finally:
+        if alarm:
+            signal.signal(signal.SIGALRM, previous)
+        logging.getLogger().removeHandler(handler)
+        for name in [k for k in sys.modules if k.startswith(PLUGIN_MODULES)]:
+            del sys.modules[name]
+        sys.modules.update(loaded)
+        registry._RESOLVED.clear()
+        registry._RESOLVED.update(resolved)
+        registry._resolve.cache_clear()
     return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 

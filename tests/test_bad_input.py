@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import files_under, one_error_line, substitute
+from conftest import files_under, one_error_line, run_in_process, substitute
 from drake_cable_arm.cli import main
 from drake_cable_arm.files import TMP_PREFIX, write_together
 from drake_cable_arm.scenario import load_scenario
@@ -374,37 +374,32 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
     assert sorted(os.listdir(tmp_path)) == [mine.name, "x.txt"]
 
 
-# --- a few through a real process: the exit code and the one line, from the shell's view ----
+# --- relative paths from the working folder, as a user types them --------------------------
+# In this process (conftest.run_in_process: exit code, stderr and files as a fresh
+# interpreter's); the same refusals in a fresh interpreter: simulate's in
+# tests/test_cli.py::test_simulate_bad_input_in_a_subprocess, reproduce's just below.
 
-SUBPROCESS_ROWS = [
+RELATIVE_ROWS = [
     ("tab", "name: x\nduration:\t3\n", "a tab character"),
     ("escape", "name: ../escaped\n", "name = '../escaped' is not allowed"),
     ("huge", "duration: 1.0e308\n", "duration = 1e+308 is outside"),
 ]
 
 
-@pytest.mark.parametrize(
-    "text, fragment", [pytest.param(t, f, id=i) for i, t, f in SUBPROCESS_ROWS]
-)
-def test_bad_input_through_a_process(tmp_path, text, fragment):
+@pytest.mark.parametrize("text, fragment", [pytest.param(t, f, id=i) for i, t, f in RELATIVE_ROWS])
+def test_bad_input_given_by_relative_paths(tmp_path, text, fragment):
     (tmp_path / "s.yaml").write_text(text)
-    proc = subprocess.run(
-        [sys.executable, "-m", "drake_cable_arm"]
-        + SIMULATE
-        + ["--scenario", "s.yaml", "--out", "out"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = run_in_process(*SIMULATE, "--scenario", "s.yaml", "--out", "out", cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stdout == ""
     assert sorted(os.listdir(tmp_path)) == ["s.yaml"]
     assert not os.path.exists(tmp_path.parent / "escaped")
 
 
 def test_bad_argument_through_a_process(tmp_path):
+    """reproduce's bad input as the shell sees it: a fresh interpreter, exit 2, one line."""
     proc = subprocess.run(
         [
             sys.executable,
@@ -424,3 +419,4 @@ def test_bad_argument_through_a_process(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--duration: 1e308 s is not allowed" in lines[0], proc.stderr
+    assert os.listdir(tmp_path) == []

@@ -9,12 +9,13 @@ or partial output files instead of one clear line on stderr; and a diverging run
 reported with its time and joint, or that leaves log files behind. (``reproduce``'s tables and
 figures: test_reproduce.py.)
 
-Most commands run in this process through ``drake_cable_arm.cli.main(argv)`` (its return code
-is the exit code; argparse's exits are caught); a few run as real subprocesses of
+Most commands run in this process through ``drake_cable_arm.cli.main(argv)``
+(``conftest.run_in_process``: its return code is the exit code, its stderr holds the warnings
+and log lines a fresh interpreter would print); a few run as real subprocesses of
 ``sys.executable -m drake_cable_arm`` or the console script, one per path that matters:
-``--help``, one ``simulate``, one bad input (exit 2) and ``reproduce`` end to end. Every
-expected number of ``check-gains`` is worked out by hand below from the paper-simulation gains
-k1 = 4, k2 = 0.1, k3 = 1, k4 = 2.
+the console script's ``--help``, one ``simulate``, one bad input (exit 2) and ``reproduce``
+end to end (tests/test_reproduce.py). Every expected number of ``check-gains`` is worked out
+by hand below from the paper-simulation gains k1 = 4, k2 = 0.1, k3 = 1, k4 = 2.
 """
 
 import math
@@ -22,7 +23,6 @@ import os
 import re
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +30,6 @@ import pytest
 from numpy.testing import assert_allclose
 
 from conftest import all_files, run_in_process, run_subprocess
-from drake_cable_arm.cli import main
 from drake_cable_arm.controllers import CONTROLLERS as SPECS
 from drake_cable_arm.scenario import BUILTIN
 
@@ -40,32 +39,6 @@ SIGNALS = (
     "q_ref", "q", "q_meas", "v_hat", "theta",
     "tau_m", "tau_applied", "s", "H_hat", "H_true",
 )  # fmt: skip
-
-
-@dataclass
-class Done:
-    """What a command did: its exit code and what it printed."""
-
-    returncode: int
-    stdout: str
-    stderr: str
-
-
-@pytest.fixture
-def run_cli(capsys, monkeypatch):
-    """``run_cli(*args, cwd=folder)``: the command in this process, through main(argv)."""
-
-    def run(*args, cwd):
-        monkeypatch.chdir(cwd)
-        capsys.readouterr()
-        try:
-            code = main([str(a) for a in args])
-        except SystemExit as exit_:  # argparse: --help (0) or a usage error (2)
-            code = exit_.code
-        out = capsys.readouterr()
-        return Done(code, out.out, out.err)
-
-    return run
 
 
 def assert_one_error_line(proc):
@@ -248,8 +221,8 @@ def _gain_lines(stdout):
         ),
     ],
 )
-def test_check_gains(run_cli, tmp_path, delta1, delta2, code, expected):
-    proc = run_cli(
+def test_check_gains(tmp_path, delta1, delta2, code, expected):
+    proc = run_in_process(
         "check-gains",
         "--gains",
         "paper-simulation",
@@ -268,9 +241,9 @@ def test_check_gains(run_cli, tmp_path, delta1, delta2, code, expected):
     assert os.listdir(tmp_path) == []
 
 
-def test_check_gains_refuses_other_controllers(run_cli, tmp_path):
+def test_check_gains_refuses_other_controllers(tmp_path):
     line = assert_one_error_line(
-        run_cli(
+        run_in_process(
             "check-gains", "--controller", "sm_sta", "--delta1", 0.1, "--delta2", 0.1, cwd=tmp_path
         )
     )
@@ -285,30 +258,31 @@ def test_check_gains_refuses_other_controllers(run_cli, tmp_path):
     [[], ["simulate"], ["reproduce"], ["check-gains"]],
     ids=["top", "simulate", "reproduce", "check-gains"],
 )
-def test_help_lists_controllers_presets_scenarios(run_cli, tmp_path, command):
-    proc = run_cli(*command, "--help", cwd=tmp_path)
+def test_help_lists_controllers_presets_scenarios(tmp_path, command):
+    proc = run_in_process(*command, "--help", cwd=tmp_path)
     assert proc.returncode == 0 and proc.stderr == ""
     for name in CONTROLLERS + PRESETS + BUILTIN:
         assert name in proc.stdout, name
+    if command == ["check-gains"]:
+        assert "--delta1" in proc.stdout and "--delta2" in proc.stdout
     assert os.listdir(tmp_path) == []
 
 
-def test_help_in_a_subprocess(tmp_path):
-    proc = run_subprocess("--help", cwd=tmp_path)
-    assert proc.returncode == 0 and proc.stderr == ""
-    for name in ("reproduce", "simulate", "check-gains") + CONTROLLERS + PRESETS + BUILTIN:
-        assert name in proc.stdout, name
-    assert os.listdir(tmp_path) == []
-
-
-def test_console_script_runs():
+def test_help_through_the_console_script(tmp_path):
+    """The installed entry point as a user runs it, in a fresh interpreter: ``--help`` lists
+    the commands and the catalogue. (``python -m drake_cable_arm`` in a fresh interpreter:
+    the simulate run and the bad input of this file; each command's --help in this process:
+    the test above.)"""
     script = Path(sys.executable).parent / "drake-cable-arm"
     if not script.exists():
         pytest.skip(f"no console script beside {sys.executable}")
     proc = subprocess.run(
-        [str(script), "check-gains", "--help"], capture_output=True, text=True, timeout=120
+        [str(script), "--help"], cwd=tmp_path, capture_output=True, text=True, timeout=120
     )
-    assert proc.returncode == 0 and "--delta1" in proc.stdout
+    assert proc.returncode == 0 and proc.stderr == ""
+    for name in ("reproduce", "simulate", "check-gains") + CONTROLLERS + PRESETS + BUILTIN:
+        assert name in proc.stdout, name
+    assert os.listdir(tmp_path) == []
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -372,7 +346,7 @@ BAD_ENCODER_YAML = "name: bad\nsensor:\n  encoder_resolution_deg: 0.07\n"
         ),
     ],
 )
-def test_simulate_bad_input_one_clear_line(run_cli, tmp_path, args, yaml_text, must_contain):
+def test_simulate_bad_input_one_clear_line(tmp_path, args, yaml_text, must_contain):
     scenario_dir = tmp_path / "in"
     scenario_dir.mkdir()
     yaml_path = scenario_dir / "scenario.yaml"
@@ -380,7 +354,7 @@ def test_simulate_bad_input_one_clear_line(run_cli, tmp_path, args, yaml_text, m
         yaml_path.write_text(yaml_text)
     args = [a.replace("{yaml}", str(yaml_path)).replace("{dir}", str(scenario_dir)) for a in args]
     out = tmp_path / "out"
-    proc = run_cli("simulate", *args, "--duration", 0.05, "--out", out, cwd=tmp_path)
+    proc = run_in_process("simulate", *args, "--duration", 0.05, "--out", out, cwd=tmp_path)
     line = assert_one_error_line(proc)
     for text in must_contain:
         assert text in line, line
@@ -396,23 +370,41 @@ def test_simulate_bad_input_in_a_subprocess(tmp_path):
     """A real process: exit status 2, one line on stderr, no output folder."""
     yaml_path = tmp_path / "scenario.yaml"
     yaml_path.write_text(UNKNOWN_KEY_YAML)
-    proc = run_subprocess(
-        "simulate",
-        "--scenario",
-        yaml_path,
-        "--controller",
-        "sm_sta",
-        "--out",
-        tmp_path / "out",
-        cwd=tmp_path,
-    )
+    args = ("simulate", "--scenario", yaml_path, "--controller", "sm_sta", "--out", "out")
+    proc = run_subprocess(*args, cwd=tmp_path)
     assert "stiffness" in assert_one_error_line(proc)
+    assert all_files(tmp_path) == ["scenario.yaml"]
+    # In this process (conftest.run_in_process) the same: code, stdout and stderr.
+    again = run_in_process(*args, cwd=tmp_path)
+    assert (again.returncode, again.stdout, again.stderr) == (2, proc.stdout, proc.stderr)
     assert all_files(tmp_path) == ["scenario.yaml"]
 
 
+def test_in_process_runs_print_what_a_fresh_interpreter_prints(tmp_path):
+    """conftest.run_in_process against a fresh interpreter on one command, a plug-in file
+    that logs a warning (on the "drake" logger, where Drake's own messages arrive) and imports
+    an old path (a DeprecationWarning) when it loads: the same exit code, stdout and stderr,
+    and again on a second run in this process (the file loaded anew, as by a new interpreter)."""
+    public = Path(__file__).resolve().parent / "data" / "plugin_public.py"
+    (tmp_path / "p.py").write_text(
+        "import logging\n"
+        'logging.getLogger("drake").warning("careful: %s", "a logged warning")\n'
+        "from drake_cable_arm.controllers.tde import POSITIVE  # noqa: F401\n" + public.read_text()
+    )
+    args = ("validate", "paper-simulation", "--controller", "p.py:CONTINUOUS_SM")
+    fresh = run_subprocess(*args, cwd=tmp_path)
+    assert fresh.returncode == 0, fresh.stderr
+    assert "careful: a logged warning" in fresh.stderr
+    assert "p.py:3: DeprecationWarning: drake_cable_arm.controllers.tde.POSITIVE" in fresh.stderr
+    for _ in range(2):
+        done = run_in_process(*args, cwd=tmp_path)
+        assert (done.returncode, done.stdout, done.stderr) == (0, fresh.stdout, fresh.stderr)
+    assert all_files(tmp_path) == ["p.py"]
+
+
 @pytest.mark.parametrize("value", ["-1", "0", "-0.5", "nan", "inf", "abc"])
-def test_simulate_bad_duration_refused_by_the_parser(run_cli, tmp_path, value):
-    proc = run_cli(
+def test_simulate_bad_duration_refused_by_the_parser(tmp_path, value):
+    proc = run_in_process(
         "simulate",
         "--scenario",
         "paper-simulation",
@@ -432,10 +424,10 @@ def test_simulate_bad_duration_refused_by_the_parser(run_cli, tmp_path, value):
     assert os.listdir(tmp_path) == []
 
 
-def test_simulate_unwritable_output_directory(run_cli, tmp_path):
+def test_simulate_unwritable_output_directory(tmp_path):
     blocker = tmp_path / "results.txt"
     blocker.write_text("a regular file\n")
-    proc = run_cli(
+    proc = run_in_process(
         "simulate",
         "--scenario",
         "paper-simulation",
@@ -466,10 +458,10 @@ DIVERGING_YAML = (
 # with EventStatus.Failed(self, ...), which crashes pydrake 1.51.1 with a segmentation fault.)
 
 
-def test_simulate_diverging_run_reports_time_and_joint(run_cli, tmp_path):
+def test_simulate_diverging_run_reports_time_and_joint(tmp_path):
     yaml_path = tmp_path / "diverging.yaml"
     yaml_path.write_text(DIVERGING_YAML)
-    proc = run_cli(
+    proc = run_in_process(
         "simulate",
         "--scenario",
         yaml_path,

@@ -5,9 +5,11 @@ that names the new path.
 Two plug-ins under tests/data, one written against the 0.2 paths (TDE + PI sliding, one
 integral) and one against the public module (TDE + continuous SM), each run through
 ``simulate``, a two-sample ``campaign`` (read back with ``pandas.read_parquet``, as
-docs/campaigns.md does) and a four-run ``tune``: the old one as a user runs it, in a fresh
-interpreter (what its warnings look like on the command line is under test), the public one
-through ``cli.main`` in this process (where any warning is an error).
+docs/campaigns.md does) and a four-run ``tune``. The old one's ``simulate`` runs as a user runs
+it, in a fresh interpreter (what its warnings look like on the command line is under test);
+every other command through ``cli.main`` in this process (``conftest.run_in_process``: the
+warnings it lets through on its stderr, each plug-in file loaded anew as in a fresh
+interpreter; any other warning is an error).
 
 These tests guard against a name a plug-in needs that leaves the public module, an old path
 that breaks or warns without naming its replacement (or whose warning the command line hides),
@@ -100,12 +102,12 @@ def test_the_laws_against_their_equations_and_the_integral_convention():
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """For each plug-in, in a folder of its own: simulate, campaign and tune (the 0.2 one each
-    in a fresh interpreter, the public one in this process); {name: (folder, {command:
+    """For each plug-in, in a folder of its own: simulate, campaign and tune (the 0.2 one's
+    simulate in a fresh interpreter, the rest in this process); {name: (folder, {command:
     what it returned, printed and wrote})}."""
     out = {}
     for name, (ref, gain, (low, high)) in PLUGINS.items():
-        run = run_subprocess if name == "pi_sliding" else run_in_process
+        fresh = run_subprocess if name == "pi_sliding" else run_in_process
         work = tmp_path_factory.mktemp(name)
         (work / "campaign.yaml").write_text(
             textwrap.dedent(f"""\
@@ -132,7 +134,7 @@ def runs(tmp_path_factory):
             """)
         )
         done = {
-            "simulate": run(
+            "simulate": fresh(
                 "simulate",
                 "--scenario",
                 "paper-simulation",
@@ -144,7 +146,7 @@ def runs(tmp_path_factory):
                 "runs",
                 cwd=work,
             ),
-            "campaign": run(
+            "campaign": run_in_process(
                 "campaign",
                 "campaign.yaml",
                 "--out",
@@ -154,7 +156,9 @@ def runs(tmp_path_factory):
                 "--no-figures",
                 cwd=work,
             ),
-            "tune": run("tune", "tune.yaml", "--out", "tuned", "--workers", "1", cwd=work),
+            "tune": run_in_process(
+                "tune", "tune.yaml", "--out", "tuned", "--workers", "1", cwd=work
+            ),
         }
         out[name] = work, done
     return out
@@ -187,7 +191,8 @@ def test_each_command_runs_the_plugin(runs, name):
 
 def test_the_command_line_shows_the_old_paths_warnings_and_no_other(runs):
     """Each command that loads the 0.2 plug-in prints one DeprecationWarning per moved name it
-    imports, naming the new path; the public-module plug-in prints none."""
+    imports, naming the new path (simulate in a fresh interpreter; campaign and tune in this
+    process, which loads the file anew for each); the public-module plug-in prints none."""
     for proc in runs["pi_sliding"][1].values():
         lines = [line for line in proc.stderr.splitlines() if "DeprecationWarning" in line]
         for name in ("NON_NEGATIVE", "POSITIVE", "ControlLaw", "validated_gains"):
