@@ -1,11 +1,13 @@
 """A study's folder under faults and races, and engines that never wait for ever (issue 22).
 
-Folder rows run campaigns of one 0.05 s run in this process through ``cli.main``: a second run
-into a held folder, a stale lock, a planted link, an edited input, a damaged or foreign part,
-a damaged ``samples/<i>.yaml`` or ``campaign.json``. Process rows run the command as a user
-does, each under a ``timeout`` that is its bound (a hang fails the test): two campaigns started
-into one folder at once, a killed pool worker, a signal while the workers spawn, a Dask address
-that never answers, a scheduler without workers, and the only worker lost mid-run.
+Folder rows run campaigns of one 0.05 s run in this process (``conftest.run_in_process``): a
+second run into a held folder, a stale lock, a planted link, an edited input, a damaged or
+foreign part, a damaged ``samples/<i>.yaml`` or ``campaign.json``. Process rows run the command
+as a user does, each under a ``timeout`` that is its bound (a hang fails the test): two
+campaigns started into one folder at once, a killed pool worker, a signal while the workers
+spawn, and the only worker lost mid-run; a scheduler without workers runs the command in this
+process under the same bound (a Dask address that never answers: tests/test_hostile_messages.py,
+in this process too).
 """
 
 import json
@@ -21,8 +23,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import all_files
-from drake_cable_arm.cli import main
+from conftest import all_files, run_in_process
 from drake_cable_arm.errors import RunStopped
 from drake_cable_arm.files import FolderLock, inside
 from held import HELD_REF, holders, holding_env
@@ -42,41 +43,43 @@ def campaign(folder, text=ONE_RUN, name="c.yaml"):
     return str(path)
 
 
-def run(capsys, spec, out):
-    code = main(["campaign", spec, "--out", str(out), *RUN])
-    return code, capsys.readouterr()
+def run(spec, out):
+    """The campaign in this process (conftest.run_in_process), from the spec's folder: its exit
+    code and what it printed (stdout, stderr)."""
+    done = run_in_process("campaign", spec, "--out", out, *RUN, cwd=Path(spec).parent)
+    return done.returncode, done
 
 
 def error_line(captured):
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in captured.err, captured.err
+    lines = captured.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.stderr, captured.stderr
     return lines[0]
 
 
 # --- one folder, one study ---------------------------------------------------------------
 
 
-def test_a_held_folder_refuses_a_second_run_and_a_stale_lock_is_taken_over(tmp_path, capsys):
+def test_a_held_folder_refuses_a_second_run_and_a_stale_lock_is_taken_over(tmp_path):
     spec, out = campaign(tmp_path), tmp_path / "out"
     with FolderLock(out):
-        code, captured = run(capsys, spec, out)
+        code, captured = run(spec, out)
         assert code == 2
         line = error_line(captured)
         assert f"--out '{out}' is in use by another run (pid {os.getpid()} since" in line
     assert all_files(out) == [".lock"]  # the refused run wrote nothing
     # A killed run leaves its .lock (pid and time) but no kernel lock: the next run goes on.
     (out / ".lock").write_text("pid 999999 since 00:00:00")
-    code, captured = run(capsys, spec, out)
-    assert code == 0, captured.err
+    code, captured = run(spec, out)
+    assert code == 0, captured.stderr
     assert pq.read_table(out / "runs.parquet").num_rows == 1
 
 
-def test_a_planted_link_inside_out_is_refused_not_followed(tmp_path, capsys):
+def test_a_planted_link_inside_out_is_refused_not_followed(tmp_path):
     spec, out, elsewhere = campaign(tmp_path), tmp_path / "out", tmp_path / "elsewhere"
     out.mkdir()
     elsewhere.mkdir()
     os.symlink(elsewhere, out / "samples")
-    code, captured = run(capsys, spec, out)
+    code, captured = run(spec, out)
     assert code == 2
     assert "holds a symbolic link 'samples'" in error_line(captured)
     assert list(elsewhere.iterdir()) == []
@@ -90,7 +93,7 @@ def test_study_folder_names_stay_inside_out(tmp_path):
 
 
 @pytest.mark.parametrize("edited", ["gains file", "plug-in"])
-def test_an_edited_input_refuses_to_resume(tmp_path, capsys, edited):
+def test_an_edited_input_refuses_to_resume(tmp_path, edited):
     """The study's identity holds the content of the files it reads: resuming after an edit
     would mix rows of two inputs."""
     gains = tmp_path / "g.yaml"
@@ -103,32 +106,32 @@ def test_an_edited_input_refuses_to_resume(tmp_path, capsys, edited):
     else:
         text = ONE_RUN.replace("sm_sta", f"{plugin}:TDE_PD") + "samples: 2\n"
     spec, out = campaign(tmp_path, text), tmp_path / "out"
-    code, captured = run(capsys, spec, out)
-    assert code == 0, captured.err
+    code, captured = run(spec, out)
+    assert code == 0, captured.stderr
     if edited == "gains file":
         gains.write_text("preset: paper-experiment\nk1: [3.0]\n")
     else:
         plugin.write_text(plugin.read_text() + "\n# edited\n")
-    code, captured = run(capsys, spec, out)
+    code, captured = run(spec, out)
     assert code == 2
     line = error_line(captured)
     edited_path = gains if edited == "gains file" else plugin
     assert f"holds campaign c run with other content of '{edited_path}' (edited since)" in line
 
 
-def test_resume_refuses_foreign_damaged_and_incomplete_parts_by_name(tmp_path, capsys):
+def test_resume_refuses_foreign_damaged_and_incomplete_parts_by_name(tmp_path):
     spec_a = campaign(tmp_path, ONE_RUN + "seed: 1\n", "a.yaml")
     spec_b = campaign(tmp_path, ONE_RUN + "seed: 2\n", "b.yaml")
     out_a, out_b = tmp_path / "a", tmp_path / "b"
     for spec, out in ((spec_a, out_a), (spec_b, out_b)):
-        assert run(capsys, spec, out)[0] == 0
+        assert run(spec, out)[0] == 0
     (part_a,) = (out_a / "runs.parquet").iterdir()
     (part_b,) = (out_b / "runs.parquet").iterdir()
     good = part_a.read_bytes()
 
     foreign = out_a / "runs.parquet" / "part-foreign.parquet"
     shutil.copy(part_b, foreign)
-    code, captured = run(capsys, spec_a, out_a)
+    code, captured = run(spec_a, out_a)
     assert code == 2
     assert "runs.parquet/part-foreign.parquet is not a part of this campaign" in error_line(
         captured
@@ -137,31 +140,31 @@ def test_resume_refuses_foreign_damaged_and_incomplete_parts_by_name(tmp_path, c
 
     table = pq.read_table(part_a)
     pq.write_table(table.drop_columns(["rmse_deg_w0_j1"]), part_a)  # keeps the metadata
-    code, captured = run(capsys, spec_a, out_a)
+    code, captured = run(spec_a, out_a)
     assert code == 2
     assert "runs.parquet/part-all.parquet lacks the columns rmse_deg_w0_j1" in error_line(captured)
 
     part_a.write_bytes(good[: len(good) // 2])
-    code, captured = run(capsys, spec_a, out_a)
+    code, captured = run(spec_a, out_a)
     assert code == 2
     assert "runs.parquet/part-all.parquet is damaged" in error_line(captured)
 
     part_a.write_bytes(good)
     (out_a / "campaign.json").write_text("{")
-    code, captured = run(capsys, spec_a, out_a)
+    code, captured = run(spec_a, out_a)
     assert code == 2
     assert "campaign.json is damaged" in error_line(captured)
 
 
-def test_a_damaged_sample_file_is_rewritten_from_the_plan(tmp_path, capsys):
+def test_a_damaged_sample_file_is_rewritten_from_the_plan(tmp_path):
     spec, out = campaign(tmp_path, ONE_RUN + "samples: 2\n"), tmp_path / "out"
-    assert run(capsys, spec, out)[0] == 0
+    assert run(spec, out)[0] == 0
     sample = out / "samples" / "1.yaml"
     good = sample.read_text()
     sample.write_text("duration: [broken\n")
-    code, captured = run(capsys, spec, out)
-    assert code == 0, captured.err
-    assert "rewrote samples/1.yaml: it differed from this campaign's plan" in captured.out
+    code, captured = run(spec, out)
+    assert code == 0, captured.stderr
+    assert "rewrote samples/1.yaml: it differed from this campaign's plan" in captured.stdout
     assert sample.read_text() == good
 
 
@@ -227,7 +230,7 @@ def test_two_campaigns_started_into_one_folder_at_once_leave_one_study(tmp_path)
 
 
 @pytest.mark.slow
-def test_a_killed_pool_worker_is_reported_and_resumable(tmp_path, capsys):
+def test_a_killed_pool_worker_is_reported_and_resumable(tmp_path):
     # The HELD runs hold in their workers (tests/held.py, HELD_REF): the worker killed is
     # one running a task, whatever the machine's speed; the same command again runs them out.
     text = (
@@ -252,9 +255,9 @@ def test_a_killed_pool_worker_is_reported_and_resumable(tmp_path, capsys):
     assert code == 3, err
     assert f"a worker process (pid {worker}) was killed by SIGKILL while running" in err
     # The same command again (here, on one worker: what resumes is the folder, not the pool).
-    code, captured = run(capsys, spec, out)
-    assert code == 0, captured.err
-    assert "already in" in captured.out and "resuming" in captured.out
+    code, captured = run(spec, out)
+    assert code == 0, captured.stderr
+    assert "already in" in captured.stdout and "resuming" in captured.stdout
     assert pq.read_table(out / "runs.parquet").num_rows == 4
 
 
@@ -307,30 +310,6 @@ def test_a_signal_while_the_workers_spawn_stops_the_job(tmp_path, signum):
 
 
 @pytest.fixture
-def silent_server():
-    """An address that accepts TCP connections and never answers."""
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(8)
-    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
-    server.close()
-
-
-def test_a_dask_address_that_never_answers_is_refused_in_bounded_time(tmp_path, silent_server):
-    spec = campaign(tmp_path)
-    done = subprocess.run(
-        command("campaign", spec, "--out", tmp_path / "out", "--no-figures", "--scheduler",
-                silent_server, "--scheduler-timeout", "2"),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )  # fmt: skip
-    assert done.returncode == 2, done.stderr
-    assert f"--scheduler {silent_server}: no Dask scheduler answered within 2 s" in done.stderr
-    assert "Traceback" not in done.stderr
-
-
-@pytest.fixture
 def scheduler(tmp_path):
     """A Dask scheduler of our own on 127.0.0.1 (no workers), ended afterwards."""
     log = open(tmp_path / "scheduler.log", "w")  # noqa: SIM115 - closed below
@@ -362,15 +341,15 @@ def _listening(port):
 
 
 def test_a_scheduler_without_workers_is_refused_saying_how_many_arrived(tmp_path, scheduler):
-    done = subprocess.run(
-        command("campaign", campaign(tmp_path), "--out", tmp_path / "out", "--no-figures",
-                "--scheduler", scheduler, "--scheduler-timeout", "2"),
-        capture_output=True,
-        text=True,
-        timeout=60,
+    # The command in this process (its client is what waits; the scheduler is a process of
+    # its own), under the same bound as a subprocess: run_in_process's timeout.
+    done = run_in_process(
+        "campaign", campaign(tmp_path), "--out", tmp_path / "out", "--no-figures",
+        "--scheduler", scheduler, "--scheduler-timeout", "2", cwd=tmp_path, timeout=60,
     )  # fmt: skip
     assert done.returncode == 2, done.stderr
     assert "no worker joined the scheduler within 2 s (0 arrived)" in done.stderr
+    assert "Traceback" not in done.stderr
 
 
 def lose_the_worker(scheduler, held, args, what):

@@ -1,7 +1,8 @@
 """Silent, misleading or unbounded answers, table-driven (issue 30): each message names the field,
-its value and its allowed range; a Dask scheduler that is not one is refused at once, before a
-study claims its folder; the integrator cache is data; a replay of a stored sample says when
-its inputs changed; ``simulate`` never writes through a link in ``--out``."""
+its value and its allowed range; a Dask scheduler that is not one, or that never answers, is
+refused at once or in bounded time, before a study claims its folder; the integrator cache is
+data; a replay of a stored sample says when its inputs changed; ``simulate`` never writes
+through a link in ``--out``."""
 
 import json
 import os
@@ -17,6 +18,7 @@ from conftest import (
     TUNE,
     TUNE_RUN,
     one_error_line,
+    run_in_process,
     substitute,
 )
 from drake_cable_arm.cli import main
@@ -113,15 +115,16 @@ def ports():
 
 
 @pytest.mark.parametrize("files, argv, fragment", [r[1:] for r in ROWS], ids=[r[0] for r in ROWS])
-def test_a_message_names_the_field_its_value_and_range(
-    tmp_path, capsys, monkeypatch, ports, files, argv, fragment
-):
-    monkeypatch.chdir(tmp_path)
+def test_a_message_names_the_field_its_value_and_range(tmp_path, ports, files, argv, fragment):
+    """In this process (conftest.run_in_process), each under a bound: a command that waits for
+    ever on a scheduler that never answers fails the test at its timeout."""
     for name, text in files.items():
         (tmp_path / name).write_text(text)
     subs = {"{d}": str(tmp_path), **ports}
-    assert main([substitute(a, subs) for a in argv]) == 2
-    line = one_error_line(capsys)
+    done = run_in_process(*[substitute(a, subs) for a in argv], cwd=tmp_path, timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr
+    (line,) = done.stderr.strip().splitlines()
     assert substitute(fragment, subs) in line, line
     assert not (tmp_path / "out").exists(), os.listdir(tmp_path / "out")  # nothing claimed
 
