@@ -1,12 +1,12 @@
 """Bad study input, table-driven: campaign and tune files, plug-ins and gains files checked by
 the same strict loader as scenario files. Every row is a set of files, a command line, the exit
 code and a fragment of the one line it must print; every row is refused before anything runs
-(``--out`` stays empty)."""
+(``--out`` stays empty). Each row runs in this process (``conftest.run_in_process``: stderr as a
+fresh interpreter's, under a timeout)."""
 
 import pytest
 
-from conftest import CAMPAIGN, CAMPAIGN_RUN, TUNE, TUNE_RUN, files_under, one_error_line, substitute
-from drake_cable_arm.cli import main
+from conftest import CAMPAIGN, CAMPAIGN_RUN, TUNE, TUNE_RUN, files_under, run_in_process, substitute
 
 # --- The study engines, plug-ins and gains files (issue 22), in this process -------------
 # (id, {file name: text} written into the work folder, argv ({d}: that folder), exit code,
@@ -251,13 +251,14 @@ STUDY_ROWS = [
     "files, argv, code, fragment",
     [pytest.param(f, a, c, m, id=i) for i, f, a, c, m in STUDY_ROWS],
 )
-def test_bad_study_input(tmp_path, capsys, monkeypatch, files, argv, code, fragment):
-    monkeypatch.chdir(tmp_path)
+def test_bad_study_input(tmp_path, files, argv, code, fragment):
     for name, text in files.items():
         (tmp_path / name).write_text(text)
     subs = {"{d}": str(tmp_path)}
-    assert main([substitute(a, subs) for a in argv]) == code
-    line = one_error_line(capsys)
+    done = run_in_process(*[substitute(a, subs) for a in argv], cwd=tmp_path, timeout=120)
+    assert done.returncode == code, done.stderr
+    assert "Traceback" not in done.stderr
+    (line,) = done.stderr.strip().splitlines()
     assert substitute(fragment, subs) in line, line
     out = tmp_path / "out"
     assert not out.exists() or files_under(out) == [], files_under(out)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import CAMPAIGN, CAMPAIGN_RUN, files_under, one_error_line
+from conftest import CAMPAIGN, CAMPAIGN_RUN, files_under, one_error_line, run_in_process
 from drake_cable_arm.cli import main
 from drake_cable_arm.errors import ConfigError
 from drake_cable_arm.files import check_regular, open_regular, read_regular
@@ -95,25 +95,27 @@ ROWS = [
 ]
 
 
-def _run(tmp_path, capsys, files, special, maker, argv):
+def _run(tmp_path, files, special, maker, argv):
+    """The command in this process (conftest.run_in_process), under a timeout: a read that
+    blocked on the special file fails the test instead of hanging it."""
     for name, text in files.items():
         (tmp_path / name).write_text(text)
     (tmp_path / special).parent.mkdir(parents=True, exist_ok=True)
     maker(tmp_path / special)
-    code = main([a.replace("{d}", str(tmp_path)) for a in argv])
-    return code, one_error_line(capsys)
+    argv = [a.replace("{d}", str(tmp_path)) for a in argv]
+    done = run_in_process(*argv, cwd=tmp_path, timeout=60)
+    assert "Traceback" not in done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    return done.returncode, line
 
 
 @pytest.mark.parametrize("kind", sorted(MAKERS))
 @pytest.mark.parametrize(
     "files, special, argv, fragment", [r[1:] for r in ROWS], ids=[r[0] for r in ROWS]
 )
-def test_a_special_file_is_refused_in_one_line(
-    tmp_path, capsys, monkeypatch, kind, files, special, argv, fragment
-):
-    monkeypatch.chdir(tmp_path)
+def test_a_special_file_is_refused_in_one_line(tmp_path, kind, files, special, argv, fragment):
     maker, words = MAKERS[kind]
-    code, line = _run(tmp_path, capsys, files, special, maker, argv)
+    code, line = _run(tmp_path, files, special, maker, argv)
     assert code == 2, line
     assert fragment.replace("{d}", str(tmp_path)) in line, line
     # (inside a study's folder a link is refused as a link, whatever it points to)
