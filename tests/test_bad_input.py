@@ -1,9 +1,11 @@
 """Bad input, table-driven: every row is a YAML scenario file or a command line, the exit code
 it must give, and a fragment of the one line it must print on stderr (no traceback, nothing
-written). Most rows run in this process through ``cli.main(argv)``; a few through a real
-subprocess. Then the outputs' unit writing. The Python API's argument checks are in
-``test_bad_input_api.py``, the study files' (campaign, tune, plug-ins, gains) in
-``test_bad_input_study_files.py``, the study engines' faults in ``test_bad_input_studies.py``."""
+written). The rows run in this process (``conftest.run_in_process``: stdout, stderr and the
+exit code as a fresh interpreter's, under a timeout); reproduce's refusal also through a real
+subprocess (simulate's: tests/test_cli.py). Then the outputs' unit writing. The Python API's
+argument checks are in ``test_bad_input_api.py``, the study files' (campaign, tune, plug-ins,
+gains) in ``test_bad_input_study_files.py``, the study engines' faults in
+``test_bad_input_studies.py``."""
 
 import errno
 import os
@@ -19,6 +21,15 @@ from drake_cable_arm.files import TMP_PREFIX, write_together
 from drake_cable_arm.scenario import load_scenario
 
 SIMULATE = ["simulate", "--controller", "sm_sta", "--duration", "0.05"]
+
+
+def one_line(done):
+    """The one line a refused command (conftest.run_in_process) printed on stderr."""
+    assert "Traceback" not in done.stderr, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    return lines[0]
+
 
 # (id, scenario YAML text, exit code, fragment of the error line)
 YAML_ROWS = [
@@ -175,14 +186,15 @@ YAML_ROWS = [
 @pytest.mark.parametrize(
     "text, code, fragment", [pytest.param(t, c, f, id=i) for i, t, c, f in YAML_ROWS]
 )
-def test_bad_scenario_file(tmp_path, capsys, text, code, fragment):
+def test_bad_scenario_file(tmp_path, text, code, fragment):
     work = tmp_path / "work"
     (work / "in").mkdir(parents=True)
     path = work / "in" / "scenario.yaml"
     path.write_text(text)
     out = work / "out"
-    assert main(SIMULATE + ["--scenario", str(path), "--out", str(out)]) == code
-    line = one_error_line(capsys)
+    done = run_in_process(*SIMULATE, "--scenario", path, "--out", out, cwd=tmp_path, timeout=60)
+    assert done.returncode == code, done.stderr
+    line = one_line(done)
     assert line.startswith("drake-cable-arm: error: ") and fragment in line, line
     assert files_under(tmp_path) == ["work/in/scenario.yaml"]  # nothing written anywhere
 
@@ -281,16 +293,16 @@ ARGV_ROWS = [
 @pytest.mark.parametrize(
     "argv, code, fragment", [pytest.param(a, c, f, id=i) for i, a, c, f in ARGV_ROWS]
 )
-def test_bad_command_line(tmp_path, capsys, monkeypatch, argv, code, fragment):
-    monkeypatch.chdir(tmp_path)
+def test_bad_command_line(tmp_path, argv, code, fragment):
     (tmp_path / "afile").write_text("not a folder\n")
     (tmp_path / "dir.yaml").mkdir()
     subs = {"{file}": str(tmp_path / "afile"), "{tmp}": str(tmp_path)}
     argv = [substitute(a, subs) for a in argv]
     if "--out" not in argv and argv[0] in ("simulate", "reproduce"):
         argv += ["--out", str(tmp_path / "out")]
-    assert main(argv) == code
-    line = one_error_line(capsys)
+    done = run_in_process(*argv, cwd=tmp_path, timeout=60)
+    assert done.returncode == code, done.stderr
+    line = one_line(done)
     assert substitute(fragment, subs) in line, line
     assert not (tmp_path / "out").exists()
 
