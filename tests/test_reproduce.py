@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from conftest import all_files
+from conftest import STUDY_DPI, all_files
 from drake_cable_arm.controllers import BUILTIN
 from drake_cable_arm.loop.records import RunResult
 from drake_cable_arm.reporting.figures import scenario_figures
@@ -126,47 +126,51 @@ def _assert_printed_size(path, dpi):
     assert 6.5 * dpi < width < 7.3 * dpi and low * dpi < height < high * dpi, (path, width, height)
 
 
-@pytest.mark.parametrize(
-    "name, files",
-    [
-        (
-            "paper-simulation",
-            [
-                "sim_fig1_tracking.png",
-                "sim_fig2_errors.png",
-                "sim_fig3_inputs.png",
-                "sim_fig4_errors_initial.png",
-                "sim_fig5_errors_peak.png",
-                "sim_fig6_errors_steady.png",
-                "sim_sliding.png",
-                "sim_tde_estimate.png",
-                "sim_tde_error.png",
-            ],
-        ),
-        (
-            "paper-experiment-2",
-            [
-                "exp2_fig12_errors.png",
-                "exp2_fig13_inputs.png",
-                "exp2_fig14_errors_peak.png",
-                "exp2_sliding.png",
-                "exp2_tde_estimate.png",
-                "exp2_tde_error.png",
-            ],
-        ),
+# Every figure of the paper study, by scenario, in the order scenario_figures draws them.
+FIGURES = {
+    "paper-simulation": [
+        "sim_fig1_tracking.png",
+        "sim_fig2_errors.png",
+        "sim_fig3_inputs.png",
+        "sim_fig4_errors_initial.png",
+        "sim_fig5_errors_peak.png",
+        "sim_fig6_errors_steady.png",
+        "sim_sliding.png",
+        "sim_tde_estimate.png",
+        "sim_tde_error.png",
     ],
-)
-def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs, name, files):
-    """Every figure of the scenario at 50 dpi, each of its printed size; the size at the
-    default 300 dpi is the next test's (one figure: the suite's one check at that dpi)."""
-    scenario = load_scenario(name)
-    runs = synthetic_runs if scenario.duration == 15.0 else _experiment_runs(scenario.duration)
+    "paper-experiment-1": [
+        "exp1_fig8_tracking.png",
+        "exp1_fig9_errors.png",
+        "exp1_fig10_inputs.png",
+        "exp1_fig11_errors_peak.png",
+        "exp1_sliding.png",
+        "exp1_tde_estimate.png",
+        "exp1_tde_error.png",
+    ],
+    "paper-experiment-2": [
+        "exp2_fig12_errors.png",
+        "exp2_fig13_inputs.png",
+        "exp2_fig14_errors_peak.png",
+        "exp2_sliding.png",
+        "exp2_tde_estimate.png",
+        "exp2_tde_error.png",
+    ],
+}
+
+
+def test_plot_scenario_writes_pngs(tmp_path, synthetic_runs):
+    """Every figure of the simulation study drawn from 15 s logs at 50 dpi, in order, each of
+    its printed size; the experiments' figures (from real runs, at the same dpi) are checked
+    the same way in the end-to-end study below, and the size at the default 300 dpi is the
+    next test's (one figure: the suite's one check at that dpi)."""
+    scenario = load_scenario("paper-simulation")
+    files = FIGURES[scenario.name]
     out = tmp_path / "figures"
-    paths = [e["path"] for e in scenario_figures(scenario, runs, str(out), dpi=50)]
+    paths = [e["path"] for e in scenario_figures(scenario, synthetic_runs, str(out), dpi=50)]
     assert [os.path.basename(p) for p in paths] == files
     # Exactly these files, no hidden temporaries.
-    prefix = files[0].split("_")[0]
-    assert sorted(os.listdir(out)) == sorted(files + [f"{prefix}_captions.json"])
+    assert sorted(os.listdir(out)) == sorted(files + ["sim_captions.json"])
     for p in paths:
         _assert_printed_size(p, 50)
 
@@ -246,8 +250,13 @@ def test_reproduce_in_this_process(tmp_path):
 @pytest.mark.xdist_group("reproduced_study")
 def test_reproduce_end_to_end_in_a_subprocess(reproduced_study):
     """The command as a user runs it (conftest's reproduced_study): two worker processes, 0.2 s
-    runs, every figure."""
+    runs, every figure (each scenario's, of its printed size)."""
     out, proc = reproduced_study
     assert "9 runs in" in proc.stdout and "on 2 processes" in proc.stdout
     assert sorted(os.listdir(out.parent)) == ["results"]
     _check_reproduced(out, proc.stdout)
+    # Each scenario's figures, each of its printed size at the study's dpi.
+    names = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert names == sorted(f for files in FIGURES.values() for f in files)
+    for name in names:
+        _assert_printed_size(str(out / "figures" / name), STUDY_DPI)
