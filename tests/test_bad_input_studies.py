@@ -10,6 +10,8 @@ process under the same bound (a Dask address that never answers: tests/test_host
 in this process too).
 """
 
+import contextlib
+import gc
 import json
 import os
 import shutil
@@ -18,6 +20,7 @@ import socket
 import subprocess
 import sys
 import textwrap
+import threading
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -356,17 +359,7 @@ def lose_the_worker(scheduler, held, args, what):
     """Runs ``args`` (a process using ``scheduler``) with a worker of its own, kills the
     worker once a task holds on it in ``held`` (``what``: which), and returns the process's
     exit code and stderr (the exit bounded by a timeout)."""
-    worker = subprocess.Popen(
-        [sys.executable, "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1",
-         "--no-nanny"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=holding_env(held),
-    )  # fmt: skip
-    said = Lines(worker.stderr)
-    try:
-        said.wait_for(lambda line: "Registered to" in line, "the worker joining the scheduler")
+    with dask_worker(scheduler, held) as worker:
         with subprocess.Popen(
             args,
             stdout=subprocess.DEVNULL,
@@ -383,6 +376,24 @@ def lose_the_worker(scheduler, held, args, what):
                 if proc.poll() is None:
                     proc.kill()
             return code, proc.stderr.read()
+
+
+@contextlib.contextmanager
+def dask_worker(scheduler, held):
+    """A Dask worker process of ``scheduler``'s, joined (its tasks hold in ``held``); ended
+    afterwards."""
+    worker = subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_worker", scheduler, "--nthreads", "1",
+         "--no-nanny"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=holding_env(held),
+    )  # fmt: skip
+    said = Lines(worker.stderr)
+    try:
+        said.wait_for(lambda line: "Registered to" in line, "the worker joining the scheduler")
+        yield worker
     finally:
         if worker.poll() is None:
             worker.kill()
@@ -415,25 +426,28 @@ def test_a_result_lost_with_its_worker_while_fetched_is_not_waited_for_for_ever(
 ):
     """A task finished, its result being fetched when its only worker is lost: Dask computes
     it again when a worker comes; none does, and the run stops in bounded time (it used to
-    wait in the fetch for ever)."""
+    wait in the fetch for ever). The pool runs in this process (the worker is a process of
+    its own, killed from a thread of this one once the result holds in its pickling)."""
+    from drake_cable_arm.studies.execution_dask import DaskPool, Scheduler
+    from held import held_in_transit
+
     held = tmp_path / "held"
-    script = tmp_path / "fetch.py"
-    script.write_text(
-        textwrap.dedent(
-            f"""\
-            import sys
-            from drake_cable_arm.errors import RunStopped
-            from drake_cable_arm.studies.execution_dask import DaskPool, Scheduler
-            from held import held_in_transit
-            with DaskPool(Scheduler({scheduler!r}, 3)) as pool:
-                try:
-                    pool.map(held_in_transit, [({str(held)!r},)])
-                except RunStopped as err:
-                    print(err, file=sys.stderr)
-                    sys.exit(3)
-            """
-        )
+    with dask_worker(scheduler, held) as worker:
+
+        def kill_it():
+            wait_for(lambda: holders(held), "a result sent")
+            worker.kill()
+
+        killer = threading.Thread(target=kill_it, daemon=True)
+        killer.start()
+        with DaskPool(Scheduler(scheduler, 3)) as pool:
+            with pytest.raises(RunStopped) as stopped:
+                pool.map(held_in_transit, [(str(held),)])
+        killer.join(timeout=60)
+        assert holders(held) == [worker.pid]
+    # The client's abandoned gather task says "never retrieved" when it is collected: here,
+    # not in another test's run.
+    gc.collect()
+    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in str(
+        stopped.value
     )
-    code, err = lose_the_worker(scheduler, held, [sys.executable, str(script)], "a result sent")
-    assert code == 3, err
-    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in err
