@@ -3,7 +3,8 @@
 Every ``<!-- outputs: COMMAND -->`` block of docs/*.md and README.md is a list of the files
 (a name ending in ``/``: a folder) one study command writes into its ``--out``, a placeholder
 ``<...>`` standing for one path component or part of one. Each command is run here at small
-size (fractions of a second of simulated time, the few runs that make every listed file) and
+size (0.1 s of simulated time, the few runs that make every listed file: what is checked is
+the names, not the numbers) and
 its folder compared with its list both ways: every listed name was written, and every file
 written (hidden ones aside: the folder's lock, temporaries) is listed.
 """
@@ -28,7 +29,7 @@ paper_table: table2
 CAMPAIGN = """\
 name: docs-campaign
 scenario: paper-simulation
-set: {duration: 0.2, metrics.windows: [[0.0, 0.2]]}
+set: {duration: 0.1, metrics.windows: [[0.0, 0.1]]}
 controllers: [cnftsm_sta, sm_sta]
 samples: 2
 seed: 1
@@ -40,14 +41,14 @@ grid:
 """
 MARGIN = """\
 scenario: paper-simulation
-set: {duration: 0.2}
+set: {duration: 0.1}
 controllers: [sm_sta]
 parameter: plant.payload_mass
 range: [0.0, 0.5]
 """
 TUNE = """\
 scenario: paper-simulation
-set: {duration: 0.2, metrics.windows: [[0.1, 0.2]]}
+set: {duration: 0.1, metrics.windows: [[0.05, 0.1]]}
 controller: sm_sta
 start: paper-simulation
 search: {eta1: [0.5, 20.0], k1: [0.1, 10.0]}
@@ -58,7 +59,7 @@ seed: 1
 """
 TUNE_STUDY = """\
 scenario: paper-simulation
-set: {duration: 0.2, metrics.windows: [[0.1, 0.2]]}
+set: {duration: 0.1, metrics.windows: [[0.05, 0.1]]}
 start: paper-simulation
 objective: {rmse: 1.0}
 robust:
@@ -146,7 +147,7 @@ def folders(tmp_path_factory):
                 "--controllers",
                 "cnftsm_sta",
                 "--duration",
-                "0.2",
+                "0.1",
                 "--jobs",
                 "1",
                 "--csv",
