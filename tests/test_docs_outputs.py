@@ -4,9 +4,9 @@ Every ``<!-- outputs: COMMAND -->`` block of docs/*.md and README.md is a list o
 (a name ending in ``/``: a folder) one study command writes into its ``--out``, a placeholder
 ``<...>`` standing for one path component or part of one. Each command is run here at small
 size (0.1 s of simulated time, the few runs that make every listed file: what is checked is
-the names, not the numbers) and
-its folder compared with its list both ways: every listed name was written, and every file
-written (hidden ones aside: the folder's lock, temporaries) is listed.
+the names, not the numbers) and its folder compared with its list both ways: every listed name
+was written, and every file written (hidden ones aside: the folder's lock, temporaries) is
+listed.
 """
 
 import re
