@@ -8,6 +8,7 @@ message (the regex that did is gone from errors.py)."""
 
 import argparse
 import ast
+import functools
 import pathlib
 import pickle
 
@@ -43,17 +44,25 @@ NOT_YET_PASSING_PATH = ()
 FAILED_RUN = {"SimulationDiverged", "ClosedLoopUnstable", "IntegratorFailed", "ControllerError"}
 
 
+@functools.cache
 def _sources():
-    for file in sorted(SRC.rglob("*.py")):
-        yield file.relative_to(SRC).as_posix(), ast.parse(file.read_text(encoding="utf-8"))
+    """(path under src/drake_cable_arm, its syntax tree) of every module, parsed once for the
+    scans below (which only read the trees)."""
+    return tuple(
+        (file.relative_to(SRC).as_posix(), ast.parse(file.read_text(encoding="utf-8")))
+        for file in sorted(SRC.rglob("*.py"))
+    )
+
+
+@functools.cache
+def _parents(tree):
+    """{node: its parent} of ``tree``."""
+    return {child: node for node in ast.walk(tree) for child in ast.iter_child_nodes(node)}
 
 
 def _calls(tree, names):
     """(call, the function it is in) of every call of a name in ``names``."""
-    parents = {}
-    for node in ast.walk(tree):
-        for child in ast.iter_child_nodes(node):
-            parents[child] = node
+    parents = _parents(tree)
     for node in ast.walk(tree):
         if isinstance(node, ast.Call):
             func = node.func
