@@ -165,8 +165,8 @@ def run_in_process(*args, cwd, timeout=300):
 
     - stderr holds the warnings the command lets through (its DeprecationWarnings for a
       plug-in's old paths; every other warning is still an error, as everywhere in the suite)
-      and what is logged at WARNING and above (Drake's messages among them), as Python's last
-      resort handler prints them in a fresh interpreter;
+      and what is logged at WARNING and above to the root logger (Drake's messages among
+      them), as Python's last-resort handler prints them in a fresh interpreter;
     - a ``sys.exit`` gives its exit code; an uncaught exception propagates (the test fails
       with its traceback, where a subprocess would print it and exit 1);
     - plug-in files are loaded anew (their import-time warnings printed again), as each fresh
