@@ -353,29 +353,38 @@ def test_a_scheduler_without_workers_is_refused_saying_how_many_arrived(tmp_path
     assert done.returncode == 2, done.stderr
     assert "no worker joined the scheduler within 2 s (0 arrived)" in done.stderr
     assert "Traceback" not in done.stderr
+    assert open_clients() == []
 
 
-def lose_the_worker(scheduler, held, args, what):
-    """Runs ``args`` (a process using ``scheduler``) with a worker of its own, kills the
-    worker once a task holds on it in ``held`` (``what``: which), and returns the process's
-    exit code and stderr (the exit bounded by a timeout)."""
+def lose_the_worker(scheduler, held, what, run):
+    """Calls ``run()`` (in this process, using ``scheduler``) with a worker process of its
+    own, killed from a thread of this process once a task holds on it in ``held`` (``what``:
+    which); returns what ``run()`` returned."""
     with dask_worker(scheduler, held) as worker:
-        with subprocess.Popen(
-            args,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=holding_env(held),
-        ) as proc:
-            try:
-                wait_for(lambda: holders(held) or proc.poll() is not None, what)
-                assert holders(held) == [worker.pid], proc.stderr.read()
-                worker.kill()
-                code = proc.wait(timeout=60)
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-            return code, proc.stderr.read()
+
+        def kill_it():
+            wait_for(lambda: holders(held), what)
+            worker.kill()
+
+        killer = threading.Thread(target=kill_it, daemon=True)
+        killer.start()
+        try:
+            result = run()
+        finally:
+            killer.join(timeout=60)
+        assert holders(held) == [worker.pid]
+    assert open_clients() == []
+    return result
+
+
+def open_clients():
+    """The Dask clients of this process not closed: none once a run has ended (a client left
+    open retries a lost scheduler, and logs so, for as long as the process lives). Collects
+    first: a client's abandoned gather task says "never retrieved" here, not in another test."""
+    from distributed import Client
+
+    gc.collect()
+    return [c for c in gc.get_objects() if isinstance(c, Client) and c.status != "closed"]
 
 
 @contextlib.contextmanager
@@ -406,19 +415,29 @@ def dask_worker(scheduler, held):
 def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_path, scheduler):
     # The worker is killed while it runs the one task, a HELD run (tests/held.py, HELD_REF),
     # not after a guess; and with no result of another task being fetched from it at that
-    # moment (a lost result is a case of its own: it is computed again, elsewhere).
+    # moment (a lost result is a case of its own: it is computed again, elsewhere). The
+    # command runs in this process (run_in_process, its timeout the bound), the worker and the
+    # scheduler in processes of their own.
     text = (
         "scenario: paper-experiment-1\nset: {duration: 0.2, metrics.windows: [[0.0, 0.2]]}\n"
         f"controllers: ['{HELD_REF}']\n"
     )
     spec, out = campaign(tmp_path, text), tmp_path / "out"
-    args = command("campaign", spec, "--out", out, "--no-figures", "--scheduler", scheduler,
-                   "--scheduler-timeout", "3")  # fmt: skip
+    args = ("campaign", spec, "--out", out, "--no-figures", "--scheduler", scheduler,
+            "--scheduler-timeout", "3")  # fmt: skip
     # The timeout runs from the loss (the worker joined before the command started): what the
     # test waits out after the kill, whatever the machine's speed.
-    code, err = lose_the_worker(scheduler, tmp_path / "held", args, "a HELD run")
-    assert code == 3, err
-    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in err
+    done = lose_the_worker(
+        scheduler,
+        tmp_path / "held",
+        "a HELD run",
+        lambda: run_in_process(*args, cwd=tmp_path, timeout=120),
+    )
+    assert done.returncode == 3, done.stderr
+    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in (
+        done.stderr
+    )
+    assert "Traceback" not in done.stderr
 
 
 def test_a_result_lost_with_its_worker_while_fetched_is_not_waited_for_for_ever(
@@ -426,28 +445,17 @@ def test_a_result_lost_with_its_worker_while_fetched_is_not_waited_for_for_ever(
 ):
     """A task finished, its result being fetched when its only worker is lost: Dask computes
     it again when a worker comes; none does, and the run stops in bounded time (it used to
-    wait in the fetch for ever). The pool runs in this process (the worker is a process of
-    its own, killed from a thread of this one once the result holds in its pickling)."""
+    wait in the fetch for ever). The pool runs in this process."""
     from drake_cable_arm.studies.execution_dask import DaskPool, Scheduler
     from held import held_in_transit
 
     held = tmp_path / "held"
-    with dask_worker(scheduler, held) as worker:
 
-        def kill_it():
-            wait_for(lambda: holders(held), "a result sent")
-            worker.kill()
-
-        killer = threading.Thread(target=kill_it, daemon=True)
-        killer.start()
+    def fetch():
         with DaskPool(Scheduler(scheduler, 3)) as pool:
             with pytest.raises(RunStopped) as stopped:
                 pool.map(held_in_transit, [(str(held),)])
-        killer.join(timeout=60)
-        assert holders(held) == [worker.pid]
-    # The client's abandoned gather task says "never retrieved" when it is collected: here,
-    # not in another test's run.
-    gc.collect()
-    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in str(
-        stopped.value
-    )
+        return str(stopped.value)
+
+    said = lose_the_worker(scheduler, held, "a result sent", fetch)
+    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in said

@@ -154,6 +154,7 @@ class DaskPool:
         elif isinstance(self.address, str):
             Scheduler(self.address, self.timeout).probe()  # no Client for a dead address
             self.client = self._connect(Client)
+            self._own = True  # closed on exit: left open, it would retry a lost scheduler
         else:
             self.client = self._connect(Client)
             self._own = True
