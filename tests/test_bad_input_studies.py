@@ -5,9 +5,10 @@ second run into a held folder, a stale lock, a planted link, an edited input, a 
 foreign part, a damaged ``samples/<i>.yaml`` or ``campaign.json``. Process rows run the command
 as a user does, each under a ``timeout`` that is its bound (a hang fails the test): two
 campaigns started into one folder at once, a killed pool worker, a signal while the workers
-spawn, and the only worker lost mid-run. In this process, under the same bound: a scheduler
-without workers (the command), a result lost with its worker while fetched (the pool); a Dask
-address that never answers: tests/test_hostile_messages.py, in this process too.
+spawn. The Dask rows run the command (or the pool) in this process under the same bound, the
+scheduler and the worker in processes of their own: a scheduler without workers, the only
+worker lost mid-run, a result lost with its worker while fetched; each leaves no client open.
+(A Dask address that never answers: tests/test_hostile_messages.py, in this process too.)
 """
 
 import contextlib
