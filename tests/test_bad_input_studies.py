@@ -5,9 +5,9 @@ second run into a held folder, a stale lock, a planted link, an edited input, a 
 foreign part, a damaged ``samples/<i>.yaml`` or ``campaign.json``. Process rows run the command
 as a user does, each under a ``timeout`` that is its bound (a hang fails the test): two
 campaigns started into one folder at once, a killed pool worker, a signal while the workers
-spawn. The Dask rows run the command (or the pool) in this process under the same bound, the
-scheduler and the worker in processes of their own: a scheduler without workers, the only
-worker lost mid-run, a result lost with its worker while fetched; each leaves no client open.
+spawn, the only Dask worker lost mid-run. In this process under the same bound, the scheduler
+and the worker in processes of their own: a scheduler without workers (the command), a result
+lost with its worker while fetched (the pool); each leaves no client open.
 (A Dask address that never answers: tests/test_hostile_messages.py, in this process too.)
 """
 
@@ -23,6 +23,7 @@ import sys
 import textwrap
 import threading
 from pathlib import Path
+from types import SimpleNamespace
 
 import pyarrow.parquet as pq
 import pytest
@@ -358,9 +359,9 @@ def test_a_scheduler_without_workers_is_refused_saying_how_many_arrived(tmp_path
 
 
 def lose_the_worker(scheduler, held, what, run):
-    """Calls ``run()`` (in this process, using ``scheduler``) with a worker process of its
-    own, killed from a thread of this process once a task holds on it in ``held`` (``what``:
-    which); returns what ``run()`` returned."""
+    """Calls ``run()`` (a process or this one's pool using ``scheduler``) with a worker
+    process of its own, killed from a thread of this process once a task holds on it in
+    ``held`` (``what``: which); returns what ``run()`` returned."""
     with dask_worker(scheduler, held) as worker:
 
         def kill_it():
@@ -373,9 +374,28 @@ def lose_the_worker(scheduler, held, what, run):
             result = run()
         finally:
             killer.join(timeout=60)
-        assert holders(held) == [worker.pid]
+        assert holders(held) == [worker.pid], result
     assert open_clients() == []
     return result
+
+
+def in_a_process(args, held):
+    """A ``run`` for lose_the_worker: ``args`` as a process whose HELD runs hold in ``held``;
+    its exit code and stderr, the exit bounded by a timeout."""
+
+    def run():
+        with subprocess.Popen(
+            args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            env=holding_env(held),
+        ) as proc:  # fmt: skip
+            try:
+                _, err = proc.communicate(timeout=120)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+        return SimpleNamespace(returncode=proc.returncode, stderr=err)
+
+    return run
 
 
 def open_clients():
@@ -417,23 +437,19 @@ def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_pat
     # The worker is killed while it runs the one task, a HELD run (tests/held.py, HELD_REF),
     # not after a guess; and with no result of another task being fetched from it at that
     # moment (a lost result is a case of its own: it is computed again, elsewhere). The
-    # command runs in this process (run_in_process, its timeout the bound), the worker and the
-    # scheduler in processes of their own.
+    # command as a user runs it, in a fresh interpreter: it ends, exit 3, once the run stopped
+    # (no thread of the client's keeps it alive).
     text = (
         "scenario: paper-experiment-1\nset: {duration: 0.2, metrics.windows: [[0.0, 0.2]]}\n"
         f"controllers: ['{HELD_REF}']\n"
     )
     spec, out = campaign(tmp_path, text), tmp_path / "out"
-    args = ("campaign", spec, "--out", out, "--no-figures", "--scheduler", scheduler,
-            "--scheduler-timeout", "3")  # fmt: skip
+    args = command("campaign", spec, "--out", out, "--no-figures", "--scheduler", scheduler,
+                   "--scheduler-timeout", "3")  # fmt: skip
     # The timeout runs from the loss (the worker joined before the command started): what the
     # test waits out after the kill, whatever the machine's speed.
-    done = lose_the_worker(
-        scheduler,
-        tmp_path / "held",
-        "a HELD run",
-        lambda: run_in_process(*args, cwd=tmp_path, timeout=120),
-    )
+    held = tmp_path / "held"
+    done = lose_the_worker(scheduler, held, "a HELD run", in_a_process(args, held))
     assert done.returncode == 3, done.stderr
     assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in (
         done.stderr
