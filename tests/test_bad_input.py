@@ -1,9 +1,11 @@
 """Bad input, table-driven: every row is a YAML scenario file or a command line, the exit code
 it must give, and a fragment of the one line it must print on stderr (no traceback, nothing
-written). Most rows run in this process through ``cli.main(argv)``; a few through a real
-subprocess. Then the outputs' unit writing. The Python API's argument checks are in
-``test_bad_input_api.py``, the study files' (campaign, tune, plug-ins, gains) in
-``test_bad_input_study_files.py``, the study engines' faults in ``test_bad_input_studies.py``."""
+written). The rows run in this process (``conftest.run_in_process``: stdout, stderr and the
+exit code as a fresh interpreter's, under a timeout); reproduce's refusal also through a real
+subprocess (simulate's: tests/test_cli.py). Then the outputs' unit writing. The Python API's
+argument checks are in ``test_bad_input_api.py``, the study files' (campaign, tune, plug-ins,
+gains) in ``test_bad_input_study_files.py``, the study engines' faults in
+``test_bad_input_studies.py``."""
 
 import errno
 import os
@@ -13,12 +15,21 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import files_under, one_error_line, substitute
+from conftest import files_under, one_error_line, run_in_process, substitute
 from drake_cable_arm.cli import main
 from drake_cable_arm.files import TMP_PREFIX, write_together
 from drake_cable_arm.scenario import load_scenario
 
 SIMULATE = ["simulate", "--controller", "sm_sta", "--duration", "0.05"]
+
+
+def one_line(done):
+    """The one line a refused command (conftest.run_in_process) printed on stderr."""
+    assert "Traceback" not in done.stderr, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    return lines[0]
+
 
 # (id, scenario YAML text, exit code, fragment of the error line)
 YAML_ROWS = [
@@ -175,14 +186,15 @@ YAML_ROWS = [
 @pytest.mark.parametrize(
     "text, code, fragment", [pytest.param(t, c, f, id=i) for i, t, c, f in YAML_ROWS]
 )
-def test_bad_scenario_file(tmp_path, capsys, text, code, fragment):
+def test_bad_scenario_file(tmp_path, text, code, fragment):
     work = tmp_path / "work"
     (work / "in").mkdir(parents=True)
     path = work / "in" / "scenario.yaml"
     path.write_text(text)
     out = work / "out"
-    assert main(SIMULATE + ["--scenario", str(path), "--out", str(out)]) == code
-    line = one_error_line(capsys)
+    done = run_in_process(*SIMULATE, "--scenario", path, "--out", out, cwd=tmp_path, timeout=60)
+    assert done.returncode == code, done.stderr
+    line = one_line(done)
     assert line.startswith("drake-cable-arm: error: ") and fragment in line, line
     assert files_under(tmp_path) == ["work/in/scenario.yaml"]  # nothing written anywhere
 
@@ -281,16 +293,16 @@ ARGV_ROWS = [
 @pytest.mark.parametrize(
     "argv, code, fragment", [pytest.param(a, c, f, id=i) for i, a, c, f in ARGV_ROWS]
 )
-def test_bad_command_line(tmp_path, capsys, monkeypatch, argv, code, fragment):
-    monkeypatch.chdir(tmp_path)
+def test_bad_command_line(tmp_path, argv, code, fragment):
     (tmp_path / "afile").write_text("not a folder\n")
     (tmp_path / "dir.yaml").mkdir()
     subs = {"{file}": str(tmp_path / "afile"), "{tmp}": str(tmp_path)}
     argv = [substitute(a, subs) for a in argv]
     if "--out" not in argv and argv[0] in ("simulate", "reproduce"):
         argv += ["--out", str(tmp_path / "out")]
-    assert main(argv) == code
-    line = one_error_line(capsys)
+    done = run_in_process(*argv, cwd=tmp_path, timeout=60)
+    assert done.returncode == code, done.stderr
+    line = one_line(done)
     assert substitute(fragment, subs) in line, line
     assert not (tmp_path / "out").exists()
 
@@ -374,37 +386,32 @@ def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
     assert sorted(os.listdir(tmp_path)) == [mine.name, "x.txt"]
 
 
-# --- a few through a real process: the exit code and the one line, from the shell's view ----
+# --- relative paths from the working folder, as a user types them --------------------------
+# In this process (conftest.run_in_process: exit code, stderr and files as a fresh
+# interpreter's); the same refusals in a fresh interpreter: simulate's in
+# tests/test_cli.py::test_simulate_bad_input_in_a_subprocess, reproduce's just below.
 
-SUBPROCESS_ROWS = [
+RELATIVE_ROWS = [
     ("tab", "name: x\nduration:\t3\n", "a tab character"),
     ("escape", "name: ../escaped\n", "name = '../escaped' is not allowed"),
     ("huge", "duration: 1.0e308\n", "duration = 1e+308 is outside"),
 ]
 
 
-@pytest.mark.parametrize(
-    "text, fragment", [pytest.param(t, f, id=i) for i, t, f in SUBPROCESS_ROWS]
-)
-def test_bad_input_through_a_process(tmp_path, text, fragment):
+@pytest.mark.parametrize("text, fragment", [pytest.param(t, f, id=i) for i, t, f in RELATIVE_ROWS])
+def test_bad_input_given_by_relative_paths(tmp_path, text, fragment):
     (tmp_path / "s.yaml").write_text(text)
-    proc = subprocess.run(
-        [sys.executable, "-m", "drake_cable_arm"]
-        + SIMULATE
-        + ["--scenario", "s.yaml", "--out", "out"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    proc = run_in_process(*SIMULATE, "--scenario", "s.yaml", "--out", "out", cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stdout == ""
     assert sorted(os.listdir(tmp_path)) == ["s.yaml"]
     assert not os.path.exists(tmp_path.parent / "escaped")
 
 
 def test_bad_argument_through_a_process(tmp_path):
+    """reproduce's bad input as the shell sees it: a fresh interpreter, exit 2, one line."""
     proc = subprocess.run(
         [
             sys.executable,
@@ -424,3 +431,4 @@ def test_bad_argument_through_a_process(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--duration: 1e308 s is not allowed" in lines[0], proc.stderr
+    assert os.listdir(tmp_path) == []
