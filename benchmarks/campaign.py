@@ -9,9 +9,11 @@ faster than 1. The same 24 runs (experiment one shortened to 10 s, 8 samples of 
 uncertainty x the three controllers) are timed as a plain loop in this process
 (``run_scenario`` + ``compute_metrics``), as ``run_campaign(workers=1)`` with the CPU time
 spent inside those two functions accounted as it goes (what is left is the engine's own cost,
-robust to the machine's load), as ``run_campaign(workers=2)`` (with the pool's start-up, spawn
-+ pydrake import, timed apart), and on a Dask ``LocalCluster`` of 2 workers when dask is
-installed. The workers' CPU seconds per wall second say how many cores the pool actually got.
+robust to the machine's load), as ``run_campaign(workers=2)``, and on a Dask ``LocalCluster``
+of 2 workers when dask is installed. The workers' CPU seconds per wall second say how many
+cores the pool actually got. Timed apart: a 2-worker pool's start and 2 tasks that import what
+a run needs, spawned, forked from a forkserver that starts then, and from the one running
+(what ``workers=2`` pays), side by side.
 """
 
 import os
@@ -71,8 +73,15 @@ def _import_package():
 
 
 def children_cpu():
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+    """CPU s of the ended children, and of the forkserver's (it reaps the workers it forked;
+    /proc/PID/stat: cutime and cstime, fields 16 and 17, in clock ticks)."""
+    from multiprocessing.forkserver import _forkserver
+
+    usage, ticks = resource.getrusage(resource.RUSAGE_CHILDREN), 0
+    if os.path.exists(stat := f"/proc/{_forkserver._forkserver_pid}/stat"):
+        with open(stat) as f:
+            ticks = sum(map(int, f.read().rsplit(")", 1)[1].split()[13:15]))
+    return usage.ru_utime + usage.ru_stime + ticks / os.sysconf("SC_CLK_TCK")
 
 
 def main(argv=None):
@@ -105,10 +114,12 @@ def main(argv=None):
             run_campaign(campaign, os.path.join(tmp, "w1"), workers=1, log=quiet, figures=False)
             r["workers1_wall_s"], r["workers1_cpu_s"] = since(start)
         r["engine_pct"] = 100 * (r["workers1_cpu_s"] - inside.cpu) / inside.cpu
-        start = clocks()
-        with TaskPool(2) as pool:
-            pool.map(_import_package, [(), ()])
-        r["pool_startup_s"] = since(start)[0]
+        for key in ("spawn", "forkserver_cold", "forkserver"):
+            start = clocks()
+            with TaskPool(2, key.split("_")[0]) as pool:
+                pool.map(_import_package, [(), ()])
+            r[f"pool_{key}_s"] = since(start)[0]
+        r["pool_startup_s"] = r["pool_forkserver_s"]  # what workers=2 pays
         start, child = clocks(), children_cpu()
         run_campaign(campaign, os.path.join(tmp, "w2"), workers=2, log=quiet, figures=False)
         r["workers2_wall_s"] = since(start)[0]

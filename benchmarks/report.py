@@ -60,6 +60,10 @@ def print_campaign(r):
         f"over 1 (pool start-up {r['pool_startup_s']:.1f} s included; the workers got "
         f"{r['workers2_cores_used']:.2f} cores)"
     )
+    if "pool_spawn_s" in r:
+        p = [r[f"pool_{k}_s"] for k in ("spawn", "forkserver_cold", "forkserver")]
+        print(f"  pool of 2, 2 tasks spawn {p[0]:.2f} s, forkserver {p[1]:.2f} s (server starting)")
+        print(f"                     then {p[2]:.2f} s: {p[0] / p[2]:.1f}x faster than spawn")
     if "dask_speedup_over_1" in r:
         print(f"  Dask LocalCluster  {r['dask_speedup_over_1']:.2f}x over 1 (start-up excluded)")
     else:

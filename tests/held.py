@@ -4,7 +4,8 @@ and they wait for the file it writes instead of sleeping.
 
 * ``hold(folder)`` writes ``folder/held-<pid>`` (atomically: it names the process that
   holds) and waits there until the process is ended; it gives up after ``HOLD_S`` (or when
-  its parent is gone) so that a failed test leaves nothing running.
+  its parent is gone, unless ``orphaned=True``: a test of what ends an orphaned worker) so
+  that a failed test leaves nothing running.
 * ``task(folder, holds)`` is a pool task: it holds, or returns its worker's pid at once.
 * ``HELD_REF`` names the controller plug-in tests/data/held_controller.py:HELD for a real
   command: with ``HOLD_ENV`` set to a folder in its environment (``holding_env``) the first
@@ -30,15 +31,16 @@ HOLD_S = 120.0
 PREFIX = "held-"
 
 
-def hold(folder):
-    """Says that this process holds (``folder/held-<pid>``) and waits until it is ended."""
-    parent = os.getppid()
+def hold(folder, orphaned=False):
+    """Says that this process holds (``folder/held-<pid>``) and waits until it is ended (with
+    ``orphaned``, also after its parent is gone)."""
+    parent = None if orphaned else os.getppid()
     name, temporary = (os.path.join(folder, f"{p}{PREFIX}{os.getpid()}") for p in ("", "."))
     with open(temporary, "w") as f:
         f.write(str(os.getpid()))
     os.replace(temporary, name)
     deadline = time.monotonic() + HOLD_S
-    while time.monotonic() < deadline and os.getppid() == parent:
+    while time.monotonic() < deadline and parent in (None, os.getppid()):
         time.sleep(0.05)  # nothing to wait for but the end of this process
     raise RuntimeError(f"held {HOLD_S:g} s (or orphaned) and never ended: the test failed")
 

@@ -2,19 +2,22 @@
 ended (tests/held.py), not simulations: when a signal or a lost worker stops ``map``, which
 tasks are under way is known, so what it reports is checked exactly.
 
-The spawned workers import ``held`` through this process's sys.path, which spawn hands them
+The workers import ``held`` through this process's sys.path, which multiprocessing hands them
 (pytest puts tests/ on it); a command's workers get it from PYTHONPATH (``holding_env``).
 """
 
 import os
 import signal
+import subprocess
+import sys
+import textwrap
 import threading
 
 import pytest
 
-from drake_cable_arm.errors import RunStopped
-from drake_cable_arm.studies.execution import Interrupted, TaskPool
-from held import holders, task
+from drake_cable_arm.errors import ConfigError, RunStopped
+from drake_cable_arm.studies.execution import Interrupted, TaskPool, start_methods
+from held import holders, holding_env, task
 from waiting import running, wait_for
 
 
@@ -107,3 +110,83 @@ def test_the_lost_worker_is_told_apart_from_those_the_pool_ended():
     # Only SIGTERM-ended workers: one of them is named once the wait is over.
     assert _lost_workers([Ended(11, term)], wait_s=0.1) == f"(pid 11) exited with status {term}"
     assert _lost_workers([Ended(11, None)], wait_s=0.1) == ""
+
+
+@pytest.mark.parametrize("method", start_methods())
+def test_a_worker_sees_this_process_as_it_is_when_the_pool_starts(
+    tmp_path, monkeypatch, capfd, method
+):
+    """Working directory, environment, umask and stderr are this process's at the pool's
+    start, as for a spawned worker, also when the forkserver started earlier, elsewhere."""
+    with TaskPool(2, method) as pool:  # the server runs from here on (if not already)
+        pool.map(os.getpid, [()])
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    monkeypatch.setenv("DRAKE_CABLE_ARM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("HOME", raising=False)
+    old_umask = os.umask(0o027)
+    try:
+        with TaskPool(2, method) as pool:
+            cwd = pool.map(os.getcwd, [(), ()])
+            cache = pool.map(os.getenv, [("DRAKE_CABLE_ARM_CACHE",), ("HOME",)])
+            umask = pool.map(os.umask, [(0o022,)])  # answers the worker's umask before
+            pool.map(os.write, [(2, f"said by a {method} worker\n".encode())])
+    finally:
+        os.umask(old_umask)
+    assert cwd == [str(tmp_path / "here")] * 2
+    assert cache == [str(tmp_path / "cache"), None]
+    assert umask == [0o027]
+    assert f"said by a {method} worker\n" in capfd.readouterr().err
+
+
+def os_parent(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        return int(f.read().rsplit(")", 1)[1].split()[1])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("method", start_methods())
+def test_the_workers_end_when_the_process_that_started_them_is_killed(tmp_path, method):
+    """SIGKILL to a study process: its workers end, and so does the forkserver they were
+    forked from (their OS parent, which is not signalled), though each holds on regardless of
+    its parent (``orphaned``)."""
+    script = tmp_path / "study.py"
+    script.write_text(
+        textwrap.dedent(
+            f"""\
+            from drake_cable_arm.studies.execution import TaskPool
+            from held import hold
+            if __name__ == "__main__":
+                with TaskPool(2, {method!r}) as pool:
+                    pool.map(hold, [({str(tmp_path)!r}, True)] * 2)
+            """
+        )
+    )
+    study = subprocess.Popen([sys.executable, str(script)], env=holding_env(tmp_path / "h"))
+    workers = []
+    try:
+        workers = wait_for(lambda: len(holders(tmp_path)) == 2 and holders(tmp_path), "2 holds")
+        parents = {os_parent(p) for p in workers}
+        if method == "forkserver":
+            assert len(parents) == 1 and study.pid not in parents
+            server = parents.pop()
+            assert os_parent(server) == study.pid
+        else:
+            assert parents == {study.pid}
+            server = None
+        study.kill()
+        assert study.wait(timeout=60) == -signal.SIGKILL
+        ended = [p for p in (*workers, server) if p is not None]
+        wait_for(lambda: not [p for p in ended if running(p)], "the end of the workers")
+    finally:
+        for pid in workers:  # only when the test failed
+            if running(pid):
+                os.kill(pid, signal.SIGKILL)
+        if study.poll() is None:
+            study.kill()
+            study.wait()
+
+
+def test_a_start_method_other_than_forkserver_or_spawn_is_refused():
+    with pytest.raises(ConfigError, match="start_method = 'fork' is not allowed: must be one of"):
+        TaskPool(2, "fork")

@@ -1,8 +1,23 @@
-"""Where many runs execute: a pool of spawned worker processes, or this process, that a
-SIGINT or SIGTERM stops within seconds.
+"""Where many runs execute: a pool of worker processes, or this process, that a SIGINT or
+SIGTERM stops within seconds.
 
-Workers are spawned, never forked: pydrake (pybind11) and CPython both document deadlocks
-when a threaded parent forks.
+Workers are never forked from this process: pydrake (pybind11) and CPython both document
+deadlocks when a threaded parent forks. Where the platform has it (Linux, macOS) they are
+forked from a ``multiprocessing`` **forkserver**: one server process, spawned at this process's
+first pool and kept for the next ones, that imported ``PRELOAD`` (pydrake's systems and
+multibody, the closed loop, ``studies.evaluate``) before it forks, so that a worker starts in
+milliseconds instead of paying a fresh interpreter and the pydrake import (about 1-1.5 s CPU
+each). The server runs no Python thread; its only other threads are OpenBLAS's pools (NumPy's,
+SciPy's), which OpenBLAS stops before a fork (``pthread_atfork``), and it computes nothing
+itself. Elsewhere the workers are spawned (``start_method="spawn"`` asks for that anywhere).
+
+A forked worker is what a spawned one would be: multiprocessing hands it this process's
+``sys.path``, ``sys.argv``, working directory and ``__main__`` (as ``__mp_main__``), and the
+pool's initializer the rest of what a spawned worker inherits and the server may have had
+otherwise when it started: the environment (``os.environ``), the umask, stdout and stderr; all
+as they are when the pool starts. (What a preloaded module or library read from the
+environment as it loaded, e.g. OPENBLAS_NUM_THREADS, is the server's; none of this package's
+modules reads it then.)
 
 API (everything a backend needs; a Dask backend can reuse ``interrupt_signals`` and
 ``Interrupted`` and offer the same ``map``)::
@@ -19,8 +34,17 @@ API (everything a backend needs; a Dask backend can reuse ``interrupt_signals`` 
   ended: each gets SIGTERM (a worker raises inside its task, so ``finally`` blocks and the
   temporary-file cleanup of ``files.write_together`` run), then SIGKILL after
   ``GRACE_S``. ``Interrupted.finished`` and ``.unfinished`` hold the task indices.
-  Workers ignore SIGINT themselves (the parent decides), and die with the parent (Linux
-  PR_SET_PDEATHSIG) should it be killed outright.
+  Workers start with SIGINT and SIGTERM blocked (a spawned one inherits this process's mask
+  while the pool starts, a forked one the server's, which was started under the same mask)
+  and ignore SIGINT themselves (the parent decides). A signal while the pool starts stops it
+  once the worker being started is (for the first pool, once the server has imported
+  ``PRELOAD``, about a second).
+* A worker dies with this process should it be killed outright (SIGKILL): it watches the
+  pipe that multiprocessing keeps open from this process to it (``parent_process().sentinel``)
+  and sends itself SIGTERM when it closes, so its cleanup runs; on Linux it also dies with its
+  OS parent (PR_SET_PDEATHSIG: this process for a spawned worker, the server for a forked
+  one). The server itself ends once this process and every worker are gone (each holds its
+  "alive" pipe), so nothing of a killed study is left running.
 """
 
 import contextlib
@@ -40,6 +64,21 @@ from ..files import defer_if_held, note_stop, signals_held, stop_scope
 _HELD = {signal.SIGINT, signal.SIGTERM}
 
 GRACE_S = 1.0  # how long an ended worker may take to clean up before SIGKILL
+
+# What the forkserver imports once, before it forks any worker: what every run needs (pydrake,
+# the closed loop, a study's task and its metrics and verdict) and, when this process imported
+# them before its first pool (a study that uses them, e.g. reproduce), its replicate
+# statistics (SciPy) and figures (Matplotlib). Never pyarrow: its allocator starts a thread.
+PRELOAD = (
+    "pydrake.systems.framework",
+    "pydrake.systems.analysis",
+    "pydrake.multibody.plant",
+    "drake_cable_arm.loop.simulate",
+    "drake_cable_arm.studies.evaluate",
+    "drake_cable_arm.reporting.metrics",
+    "drake_cable_arm.reporting.stability",
+)
+PRELOAD_IF_IMPORTED = ("drake_cable_arm.reporting.replicates", "drake_cable_arm.reporting.figures")
 
 
 class Interrupted(KeyboardInterrupt):
@@ -124,17 +163,95 @@ def _worker_sigterm(signum, frame):
     os._exit(128 + signum)
 
 
-def _worker_init():
+def _worker_init(parent=None):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_sigterm)
-    # Spawned with SIGINT and SIGTERM blocked (the parent's mask while it spawns): a Ctrl-C
-    # that came meanwhile is dropped (ignored), a SIGTERM runs the handler now.
+    if parent is not None:  # a forked worker: what a spawned one would have inherited
+        parent.apply()
+    # Started with SIGINT and SIGTERM blocked (see the module docstring): a Ctrl-C that came
+    # meanwhile is dropped (ignored), a SIGTERM runs the handler now.
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
     if sys.platform.startswith("linux"):
-        with contextlib.suppress(Exception):  # die with the parent, even on its SIGKILL
+        with contextlib.suppress(Exception):  # die with the OS parent, even on its SIGKILL
             ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        if os.getppid() == 1:  # the parent died before prctl
+        if os.getppid() == 1:  # the OS parent died before prctl
             os._exit(1)
+    _watch_parent()
+
+
+def _watch_parent():
+    """Sends this worker SIGTERM once the process that started the pool is gone (the pipe
+    multiprocessing keeps from it to this worker closes): a forked worker's OS parent is the
+    server, not that process, so PR_SET_PDEATHSIG alone would not see it die."""
+    parent = multiprocessing.parent_process()
+    sentinel = getattr(parent, "sentinel", None)
+    if sentinel is None:
+        return
+
+    def watch():
+        from multiprocessing.connection import wait as wait_ready
+
+        wait_ready([sentinel])
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+class _ParentState:
+    """What a spawned worker inherits from this process and a forked one gets from the
+    server instead: the environment, the umask, stdout and stderr (as they are when the
+    pool starts). Pickled for the worker as it starts (``reduction.DupFd`` hands it the
+    two descriptors through the server)."""
+
+    def __init__(self):
+        self.environ = dict(os.environ)
+        self.umask = _umask()
+        self.fds = {}
+
+    def __reduce__(self):
+        from multiprocessing import reduction
+
+        open_fds = [fd for fd in (1, 2) if _is_open(fd)]
+        fds = {fd: reduction.DupFd(fd) for fd in open_fds}
+        return _ParentState._rebuild, (self.environ, self.umask, fds)
+
+    @staticmethod
+    def _rebuild(environ, umask, fds):
+        state = _ParentState.__new__(_ParentState)
+        state.environ, state.umask, state.fds = environ, umask, fds
+        return state
+
+    def apply(self):
+        os.environ.clear()
+        os.environ.update(self.environ)
+        if self.umask is not None:
+            os.umask(self.umask)
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        for target, wrapped in self.fds.items():
+            fd = wrapped.detach()
+            os.dup2(fd, target)
+            os.close(fd)
+
+
+def _umask():
+    """This process's umask, read without changing it (os.umask would, for every thread
+    meanwhile), or None where /proc does not say."""
+    with contextlib.suppress(OSError, ValueError):
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    return None
+
+
+def _is_open(fd):
+    try:
+        os.fstat(fd)
+    except OSError:
+        return False
+    return True
 
 
 def _call(fn, args):
@@ -162,16 +279,34 @@ def _noop():
 # --- parent side -------------------------------------------------------------------------
 
 
-class TaskPool:
-    """``jobs`` spawned worker processes (this process when ``jobs`` is 1) that run tasks
-    with ``map`` and stop on SIGINT/SIGTERM; a context manager (see the module docstring)."""
+def start_methods():
+    """The start methods a TaskPool may use here, the default first: forkserver where the
+    platform has it, and spawn (never fork)."""
+    available = multiprocessing.get_all_start_methods()
+    return [m for m in ("forkserver", "spawn") if m in available]
 
-    def __init__(self, jobs: int = 1):
+
+class TaskPool:
+    """``jobs`` worker processes (this process when ``jobs`` is 1) that run tasks with ``map``
+    and stop on SIGINT/SIGTERM; a context manager (see the module docstring).
+    ``start_method``: "forkserver" or "spawn" (default: the first of ``start_methods()``)."""
+
+    def __init__(self, jobs: int = 1, start_method: str | None = None):
         if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
             raise ConfigError(
                 f"jobs = {jobs!r} is not allowed: must be a whole number >= 1", path="jobs"
             )
+        allowed = start_methods()
+        if start_method is None:
+            start_method = allowed[0]
+        if start_method not in allowed:
+            raise ConfigError(
+                f"start_method = {start_method!r} is not allowed: must be one of "
+                f"{', '.join(allowed)}",
+                path="start_method",
+            )
         self.jobs = jobs
+        self.start_method = start_method
         self._executor = None
         self._workers = []  # the worker processes, kept to say how a lost one ended
 
@@ -185,16 +320,24 @@ class TaskPool:
         return False
 
     def _start(self):
-        # The workers are spawned with SIGINT and SIGTERM blocked (the mask is inherited
-        # through exec), so a Ctrl-C in their first second, before _worker_init, cannot print
-        # a traceback; this process checks for a signal between spawns and while the workers
-        # start, and stops at once (ending the ones started) when one came.
-        context = multiprocessing.get_context("spawn")
+        # The workers start with SIGINT and SIGTERM blocked (a spawned one inherits the mask
+        # through exec, a forked one the server's, started under it), so a Ctrl-C in their
+        # first moments, before _worker_init, cannot print a traceback; this process checks
+        # for a signal between starts and while the workers start, and stops at once (ending
+        # the ones started) when one came.
+        context = multiprocessing.get_context(self.start_method)
         main = _main_thread()
         old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD) if main else None
         try:
+            initargs = ()
+            if self.start_method == "forkserver":
+                _ensure_forkserver(context)
+                initargs = (_ParentState(),)
             self._executor = ProcessPoolExecutor(
-                max_workers=self.jobs, mp_context=context, initializer=_worker_init
+                max_workers=self.jobs,
+                mp_context=context,
+                initializer=_worker_init,
+                initargs=initargs,
             )
             # Start every worker now, from this thread (each submit spawns one while none
             # is idle).
@@ -211,7 +354,7 @@ class TaskPool:
             self._workers = list(getattr(self._executor, "_processes", {}).values())
             if main and _HELD & signal.sigpending():
                 self.shutdown(cancel=True, grace=0.0)  # nothing ran yet: nothing to clean up
-        except BrokenProcessPool:
+        except (BrokenProcessPool, EOFError, ConnectionError):  # EOF: the forkserver died
             lost = _lost_workers(list(getattr(self._executor, "_processes", {}).values()))
             self.shutdown(cancel=True, grace=0.0)
             raise RunStopped(
@@ -374,6 +517,22 @@ def _lost_workers(processes, wait_s=1.0):
         time.sleep(0.05)
     how.sort(key=lambda item: item[0])  # stable: the lost one first
     return how[0][1] if how else ""
+
+
+def _ensure_forkserver(context):
+    """Starts this process's forkserver, with ``PRELOAD``, if it is not running: with SIGINT
+    and SIGTERM blocked in this thread (whichever it is), so that the server, and every
+    worker it forks, starts with them blocked. (The preload is read only when a server
+    starts; one already running keeps its own.)"""
+    from multiprocessing import forkserver
+
+    extra = [name for name in PRELOAD_IF_IMPORTED if name in sys.modules]
+    context.set_forkserver_preload([*PRELOAD, *extra])
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _main_thread():
