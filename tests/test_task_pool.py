@@ -18,7 +18,7 @@ import pytest
 from drake_cable_arm.errors import ConfigError, RunStopped
 from drake_cable_arm.studies.execution import Interrupted, TaskPool, start_methods
 from held import holders, holding_env, task
-from waiting import running, wait_for
+from waiting import Lines, running, wait_for
 
 
 def four_tasks(folder):
@@ -162,7 +162,13 @@ def test_the_workers_end_when_the_process_that_started_them_is_killed(tmp_path, 
             """
         )
     )
-    study = subprocess.Popen([sys.executable, str(script)], env=holding_env(tmp_path / "h"))
+    study = subprocess.Popen(
+        [sys.executable, str(script)],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=holding_env(tmp_path / "h"),
+    )
+    said = Lines(study.stderr)  # shared by the study's every process: read until all are gone
     workers = []
     try:
         workers = wait_for(lambda: len(holders(tmp_path)) == 2 and holders(tmp_path), "2 holds")
@@ -178,6 +184,7 @@ def test_the_workers_end_when_the_process_that_started_them_is_killed(tmp_path, 
         assert study.wait(timeout=60) == -signal.SIGKILL
         ended = [p for p in (*workers, server) if p is not None]
         wait_for(lambda: not [p for p in ended if running(p)], "the end of the workers")
+        said.text()  # and of its resource tracker (it says what the killed study left)
     finally:
         for pid in workers:  # only when the test failed
             if running(pid):
@@ -185,6 +192,7 @@ def test_the_workers_end_when_the_process_that_started_them_is_killed(tmp_path, 
         if study.poll() is None:
             study.kill()
             study.wait()
+        study.stderr.close()
 
 
 def test_a_start_method_other_than_forkserver_or_spawn_is_refused():
