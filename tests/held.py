@@ -17,8 +17,8 @@ and they wait for the file it writes instead of sleeping.
 
 Standard library only (a process being spawned imports it in a moment). Tests import it as
 ``from held import ...`` (pytest puts tests/ on sys.path); the processes of a command find it
-through PYTHONPATH (``holding_env``), and spawned pool workers through the parent's
-sys.path, which spawn hands them.
+through PYTHONPATH (``holding_env``), and pool workers through the parent's sys.path, which
+multiprocessing hands them (spawned or forked from the forkserver alike).
 """
 
 import os

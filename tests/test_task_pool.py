@@ -53,11 +53,12 @@ class OnceBothHold:
             raise self.error
 
 
+@pytest.mark.parametrize("method", start_methods())
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_during_map_ends_the_workers_and_names_the_tasks(tmp_path, signum):
+def test_a_signal_during_map_ends_the_workers_and_names_the_tasks(tmp_path, signum, method):
     helper = OnceBothHold(tmp_path, lambda pids: os.kill(os.getpid(), signum))
     with pytest.raises(Interrupted) as info:
-        with TaskPool(2) as pool:
+        with TaskPool(2, method) as pool:
             pool.map(task, four_tasks(tmp_path), on_result=helper.on_result)
     helper.check()
     assert info.value.signum == signum and info.value.exit_code == 128 + signum
@@ -65,10 +66,11 @@ def test_a_signal_during_map_ends_the_workers_and_names_the_tasks(tmp_path, sign
     assert not [p for p in helper.pids if running(p)]  # ended and reaped by the pool
 
 
-def test_a_worker_killed_during_map_is_named_with_the_tasks_finished(tmp_path):
+@pytest.mark.parametrize("method", start_methods())
+def test_a_worker_killed_during_map_is_named_with_the_tasks_finished(tmp_path, method):
     helper = OnceBothHold(tmp_path, lambda pids: os.kill(pids[0], signal.SIGKILL))
     with pytest.raises(RunStopped) as info:
-        with TaskPool(2) as pool:
+        with TaskPool(2, method) as pool:
             pool.map(task, four_tasks(tmp_path), on_result=helper.on_result)
     helper.check()
     killed, other = helper.pids
