@@ -1,12 +1,14 @@
 """``identify``: recovering a changed arm from its log, saying what a log cannot determine, and
 refusing bad logs in one line (docs/identify.md).
 
-The recovery test runs on a short log (2.5 s: 1.9 s fitted in 7 segments of 0.25 s, 0.6 s
-held out) simulated from a plant that differs from its scenario: cable stiffness x0.7 on both
-joints, motor damping x1.5, a 0.3 kg payload, with paper-experiment-1's 0.045 deg encoders. It
-is run once for the module. Measured on it: every estimate within 5 % of the truth (the
-elbow's Dm 4.7 %, Ks 3.6 %) and inside its interval; held-out RMSE 0.013 deg identified
-against 0.88 / 1.02 deg for the start model.
+The recovery test runs on a short log (1.5 s, ``--holdout 0.35``: 0.98 s fitted in 3 segments
+of 0.25 s, 0.52 s held out) simulated from a plant that differs from its scenario: cable
+stiffness x0.7 on both joints, motor damping x1.5, a 0.3 kg payload, with paper-experiment-1's
+0.045 deg encoders. It is run once for the module. Measured on it: every estimate within 7.5 %
+of the truth (the elbow's Dm 7.3 %, Ks 6.0 %; the shoulder's Ks 3.5 %) and inside its
+interval; held-out RMSE 0.013 deg identified against 0.68 / 0.56 deg for the start model,
+whose values are 30 to 50 % off (on a 2.5 s log, 7 segments: within 5 %, at twice the cost;
+on a 1.2 s log, 2 segments, the shoulder's Ks is 12 % off: too short for the 10 % bound).
 """
 
 import csv
@@ -55,7 +57,7 @@ def identified(tmp_path_factory):
                 "--controller",
                 "cnftsm_sta",
                 "--duration",
-                "2.5",
+                "1.5",
                 "--out",
                 str(root / "runs"),
             ]
@@ -65,7 +67,7 @@ def identified(tmp_path_factory):
     log = root / "runs" / "changed-arm" / "cnftsm_sta.npz"
     out = root / "identified"
     argv = ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit", FIT]
-    assert main([*argv, "--out", str(out), "--workers", "2"]) == 0
+    assert main([*argv, "--holdout", "0.35", "--out", str(out), "--workers", "2"]) == 0
     return root, out
 
 
@@ -147,11 +149,13 @@ def static_log(path, q_true, seconds=1.2, h=1e-3, payload=0.0):
 
 
 def test_a_parameter_the_log_does_not_excite_is_reported_not_identifiable(tmp_path, capsys):
-    log = static_log(tmp_path / "static.csv", [0.3, -0.2])
+    # 0.8 s: 2 fitted segments of 0.25 s and 0.2 s held out (at rest, a longer log excites
+    # no more than this one).
+    log = static_log(tmp_path / "static.csv", [0.3, -0.2], seconds=0.8)
     out = tmp_path / "out"
     code = main(
         ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit",
-         "plant.motor.Dm,plant.friction.Fv", "--out", str(out), "--validation-segment", "0.25"]
+         "plant.motor.Dm,plant.friction.Fv", "--out", str(out), "--validation-segment", "0.1"]
     )  # fmt: skip
     assert code == 0, capsys.readouterr().err
     rows = read_csv(out / "parameters.csv")
