@@ -78,7 +78,6 @@ def test_heat_maps_share_one_scale_and_mark_the_significant_winner(
 
     def keep(fig, path, fmt="png", dpi=300):
         figures[os.path.basename(path)] = fig
-        fig.canvas.draw()
         images = [ax.images[0] for ax in fig.axes if ax.images]
         figures[os.path.basename(path) + ":clims"] = {im.get_clim() for im in images[:2]}
         figures[os.path.basename(path) + ":labels"] = [

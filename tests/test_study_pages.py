@@ -143,7 +143,10 @@ def test_campaign_page(tmp_path):
         """)
     )
     out = tmp_path / "camp"
-    run_campaign(load_campaign(str(spec)), str(out), workers=1, log=lambda *a, **k: None)
+    # The figures at STUDY_DPI: the page's figures and captions are checked, not their size.
+    run_campaign(
+        load_campaign(str(spec)), str(out), workers=1, dpi=STUDY_DPI, log=lambda *a, **k: None
+    )
     page = check_page(out, 2)  # the RMSE distribution and RMSE against the payload mass
     assert "payload mass (kg)" in page and 'href="runs.parquet"' in page
 
