@@ -112,9 +112,10 @@ def test_a_diverged_run_ranks_worst():
     assert_allclose(tie["p_value"], wilcoxon(np.array(a[1:]), np.array(b[1:])).pvalue)
 
 
+# 0.25 s runs: the statistics of the stored rows are under test, not how long the runs are.
 CAMPAIGN = """\
 scenario: paper-experiment-1
-set: {duration: 0.5, metrics.windows: [[0.25, 0.5]]}
+set: {duration: 0.25, metrics.windows: [[0.125, 0.25]]}
 controllers: [cnftsm_sta, sm_sta, nftsm_fast]
 samples: 7
 seed: 3
