@@ -46,24 +46,15 @@ def read_csv(path):
 
 @pytest.fixture(scope="module")
 def identified(tmp_path_factory):
+    """The changed arm's log, written as ``simulate`` writes it (``run_scenario``; without the
+    first-run integrator check the command adds: tests/test_first_run.py), then identified."""
+    from drake_cable_arm.loop.simulate import run_scenario
+    from drake_cable_arm.scenario import resolve_run
+
     root = tmp_path_factory.mktemp("identify")
     (root / "changed-arm.yaml").write_text(TRUTH_YAML)
-    assert (
-        main(
-            [
-                "simulate",
-                "--scenario",
-                str(root / "changed-arm.yaml"),
-                "--controller",
-                "cnftsm_sta",
-                "--duration",
-                "1.5",
-                "--out",
-                str(root / "runs"),
-            ]
-        )  # fmt: skip
-        == 0
-    )
+    run = resolve_run(load_scenario(str(root / "changed-arm.yaml")), "cnftsm_sta", duration=1.5)
+    run_scenario(run, out_dir=str(root / "runs"), csv=False)
     log = root / "runs" / "changed-arm" / "cnftsm_sta.npz"
     out = root / "identified"
     argv = ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit", FIT]
