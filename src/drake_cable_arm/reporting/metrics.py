@@ -150,3 +150,10 @@ def compute_metrics(controller, logs, config, windows=None, reference=None):
 def _per_joint(values, n):
     values = np.asarray(values, dtype=float)
     return np.full(n, values[0]) if values.size == 1 else values
+
+
+def run_metrics(scenario, result):
+    """The RunMetrics of ``result`` (a RunResult) over the scenario's windows, cut to its run."""
+    m, logs = scenario.metrics, result.logs
+    windows = clip_windows(m.windows, logs["t"][-1])
+    return compute_metrics(result.controller, logs, m, windows, scenario.reference)

@@ -21,7 +21,7 @@ import os
 
 import numpy as np
 
-from .metrics import clip_windows, compute_metrics
+from .metrics import run_metrics
 from .statistics import bootstrap_ci, stream_seed
 from .summary import Summary, write_outputs
 from .tables import _fmt, metrics_rows, paper_number, rows_to_csv, title_of
@@ -67,17 +67,16 @@ def summarise(values, *labels):
     )
 
 
-def replicate_metric_rows(scenario, replicates, titles=None):
+def replicate_metric_rows(scenario, replicates, titles=None, first=None):
     """{(controller, joint): {metric: [value per replicate]}} of ``replicates`` ({controller:
-    [RunResult, ...]}, in replicate order), with the metric columns of ``metrics.csv``."""
-    m = scenario.metrics
+    [RunResult, ...]}, in replicate order), with the metric columns of ``metrics.csv``;
+    ``first`` {(scenario name, controller): RunMetrics} holds replicate 0's if known."""
     out = {}
     for controller, results in replicates.items():
-        for r in results:
-            run = compute_metrics(
-                controller, r.logs, m, clip_windows(m.windows, r.logs["t"][-1]), scenario.reference
-            )
-            for row in metrics_rows(scenario.name, [run], m, titles):
+        for i, r in enumerate(results):
+            known = (first or {}).get((scenario.name, controller)) if i == 0 else None
+            run = known or run_metrics(scenario, r)
+            for row in metrics_rows(scenario.name, [run], scenario.metrics, titles):
                 values = out.setdefault((controller, row["joint"]), {})
                 for k, v in row.items():
                     if k not in _IDENTITY:
@@ -110,6 +109,11 @@ def replicate_rows(scenario, replicates, titles=None, baseline=None):
     """
     found = replicate_metric_rows(scenario, replicates, titles)
     base = replicate_metric_rows(scenario, baseline, titles) if baseline else {}
+    return _rows(scenario, found, base, titles)
+
+
+def _rows(scenario, found, base, titles):
+    """``replicate_rows`` of the ``replicate_metric_rows`` of the scenario and its baseline."""
     rows = []
     for (controller, joint), values in found.items():
         paper_key = {}
@@ -176,16 +180,20 @@ def _seeds_text(seeds):
     return f"seeds {seeds[0]}-{seeds[-1]}"
 
 
-def write_replicate_tables(scenarios, every, seeds, out_dir, titles=None):
+def write_replicate_tables(scenarios, every, seeds, out_dir, titles=None, first=None):
     """Writes each scenario's <out>/<scenario>/replicates.md and .csv, of ``every`` ({scenario
     name: {controller: [RunResult per replicate]}}) and ``seeds`` ({scenario name: its
     seeds}), a ``table3`` scenario's changes against the study's ``table2`` scenario (the
-    arm without payload); returns the Markdown texts."""
-    base = next((s.name for s in scenarios if s.paper_table == "table2"), None)
+    arm without payload); returns the Markdown texts. ``first``: as replicate_metric_rows."""
+    found = {s.name: replicate_metric_rows(s, every[s.name], titles, first) for s in scenarios}
+    base = next((s for s in scenarios if s.paper_table == "table2"), None)
     texts = []
     for s in scenarios:
-        baseline = every.get(base) if s.paper_table == "table3" and base else None
-        rows = replicate_rows(s, every[s.name], titles, baseline)
+        baseline = {}
+        if s.paper_table == "table3" and base:  # the table2 runs as this scenario measures
+            same = (base.metrics, base.reference) == (s.metrics, s.reference)
+            baseline = found[base.name] if same else replicate_metric_rows(s, every[base.name])
+        rows = _rows(s, found[s.name], baseline, titles)
         folder = os.path.join(out_dir, s.name)
         os.makedirs(folder, exist_ok=True)
         texts.append(replicates_markdown(s, rows, seeds[s.name]))

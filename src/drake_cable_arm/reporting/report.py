@@ -8,8 +8,9 @@ key it lacks is looked up (``tables.title_of``)."""
 import os
 
 from ..files import atomic_write
-from .metrics import clip_windows, compute_metrics
+from .metrics import clip_windows, run_metrics
 from .paper import PAPER_SIMULATION_CLAIM, WHY_DIFFERENT
+from .replicates import write_replicate_tables
 from .summary import write_outputs
 from .tables import (
     metrics_rows,
@@ -39,14 +40,15 @@ def gains_lines(runs, titles=None):
     return lines
 
 
-def write_tables(scenario, runs, out_dir, extra_sections=(), stem="metrics", titles=None):
+def write_tables(
+    scenario, runs, out_dir, extra_sections=(), stem="metrics", titles=None, metrics=None
+):
     """Writes <out>/<scenario>/<stem>.md and .csv for ``runs`` ({controller: RunResult}), with
-    the gains each run used; returns (the Markdown text, the RunMetrics list)."""
+    the gains each run used; returns (the Markdown text, the RunMetrics list: ``metrics`` if
+    given, else ``run_metrics`` of each run)."""
     m = scenario.metrics
-    metrics = [
-        compute_metrics(c, r.logs, m, clip_windows(m.windows, r.logs["t"][-1]), scenario.reference)
-        for c, r in runs.items()
-    ]
+    if metrics is None:
+        metrics = [run_metrics(scenario, r) for r in runs.values()]
     rows = metrics_rows(scenario.name, metrics, m, titles)
     folder = os.path.join(out_dir, scenario.name)
     os.makedirs(folder, exist_ok=True)
@@ -93,28 +95,31 @@ def _cut_note(scenario, runs):
     ]
 
 
-def write_run_tables(scenario, result, out_dir, titles=None):
+def write_run_tables(scenario, result, out_dir, titles=None, metrics=None):
     """Writes one run's metrics beside its log: <out>/<scenario>/<controller>.metrics.md and
     .csv (so that runs of different controllers never overwrite each other's)."""
-    return write_tables(
-        scenario,
-        {result.controller: result},
-        out_dir,
-        stem=f"{result.controller}.metrics",
-        titles=titles,
-    )
+    c = result.controller
+    return write_tables(scenario, {c: result}, out_dir, (), f"{c}.metrics", titles, metrics)
 
 
-def write_study_tables(scenarios, all_runs, out_dir, titles=None):
-    """Every table of a study into ``out_dir``: each scenario's, then the paper comparisons its
-    scenarios ask for (``paper_table``: ``simulation``, ``table2``, ``table3``; Table 3 compares
-    against the study's ``table2`` scenario). Returns tables.md's text."""
-    sections, metrics_of = [], {}
+def write_study_tables(scenarios, all_runs, out_dir, titles=None, replicates=None):
+    """Every table of a study into ``out_dir``: each run's (``write_run_tables``), each
+    scenario's, then the paper comparisons its scenarios ask for (``paper_table``:
+    ``simulation``, ``table2``, ``table3``; Table 3 compares against the study's ``table2``
+    scenario), then with ``replicates`` = (every, seeds) the noise replicates' tables
+    (``replicates.write_replicate_tables``). Each run's metrics are computed once. Returns
+    tables.md's text."""
+    sections, metrics_of, first = [], {}, {}
     for scenario in scenarios:
         extra = []
         if scenario.paper_table == "simulation":
             extra = [f"Paper (section V-B, qualitative): {PAPER_SIMULATION_CLAIM}.", ""]
-        md, metrics = write_tables(scenario, all_runs[scenario.name], out_dir, extra, titles=titles)
+        runs = all_runs[scenario.name]
+        metrics = [run_metrics(scenario, r) for r in runs.values()]
+        for r, one in zip(runs.values(), metrics, strict=True):
+            write_run_tables(scenario, r, out_dir, titles, [one])
+            first[scenario.name, r.controller] = one
+        md, _ = write_tables(scenario, runs, out_dir, extra, titles=titles, metrics=metrics)
         metrics_of[scenario.paper_table] = metrics
         sections.append(md)
     if "table2" in metrics_of:
@@ -135,5 +140,9 @@ def write_study_tables(scenarios, all_runs, out_dir, titles=None):
             + "\n"
         )
     text = "\n".join(sections)
+    if replicates:
+        every, seeds = replicates
+        tables = write_replicate_tables(scenarios, every, seeds, out_dir, titles, first)
+        text = "\n".join([text.rstrip() + "\n", *tables])
     atomic_write(os.path.join(out_dir, "tables.md"), lambda f: f.write(text))
     return text

@@ -27,13 +27,12 @@ from collections.abc import Sequence
 
 from ..controllers import canonical_reference, controller_name, controller_spec, registered
 from ..errors import ConfigError
-from ..files import atomic_write, check_outputs, writable_dir
+from ..files import check_outputs, writable_dir
 from ..loop.records import load_saved_run, output_names
 from ..loop.simulate import run_scenario
 from ..reporting.figure_style import DEFAULT_DPI, check_format
 from ..reporting.figures import scenario_figures
-from ..reporting.replicates import write_replicate_tables
-from ..reporting.report import write_run_tables, write_study_tables
+from ..reporting.report import write_study_tables
 from ..reporting.study_pages import write_reproduce_page
 from ..reporting.tables import distinct_titles
 from ..scenario import PAPER_SCENARIOS, load_scenario
@@ -286,17 +285,11 @@ class ReproduceStudy:
         scenarios, every = self.scenarios, self.every()
         titles = options["titles"]
         all_runs = {s: {c: rs[0] for c, rs in by_c.items()} for s, by_c in every.items()}
-        for scenario in scenarios.values():
-            for result in all_runs[scenario.name].values():
-                write_run_tables(scenario, result, out_dir, titles)
-        text = write_study_tables(scenarios.values(), all_runs, out_dir, titles)
-        if options["replicates"] > 1:
-            seeds = {}
-            for run, _ in self.tasks:
-                seeds.setdefault(run.scenario.name, set()).add(run.seed)
-            tables = write_replicate_tables(scenarios.values(), every, seeds, out_dir, titles)
-            text = "\n".join([text.rstrip() + "\n", *tables])
-            atomic_write(os.path.join(out_dir, "tables.md"), lambda f: f.write(text))
+        seeds = {}
+        for run, _ in self.tasks:
+            seeds.setdefault(run.scenario.name, set()).add(run.seed)
+        replicates = (every, seeds) if options["replicates"] > 1 else None
+        text = write_study_tables(scenarios.values(), all_runs, out_dir, titles, replicates)
         if options["figures"]:
             self.figures(session, all_runs, out_dir)
         page = write_reproduce_page(out_dir, list(scenarios.values()), all_runs, titles=titles)
