@@ -8,18 +8,15 @@ from .arguments import add_duration, add_figure_options, controller_list, jobs
 
 
 def replicates(text: str) -> int:
-    """A whole number of noise seeds in [1, MAX_REPLICATES] (argparse type)."""
-    from ..studies.replicates import MAX_REPLICATES
+    """``studies.replicates.check_replicates`` of a whole number (argparse type)."""
+    from ..studies.replicates import MAX_REPLICATES, check_replicates
 
     try:
-        n = int(text)
-    except ValueError:
-        n = None
-    if n is None or not 1 <= n <= MAX_REPLICATES:
+        return check_replicates(int(text))
+    except ValueError:  # not a whole number, or out of range (ConfigError)
         raise argparse.ArgumentTypeError(
             f"{text!r} is not allowed: a whole number in the range [1, {MAX_REPLICATES}]"
-        )
-    return n
+        ) from None
 
 
 def add_parser(sub, name, common):
