@@ -32,17 +32,22 @@ def error_metrics(rows):
     return [k for key, ks in sorted(found.items()) for k in ks + [f"{key[2]}_sum"] * (len(ks) > 1)]
 
 
+def _total(values):
+    """The sum of ``values``, NaN where one is missing or not finite (as in a diverged run)."""
+    ok = all(v is not None and math.isfinite(v) for v in values)
+    return float(sum(values)) if ok else math.nan
+
+
+def joint_sum(row, prefix):
+    """``row``'s columns ``<prefix><joint>`` (e.g. ``rmse_deg_w0_j``) summed over the joints."""
+    return _total([row[k] for k in sorted(row) if k.startswith(prefix)])
+
+
 def with_sums(rows):
-    """``rows`` with ``..._sum`` columns: each metric summed over the joints (NaN where any
-    joint's value is missing, as in a diverged run)."""
+    """``rows`` with ``..._sum`` columns: each metric summed over the joints (``_total``)."""
     metrics = error_metrics(rows)
     sums = {m: [k for k in metrics if k.startswith(m[:-3] + "j")] for m in metrics if "_sum" in m}
-
-    def total(values):
-        ok = all(v is not None and math.isfinite(v) for v in values)
-        return float(sum(values)) if ok else math.nan
-
-    return [{**r, **{s: total([r.get(k) for k in ks]) for s, ks in sums.items()}} for r in rows]
+    return [{**r, **{s: _total([r.get(k) for k in ks]) for s, ks in sums.items()}} for r in rows]
 
 
 def summary_rows(campaign, rows):

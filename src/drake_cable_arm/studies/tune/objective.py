@@ -12,22 +12,20 @@ import math
 
 import numpy as np
 
+from ..campaign.summary import joint_sum
+
 DIVERGED_COST = 1.0e6
 REFUSED_COST = 1.0e7
 
 
-def _joint_columns(row, prefix):
-    return sorted(k for k in row if k.startswith(prefix))
-
-
 def rmse_sum(row):
-    """Sum over joints of the RMSE (deg) in metrics window 0."""
-    return float(sum(row[k] for k in _joint_columns(row, "rmse_deg_w0_j")))
+    """Sum over joints of the RMSE (deg) in metrics window 0 (NaN if one is not finite)."""
+    return joint_sum(row, "rmse_deg_w0_j")
 
 
 def tau_tv_sum(row):
-    """Sum over joints of the total variation of tau_m (N m)."""
-    return float(sum(row[k] for k in _joint_columns(row, "tau_tv_j")))
+    """Sum over joints of the total variation of tau_m (N m) (NaN if one is not finite)."""
+    return joint_sum(row, "tau_tv_j")
 
 
 def run_cost(row, objective):
@@ -50,6 +48,6 @@ def metric_summary(rows):
     any run diverged."""
     out = {"runs": len(rows), "diverged": int(sum(bool(r["diverged"]) for r in rows))}
     for prefix in ("rmse_deg_w0_j", "max_deg_w0_j", "tau_tv_j"):
-        for k in _joint_columns(rows[0], prefix):
+        for k in sorted(k for k in rows[0] if k.startswith(prefix)):
             out[k] = float(np.mean([r[k] for r in rows]))
     return out
