@@ -7,17 +7,17 @@ from .arguments import add_duration
 
 def add_parser(sub, name, common):
     from ..bridge import blend
-    from ..bridge.messages import COMMAND_CHANNEL, STATUS_CHANNEL
-    from .hardware_sim import add_bridge_options
+    from .hardware_sim import add_bridge_options, bridge_parser
 
-    p = sub.add_parser(
+    p = bridge_parser(
+        sub,
         name,
-        help="a controller answering LCM statuses in real time (pair with hardware-sim)",
-        description=f"Answers the newest lcmt_iiwa_status on {STATUS_CHANNEL} with one "
-        f"lcmt_iiwa_command on {COMMAND_CHANNEL}, within the torque limit; follows a restarted "
-        "driver, re-initialises bumplessly after a hold; SIGINT or SIGTERM stops it and saves "
-        "its log and latency figures. See docs/hardware.md.",
-        **common,
+        common,
+        "a controller answering LCM statuses in real time (pair with hardware-sim)",
+        "Answers the newest lcmt_iiwa_status on {status} with one lcmt_iiwa_command on "
+        "{command}, within the torque limit; follows a restarted driver, re-initialises "
+        "bumplessly after a hold; SIGINT or SIGTERM stops it and saves its log and latency "
+        "figures.",
     )
     p.add_argument("--controller", required=True, help="controller name")
     p.add_argument("--gains", default=None, help="gains (default: the scenario's)")

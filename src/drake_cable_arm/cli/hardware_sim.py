@@ -33,6 +33,15 @@ def channel(text):
     return text
 
 
+def bridge_parser(sub, name, common, help, description):
+    """The parser of one side of the bridge: ``description`` formatted with the channels
+    (``{status}``, ``{command}``), docs/hardware.md named after it."""
+    from ..bridge.messages import COMMAND_CHANNEL, STATUS_CHANNEL
+
+    text = description.format(status=STATUS_CHANNEL, command=COMMAND_CHANNEL)
+    return sub.add_parser(name, help=help, description=text + " See docs/hardware.md.", **common)
+
+
 def add_bridge_options(p, log_name):
     """--lcm, --out, the channel pair, --torque-limit and --realtime, as both sides take them."""
     from ..bridge.limits import DEFAULT_TAU_MAX
@@ -96,17 +105,17 @@ def start_log(args, cpu, log_name, rows, events, progress):
 
 
 def add_parser(sub, name, common):
-    from ..bridge.messages import COMMAND_CHANNEL, STATUS_CHANNEL
     from ..bridge.watchdog import SAFE_BEHAVIOURS
 
-    p = sub.add_parser(
+    p = bridge_parser(
+        sub,
         name,
-        help="the simulated arm as a real-time LCM driver (pair with `controller`)",
-        description=f"Publishes lcmt_iiwa_status on {STATUS_CHANNEL} every sample and applies "
-        f"the newest lcmt_iiwa_command from {COMMAND_CHANNEL}, within the torque limit; waits "
-        "with the brakes on for the first command; SIGINT or SIGTERM stops it and saves the "
-        "log. Exit 3: a safety stop. See docs/hardware.md.",
-        **common,
+        common,
+        "the simulated arm as a real-time LCM driver (pair with `controller`)",
+        "Publishes lcmt_iiwa_status on {status} every sample and applies the newest "
+        "lcmt_iiwa_command from {command}, within the torque limit; waits with the brakes on "
+        "for the first command; SIGINT or SIGTERM stops it and saves the log. Exit 3: a safety "
+        "stop.",
     )
     p.add_argument("--scenario", required=True, help="built-in name or a .yaml file")
     add_bridge_options(p, "hardware_sim")

@@ -3,21 +3,11 @@ green ghost of the reference q_r, drawn from the URDF's visual geometry.
 
     write_animation("run.html", logs, plant_config)
 
-Drake's ``Meshcat`` records one frame per ``1 / fps`` s of the run (``MeshcatVisualizer``
-recording), and ``Meshcat.StaticHtml()`` writes the page: scene, animation and player in one
-file that opens without a network or a server. The run is replayed from its log, not
-simulated again, so the page shows exactly the run that was saved.
-
-The package's arms move with gravity along world -y; the page turns world +y up (Meshcat's
-+z) so that the arm hangs as it does in the simulation. What the page shows, fixed here:
-
-- the camera frames the run: the box of every shape of the arm and of the ghost over the run
-  (plus ``MARGIN``) fills ``FILL`` of the view's height, or of its width in a 5:4 window, the
-  floor grid ``FLOOR_GAP`` below its lowest point; Meshcat's world axes are hidden;
-- the ghost is the moving links only, every shape ``GHOST_PAD`` larger than the arm's and in
-  its own translucent green, so that it shows around the arm even where tracking is exact;
-- the Meshcat server Drake starts to build the scene is bound to localhost and says nothing
-  (its "listening" line is not printed): the output is the file.
+The run is replayed from its log (``MeshcatVisualizer`` recording, one frame per ``1 / fps``
+s; ``Meshcat.StaticHtml()``: one file that opens without a network). The page turns world +y
+up (the arms hang along world -y); the camera frames the run's box (``FILL``, ``MARGIN``,
+``FLOOR_GAP``); the ghost's shapes are ``GHOST_PAD`` larger than the arm's; Drake's Meshcat
+server is bound to localhost and silent.
 """
 
 import contextlib

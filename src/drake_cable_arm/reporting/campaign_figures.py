@@ -1,18 +1,7 @@
 """Figures of a campaign's rows, each with its caption (``captions.json`` beside them):
-
-- ``rmse_distribution``: the RMSE distribution per controller (box plot, per joint);
-- ``metrics_vs_<parameter>``: every error metric against each gridded or varied scalar
-  parameter, all controllers on one axes, the median and its interquartile band (a varied
-  parameter is binned into ``BINS`` equal-width bins);
-- ``rmse_grid`` (two grid paths): the median RMSE per controller and joint as heat maps on one
-  colour scale per joint across the controllers, so that they compare; a cell's significant
-  winner (``verdicts``: the paired test of the campaign's summary) is framed and starred on
-  its own panel;
-- ``winners_grid`` (two grid paths): per cell the significant winner, or "no significant
-  winner".
-
-Reads rows (dicts) and the campaign's controllers, vary and grid only. Axes are named with
-words and units (``parameter_labels``), never YAML paths.
+``rmse_distribution``, ``metrics_vs_<parameter>`` and, on a two-path grid, ``rmse_grid`` and
+``winners_grid``, as docs/campaigns.md lists them. Reads rows (dicts) and the campaign's
+controllers, vary and grid only; axes are named in words and units (``parameter_labels``).
 """
 
 import json

@@ -1,19 +1,9 @@
-"""The two panel layouts of a run figure and the one rule that picks its detail window.
-
-Overlaid (tracking, errors, H_hat, TDE error): one row per joint, every controller on it; a
-second column with the detail window where the curves lie on each other at full scale.
-
-Stacked (control inputs, sliding variables: signals that chatter, or whose manifolds differ
-per controller): one row per joint and controller, the rows of one joint on one shared scale,
-so that no controller is drawn over another; the detail column shows the chattering itself.
-
-The detail rule (``detail_window``), the same for every figure and every joint of it: a
-window of ``DETAIL_FRACTION`` of the run, but at most ``DETAIL_MAX_SAMPLES`` samples (so that
-single samples of chattering show) and at least ``DETAIL_MIN_SAMPLES``, centred on
-the sample where the controllers' curves (smoothed over ``SMOOTH_SAMPLES`` samples so that
-chatter does not choose it) differ most, the spread of each joint divided by that joint's
-range over the run and summed over the joints. With one controller: the sample where the
-curve varies most (largest running standard deviation).
+"""The two panel layouts of a run figure and the one rule that picks its detail window
+(docs/results.md): overlaid (one row per joint, every controller on it) and stacked (one row
+per joint and controller, the rows of one joint on one scale: signals that chatter or whose
+manifolds differ), each with a detail column; ``detail_window``: a window of
+``DETAIL_FRACTION`` of the run within [``DETAIL_MIN_SAMPLES``, ``DETAIL_MAX_SAMPLES``] samples
+where the smoothed (``SMOOTH_SAMPLES``) curves differ most (one curve: vary most).
 """
 
 import numpy as np

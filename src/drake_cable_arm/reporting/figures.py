@@ -1,15 +1,8 @@
-"""The paper's figures, redrawn from our runs, and the signals the paper does not plot.
-
-Simulation study: Figs. 1-6 (tracking, errors, control inputs, errors in the initial, peak and
-steady phases); emulated experiments: Figs. 8-11 and 12-14; for every scenario also the
-sliding variable s, the TDE estimate H_hat (eqs. 7-8) and its error H_true - H_hat. The
-layouts and the one detail-window rule are figure_panels'; every figure has a caption
-(``figure_caption``), kept beside the figures in ``<prefix>_captions.json``, and is redrawn
-only when what it is drawn from changed.
-
-A figure claims a paper figure in its title only when the scenario reproduces a paper result
-(``scenario.paper_table`` set); a phase window cut by a shortened run says so in the title.
-Formats: png (``dpi``), svg, pdf, written atomically (figure_style.save).
+"""The paper's figures, redrawn from our runs, and the signals the paper does not plot (the
+sliding variable s, the TDE estimate H_hat and its error), as docs/results.md lists them; the
+layouts and the detail rule are figure_panels'. Each figure's caption (``figure_caption``) is
+kept in ``<prefix>_captions.json``; a figure is redrawn only when what it is drawn from
+changed; it claims a paper figure only for a scenario with ``paper_table`` set.
 """
 
 import hashlib

@@ -1,16 +1,6 @@
-"""A study folder's ``index.html``: its tables, its figures with their captions, and links to
-the logs and the scenario that made them, in one page that opens from the folder (relative
-links, no network).
-
-Generic, so that every study writes one the same way (reproduce, campaign, tune, margin)::
-
-    write_index_page(folder, "reproduce: the paper's study",
-                     tables=[("Tables", markdown_text)],
-                     figures=[("figures/sim_fig1_tracking.png", "Joint angles ...")],
-                     links=[("cnftsm_sta log", "paper-simulation/cnftsm_sta.npz")])
-
-Tables are given as Markdown (the studies' own ``.md`` reports: headings, paragraphs, lists
-and pipe tables are rendered); figures and links as paths relative to ``folder``.
+"""A study folder's ``index.html`` (``write_index_page``): its tables (Markdown: headings,
+paragraphs, lists and pipe tables are rendered), its figures with their captions, and links
+to its files, in one page that opens from the folder (relative links, no network).
 """
 
 import html

@@ -1,12 +1,7 @@
-"""Tracking metrics of one run (``reporting.tables`` lays them out; ``reporting.paper`` holds the
-paper's printed numbers).
-
-Every metric is per joint and per controller, in degrees (errors) or N m (torques):
-error RMSE and maximum absolute error over each scenario window, the convergence time (the
-first time from which |e| stays below the scenario's threshold for its hold time, or to the end
-of the run when no hold is set), and two chattering indices of tau_m over the run: its RMS and
-its total variation sum |tau_k+1 - tau_k|. For a step reference (scenario.StepReference) also
-the settling time and the overshoot of each joint.
+"""Tracking metrics of one run, per joint, in degrees (errors) or N m (torques): error RMSE and
+maximum |e| over each window, the convergence time, the RMS and total variation of tau_m, and
+for a step reference the settling time and overshoot (docs/results.md; ``reporting.tables``
+lays them out).
 """
 
 import math

@@ -1,19 +1,14 @@
-"""A reproduce study's noise replicates as tables: each metric of each controller and joint over
-the runs of one scenario with sensor-noise seeds ``seed``, ``seed + 1``, ... (replicate 0 is
-the single run of every other table), as its median and the 95 % percentile bootstrap
-interval of that median (``statistics.bootstrap_ci``: 2000 resamples of the replicates with
-replacement, the 2.5th and 97.5th percentiles of their medians), beside the paper's number
-where the scenario's ``paper_table`` prints one.
+"""A reproduce study's noise replicates as tables (docs/results.md): each metric of each
+controller and joint over the runs of one scenario with sensor-noise seeds ``seed``, ``seed +
+1``, ... (replicate 0: the single run of every other table), as its median and the 95 %
+percentile bootstrap interval of that median (``statistics.bootstrap_ci``), beside the paper's
+number where the scenario's ``paper_table`` prints one.
 
-    <out>/<scenario>/replicates.csv   one row per controller, joint and metric: scenario,
-                                      controller, title, joint, metric, median, ci_low,
-                                      ci_high, n, min, max, paper
+    <out>/<scenario>/replicates.csv   one row per controller, joint and metric (COLUMNS)
     <out>/<scenario>/replicates.md    the same as a table of ``median [ci_low, ci_high]``
 
-A convergence that never happens is +inf and counted (the median may be inf); a metric a run
-does not define (NaN) is left out of n. Each interval is seeded from the scenario, controller,
-joint and metric only (``statistics.stream_seed``), so it does not depend on what else the
-study holds.
+A convergence that never happens is +inf and counted; a metric a run does not define (NaN) is
+left out of n. Each interval is seeded from the scenario, controller, joint and metric only.
 """
 
 import math

@@ -1,37 +1,7 @@
-"""Named stability verdicts of one run, decided from its logs, each with its evidence.
-
-A run that did not fail is more than "not diverged". From its tracking error e = q_ref - q and
-its commanded torque tau_m (and the torque limit tau_max, if any), four things are decided,
-each a pure function of arrays so that it can be checked on constructed signals:
-
-``growing``
-    The error's envelope still grows over the last two thirds of the run: split into
-    GROWTH_WINDOWS equal windows, the peak |e| of each, an exponential fitted through those
-    peaks (least squares on their logarithms) grows by more than GROWTH_FACTOR from the first
-    window to the last, on a joint whose last window's peak is at least GROWTH_FLOOR_DEG (a
-    good controller's error may vary by more than that factor while it stays far below any
-    concern). The first third is left out: it holds the start's transient. The evidence
-    states the factor, the fitted rate in 1/s and the first and last peaks.
-``limit_cycle``
-    A sustained oscillation: over the last third of the run, the linearly detrended error of a
-    joint swings through at least LIMIT_CYCLE_CYCLES full cycles of +-LIMIT_CYCLE_DEG (a
-    Schmitt trigger at those levels counts them, so noise riding on zero counts nothing), or
-    its torque through that many cycles of +-LIMIT_CYCLE_TAU_NM. Both are first averaged over
-    LIMIT_CYCLE_SMOOTH_S (a moving mean): the sample-to-sample chattering of a sliding mode
-    fed sensor noise (hundreds of Hz) is not a limit cycle; an oscillation below
-    1 / (2 LIMIT_CYCLE_SMOOTH_S) = 25 Hz keeps at least 64 % of its swing (a moving mean over T
-    passes sin(pi f T) / (pi f T) of a sine at f). The evidence states the
-    cycles' median amplitude (half peak-to-peak, of the averaged signal) and frequency.
-``saturated``
-    The torque limit engaged (|tau_m| >= tau_max) on more than SATURATED_SHARE of the samples
-    of one joint. Without a limit, never.
-``diverged``
-    The run failed (the loop's verified cause, ``loop.failure``): decided by the simulation,
-    not here; the evidence names the verified cause.
-
-A run's ``verdict`` is the first that holds of VERDICTS (diverged, growing, limit_cycle,
-saturated), else ``bounded``; ``verdicts`` lists every one that holds, so that a study can
-choose which count as failures (``studies.margin``: ``fail_on``).
+"""Named stability verdicts of one run, decided from its logs, each with its evidence: each a
+pure function of arrays (checked on constructed signals). docs/margin.md ("Stability
+verdicts") states each verdict, its threshold (the constants below) and its evidence; a run's
+``verdict`` is the first of VERDICTS that holds, ``verdicts`` every one that holds.
 """
 
 import math

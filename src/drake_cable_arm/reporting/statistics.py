@@ -1,16 +1,8 @@
-"""Uncertainty of many-run answers: seeded bootstrap intervals, paired Wilcoxon signed-rank tests
-between controllers run on the same samples (common random numbers), Holm's adjustment and the
-verdicts they allow.
-
-    from drake_cable_arm.reporting.statistics import describe, paired_comparisons
-
-    describe([1.2, 1.3, 1.1], seed=7)     # n, median [95 % CI], mean [95 % CI], p5, p95, worst
-    table = paired_comparisons(rows, ["rmse_deg_w0_sum"], seed=7)   # one row per metric and pair
-
-A diverged run has no finite error: in a paired comparison it ranks worst (its value is +inf, so
-a - b is +inf when only a diverged, -inf when only b did, 0 when both did, and the signed-rank
-test sees the largest rank); ``describe`` summarises the finite values only and counts the
-others as ``diverged``.
+"""Uncertainty of many-run answers (docs/campaigns.md, "Statistics"): seeded bootstrap
+intervals, paired Wilcoxon signed-rank tests between controllers run on the same samples,
+Holm's adjustment and the verdicts they allow. A diverged run ranks worst in a paired
+comparison (its value is +inf); ``describe`` summarises the finite values only and counts
+the others as ``diverged``.
 """
 
 import hashlib

@@ -1,17 +1,8 @@
 """What every study's written answer is made of, built once; each study kind keeps only what
-it says.
-
-- ``Summary``: a Markdown document (summary.md, comparison.md): its title and what was run,
-  sections, paragraphs, tables from rows of dicts (``tables.rows_to_markdown``) or of cells,
-  bullets and the failed runs by verified cause.
-- ``paired_rows`` and ``power_note``: the paired tests as a reader sees them (a campaign's and
-  a tune study's alike).
-- ``described`` and ``summary_table``: per group (a grid point, a controller, an arm) and
-  metric, ``statistics.describe`` of the runs that did not diverge (summary.csv's rows), and
-  ``median_cell``, a median with its interval as a reader sees it.
-- ``write_outputs``: a folder's files written together (``files.write_together``), summary.md
-  last so that a folder holding it is complete (``write_compared``: a comparison's). Figures
-  are saved one by one, in a format at a dpi, by ``figure_style.save``.
+it says: ``Summary`` (a Markdown document), ``paired_rows`` and ``power_note`` (the paired
+tests as a reader sees them), ``described``, ``summary_table`` and ``median_cell`` (per group
+and metric, ``statistics.describe``), ``write_outputs`` (a folder's files written together,
+summary.md last).
 """
 
 import os

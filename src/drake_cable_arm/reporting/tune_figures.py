@@ -1,14 +1,6 @@
-"""The figures of a tune (``plot_tune``), each png at ``DPI`` with its legend outside the axes
-kept whole (``figure_style.save(tight=True)``):
-
-- ``objective.png``: the objective of every simulated candidate per generation, the best so
-  far and the start;
-- ``convergence.png``: per CMA-ES run the best and median objective and the step size per
-  generation (``studies.tune.search``'s records);
-- ``errors.png``: the tracking errors with the start and the tuned gains (where the tune kept
-  their traces).
-
-Reads the tune's result only: its controller, scenario, history, records and traces.
+"""The figures of a tune (``plot_tune``; docs/tuning.md): ``objective.png``,
+``convergence.png`` and ``errors.png``, each png at ``DPI`` with its legend outside the axes
+kept whole (``figure_style.save(tight=True)``). Reads the tune's result only.
 """
 
 import math
