@@ -164,32 +164,25 @@ def run_study(args, load, run_study_spec) -> int:
 
 def engine_of(args):
     """(workers, scheduler) of ``add_engine_options``: the worker count (None: one per CPU)
-    and the Dask scheduler (None: local processes); ConfigError naming the option for a
-    worker count below 1 or a timeout that is not a positive number of seconds."""
-    if args.workers is not None and args.workers < 1:
-        from ..errors import ConfigError
+    and the Dask scheduler at ``--scheduler`` with its ``--scheduler-timeout`` (None: local
+    processes), probed; ConfigError naming the option for a worker count below 1 or a
+    timeout that is not a positive number of seconds."""
+    from ..errors import ConfigError
 
+    if args.workers is not None and args.workers < 1:
         raise ConfigError(
             f"--workers {args.workers} is not allowed: must be >= 1", path="--workers"
         )
-    return args.workers, scheduler_of(args)
-
-
-def scheduler_of(args):
-    """The ``--scheduler`` address with its ``--scheduler-timeout`` (None: local processes);
-    ConfigError naming the option for a timeout that is not a positive number of seconds."""
     timeout = getattr(args, "scheduler_timeout", 30.0)
     if not (isinstance(timeout, (int, float)) and 0 < timeout <= 3600):
-        from ..errors import ConfigError
-
         raise ConfigError(
             f"--scheduler-timeout {timeout!r} is not allowed: give seconds in (0, 3600]",
             path="--scheduler-timeout",
         )
     if args.scheduler is None:
-        return None
+        return args.workers, None
     from ..studies.execution_dask import Scheduler
 
     scheduler = Scheduler(args.scheduler, float(timeout))  # the address's form, at once
     scheduler.probe()  # something must listen there: checked before a study claims its folder
-    return scheduler
+    return args.workers, scheduler

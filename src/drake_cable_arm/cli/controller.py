@@ -61,21 +61,14 @@ def run(args) -> int:
     scenario, n, label = run.scenario, run.num_joints, run.gains_source
     tau_max, source = torque_limit_of(args, run, allow_none=False)
     controller = MakeController(run)
-    given = {
-        field: None if text is None else per_joint(parse_joint_values(text, field), n, field)
-        for field, text in (
-            ("--rejoin-speed", args.rejoin_speed),
-            ("--rejoin-accel", args.rejoin_accel),
-        )
-    }
-    rejoin = rejoin_limits(
-        ReferenceSampler(scenario.reference, n),
-        scenario.duration,
-        n,
-        urdf_velocity_limits(scenario.plant.urdf),
-        given["--rejoin-speed"],
-        given["--rejoin-accel"],
+    options = (("--rejoin-speed", args.rejoin_speed), ("--rejoin-accel", args.rejoin_accel))
+    speed, accel = (
+        None if text is None else per_joint(parse_joint_values(text, field), n, field)
+        for field, text in options
     )
+    limits = urdf_velocity_limits(scenario.plant.urdf)
+    sampler = ReferenceSampler(scenario.reference, n)
+    rejoin = rejoin_limits(sampler, scenario.duration, n, limits, speed, accel)
     bus = open_bus(args)
     node = ControllerNode(
         scenario,

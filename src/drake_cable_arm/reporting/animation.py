@@ -10,7 +10,6 @@ up (the arms hang along world -y); the camera frames the run's box (``FILL``, ``
 server is bound to localhost and silent.
 """
 
-import contextlib
 import logging
 import math
 import xml.etree.ElementTree as ET
@@ -99,25 +98,6 @@ def _ghost_urdf(text):
     return ET.tostring(root, encoding="unicode")
 
 
-@contextlib.contextmanager
-def _quiet_drake():
-    """Drake's log (pydrake forwards it to Python's ``drake`` logger) at warnings only: the
-    Meshcat constructor's "listening for connections" line is not printed."""
-    logger = logging.getLogger("drake")
-    level = logger.level
-    logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
-    try:
-        yield
-    finally:
-        logger.setLevel(level)
-
-
-def new_meshcat():
-    """A Meshcat to build a page in: bound to localhost, no stats plot, and silent."""
-    with _quiet_drake():
-        return Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
-
-
 def build_viewer(urdf="", payload_mass=0.0, meshcat=None):
     """(diagram, plant, meshcat, visualizer, arm instance, ghost instance) of the scene."""
     urdf = urdf or default_urdf_path()
@@ -133,8 +113,14 @@ def build_viewer(urdf="", payload_mass=0.0, meshcat=None):
         offset = frame.GetFixedPoseInBodyFrame()
         plant.RegisterVisualGeometry(frame.body(), offset, Sphere(0.03), "payload", PAYLOAD_RGBA)
     plant.Finalize()
-    if meshcat is None:
-        meshcat = new_meshcat()
+    if meshcat is None:  # bound to localhost, no stats plot, its "listening" line unsaid
+        logger = logging.getLogger("drake")  # (pydrake forwards Drake's log to it)
+        level = logger.level
+        logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
+        try:
+            meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+        finally:
+            logger.setLevel(level)
     params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1.0 / DEFAULT_FPS)
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     diagram = builder.Build()

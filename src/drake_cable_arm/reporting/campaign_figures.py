@@ -46,12 +46,8 @@ def _ok(rows, c, key):
     ]
 
 
-def _windows(campaign):
-    return campaign.scenario.metrics.windows
-
-
 def _window(campaign):
-    start, end = _windows(campaign)[0]
+    start, end = campaign.scenario.metrics.windows[0]
     return f"{start:g}-{end:g} s"
 
 
@@ -168,7 +164,7 @@ def _plot_metric_lines(plt, campaign, rows, p, folder, fmt, dpi):
             ax.plot(xs, med, "o-", ms=3, color=_color(c), label=_title(c))
             ax.fill_between(xs, lo, hi, color=_color(c), alpha=0.18, lw=0)
         ax.set_xlabel(parameter_label(p), fontsize=8)
-        ax.set_ylabel(metric_label(m, _windows(campaign)), fontsize=8)
+        ax.set_ylabel(metric_label(m, campaign.scenario.metrics.windows), fontsize=8)
         ax.grid(alpha=0.3)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{campaign.name}: error metrics against {parameter_label(p)}", fontsize=9)
@@ -218,6 +214,15 @@ def cell_winners(paired, grid_paths, controllers):
     return out
 
 
+def _grid_axes(ax, campaign, tick_size):
+    """The grid's values as ticks and its two parameters as the axes' names."""
+    (p0, v0), (p1, v1) = campaign.grid.items()
+    ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=tick_size)
+    ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=tick_size)
+    ax.set_xlabel(parameter_label(p1), fontsize=8)
+    ax.set_ylabel(parameter_label(p0), fontsize=8)
+
+
 def _grid_values(campaign, rows, c, key):
     (p0, v0), (p1, v1) = campaign.grid.items()
     return np.array(
@@ -257,10 +262,7 @@ def _plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
                 if won:
                     ax.add_patch(plt.Rectangle((y - 0.48, x - 0.48), 0.96, 0.96, fill=False,
                                                ec="red", lw=1.6))  # fmt: skip
-            ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=7)
-            ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=7)
-            ax.set_xlabel(parameter_label(p1), fontsize=8)
-            ax.set_ylabel(parameter_label(p0), fontsize=8)
+            _grid_axes(ax, campaign, 7)
             ax.set_title(f"{_title(c, 40)}: joint {j}", fontsize=8)
         fig.colorbar(im, ax=list(axes[a]), fraction=0.03, label=f"median RMSE j{j} (deg)")
     fig.suptitle(f"{campaign.name}: median RMSE over {_window(campaign)}", fontsize=9)
@@ -312,10 +314,7 @@ def _plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
             ax.text(b, a, label, ha="center", va="center", fontsize=7)
     ax.set_xlim(-0.5, len(v1) - 0.5)
     ax.set_ylim(-0.5, len(v0) - 0.5)
-    ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=8)
-    ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=8)
-    ax.set_xlabel(parameter_label(p1), fontsize=8)
-    ax.set_ylabel(parameter_label(p0), fontsize=8)
+    _grid_axes(ax, campaign, 8)
     ax.set_title(f"{campaign.name}: significantly lowest RMSE, {_window(campaign)}", fontsize=9)
     path = os.path.join(folder, f"winners_grid.{fmt}")
     _save(fig, path, fmt, dpi)

@@ -9,6 +9,7 @@ where the smoothed (``SMOOTH_SAMPLES``) curves differ most (one curve: vary most
 import numpy as np
 
 from .figure_style import REFERENCE_STYLE
+from .metrics import window_mask
 
 DETAIL_FRACTION = 0.02
 DETAIL_MIN_SAMPLES = 50
@@ -66,7 +67,7 @@ def draw_overlaid(fig, t, mask, data, styles, first, kind, window):
             ax.tick_params(labelbottom=False)
         if detail:
             sub = fig.add_subplot(grid[i, 1])
-            sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+            sel = window_mask(t, *window)
             if kind == "tracking":
                 sub.plot(t[sel], np.rad2deg(first["q_ref"][sel, i]), **REFERENCE_STYLE)
             for name, (y, _) in data.items():
@@ -99,15 +100,14 @@ def draw_stacked(fig, t, mask, data, styles, n, window):
             main.append(ax)
             if detail:
                 sub = fig.add_subplot(grid[r, 1])
-                sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+                sel = window_mask(t, *window)
                 sub.plot(t[sel], y[sel, i], color=color, lw=0.8, marker=".", ms=1.5)
                 _mark_detail(sub, ax, window, last=r == rows - 1, titled=r == 0)
                 details.append(sub)
         group = main[i * len(names) :]
         _share_y(group, data, names, i, mask)
         if detail:
-            _share_y(details[i * len(names) :], data, names, i, (t >= window[0] - 1e-9)
-                     & (t <= window[1] + 1e-9))  # fmt: skip
+            _share_y(details[i * len(names) :], data, names, i, window_mask(t, *window))
     return main
 
 

@@ -26,7 +26,7 @@ from .figure_style import (
     plt,
     save,
 )
-from .metrics import clip_windows
+from .metrics import clip_windows, window_mask
 
 TITLES = {
     "tracking": "trajectory tracking",
@@ -136,11 +136,7 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi
         return None
     first = runs[next(iter(data))]
     t, n = first["t"], first["q"].shape[1]
-    mask = (
-        np.ones_like(t, dtype=bool)
-        if window is None
-        else ((t >= window[0] - 1e-9) & (t <= window[1] + 1e-9))
-    )
+    mask = np.ones_like(t, dtype=bool) if window is None else window_mask(t, *window)
     styles = controller_styles(list(data), {**CONTROLLERS, **(specs or {})})
     detail = figure_detail(kind, runs) if window is None else None
     stacked = kind in STACKED
@@ -229,7 +225,8 @@ def scenario_figures(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, spe
     check_format(fmt, dpi)
     os.makedirs(out_dir, exist_ok=True)
     run_duration = float(next(iter(runs.values()))["t"][-1])
-    previous = _read_captions(captions_path(scenario, out_dir))
+    written = _captions_text(scenario, out_dir)
+    previous = _read_captions(written)
     entries = []
     for spec in scenario.figures:
         window = None
@@ -253,7 +250,7 @@ def scenario_figures(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, spe
                             title=title, caption=caption, key=key, drawn=drawn))  # fmt: skip
     record = [{k: e[k] for k in ("file", "kind", "title", "caption", "key")} for e in entries]
     text = json.dumps({"scenario": scenario.name, "figures": record}, indent=1)
-    if _captions_text(scenario, out_dir) != text:  # unchanged: the file is left as it is
+    if written != text:  # unchanged: the file is left as it is
         atomic_write(captions_path(scenario, out_dir), lambda f: f.write(text))
     return entries
 
@@ -265,10 +262,11 @@ def _captions_text(scenario, out_dir):
         return None
 
 
-def _read_captions(path):
+def _read_captions(text):
+    """{file: entry} of a captions file's ``text`` ({} for none, or a damaged one)."""
     try:
-        return {e["file"]: e for e in json.loads(read_regular(path, "captions"))["figures"]}
-    except (OSError, ValueError, KeyError, TypeError):
+        return {e["file"]: e for e in json.loads(text)["figures"]}
+    except (ValueError, KeyError, TypeError):
         return {}
 
 

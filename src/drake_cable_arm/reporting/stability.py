@@ -64,12 +64,6 @@ def _as_2d(x):
     return x.reshape(-1, 1) if x.ndim == 1 else x
 
 
-def last_third(t):
-    """The index mask of the last third of the run's time span."""
-    t = np.asarray(t, dtype=float)
-    return t >= t[0] + 2.0 * (t[-1] - t[0]) / 3.0 - 1e-12
-
-
 def growth(t, error_deg):
     """The growth of each joint's error envelope over the last two thirds of the run: the
     span split into GROWTH_WINDOWS equal windows, the envelope the peak |e| of each, and a
@@ -164,7 +158,7 @@ def judge(t, error, tau, tau_max=None, failure="", failed_at=math.nan):
             f"(> {GROWTH_FACTOR:g}; fitted {rate[j]:.3g} 1/s, peaks {envelope[0, j]:.3g} to "
             f"{end[j]:.3g} deg)"
         )
-    last = last_third(t)
+    last = t >= t[0] + 2.0 * (t[-1] - t[0]) / 3.0 - 1e-12  # the last third of the run
     found_cycles = []  # (error first, amplitude, evidence)
     for what, signal, level, unit in (
         ("error", e, LIMIT_CYCLE_DEG, "deg"),

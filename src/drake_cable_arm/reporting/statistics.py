@@ -86,12 +86,17 @@ def describe(values, seed, diverged=0):
     return out
 
 
+def _differences(a, b):
+    """a - b, 0 where both diverged (inf - inf: a tie)."""
+    with np.errstate(invalid="ignore"):
+        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    return np.where(np.isnan(d), 0.0, d)
+
+
 def signed_rank_p(a, b):
     """Two-sided p-value of ``scipy.stats.wilcoxon(a, b)`` with its defaults; 1.0 when every
     difference is zero (nothing to rank: no evidence of a difference)."""
-    with np.errstate(invalid="ignore"):
-        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    d = np.where(np.isnan(d), 0.0, d)  # both diverged (inf - inf): a tie
+    d = _differences(a, b)
     if d.size == 0:
         return math.nan
     if not np.any(d != 0):
@@ -135,9 +140,7 @@ def paired_rows(rows, metric, a, b, seed, key="sample"):
     both = sorted(set(xa) & set(xb))
     va = np.array([xa[k] for k in both], dtype=float)
     vb = np.array([xb[k] for k in both], dtype=float)
-    with np.errstate(invalid="ignore"):
-        d = va - vb
-    d = np.where(np.isnan(d), 0.0, d)
+    d = _differences(va, vb)
     low, high = bootstrap_ci(d, np.median, stream_seed(seed, metric, a, b))
     return {
         "metric": metric,
@@ -151,14 +154,6 @@ def paired_rows(rows, metric, a, b, seed, key="sample"):
         "p_holm": math.nan,
         "verdict": "none",
     }
-
-
-def adjust(table, alpha=ALPHA):
-    """Fills ``p_holm`` (over every row of ``table``) and ``verdict``; returns ``table``."""
-    for row, p in zip(table, holm([r["p_value"] for r in table])):
-        row["p_holm"] = p
-        row["verdict"] = verdict(row["median_diff"], p, row["a"], row["b"], alpha)
-    return table
 
 
 def paired_comparisons(rows, metrics, seed, controllers=None, group=(), key="sample"):
@@ -189,7 +184,10 @@ def paired_comparisons(rows, metrics, seed, controllers=None, group=(), key="sam
                     row.update(paired_rows(mine, m, a, b, stream_seed(seed, *point), key))
                     if row["n"]:
                         table.append(row)
-    return adjust(table)
+    for row, p in zip(table, holm([r["p_value"] for r in table])):  # Holm over every row
+        row["p_holm"] = p
+        row["verdict"] = verdict(row["median_diff"], p, row["a"], row["b"])
+    return table
 
 
 def _sortable(point):
