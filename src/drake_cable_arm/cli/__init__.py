@@ -136,12 +136,10 @@ def _main(argv):
                 file=sys.stderr,
             )
             return err.exit_code
-        if isinstance(err, (ConfigError, SimulationDiverged, OutputError)):
-            print(f"drake-cable-arm: error: {' '.join(str(err).split())}", file=sys.stderr)
-            return 2
-        if isinstance(err, RunStopped):
-            print(f"drake-cable-arm: stopped: {' '.join(str(err).split())}", file=sys.stderr)
-            return 3
+        if isinstance(err, (ConfigError, SimulationDiverged, OutputError, RunStopped)):
+            word, code = ("stopped", 3) if isinstance(err, RunStopped) else ("error", 2)
+            print(f"drake-cable-arm: {word}: {' '.join(str(err).split())}", file=sys.stderr)
+            return code
         if isinstance(err, KeyboardInterrupt):
             print("drake-cable-arm: interrupted by SIGINT", file=sys.stderr)
             return 130

@@ -29,8 +29,7 @@ def _color(c):
 
 
 def _title(c, width=None):
-    """The controller's name in a figure: its title (``figure_style.controller_styles``),
-    wrapped to ``width`` characters where a tick label or a cell must stay narrow."""
+    """The controller's title, wrapped to ``width`` characters (a narrow tick label, a cell)."""
     title = controller_styles([c])[c][0]
     return textwrap.fill(title, width) if width else title
 

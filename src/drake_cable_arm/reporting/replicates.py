@@ -40,6 +40,7 @@ INTERVAL = (
     "replicates]"
 )
 _IDENTITY = ("scenario", "controller", "title", "joint")
+_STATISTICS = COLUMNS[5:11]  # median, ci_low, ci_high, n, min, max
 
 
 def summarise(values, *labels):
@@ -47,19 +48,12 @@ def summarise(values, *labels):
     interval a percentile bootstrap of the median seeded by ``stream_seed(0, *labels)``."""
     x = np.asarray([v for v in values if not math.isnan(v)], dtype=float)
     if x.size == 0:
-        return dict(median=math.nan, ci_low=math.nan, ci_high=math.nan, n=0, min=math.nan,
-                    max=math.nan)  # fmt: skip
+        return dict(zip(_STATISTICS, [math.nan] * 3 + [0] + [math.nan] * 2, strict=True))
     low, high = bootstrap_ci(x, np.median, stream_seed(0, *labels))
     if x.size == 1:  # one run: the interval is that run's number
         low = high = float(x[0])
-    return dict(
-        median=float(np.median(x)),
-        ci_low=low,
-        ci_high=high,
-        n=int(x.size),
-        min=float(np.min(x)),
-        max=float(np.max(x)),
-    )
+    found = [float(np.median(x)), low, high, int(x.size), float(np.min(x)), float(np.max(x))]
+    return dict(zip(_STATISTICS, found, strict=True))
 
 
 def replicate_metric_rows(scenario, replicates, titles=None, first=None):

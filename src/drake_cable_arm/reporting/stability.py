@@ -48,15 +48,9 @@ class Verdict:
 
     def columns(self):
         """The row columns (COLUMNS) of this verdict."""
-        return {
-            "verdict": self.name,
-            "verdicts": " ".join(self.names),
-            "verdict_evidence": self.evidence,
-            "growth_ratio": float(self.growth_ratio),
-            "cycle_deg": float(self.cycle_deg),
-            "cycle_hz": float(self.cycle_hz),
-            "saturated_share": float(self.saturated_share),
-        }
+        words = {"verdict": self.name, "verdicts": " ".join(self.names)}
+        words["verdict_evidence"] = self.evidence
+        return {**words, **{k: float(getattr(self, k)) for k in COLUMNS[3:]}}
 
 
 def _as_2d(x):
