@@ -118,17 +118,12 @@ def paper_table2_rows(runs, titles=None):
         if r.controller not in PAPER_TABLE2["rmse"]:
             continue
         for i in range(min(2, r.rmse_deg.shape[1])):
-            rows.append(
-                {
-                    "controller": r.controller,
-                    "title": title_of(r.controller, titles),
-                    "joint": i + 1,
-                    "rmse_deg_ours": float(r.rmse_deg[0, i]),
-                    "rmse_deg_paper": paper_number("table2", "rmse", r.controller, i + 1),
-                    "max_deg_ours": float(r.max_deg[0, i]),
-                    "max_deg_paper": paper_number("table2", "max", r.controller, i + 1),
-                }
-            )
+            row = {"controller": r.controller, "title": title_of(r.controller, titles)}
+            row["joint"] = i + 1
+            for kind in ("rmse", "max"):
+                row[f"{kind}_deg_ours"] = float(getattr(r, f"{kind}_deg")[0, i])
+                row[f"{kind}_deg_paper"] = paper_number("table2", kind, r.controller, i + 1)
+            rows.append(row)
     return rows
 
 
@@ -142,17 +137,13 @@ def payload_change_rows(runs_without, runs_with, titles=None):
             continue
         b = base[r.controller]
         for i in range(r.rmse_deg.shape[1]):
-            row = {
-                "controller": r.controller,
-                "title": title_of(r.controller, titles),
-                "joint": i + 1,
-                "rmse_deg_without": float(b.rmse_deg[0, i]),
-                "rmse_deg_with": float(r.rmse_deg[0, i]),
-                "rmse_change_pct_ours": float(100 * (r.rmse_deg[0, i] / b.rmse_deg[0, i] - 1)),
-                "max_deg_without": float(b.max_deg[0, i]),
-                "max_deg_with": float(r.max_deg[0, i]),
-                "max_change_pct_ours": float(100 * (r.max_deg[0, i] / b.max_deg[0, i] - 1)),
-            }
+            row = {"controller": r.controller, "title": title_of(r.controller, titles)}
+            row["joint"] = i + 1
+            for kind in ("rmse", "max"):
+                without, with_ = (getattr(x, f"{kind}_deg")[0, i] for x in (b, r))
+                row[f"{kind}_deg_without"] = float(without)
+                row[f"{kind}_deg_with"] = float(with_)
+                row[f"{kind}_change_pct_ours"] = float(100 * (with_ / without - 1))
             for kind in ("rmse", "max"):
                 row[f"{kind}_change_pct_paper"] = paper_number("table3", kind, r.controller, i + 1)
             rows.append(row)
