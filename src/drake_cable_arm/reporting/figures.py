@@ -109,22 +109,16 @@ def figure_data(kind, runs):
     return {name: d for name, d in data.items() if d is not None}
 
 
-def figure_detail(kind, runs, window=None):
+def figure_detail(kind, runs):
     """The detail window [lo, hi] of ``kind`` (the rule of figure_panels), or None."""
     data = figure_data(kind, runs)
-    if kind not in WITH_DETAIL or not data:
+    if kind not in WITH_DETAIL or not data or (len(data) < 2 and kind not in STACKED):
         return None
     first = runs[next(iter(data))]
-    t, n = first["t"], first["q"].shape[1]
-    if len(data) < 2 and kind not in STACKED:
-        return None
-    curves = []
-    for i in range(n):
-        joint = [y[:, i] for y, _ in data.values()]
-        if kind == "tracking":
-            joint.append(np.rad2deg(first["q_ref"][:, i]))
-        curves.append(joint)
-    return detail_window(t, curves)
+    reference = [np.rad2deg(first["q_ref"])] if kind == "tracking" else []  # drawn with them
+    joints = range(first["q"].shape[1])
+    curves = [[y[:, i] for y, _ in data.values()] + [r[:, i] for r in reference] for i in joints]
+    return detail_window(first["t"], curves)
 
 
 def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi=None):
