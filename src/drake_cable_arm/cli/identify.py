@@ -4,11 +4,7 @@ from .arguments import jobs, positive
 
 
 def add_parser(sub, name, common):
-    from ..identify import (
-        DEFAULT_HOLDOUT,
-        DEFAULT_SEGMENT_S,
-        DEFAULT_VALIDATION_SEGMENT_S,
-    )
+    from ..identify import DEFAULT_HOLDOUT, DEFAULT_SEGMENT_S, DEFAULT_VALIDATION_SEGMENT_S
     from ..identify.parameters import FITTABLE
 
     p = sub.add_parser(
@@ -34,20 +30,12 @@ def add_parser(sub, name, common):
     p.add_argument(
         "--workers", type=jobs, default=1, help="worker processes for the segments (default 1)"
     )
-    p.add_argument(
-        "--segment",
-        type=positive,
-        default=DEFAULT_SEGMENT_S,
-        metavar="SECONDS",
-        help=f"length of one shooting segment (default {DEFAULT_SEGMENT_S:g} s)",
-    )
-    p.add_argument(
-        "--validation-segment",
-        type=positive,
-        default=DEFAULT_VALIDATION_SEGMENT_S,
-        metavar="SECONDS",
-        help=f"length of one held-out segment (default {DEFAULT_VALIDATION_SEGMENT_S:g} s)",
-    )
+    for option, what, default in (
+        ("--segment", "shooting", DEFAULT_SEGMENT_S),
+        ("--validation-segment", "held-out", DEFAULT_VALIDATION_SEGMENT_S),
+    ):
+        text = f"length of one {what} segment (default {default:g} s)"
+        p.add_argument(option, type=positive, default=default, metavar="SECONDS", help=text)
     p.add_argument(
         "--holdout",
         type=float,

@@ -80,9 +80,8 @@ def scenario_errors(ref, controllers):
 def run(args) -> int:
     from ..controllers import controller_spec, registered
 
-    if args.controller:
-        for c in args.controller:
-            controller_spec(c)
+    for c in args.controller or ():
+        controller_spec(c)
     controllers = args.controller or list(registered())
     status = 0
     out = []
