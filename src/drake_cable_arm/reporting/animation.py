@@ -3,24 +3,13 @@ green ghost of the reference q_r, drawn from the URDF's visual geometry.
 
     write_animation("run.html", logs, plant_config)
 
-Drake's ``Meshcat`` records one frame per ``1 / fps`` s of the run (``MeshcatVisualizer``
-recording), and ``Meshcat.StaticHtml()`` writes the page: scene, animation and player in one
-file that opens without a network or a server. The run is replayed from its log, not
-simulated again, so the page shows exactly the run that was saved.
-
-The package's arms move with gravity along world -y; the page turns world +y up (Meshcat's
-+z) so that the arm hangs as it does in the simulation. What the page shows, fixed here:
-
-- the camera frames the run: the box of every shape of the arm and of the ghost over the run
-  (plus ``MARGIN``) fills ``FILL`` of the view's height, or of its width in a 5:4 window, the
-  floor grid ``FLOOR_GAP`` below its lowest point; Meshcat's world axes are hidden;
-- the ghost is the moving links only, every shape ``GHOST_PAD`` larger than the arm's and in
-  its own translucent green, so that it shows around the arm even where tracking is exact;
-- the Meshcat server Drake starts to build the scene is bound to localhost and says nothing
-  (its "listening" line is not printed): the output is the file.
+The run is replayed from its log (``MeshcatVisualizer`` recording, one frame per ``1 / fps``
+s; ``Meshcat.StaticHtml()``: one file that opens without a network). The page turns world +y
+up (the arms hang along world -y); the camera frames the run's box (``FILL``, ``MARGIN``,
+``FLOOR_GAP``); the ghost's shapes are ``GHOST_PAD`` larger than the arm's; Drake's Meshcat
+server is bound to localhost and silent.
 """
 
-import contextlib
 import logging
 import math
 import xml.etree.ElementTree as ET
@@ -109,25 +98,6 @@ def _ghost_urdf(text):
     return ET.tostring(root, encoding="unicode")
 
 
-@contextlib.contextmanager
-def _quiet_drake():
-    """Drake's log (pydrake forwards it to Python's ``drake`` logger) at warnings only: the
-    Meshcat constructor's "listening for connections" line is not printed."""
-    logger = logging.getLogger("drake")
-    level = logger.level
-    logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
-    try:
-        yield
-    finally:
-        logger.setLevel(level)
-
-
-def new_meshcat():
-    """A Meshcat to build a page in: bound to localhost, no stats plot, and silent."""
-    with _quiet_drake():
-        return Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
-
-
 def build_viewer(urdf="", payload_mass=0.0, meshcat=None):
     """(diagram, plant, meshcat, visualizer, arm instance, ghost instance) of the scene."""
     urdf = urdf or default_urdf_path()
@@ -143,8 +113,14 @@ def build_viewer(urdf="", payload_mass=0.0, meshcat=None):
         offset = frame.GetFixedPoseInBodyFrame()
         plant.RegisterVisualGeometry(frame.body(), offset, Sphere(0.03), "payload", PAYLOAD_RGBA)
     plant.Finalize()
-    if meshcat is None:
-        meshcat = new_meshcat()
+    if meshcat is None:  # bound to localhost, no stats plot, its "listening" line unsaid
+        logger = logging.getLogger("drake")  # (pydrake forwards Drake's log to it)
+        level = logger.level
+        logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
+        try:
+            meshcat = Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+        finally:
+            logger.setLevel(level)
     params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1.0 / DEFAULT_FPS)
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     diagram = builder.Build()

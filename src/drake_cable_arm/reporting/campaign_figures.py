@@ -1,18 +1,7 @@
 """Figures of a campaign's rows, each with its caption (``captions.json`` beside them):
-
-- ``rmse_distribution``: the RMSE distribution per controller (box plot, per joint);
-- ``metrics_vs_<parameter>``: every error metric against each gridded or varied scalar
-  parameter, all controllers on one axes, the median and its interquartile band (a varied
-  parameter is binned into ``BINS`` equal-width bins);
-- ``rmse_grid`` (two grid paths): the median RMSE per controller and joint as heat maps on one
-  colour scale per joint across the controllers, so that they compare; a cell's significant
-  winner (``verdicts``: the paired test of the campaign's summary) is framed and starred on
-  its own panel;
-- ``winners_grid`` (two grid paths): per cell the significant winner, or "no significant
-  winner".
-
-Reads rows (dicts) and the campaign's controllers, vary and grid only. Axes are named with
-words and units (``parameter_labels``), never YAML paths.
+``rmse_distribution``, ``metrics_vs_<parameter>`` and, on a two-path grid, ``rmse_grid`` and
+``winners_grid``, as docs/campaigns.md lists them. Reads rows (dicts) and the campaign's
+controllers, vary and grid only; axes are named in words and units (``parameter_labels``).
 """
 
 import json
@@ -40,8 +29,7 @@ def _color(c):
 
 
 def _title(c, width=None):
-    """The controller's name in a figure: its title (``figure_style.controller_styles``),
-    wrapped to ``width`` characters where a tick label or a cell must stay narrow."""
+    """The controller's title, wrapped to ``width`` characters (a narrow tick label, a cell)."""
     title = controller_styles([c])[c][0]
     return textwrap.fill(title, width) if width else title
 
@@ -57,12 +45,8 @@ def _ok(rows, c, key):
     ]
 
 
-def _windows(campaign):
-    return campaign.scenario.metrics.windows
-
-
 def _window(campaign):
-    start, end = _windows(campaign)[0]
+    start, end = campaign.scenario.metrics.windows[0]
     return f"{start:g}-{end:g} s"
 
 
@@ -179,7 +163,7 @@ def _plot_metric_lines(plt, campaign, rows, p, folder, fmt, dpi):
             ax.plot(xs, med, "o-", ms=3, color=_color(c), label=_title(c))
             ax.fill_between(xs, lo, hi, color=_color(c), alpha=0.18, lw=0)
         ax.set_xlabel(parameter_label(p), fontsize=8)
-        ax.set_ylabel(metric_label(m, _windows(campaign)), fontsize=8)
+        ax.set_ylabel(metric_label(m, campaign.scenario.metrics.windows), fontsize=8)
         ax.grid(alpha=0.3)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{campaign.name}: error metrics against {parameter_label(p)}", fontsize=9)
@@ -229,6 +213,15 @@ def cell_winners(paired, grid_paths, controllers):
     return out
 
 
+def _grid_axes(ax, campaign, tick_size):
+    """The grid's values as ticks and its two parameters as the axes' names."""
+    (p0, v0), (p1, v1) = campaign.grid.items()
+    ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=tick_size)
+    ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=tick_size)
+    ax.set_xlabel(parameter_label(p1), fontsize=8)
+    ax.set_ylabel(parameter_label(p0), fontsize=8)
+
+
 def _grid_values(campaign, rows, c, key):
     (p0, v0), (p1, v1) = campaign.grid.items()
     return np.array(
@@ -268,10 +261,7 @@ def _plot_grid(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
                 if won:
                     ax.add_patch(plt.Rectangle((y - 0.48, x - 0.48), 0.96, 0.96, fill=False,
                                                ec="red", lw=1.6))  # fmt: skip
-            ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=7)
-            ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=7)
-            ax.set_xlabel(parameter_label(p1), fontsize=8)
-            ax.set_ylabel(parameter_label(p0), fontsize=8)
+            _grid_axes(ax, campaign, 7)
             ax.set_title(f"{_title(c, 40)}: joint {j}", fontsize=8)
         fig.colorbar(im, ax=list(axes[a]), fraction=0.03, label=f"median RMSE j{j} (deg)")
     fig.suptitle(f"{campaign.name}: median RMSE over {_window(campaign)}", fontsize=9)
@@ -323,10 +313,7 @@ def _plot_winners(plt, campaign, rows, joints, folder, fmt, dpi, verdicts):
             ax.text(b, a, label, ha="center", va="center", fontsize=7)
     ax.set_xlim(-0.5, len(v1) - 0.5)
     ax.set_ylim(-0.5, len(v0) - 0.5)
-    ax.set_xticks(range(len(v1)), [_label(y) for y in v1], fontsize=8)
-    ax.set_yticks(range(len(v0)), [_label(x) for x in v0], fontsize=8)
-    ax.set_xlabel(parameter_label(p1), fontsize=8)
-    ax.set_ylabel(parameter_label(p0), fontsize=8)
+    _grid_axes(ax, campaign, 8)
     ax.set_title(f"{campaign.name}: significantly lowest RMSE, {_window(campaign)}", fontsize=9)
     path = os.path.join(folder, f"winners_grid.{fmt}")
     _save(fig, path, fmt, dpi)

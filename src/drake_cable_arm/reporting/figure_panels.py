@@ -1,24 +1,15 @@
-"""The two panel layouts of a run figure and the one rule that picks its detail window.
-
-Overlaid (tracking, errors, H_hat, TDE error): one row per joint, every controller on it; a
-second column with the detail window where the curves lie on each other at full scale.
-
-Stacked (control inputs, sliding variables: signals that chatter, or whose manifolds differ
-per controller): one row per joint and controller, the rows of one joint on one shared scale,
-so that no controller is drawn over another; the detail column shows the chattering itself.
-
-The detail rule (``detail_window``), the same for every figure and every joint of it: a
-window of ``DETAIL_FRACTION`` of the run, but at most ``DETAIL_MAX_SAMPLES`` samples (so that
-single samples of chattering show) and at least ``DETAIL_MIN_SAMPLES``, centred on
-the sample where the controllers' curves (smoothed over ``SMOOTH_SAMPLES`` samples so that
-chatter does not choose it) differ most, the spread of each joint divided by that joint's
-range over the run and summed over the joints. With one controller: the sample where the
-curve varies most (largest running standard deviation).
+"""The two panel layouts of a run figure and the one rule that picks its detail window
+(docs/results.md): overlaid (one row per joint, every controller on it) and stacked (one row
+per joint and controller, the rows of one joint on one scale: signals that chatter or whose
+manifolds differ), each with a detail column; ``detail_window``: a window of
+``DETAIL_FRACTION`` of the run within [``DETAIL_MIN_SAMPLES``, ``DETAIL_MAX_SAMPLES``] samples
+where the smoothed (``SMOOTH_SAMPLES``) curves differ most (one curve: vary most).
 """
 
 import numpy as np
 
 from .figure_style import REFERENCE_STYLE
+from .metrics import window_mask
 
 DETAIL_FRACTION = 0.02
 DETAIL_MIN_SAMPLES = 50
@@ -76,7 +67,7 @@ def draw_overlaid(fig, t, mask, data, styles, first, kind, window):
             ax.tick_params(labelbottom=False)
         if detail:
             sub = fig.add_subplot(grid[i, 1])
-            sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+            sel = window_mask(t, *window)
             if kind == "tracking":
                 sub.plot(t[sel], np.rad2deg(first["q_ref"][sel, i]), **REFERENCE_STYLE)
             for name, (y, _) in data.items():
@@ -109,15 +100,14 @@ def draw_stacked(fig, t, mask, data, styles, n, window):
             main.append(ax)
             if detail:
                 sub = fig.add_subplot(grid[r, 1])
-                sel = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
+                sel = window_mask(t, *window)
                 sub.plot(t[sel], y[sel, i], color=color, lw=0.8, marker=".", ms=1.5)
                 _mark_detail(sub, ax, window, last=r == rows - 1, titled=r == 0)
                 details.append(sub)
         group = main[i * len(names) :]
         _share_y(group, data, names, i, mask)
         if detail:
-            _share_y(details[i * len(names) :], data, names, i, (t >= window[0] - 1e-9)
-                     & (t <= window[1] + 1e-9))  # fmt: skip
+            _share_y(details[i * len(names) :], data, names, i, window_mask(t, *window))
     return main
 
 

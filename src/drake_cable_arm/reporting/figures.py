@@ -1,15 +1,8 @@
-"""The paper's figures, redrawn from our runs, and the signals the paper does not plot.
-
-Simulation study: Figs. 1-6 (tracking, errors, control inputs, errors in the initial, peak and
-steady phases); emulated experiments: Figs. 8-11 and 12-14; for every scenario also the
-sliding variable s, the TDE estimate H_hat (eqs. 7-8) and its error H_true - H_hat. The
-layouts and the one detail-window rule are figure_panels'; every figure has a caption
-(``figure_caption``), kept beside the figures in ``<prefix>_captions.json``, and is redrawn
-only when what it is drawn from changed.
-
-A figure claims a paper figure in its title only when the scenario reproduces a paper result
-(``scenario.paper_table`` set); a phase window cut by a shortened run says so in the title.
-Formats: png (``dpi``), svg, pdf, written atomically (figure_style.save).
+"""The paper's figures, redrawn from our runs, and the signals the paper does not plot (the
+sliding variable s, the TDE estimate H_hat and its error), as docs/results.md lists them; the
+layouts and the detail rule are figure_panels'. Each figure's caption (``figure_caption``) is
+kept in ``<prefix>_captions.json``; a figure is redrawn only when what it is drawn from
+changed; it claims a paper figure only for a scenario with ``paper_table`` set.
 """
 
 import hashlib
@@ -33,7 +26,7 @@ from .figure_style import (
     plt,
     save,
 )
-from .metrics import clip_windows
+from .metrics import clip_windows, window_mask
 
 TITLES = {
     "tracking": "trajectory tracking",
@@ -116,22 +109,16 @@ def figure_data(kind, runs):
     return {name: d for name, d in data.items() if d is not None}
 
 
-def figure_detail(kind, runs, window=None):
+def figure_detail(kind, runs):
     """The detail window [lo, hi] of ``kind`` (the rule of figure_panels), or None."""
     data = figure_data(kind, runs)
-    if kind not in WITH_DETAIL or not data:
+    if kind not in WITH_DETAIL or not data or (len(data) < 2 and kind not in STACKED):
         return None
     first = runs[next(iter(data))]
-    t, n = first["t"], first["q"].shape[1]
-    if len(data) < 2 and kind not in STACKED:
-        return None
-    curves = []
-    for i in range(n):
-        joint = [y[:, i] for y, _ in data.values()]
-        if kind == "tracking":
-            joint.append(np.rad2deg(first["q_ref"][:, i]))
-        curves.append(joint)
-    return detail_window(t, curves)
+    reference = [np.rad2deg(first["q_ref"])] if kind == "tracking" else []  # drawn with them
+    joints = range(first["q"].shape[1])
+    curves = [[y[:, i] for y, _ in data.values()] + [r[:, i] for r in reference] for i in joints]
+    return detail_window(first["t"], curves)
 
 
 def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi=None):
@@ -143,11 +130,7 @@ def draw_figure(kind, runs, *, title, metrics=None, window=None, specs=None, dpi
         return None
     first = runs[next(iter(data))]
     t, n = first["t"], first["q"].shape[1]
-    mask = (
-        np.ones_like(t, dtype=bool)
-        if window is None
-        else ((t >= window[0] - 1e-9) & (t <= window[1] + 1e-9))
-    )
+    mask = np.ones_like(t, dtype=bool) if window is None else window_mask(t, *window)
     styles = controller_styles(list(data), {**CONTROLLERS, **(specs or {})})
     detail = figure_detail(kind, runs) if window is None else None
     stacked = kind in STACKED
@@ -236,7 +219,8 @@ def scenario_figures(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, spe
     check_format(fmt, dpi)
     os.makedirs(out_dir, exist_ok=True)
     run_duration = float(next(iter(runs.values()))["t"][-1])
-    previous = _read_captions(captions_path(scenario, out_dir))
+    written = _captions_text(scenario, out_dir)
+    previous = _read_captions(written)
     entries = []
     for spec in scenario.figures:
         window = None
@@ -260,7 +244,7 @@ def scenario_figures(scenario, runs, out_dir, *, fmt="png", dpi=DEFAULT_DPI, spe
                             title=title, caption=caption, key=key, drawn=drawn))  # fmt: skip
     record = [{k: e[k] for k in ("file", "kind", "title", "caption", "key")} for e in entries]
     text = json.dumps({"scenario": scenario.name, "figures": record}, indent=1)
-    if _captions_text(scenario, out_dir) != text:  # unchanged: the file is left as it is
+    if written != text:  # unchanged: the file is left as it is
         atomic_write(captions_path(scenario, out_dir), lambda f: f.write(text))
     return entries
 
@@ -272,10 +256,11 @@ def _captions_text(scenario, out_dir):
         return None
 
 
-def _read_captions(path):
+def _read_captions(text):
+    """{file: entry} of a captions file's ``text`` ({} for none, or a damaged one)."""
     try:
-        return {e["file"]: e for e in json.loads(read_regular(path, "captions"))["figures"]}
-    except (OSError, ValueError, KeyError, TypeError):
+        return {e["file"]: e for e in json.loads(text)["figures"]}
+    except (ValueError, KeyError, TypeError):
         return {}
 
 

@@ -1,19 +1,14 @@
-"""A reproduce study's noise replicates as tables: each metric of each controller and joint over
-the runs of one scenario with sensor-noise seeds ``seed``, ``seed + 1``, ... (replicate 0 is
-the single run of every other table), as its median and the 95 % percentile bootstrap
-interval of that median (``statistics.bootstrap_ci``: 2000 resamples of the replicates with
-replacement, the 2.5th and 97.5th percentiles of their medians), beside the paper's number
-where the scenario's ``paper_table`` prints one.
+"""A reproduce study's noise replicates as tables (docs/results.md): each metric of each
+controller and joint over the runs of one scenario with sensor-noise seeds ``seed``, ``seed +
+1``, ... (replicate 0: the single run of every other table), as its median and the 95 %
+percentile bootstrap interval of that median (``statistics.bootstrap_ci``), beside the paper's
+number where the scenario's ``paper_table`` prints one.
 
-    <out>/<scenario>/replicates.csv   one row per controller, joint and metric: scenario,
-                                      controller, title, joint, metric, median, ci_low,
-                                      ci_high, n, min, max, paper
+    <out>/<scenario>/replicates.csv   one row per controller, joint and metric (COLUMNS)
     <out>/<scenario>/replicates.md    the same as a table of ``median [ci_low, ci_high]``
 
-A convergence that never happens is +inf and counted (the median may be inf); a metric a run
-does not define (NaN) is left out of n. Each interval is seeded from the scenario, controller,
-joint and metric only (``statistics.stream_seed``), so it does not depend on what else the
-study holds.
+A convergence that never happens is +inf and counted; a metric a run does not define (NaN) is
+left out of n. Each interval is seeded from the scenario, controller, joint and metric only.
 """
 
 import math
@@ -21,7 +16,7 @@ import os
 
 import numpy as np
 
-from .metrics import clip_windows, compute_metrics
+from .metrics import run_metrics
 from .statistics import bootstrap_ci, stream_seed
 from .summary import Summary, write_outputs
 from .tables import _fmt, metrics_rows, paper_number, rows_to_csv, title_of
@@ -45,6 +40,7 @@ INTERVAL = (
     "replicates]"
 )
 _IDENTITY = ("scenario", "controller", "title", "joint")
+_STATISTICS = COLUMNS[5:11]  # median, ci_low, ci_high, n, min, max
 
 
 def summarise(values, *labels):
@@ -52,32 +48,24 @@ def summarise(values, *labels):
     interval a percentile bootstrap of the median seeded by ``stream_seed(0, *labels)``."""
     x = np.asarray([v for v in values if not math.isnan(v)], dtype=float)
     if x.size == 0:
-        return dict(median=math.nan, ci_low=math.nan, ci_high=math.nan, n=0, min=math.nan,
-                    max=math.nan)  # fmt: skip
+        return dict(zip(_STATISTICS, [math.nan] * 3 + [0] + [math.nan] * 2, strict=True))
     low, high = bootstrap_ci(x, np.median, stream_seed(0, *labels))
     if x.size == 1:  # one run: the interval is that run's number
         low = high = float(x[0])
-    return dict(
-        median=float(np.median(x)),
-        ci_low=low,
-        ci_high=high,
-        n=int(x.size),
-        min=float(np.min(x)),
-        max=float(np.max(x)),
-    )
+    found = [float(np.median(x)), low, high, int(x.size), float(np.min(x)), float(np.max(x))]
+    return dict(zip(_STATISTICS, found, strict=True))
 
 
-def replicate_metric_rows(scenario, replicates, titles=None):
+def replicate_metric_rows(scenario, replicates, titles=None, first=None):
     """{(controller, joint): {metric: [value per replicate]}} of ``replicates`` ({controller:
-    [RunResult, ...]}, in replicate order), with the metric columns of ``metrics.csv``."""
-    m = scenario.metrics
+    [RunResult, ...]}, in replicate order), with the metric columns of ``metrics.csv``;
+    ``first`` {(scenario name, controller): RunMetrics} holds replicate 0's if known."""
     out = {}
     for controller, results in replicates.items():
-        for r in results:
-            run = compute_metrics(
-                controller, r.logs, m, clip_windows(m.windows, r.logs["t"][-1]), scenario.reference
-            )
-            for row in metrics_rows(scenario.name, [run], m, titles):
+        for i, r in enumerate(results):
+            known = (first or {}).get((scenario.name, controller)) if i == 0 else None
+            run = known or run_metrics(scenario, r)
+            for row in metrics_rows(scenario.name, [run], scenario.metrics, titles):
                 values = out.setdefault((controller, row["joint"]), {})
                 for k, v in row.items():
                     if k not in _IDENTITY:
@@ -110,6 +98,11 @@ def replicate_rows(scenario, replicates, titles=None, baseline=None):
     """
     found = replicate_metric_rows(scenario, replicates, titles)
     base = replicate_metric_rows(scenario, baseline, titles) if baseline else {}
+    return _rows(scenario, found, base, titles)
+
+
+def _rows(scenario, found, base, titles):
+    """``replicate_rows`` of the ``replicate_metric_rows`` of the scenario and its baseline."""
     rows = []
     for (controller, joint), values in found.items():
         paper_key = {}
@@ -176,16 +169,20 @@ def _seeds_text(seeds):
     return f"seeds {seeds[0]}-{seeds[-1]}"
 
 
-def write_replicate_tables(scenarios, every, seeds, out_dir, titles=None):
+def write_replicate_tables(scenarios, every, seeds, out_dir, titles=None, first=None):
     """Writes each scenario's <out>/<scenario>/replicates.md and .csv, of ``every`` ({scenario
     name: {controller: [RunResult per replicate]}}) and ``seeds`` ({scenario name: its
     seeds}), a ``table3`` scenario's changes against the study's ``table2`` scenario (the
-    arm without payload); returns the Markdown texts."""
-    base = next((s.name for s in scenarios if s.paper_table == "table2"), None)
+    arm without payload); returns the Markdown texts. ``first``: as replicate_metric_rows."""
+    found = {s.name: replicate_metric_rows(s, every[s.name], titles, first) for s in scenarios}
+    base = next((s for s in scenarios if s.paper_table == "table2"), None)
     texts = []
     for s in scenarios:
-        baseline = every.get(base) if s.paper_table == "table3" and base else None
-        rows = replicate_rows(s, every[s.name], titles, baseline)
+        baseline = {}
+        if s.paper_table == "table3" and base:  # the table2 runs as this scenario measures
+            same = (base.metrics, base.reference) == (s.metrics, s.reference)
+            baseline = found[base.name] if same else replicate_metric_rows(s, every[base.name])
+        rows = _rows(s, found[s.name], baseline, titles)
         folder = os.path.join(out_dir, s.name)
         os.makedirs(folder, exist_ok=True)
         texts.append(replicates_markdown(s, rows, seeds[s.name]))

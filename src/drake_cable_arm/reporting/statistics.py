@@ -1,16 +1,8 @@
-"""Uncertainty of many-run answers: seeded bootstrap intervals, paired Wilcoxon signed-rank tests
-between controllers run on the same samples (common random numbers), Holm's adjustment and the
-verdicts they allow.
-
-    from drake_cable_arm.reporting.statistics import describe, paired_comparisons
-
-    describe([1.2, 1.3, 1.1], seed=7)     # n, median [95 % CI], mean [95 % CI], p5, p95, worst
-    table = paired_comparisons(rows, ["rmse_deg_w0_sum"], seed=7)   # one row per metric and pair
-
-A diverged run has no finite error: in a paired comparison it ranks worst (its value is +inf, so
-a - b is +inf when only a diverged, -inf when only b did, 0 when both did, and the signed-rank
-test sees the largest rank); ``describe`` summarises the finite values only and counts the
-others as ``diverged``.
+"""Uncertainty of many-run answers (docs/campaigns.md, "Statistics"): seeded bootstrap
+intervals, paired Wilcoxon signed-rank tests between controllers run on the same samples,
+Holm's adjustment and the verdicts they allow. A diverged run ranks worst in a paired
+comparison (its value is +inf); ``describe`` summarises the finite values only and counts
+the others as ``diverged``.
 """
 
 import hashlib
@@ -94,12 +86,17 @@ def describe(values, seed, diverged=0):
     return out
 
 
+def _differences(a, b):
+    """a - b, 0 where both diverged (inf - inf: a tie)."""
+    with np.errstate(invalid="ignore"):
+        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    return np.where(np.isnan(d), 0.0, d)
+
+
 def signed_rank_p(a, b):
     """Two-sided p-value of ``scipy.stats.wilcoxon(a, b)`` with its defaults; 1.0 when every
     difference is zero (nothing to rank: no evidence of a difference)."""
-    with np.errstate(invalid="ignore"):
-        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    d = np.where(np.isnan(d), 0.0, d)  # both diverged (inf - inf): a tie
+    d = _differences(a, b)
     if d.size == 0:
         return math.nan
     if not np.any(d != 0):
@@ -143,9 +140,7 @@ def paired_rows(rows, metric, a, b, seed, key="sample"):
     both = sorted(set(xa) & set(xb))
     va = np.array([xa[k] for k in both], dtype=float)
     vb = np.array([xb[k] for k in both], dtype=float)
-    with np.errstate(invalid="ignore"):
-        d = va - vb
-    d = np.where(np.isnan(d), 0.0, d)
+    d = _differences(va, vb)
     low, high = bootstrap_ci(d, np.median, stream_seed(seed, metric, a, b))
     return {
         "metric": metric,
@@ -159,14 +154,6 @@ def paired_rows(rows, metric, a, b, seed, key="sample"):
         "p_holm": math.nan,
         "verdict": "none",
     }
-
-
-def adjust(table, alpha=ALPHA):
-    """Fills ``p_holm`` (over every row of ``table``) and ``verdict``; returns ``table``."""
-    for row, p in zip(table, holm([r["p_value"] for r in table])):
-        row["p_holm"] = p
-        row["verdict"] = verdict(row["median_diff"], p, row["a"], row["b"], alpha)
-    return table
 
 
 def paired_comparisons(rows, metrics, seed, controllers=None, group=(), key="sample"):
@@ -197,7 +184,10 @@ def paired_comparisons(rows, metrics, seed, controllers=None, group=(), key="sam
                     row.update(paired_rows(mine, m, a, b, stream_seed(seed, *point), key))
                     if row["n"]:
                         table.append(row)
-    return adjust(table)
+    for row, p in zip(table, holm([r["p_value"] for r in table])):  # Holm over every row
+        row["p_holm"] = p
+        row["verdict"] = verdict(row["median_diff"], p, row["a"], row["b"])
+    return table
 
 
 def _sortable(point):
