@@ -10,12 +10,14 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
 # The package installs editable (PEP 660) with uv, put into the venv by its own pip: uv fetches
-# in parallel and, like pip's --no-compile, leaves byte-compiling to the first import of a module
-# (pip compiling every installed package was most of an install's CPU: see docs/speed.md). Where
-# uv cannot be had, the venv's pip does the same install, still without compiling.
+# in parallel and byte-compiles what it installs on every core (pip does it on one: about half
+# of a pip install's 45 s). The bytecode must be there: where PYTHONDONTWRITEBYTECODE is set (as
+# on these machines) an installed package is otherwise compiled again by every interpreter that
+# imports it (pydrake, SciPy, pandas: 5-7 s a process instead of 2.2 s, measured). Where uv
+# cannot be had, the venv's pip does the same install.
 $(STAMP): $(BIN)/python pyproject.toml
-	( $(BIN)/pip install --quiet uv && $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test,lint]' ) \
-		|| $(BIN)/pip install --quiet --no-compile -e '.[test,lint]'
+	( $(BIN)/pip install --quiet uv && $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[test,lint]' ) \
+		|| $(BIN)/pip install --quiet -e '.[test,lint]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -27,6 +29,11 @@ demo: $(STAMP)
 # not xdist's own, by the number of tests in a group), so that both workers end together.
 PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider
 XDIST := -n 2 --dist loadgroup --no-loadscope-reorder
+
+# The test runs cache the bytecode of the package and of the tests (in the __pycache__ folders
+# git ignores), even where PYTHONDONTWRITEBYTECODE is set: collecting the suite takes 3.3 s a
+# worker with it, 6.8 s without (measured), and every command a test starts gains too.
+test quick: export PYTHONDONTWRITEBYTECODE =
 
 test: $(STAMP)
 	$(PYTEST) $(XDIST) -m "not serial" --durations=20 tests
