@@ -6,6 +6,7 @@ references are one line and exit 2."""
 import importlib
 import os
 import shutil
+import sys
 import textwrap
 from pathlib import Path
 
@@ -33,11 +34,14 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tde_pd.py"
 
 @pytest.fixture
 def outside(tmp_path, monkeypatch):
-    """A copy of the example in a folder of its own, which is the working directory."""
+    """A copy of the example in a folder of its own, which is the working directory; Python
+    writes bytecode (as it does where PYTHONDONTWRITEBYTECODE is not set), so that the tests
+    that list the folder see a ``__pycache__/`` a plug-in file's loading would leave."""
     work = tmp_path / "work"
     work.mkdir()
     shutil.copy(EXAMPLE, work / "my_pd.py")
     monkeypatch.chdir(work)
+    monkeypatch.setattr(sys, "dont_write_bytecode", False)
     return work
 
 

@@ -182,13 +182,22 @@ def _file_module(path, ref):
     module = importlib.util.module_from_spec(module_spec)
     sys.modules[name] = module  # dataclasses and pickling look classes up here
     try:
-        _contained(
-            f"the plug-in file {path!r}", ref, lambda: module_spec.loader.exec_module(module)
-        )
+        _contained(f"the plug-in file {path!r}", ref, lambda: _run_file(module_spec, module))
     except BaseException:
         sys.modules.pop(name, None)
         raise
     return module
+
+
+def _run_file(module_spec, module):
+    """Runs a plug-in file's module without writing its bytecode beside it: a command writes
+    only inside the folder the user named, and ``__pycache__/`` next to the user's file would
+    be a stray output (``sys.dont_write_bytecode`` is restored after)."""
+    previous, sys.dont_write_bytecode = sys.dont_write_bytecode, True
+    try:
+        module_spec.loader.exec_module(module)
+    finally:
+        sys.dont_write_bytecode = previous
 
 
 def _load(ref):
