@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.common.yaml import yaml_load
 
-from conftest import run_in_process
+from conftest import TUNE, all_files, run_in_process
 from drake_cable_arm.cli import main
 from drake_cable_arm.controllers import load_gains
 from drake_cable_arm.controllers.gain_condition import p1
@@ -122,7 +122,7 @@ def test_no_evaluated_candidate_violates_the_gain_condition(tuned):
 
 def test_two_workers_give_the_same_best_gains(tuned, tmp_path):
     spec, _, serial = tuned
-    (parallel,) = run_tune_file(spec, str(tmp_path / "out"), workers=2, log=quiet)
+    (parallel,) = run_tune_file(spec, str(tmp_path / "out"), workers=2, log=quiet, figures=False)
     assert parallel.best == serial.best
     assert parallel.best_objective == serial.best_objective
     assert_same_rows(tuned[1], str(tmp_path / "out"))
@@ -140,7 +140,9 @@ def test_a_resumed_tune_equals_an_uninterrupted_one(tuned, tmp_path):
         run_tune_file(spec, resumed_dir, workers=1, log=stop_after_first_generation)
     assert not os.path.exists(os.path.join(resumed_dir, "best_gains.yaml"))
     lines = []
-    (resumed,) = run_tune_file(spec, resumed_dir, workers=1, log=lambda s, **k: lines.append(s))
+    (resumed,) = run_tune_file(
+        spec, resumed_dir, workers=1, log=lambda s, **k: lines.append(s), figures=False
+    )
     assert "resuming at generation 2" in lines[0]
     assert resumed.best == whole.best
     assert_same_rows(out, resumed_dir)
@@ -225,7 +227,9 @@ def test_a_dask_cluster_gives_the_same_tune(tuned, tmp_path):
         ) as cluster,
         Client(cluster) as client,
     ):
-        (on_dask,) = run_tune_file(spec, str(tmp_path / "out"), scheduler=client, log=quiet)
+        (on_dask,) = run_tune_file(
+            spec, str(tmp_path / "out"), scheduler=client, log=quiet, figures=False
+        )
     assert on_dask.best == serial.best
     assert_same_rows(out, str(tmp_path / "out"))
 
@@ -247,7 +251,11 @@ def test_start_and_tuned_are_rerun_on_held_out_samples_and_the_unmodified_scenar
         + "held_out: {samples: 2, seed: 11}\ncompare_unmodified: true\n"
     )
     (result,) = run_tune_file(
-        write_spec(str(tmp_path), text=text), str(tmp_path / "out"), workers=1, log=quiet
+        write_spec(str(tmp_path), text=text),
+        str(tmp_path / "out"),
+        workers=1,
+        log=quiet,
+        figures=False,
     )
     rows = pq.read_table(str(tmp_path / "out" / "comparison.parquet")).to_pylist()
     assert [(r["gains"], r["set"], r["sample"]) for r in rows] == [
@@ -340,7 +348,7 @@ def test_runs_carry_their_verdict_and_a_folder_without_it_continues_its_own_colu
             part,
         )
     spec = write_spec(str(tmp_path))
-    (resumed,) = run_tune_file(spec, old, workers=1, log=quiet)
+    (resumed,) = run_tune_file(spec, old, workers=1, log=quiet, figures=False)
     assert resumed.best == whole.best
     last = pq.read_table(parts[-1])
     assert not [n for n in last.schema.names if n.startswith("verdict")]
@@ -369,3 +377,18 @@ def test_a_tunes_tasks_carry_runs_resolved_in_the_parent(tmp_path):
         assert task.columns["candidate"] == 2 and task.run.duration == 0.6
         masses.add(task.run.scenario.plant.payload_mass)
     assert len(masses) == 2 and all(0.0 <= m <= 1.0 for m in masses)  # two drawn arms
+
+
+def test_no_figures_skips_each_tunes_figures_and_keeps_the_rest(tmp_path):
+    """``tune --no-figures`` (as campaign's and margin's): no figures/, the page without them;
+    the gains, summary and convergence table written as ever (the figures with the option
+    left out: tests of the module fixture above)."""
+    (tmp_path / "t.yaml").write_text(TUNE)
+    done = run_in_process(
+        "tune", "t.yaml", "--out", "out", "--workers", "1", "--no-figures", cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    files = all_files(tmp_path / "out")
+    assert {"best_gains.yaml", "summary.md", "convergence.csv", "index.html"} <= set(files)
+    assert not [f for f in files if f.startswith("figures")], files
+    assert "<img" not in (tmp_path / "out" / "index.html").read_text()

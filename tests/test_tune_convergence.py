@@ -135,7 +135,9 @@ def test_a_resumed_converging_tune_equals_an_uninterrupted_one(converged, tmp_pa
 
     Path(again, "state.pkl").write_bytes(pickle.dumps(Payload()))
     lines = []
-    (resumed,) = run_tune_file(spec, again, workers=1, log=lambda s, **k: lines.append(s))
+    (resumed,) = run_tune_file(
+        spec, again, workers=1, log=lambda s, **k: lines.append(s), figures=False
+    )
     assert not marker.exists()
     assert "resuming at generation 4" in lines[0]
     assert resumed.best == whole.best and resumed.records[0].stopped == whole.records[0].stopped
@@ -187,7 +189,9 @@ def test_restarts_run_with_twice_the_population_and_report_their_agreement(tmp_p
         .replace("seed: 2", "seed: 2\nrestarts: 1\nrestart_mode: ipop")
         .replace(SHORT[0], SHORT[1])
     )
-    (result,) = run_tune_file(write(tmp_path, text), str(tmp_path / "out"), workers=1, log=quiet)
+    (result,) = run_tune_file(
+        write(tmp_path, text), str(tmp_path / "out"), workers=1, log=quiet, figures=False
+    )
     first, second = result.records
     assert (first.popsize, second.popsize) == (4, 8) and (first.seed, second.seed) == (2, 3)
     assert second.ceiling == (25 - 1) // 8 == 3
@@ -230,7 +234,7 @@ def test_a_study_compares_every_arm_on_the_same_held_out_samples_with_scipy(tmp_
     out = tmp_path / "out"
     # One worker: the same tune on two workers is tests/test_tune.py's (two_workers_give_...).
     study = write(tmp_path, STUDY.replace(SHORT[0], SHORT[1]), "study.yaml")
-    results = run_tune_file(study, str(out), workers=1, log=quiet)
+    results = run_tune_file(study, str(out), workers=1, log=quiet, figures=False)
     arms = {}
     for c in ("sm_sta", "nftsm_fast"):
         for r in pq.read_table(out / c / "comparison.parquet").to_pylist():

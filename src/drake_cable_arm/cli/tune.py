@@ -28,6 +28,7 @@ def add_parser(sub, name, common):
         help="simulations per tune, replacing the SPEC's (e.g. a shorter study)",
     )
     add_engine_options(p)
+    p.add_argument("--no-figures", action="store_true", help="skip each tune's figures/")
     return p
 
 
@@ -42,5 +43,6 @@ def run(args) -> int:
         scheduler=scheduler,
         budget=args.budget,
         first_run_check=True,
+        figures=not args.no_figures,
     )
     return 0

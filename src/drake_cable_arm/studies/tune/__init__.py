@@ -25,13 +25,21 @@ __all__ = ["StudySpec", "TuneSpec", "load_tune_file", "run_tune_file"]
 
 
 def run_tune_file(
-    spec_ref, out_dir, workers=None, scheduler=None, log=print, budget=None, first_run_check=False
+    spec_ref,
+    out_dir,
+    workers=None,
+    scheduler=None,
+    log=print,
+    budget=None,
+    first_run_check=False,
+    figures=True,
 ):
     """Runs the tune or study ``spec_ref`` (a built-in name or a YAML file) into ``out_dir``:
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
     and its table in ``out_dir/comparison.md``. ``budget`` replaces every tune's budget (a
     different SPEC for the stored hash). ``first_run_check``: check the integrator on each
-    tuned scenario first when its arm or simulator block is new (``loop.first_run``). Returns
+    tuned scenario first when its arm or simulator block is new (``loop.first_run``).
+    ``figures``: draw each tune's figures/ (False: skipped, as by ``--no-figures``). Returns
     the TuneResults."""
     from ...reporting.study_pages import write_tune_page
     from ..driver import make_store, open_store, run_study
@@ -71,7 +79,7 @@ def run_tune_file(
         for t, problem, folder in zip(tunes, problems, folders):
             run = {"workers": workers, "scheduler": scheduler, "log": log}
             results.append(result := run_study(TuneStudy(t, problem), folder, **run))
-            write_outputs(result, folder)
+            write_outputs(result, folder, figures=figures)
             write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
             log(
                 f"{t.controller}: objective {result.start_objective:.6g} (start) -> "

@@ -160,12 +160,13 @@ def _margin(row):
     return f"{row.margin:+.4g} ({'holds' if row.holds else 'FAILS'})"
 
 
-def write_outputs(result, out_dir):
-    """best_gains.yaml, convergence.csv, summary.md (together, summary.md last) and figures/
-    of one tune; returns summary.md's text."""
-    from ...reporting.tune_figures import plot_tune
+def write_outputs(result, out_dir, figures=True):
+    """best_gains.yaml, convergence.csv, summary.md (together, summary.md last) and, with
+    ``figures``, figures/ of one tune; returns summary.md's text."""
+    if figures:
+        from ...reporting.tune_figures import plot_tune
 
-    plot_tune(result, os.path.join(out_dir, "figures"))
+        plot_tune(result, os.path.join(out_dir, "figures"))
     text = summary_text(result)
     generations = [g for r in result.records for g in r.generations]
     files = [("best_gains.yaml", best_gains_text(result))]
