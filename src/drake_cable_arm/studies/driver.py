@@ -12,6 +12,7 @@ progress line per row, then hands every row to ``study.report``, within the lock
 replays the same path: only what is missing runs.
 """
 
+import contextlib
 import os
 import sys
 import time
@@ -209,13 +210,21 @@ def open_store(study, out_dir):
     return store
 
 
+@contextlib.contextmanager
+def claimed(study, out_dir, scheduler=None):
+    """``study``'s folder held for the block: the scheduler probed (an unreachable one is
+    refused before the folder is claimed), the folder locked (``files.FolderLock``) and the
+    store opened (``open_store``); yields the store."""
+    if hasattr(scheduler, "probe"):
+        scheduler.probe()
+    with FolderLock(out_dir, "--out"):
+        yield open_store(study, out_dir)
+
+
 def run_study(study, out_dir, *, workers=None, scheduler=None, log=print, first_run_check=False):
     """Runs (or resumes) ``study`` into ``out_dir`` (see the module docstring); returns what
     ``study.report`` returns."""
-    if hasattr(scheduler, "probe"):
-        scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
-    with FolderLock(out_dir, "--out"):
-        store = open_store(study, out_dir)
+    with claimed(study, out_dir, scheduler) as store:
         session = Session(store, workers, scheduler, log)
         try:
             if first_run_check:

@@ -18,7 +18,7 @@ from types import SimpleNamespace
 
 from ...controllers import controller_name
 from ...errors import ConfigError
-from ...files import FolderLock, inside
+from ...files import inside
 from .spec import StudySpec, TuneSpec, load_tune_file
 
 __all__ = ["StudySpec", "TuneSpec", "load_tune_file", "run_tune_file"]
@@ -42,7 +42,7 @@ def run_tune_file(
     ``figures``: draw each tune's figures/ (False: skipped, as by ``--no-figures``). Returns
     the TuneResults."""
     from ...reporting.study_pages import write_tune_page
-    from ..driver import make_store, open_store, run_study
+    from ..driver import claimed, make_store, run_study
     from .report import write_outputs
     from .run import TuneStudy, prepare
     from .state import EVALUATIONS
@@ -91,17 +91,13 @@ def run_tune_file(
 
     if not study:  # the driver probes the scheduler and locks the tune's folder
         return run_tunes()
-    if hasattr(scheduler, "probe"):
-        scheduler.probe()  # an unreachable scheduler: refused before the folder is claimed
-    with FolderLock(out_dir, "--out"):  # a study's; each tune's folder in it by the driver
-        # The study's own store: the hash of its tunes' digests and every tune's inputs.
-        digest = hashlib.sha256("".join(t.digest() for t in tunes).encode()).hexdigest()
-        inputs = {p: d for t in tunes for p, d in t.inputs.items()}
-        name, identity = f"study {spec.name}", lambda: (digest, "", inputs)
-        open_store(
-            SimpleNamespace(kind="tune", name=name, table=EVALUATIONS, keys=(), identity=identity),
-            out_dir,
-        )
+    # The study's own store (each tune's folder in it is the driver's): the hash of its tunes'
+    # digests and every tune's inputs.
+    digest = hashlib.sha256("".join(t.digest() for t in tunes).encode()).hexdigest()
+    inputs = {p: d for t in tunes for p, d in t.inputs.items()}
+    name, identity = f"study {spec.name}", lambda: (digest, "", inputs)
+    own = SimpleNamespace(kind="tune", name=name, table=EVALUATIONS, keys=(), identity=identity)
+    with claimed(own, out_dir, scheduler):
         results = run_tunes()
         text = write_study(spec, results, out_dir, time.perf_counter() - start)
         write_tune_page(out_dir, f"tune study {spec.name}")
