@@ -402,9 +402,8 @@ class TaskPool:
                 self.shutdown(cancel=True)
             if isinstance(err, BrokenProcessPool) and not caught.signum:
                 raise RunStopped(
-                    f"a worker process {lost or 'died'} while running; {len(finished)} of "
-                    f"{len(tasks)} tasks had finished (what they wrote is kept): run the same "
-                    "command again to resume"
+                    f"a worker process {lost or 'died'} while running; "
+                    + kept(finished, len(tasks))
                 ) from None
             raise_stopped(caught, err, finished, len(tasks))
         return results
@@ -463,6 +462,12 @@ def hand_on(ready, results, finished, on_result):
         finished.append(i)
         if on_result is not None:
             on_result(i, value)
+
+
+def kept(finished, count, then="run the same command again to resume"):
+    """What a stopped ``map``'s one line says of its tasks: how many of ``count`` finished,
+    that their outputs are kept, and ``then``, how to resume."""
+    return f"{len(finished)} of {count} tasks had finished (what they wrote is kept): {then}"
 
 
 def raise_stopped(caught, err, finished, count):

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError, RunStopped
 from ..files import signals_held
-from .execution import Caught, hand_on, interrupt_signals, raise_stopped, take_results
+from .execution import Caught, hand_on, interrupt_signals, kept, raise_stopped, take_results
 
 DEFAULT_TIMEOUT_S = 30.0
 POLL_S = 0.2
@@ -257,8 +257,7 @@ class DaskPool:
                         raise RunStopped(
                             f"--scheduler {self.address}: a task killed every worker it "
                             f"ran on ({' '.join(str(failed).split())[:100]}); "
-                            f"{len(finished)} of {len(tasks)} tasks had finished (what "
-                            "they wrote is kept): run the same command again to resume"
+                            + kept(finished, len(tasks))
                         ) from None
                     if failed is not None:
                         raise failed
@@ -269,9 +268,12 @@ class DaskPool:
                     elif time.monotonic() - alone_since > self.timeout:
                         raise RunStopped(
                             f"--scheduler {self.address}: every worker left and none joined "
-                            f"within {self.timeout:g} s; {len(finished)} of {len(tasks)} "
-                            "tasks had finished (what they wrote is kept): start workers "
-                            "and run the same command again to resume"
+                            f"within {self.timeout:g} s; "
+                            + kept(
+                                finished,
+                                len(tasks),
+                                "start workers and run the same command again to resume",
+                            )
                         )
         except BaseException as err:
             with contextlib.suppress(Exception):
