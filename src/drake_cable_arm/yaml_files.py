@@ -15,6 +15,7 @@ numbers: ``5e-1``, ``1.0e9``, ``1e-1``, ``.5``, ``1_000``, ``0x1F``, ``0o17``, `
 Messages quote values through ``excerpt`` (at most ``EXCERPT_CHARS`` characters).
 """
 
+import copy
 import re
 
 import yaml
@@ -187,14 +188,42 @@ def read_text(path, what):
         ) from None
 
 
+# Texts already parsed, with what they gave: parsing is a pure function of the text, and the
+# same few files (the built-in scenarios, a study's scenario) are read many times in one
+# process (a study's runs, its reports; ~10 ms a parse). At most MAX_KEPT texts of at most
+# MAX_KEPT_CHARS characters each are kept, the oldest dropped first; a text that fails is not.
+MAX_KEPT = 256
+MAX_KEPT_CHARS = 65_536
+_PARSED = {}
+
+
 def parse_text(text, label, file=None):
     """(data, root node) of YAML ``text``; ConfigError starting with ``label`` (e.g.
     ``campaign file 'a.yaml'``) for a syntax error, a tab, a duplicate key or aliases that
-    expand too far (``file``, where given: the file it names). An empty document is None."""
+    expand too far (``file``, where given: the file it names). An empty document is None.
+    The data is the caller's own (a copy); the root node is shared: read it, never change it."""
+    kept = _PARSED.get(text)
+    if kept is None:
+        kept = _parse_uncached(text, label, file)
+        if len(text) <= MAX_KEPT_CHARS:
+            if len(_PARSED) >= MAX_KEPT:
+                del _PARSED[next(iter(_PARSED))]
+            _PARSED[text] = kept
+    data, root = kept
+    return copy.deepcopy(data), root
+
+
+def _parse_uncached(text, label, file):
+    """parse_text's work: the text composed once, its node graph measured (``_check_size``),
+    then constructed."""
     try:
-        root = yaml.compose(text, Loader=StrictLoader)
-        _check_size(root, label, file)
-        data = yaml.load(text, Loader=StrictLoader) if root is not None else None
+        loader = StrictLoader(text)
+        try:
+            root = loader.get_single_node()
+            _check_size(root, label, file)
+            data = loader.construct_document(root) if root is not None else None
+        finally:
+            loader.dispose()
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         problem = err.problem or err.context or "invalid YAML"

@@ -112,7 +112,39 @@ def _resolve(ref, relative_to=None):
     return path, False
 
 
+# The built-in scenarios as loaded (Drake's typed load over the strict parse: ~15 ms each),
+# by name, with the texts of the files each was read from: studies, reports and the first-run
+# check load the same few again and again. Each load reads the files again and hands out a
+# copy; a changed text loads anew.
+_BUILTIN_LOADED = {}
+
+
+def _builtin_texts(name):
+    """The texts of the built-in ``name`` and of its bases in turn, or None when a base is not
+    a built-in (then nothing is kept)."""
+    texts = []
+    while name is not None and len(texts) <= MAX_BASE_DEPTH:
+        if name not in BUILTIN:
+            return None
+        path = builtin_path(name)
+        texts.append(read_text(path, "scenario"))
+        name = _parse(texts[-1], path).get("base")
+    return tuple(texts)
+
+
 def _load(ref, chain, relative_to=None):
+    if ref in BUILTIN:
+        texts = _builtin_texts(ref)
+        kept = _BUILTIN_LOADED.get(ref)
+        if texts is None or kept is None or kept[0] != texts:
+            kept = (texts, _load_file(ref, chain, relative_to))
+            if texts is not None:
+                _BUILTIN_LOADED[ref] = kept
+        return copy.deepcopy(kept[1])
+    return _load_file(ref, chain, relative_to)
+
+
+def _load_file(ref, chain, relative_to=None):
     path, is_builtin = _resolve(ref, relative_to)
     key = os.path.realpath(path)
     if key in chain:
