@@ -162,9 +162,9 @@ def folders(tmp_path_factory):
         "margin": _study(
             tmp, "margin", MARGIN, lambda f: ["margin", str(f), "--workers", "1", *LOW_DPI]
         ),
-        "tune": _study(tmp, "tune", TUNE, lambda f: ["tune", str(f), "--workers", "1"]),
+        "tune": _study(tmp, "tune", TUNE, lambda f: ["tune", str(f), "--workers", "1", *LOW_DPI]),
         "tune study": _study(
-            tmp, "study", TUNE_STUDY, lambda f: ["tune", str(f), "--workers", "1"]
+            tmp, "study", TUNE_STUDY, lambda f: ["tune", str(f), "--workers", "1", *LOW_DPI]
         ),
     }
 

@@ -268,7 +268,7 @@ def test_a_tune_studys_own_manifest_holds_its_inputs_and_refuses_an_edit(work, c
     text = SPECS["tune"].format(plugin=work.plugin)
     study = text.replace(f"controller: {work.plugin}\n", f"controllers: {{{work.plugin}: {{}}}}\n")
     spec, out = work.spec("study", study), work.dir / "study"
-    assert main(["tune", spec, "--out", str(out), "--workers", "1"]) == 0
+    assert main(["tune", spec, "--out", str(out), "--workers", "1", "--dpi", "50"]) == 0
     inputs = json.loads((out / "tune.json").read_text())["inputs"]
     for name in ("s.yaml", "arm.urdf", "g.yaml", "tde_pd.py"):
         assert str(work.dir / name) in inputs, inputs

@@ -249,14 +249,26 @@ def test_bad_format_or_dpi_is_refused(tmp_path, fmt, dpi, message):
     assert not os.listdir(tmp_path) if tmp_path.exists() else True
 
 
-def test_reproduce_takes_figure_format_and_dpi(capsys):
+# Every command that draws figures, with what it needs besides (its default dpi).
+DRAWING = {
+    "reproduce": ([], 300.0),
+    "campaign": (["c.yaml", "--out", "o"], 300.0),
+    "margin": (["m.yaml", "--out", "o"], 300.0),
+    "tune": (["t.yaml", "--out", "o"], 120.0),
+}
+
+
+@pytest.mark.parametrize("command", sorted(DRAWING))
+def test_every_drawing_command_takes_figure_format_and_dpi(capsys, command):
     from drake_cable_arm.cli import main, parser
 
-    args = parser().parse_args(["reproduce", "--figure-format", "svg", "--dpi", "150"])
+    rest, default = DRAWING[command]
+    args = parser().parse_args([command, *rest, "--figure-format", "svg", "--dpi", "150"])
     assert (args.figure_format, args.dpi) == ("svg", 150.0)
-    assert parser().parse_args(["reproduce"]).figure_format == "png"
+    args = parser().parse_args([command, *rest])
+    assert (args.figure_format, args.dpi) == ("png", default)
     for bad in (["--figure-format", "gif"], ["--dpi", "20"]):
-        assert main(["reproduce", *bad]) == 2
+        assert main([command, *rest, *bad]) == 2
     err = capsys.readouterr().err
     assert "invalid choice: 'gif'" in err and "20 is not allowed: must be in [50, 1200]" in err
 

@@ -97,7 +97,10 @@ def test_reproduce_and_tune_check_a_new_setting_first(tmp_path, monkeypatch, cap
         f"scenario: {path}\ncontroller: sm_sta\nstart: paper-simulation\n"
         "search: {k1: [0.5, 5.0]}\nbudget: 5\npopsize: 4\n"
     )
-    assert main(["tune", str(spec), "--out", str(tmp_path / "t"), "--workers", "1"]) == 0
+    assert (
+        main(["tune", str(spec), "--out", str(tmp_path / "t"), "--workers", "1", "--dpi", "50"])
+        == 0
+    )
     out = capsys.readouterr().out
     lines = out.splitlines()
     first = [i for i, x in enumerate(lines) if x.startswith("first run")]

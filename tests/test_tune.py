@@ -56,7 +56,8 @@ def tuned(tmp_path_factory):
     folder = tmp_path_factory.mktemp("tune")
     spec = write_spec(str(folder))
     out = str(folder / "out")
-    (result,) = run_tune_file(spec, out, workers=1, log=quiet)
+    # Its figures at the lowest dpi (what is read is their names; a size: test_figures.py).
+    (result,) = run_tune_file(spec, out, workers=1, log=quiet, dpi=50)
     return spec, out, result
 
 
@@ -101,6 +102,23 @@ def test_tuning_lowers_the_objective_below_the_start(tuned):
     assert '<img src="figures/objective.png"' in page and '<img src="figures/errors.png"' in page
     assert page.count("<figcaption>") == 2 and 'href="best_gains.yaml"' in page
     assert "Gain condition (21)-(22)" in page
+
+
+@pytest.mark.parametrize("fmt, magic", [("svg", b"<?xml"), ("pdf", b"%PDF")])
+def test_tune_figures_take_the_format_and_the_page_captions_them(tuned, tmp_path, fmt, magic):
+    from drake_cable_arm.reporting.study_pages import write_tune_page
+    from drake_cable_arm.reporting.tune_figures import plot_tune
+
+    _, out, result = tuned
+    folder = tmp_path / "figures"
+    paths = plot_tune(result, str(folder), fmt)
+    assert sorted(os.path.basename(p) for p in paths) == sorted(
+        f"{n}.{fmt}" for n in ("convergence", "errors", "objective")
+    )
+    for path in paths:
+        assert Path(path).read_bytes().startswith(magic)
+    page = Path(write_tune_page(str(tmp_path))).read_text()
+    assert f'<img src="figures/objective.{fmt}"' in page and page.count("<figcaption>") == 2
 
 
 def test_no_evaluated_candidate_violates_the_gain_condition(tuned):

@@ -59,7 +59,7 @@ def converged(tmp_path_factory):
     spec = write(folder, SMOOTH)
     lines = []
     (result,) = run_tune_file(
-        spec, str(folder / "out"), workers=1, log=lambda s, **k: lines.append(s)
+        spec, str(folder / "out"), workers=1, log=lambda s, **k: lines.append(s), dpi=50
     )
     return spec, str(folder / "out"), result, lines
 

@@ -51,8 +51,9 @@ def dpi(text: str) -> float:
     return x
 
 
-def add_figure_options(parser):
-    """``--figure-format`` and ``--dpi``, for every command that draws figures."""
+def add_figure_options(parser, default_dpi=300):
+    """``--figure-format`` and ``--dpi``, for every command that draws figures (``tune``'s
+    line figures are at 120 dpi by default)."""
     parser.add_argument(
         "--figure-format",
         choices=("png", "svg", "pdf"),
@@ -60,7 +61,10 @@ def add_figure_options(parser):
         help="figure file format (default: png; svg and pdf are vector)",
     )
     parser.add_argument(
-        "--dpi", type=dpi, default=300, help="resolution of png figures (default: 300)"
+        "--dpi",
+        type=dpi,
+        default=default_dpi,
+        help=f"resolution of png figures (default: {default_dpi})",
     )
 
 

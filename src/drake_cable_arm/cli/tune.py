@@ -1,6 +1,6 @@
 """``drake-cable-arm tune``: CMA-ES gain tuning of one controller, or a study of several."""
 
-from .arguments import add_engine_options, engine_of, jobs
+from .arguments import add_engine_options, add_figure_options, engine_of, jobs
 
 
 def add_parser(sub, name, common):
@@ -29,6 +29,7 @@ def add_parser(sub, name, common):
     )
     add_engine_options(p)
     p.add_argument("--no-figures", action="store_true", help="skip each tune's figures/")
+    add_figure_options(p, default_dpi=120)
     return p
 
 
@@ -44,5 +45,7 @@ def run(args) -> int:
         budget=args.budget,
         first_run_check=True,
         figures=not args.no_figures,
+        figure_format=args.figure_format,
+        dpi=args.dpi,
     )
     return 0

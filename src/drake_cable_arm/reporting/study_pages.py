@@ -118,10 +118,10 @@ def _summary_page(out_dir, title, figures, links, intro=""):
     )
 
 
-TUNE_CAPTIONS = {
-    "objective.png": "The tuning objective of every simulated candidate per generation (grey), "
+TUNE_CAPTIONS = {  # by the figure's name without its format's suffix
+    "objective": "The tuning objective of every simulated candidate per generation (grey), "
     "the best so far (red) and the start (dashed); log scale where all are positive.",
-    "errors.png": "Tracking errors, degrees, with the start gains and with the tuned gains on "
+    "errors": "Tracking errors, degrees, with the start gains and with the tuned gains on "
     "the tuning scenario.",
 }
 
@@ -134,9 +134,10 @@ def write_tune_page(out_dir, title="tune"):
         rel = os.path.relpath(root, out_dir)
         for name in sorted(files):
             path = name if rel == "." else f"{rel}/{name}"
-            if name.endswith(".png") and name in TUNE_CAPTIONS:
+            stem, suffix = os.path.splitext(name)
+            if suffix in (".png", ".svg", ".pdf") and stem in TUNE_CAPTIONS:
                 where = "" if rel in (".", "figures") else f" ({rel.split('/')[0]})"
-                figures.append((path, TUNE_CAPTIONS[name] + where))
+                figures.append((path, TUNE_CAPTIONS[stem] + where))
             elif name.endswith((".yaml", ".md", ".csv", ".json")) and name != "index.html":
                 links.append((path, path))
     return write_index_page(

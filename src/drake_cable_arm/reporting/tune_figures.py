@@ -1,6 +1,6 @@
-"""The figures of a tune (``plot_tune``; docs/tuning.md): ``objective.png``,
-``convergence.png`` and ``errors.png``, each png at ``DPI`` with its legend outside the axes
-kept whole (``figure_style.save(tight=True)``). Reads the tune's result only.
+"""The figures of a tune (``plot_tune``; docs/tuning.md): ``objective.<fmt>``,
+``convergence.<fmt>`` and ``errors.<fmt>`` (png by default, at ``DPI``), each with its legend
+outside the axes kept whole (``figure_style.save(tight=True)``). Reads the tune's result only.
 """
 
 import math
@@ -12,21 +12,24 @@ from .figure_style import plt, save
 DPI = 120
 
 
-def plot_tune(result, folder):
-    """Writes the figures of ``result`` into ``folder``; returns their paths."""
+def plot_tune(result, folder, fmt="png", dpi=DPI):
+    """Writes the figures of ``result`` into ``folder`` in ``fmt`` (png, svg or pdf; a png at
+    ``dpi``); returns their paths."""
     os.makedirs(folder, exist_ok=True)
     title = controller_title(result.problem.spec.controller)
+    how = dict(fmt=fmt, dpi=dpi)
     paths = [
-        plot_objective(result, os.path.join(folder, "objective.png"), title),
+        plot_objective(result, os.path.join(folder, f"objective.{fmt}"), title, **how),
         plot_convergence(
             result.records,
             result.start_objective,
             f"{title}: convergence",
-            os.path.join(folder, "convergence.png"),
+            os.path.join(folder, f"convergence.{fmt}"),
+            **how,
         ),
     ]
     if result.traces:
-        paths.append(plot_errors(result, os.path.join(folder, "errors.png"), title))
+        paths.append(plot_errors(result, os.path.join(folder, f"errors.{fmt}"), title, **how))
     return paths
 
 
@@ -34,7 +37,7 @@ def _outside(ax, fontsize=8):
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=fontsize)
 
 
-def plot_objective(result, path, title):
+def plot_objective(result, path, title, fmt="png", dpi=DPI):
     fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     best = math.inf
     xs, ys, best_line = [], [], []
@@ -53,10 +56,10 @@ def plot_objective(result, path, title):
         ax.set_yscale("log")
     ax.set_title(f"{title}: objective per generation", fontsize=10)
     _outside(ax)
-    return save(fig, path, "png", DPI, tight=True)
+    return save(fig, path, fmt, dpi, tight=True)
 
 
-def plot_errors(result, path, title):
+def plot_errors(result, path, title, fmt="png", dpi=DPI):
     n = next(iter(result.traces.values()))[1].shape[1]
     fig, axes = plt.subplots(
         n, 1, figsize=(8, 2.4 * n), sharex=True, squeeze=False, layout="constrained"
@@ -76,10 +79,10 @@ def plot_errors(result, path, title):
         "tracking error, start vs tuned gains",
         fontsize=10,
     )
-    return save(fig, path, "png", DPI, tight=True)
+    return save(fig, path, fmt, dpi, tight=True)
 
 
-def plot_convergence(records, start_objective, title, path):
+def plot_convergence(records, start_objective, title, path, fmt="png", dpi=DPI):
     """Best and median objective, and the step size, per generation of each run."""
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained")
     for r in records:
@@ -100,4 +103,4 @@ def plot_convergence(records, start_objective, title, path):
     bx.set_ylabel("CMA-ES sigma")
     bx.set_yscale("log")
     bx.set_xlabel("generation of the run")
-    return save(fig, path, "png", DPI, tight=True)
+    return save(fig, path, fmt, dpi, tight=True)

@@ -33,14 +33,17 @@ def run_tune_file(
     budget=None,
     first_run_check=False,
     figures=True,
+    figure_format="png",
+    dpi=None,
 ):
     """Runs the tune or study ``spec_ref`` (a built-in name or a YAML file) into ``out_dir``:
     every tune checked before anything runs; a study puts each tune in ``out_dir/<controller>``
     and its table in ``out_dir/comparison.md``. ``budget`` replaces every tune's budget (a
     different SPEC for the stored hash). ``first_run_check``: check the integrator on each
     tuned scenario first when its arm or simulator block is new (``loop.first_run``).
-    ``figures``: draw each tune's figures/ (False: skipped, as by ``--no-figures``). Returns
-    the TuneResults."""
+    ``figures``: draw each tune's figures/ (False: skipped, as by ``--no-figures``), in
+    ``figure_format`` (png, svg or pdf; a png at ``dpi``, None: 120). Returns the
+    TuneResults."""
     from ...reporting.study_pages import write_tune_page
     from ..driver import claimed, make_store, run_study
     from .report import write_outputs
@@ -49,6 +52,10 @@ def run_tune_file(
     from .study import write_study
 
     start = time.perf_counter()
+    if figures:
+        from ...reporting.figure_style import check_format
+
+        check_format(figure_format, 120 if dpi is None else dpi)
     spec = load_tune_file(spec_ref)
     study = isinstance(spec, StudySpec)
     tunes = spec.tunes if study else [spec]
@@ -79,7 +86,7 @@ def run_tune_file(
         for t, problem, folder in zip(tunes, problems, folders):
             run = {"workers": workers, "scheduler": scheduler, "log": log}
             results.append(result := run_study(TuneStudy(t, problem), folder, **run))
-            write_outputs(result, folder, figures=figures)
+            write_outputs(result, folder, figures, figure_format, dpi)
             write_tune_page(folder, f"tune {t.controller} on {problem.scenario.name}")
             log(
                 f"{t.controller}: objective {result.start_objective:.6g} (start) -> "

@@ -160,13 +160,14 @@ def _margin(row):
     return f"{row.margin:+.4g} ({'holds' if row.holds else 'FAILS'})"
 
 
-def write_outputs(result, out_dir, figures=True):
+def write_outputs(result, out_dir, figures=True, figure_format="png", dpi=None):
     """best_gains.yaml, convergence.csv, summary.md (together, summary.md last) and, with
-    ``figures``, figures/ of one tune; returns summary.md's text."""
+    ``figures``, figures/ of one tune in ``figure_format`` (a png at ``dpi``; None: the tune
+    figures' own); returns summary.md's text."""
     if figures:
-        from ...reporting.tune_figures import plot_tune
+        from ...reporting.tune_figures import DPI, plot_tune
 
-        plot_tune(result, os.path.join(out_dir, "figures"))
+        plot_tune(result, os.path.join(out_dir, "figures"), figure_format, dpi or DPI)
     text = summary_text(result)
     generations = [g for r in result.records for g in r.generations]
     files = [("best_gains.yaml", best_gains_text(result))]
