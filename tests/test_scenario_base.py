@@ -3,6 +3,7 @@ chains follow files relative to the file naming them, cycles and unknown bases a
 and the outputs' names (``name``, ``figure_prefix``) are never inherited."""
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -103,3 +104,38 @@ def test_base_must_stand_on_its_own_line(tmp_path):
     top = write(tmp_path / "top.yaml", "{base: paper-simulation, duration: 2.0}\n")
     with pytest.raises(ValueError, match="put base: on a line of its own"):
         load_scenario(top)
+
+
+def test_a_loaded_scenario_is_the_callers_own_and_an_edited_file_loads_anew(tmp_path, monkeypatch):
+    """Loads are kept (a text is parsed once, a built-in loaded once by its files' texts):
+    what a caller changes in its scenario is not what the next load gives, and an edited
+    file, a user's or a built-in's, is read as it now is."""
+    from drake_cable_arm.scenario import loading
+
+    first = load_scenario("paper-experiment-2")
+    ks = list(first.plant.motor.Ks)
+    first.plant.payload_mass = 9.0
+    first.plant.motor.Ks[0] = -1.0
+    again = load_scenario("paper-experiment-2")
+    assert again.plant.payload_mass == 0.5 and list(again.plant.motor.Ks) == ks
+    assert load_scenario("paper-experiment-2").plant.motor is not again.plant.motor
+
+    mine = write(tmp_path / "mine.yaml", "base: paper-experiment-1\nplant: {payload_mass: 0.2}\n")
+    assert load_scenario(mine).plant.payload_mass == 0.2
+    write(mine, "base: paper-experiment-1\nplant: {payload_mass: 0.3}\n")
+    assert load_scenario(mine).plant.payload_mass == 0.3
+
+    # The built-ins read from a copy whose experiment 1 (experiment 2's base) is edited.
+    copies = tmp_path / "builtin"
+    copies.mkdir()
+    for name in loading.BUILTIN:
+        (copies / f"{name}.yaml").write_bytes(Path(loading.builtin_path(name)).read_bytes())
+    monkeypatch.setattr(loading, "builtin_path", lambda name: str(copies / f"{name}.yaml"))
+    assert load_scenario("paper-experiment-2").duration == 40.0
+    base = (copies / "paper-experiment-1.yaml").read_text()
+    assert base.count("duration: 40.0\n") == 1
+    (copies / "paper-experiment-1.yaml").write_text(
+        base.replace("duration: 40.0", "duration: 12.5")
+    )
+    assert load_scenario("paper-experiment-2").duration == 12.5
+    assert load_scenario("paper-experiment-1").duration == 12.5
