@@ -445,13 +445,13 @@ def test_the_only_dask_worker_lost_mid_run_stops_the_run_in_bounded_time(tmp_pat
     )
     spec, out = campaign(tmp_path, text), tmp_path / "out"
     args = command("campaign", spec, "--out", out, "--no-figures", "--scheduler", scheduler,
-                   "--scheduler-timeout", "3")  # fmt: skip
+                   "--scheduler-timeout", "2")  # fmt: skip
     # The timeout runs from the loss (the worker joined before the command started): what the
     # test waits out after the kill, whatever the machine's speed.
     held = tmp_path / "held"
     done = lose_the_worker(scheduler, held, "a HELD run", in_a_process(args, held))
     assert done.returncode == 3, done.stderr
-    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in (
+    assert "every worker left and none joined within 2 s; 0 of 1 tasks had finished" in (
         done.stderr
     )
     assert "Traceback" not in done.stderr
@@ -469,10 +469,10 @@ def test_a_result_lost_with_its_worker_while_fetched_is_not_waited_for_for_ever(
     held = tmp_path / "held"
 
     def fetch():
-        with DaskPool(Scheduler(scheduler, 3)) as pool:
+        with DaskPool(Scheduler(scheduler, 2)) as pool:
             with pytest.raises(RunStopped) as stopped:
                 pool.map(held_in_transit, [(str(held),)])
         return str(stopped.value)
 
     said = lose_the_worker(scheduler, held, "a result sent", fetch)
-    assert "every worker left and none joined within 3 s; 0 of 1 tasks had finished" in said
+    assert "every worker left and none joined within 2 s; 0 of 1 tasks had finished" in said

@@ -255,6 +255,7 @@ DRAWING = {
     "campaign": (["c.yaml", "--out", "o"], 300.0),
     "margin": (["m.yaml", "--out", "o"], 300.0),
     "tune": (["t.yaml", "--out", "o"], 120.0),
+    "identify": (["--log", "l.csv", "--scenario", "s", "--fit", "f", "--out", "o"], 300.0),
 }
 
 

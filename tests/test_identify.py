@@ -58,7 +58,9 @@ def identified(tmp_path_factory):
     log = root / "runs" / "changed-arm" / "cnftsm_sta.npz"
     out = root / "identified"
     argv = ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit", FIT]
-    assert main([*argv, "--holdout", "0.35", "--out", str(out), "--workers", "2"]) == 0
+    # The figure at the lowest dpi (its size at a dpi: tests/test_figures.py).
+    low = ["--dpi", "50"]
+    assert main([*argv, "--holdout", "0.35", "--out", str(out), "--workers", "2", *low]) == 0
     return root, out
 
 
@@ -146,9 +148,15 @@ def test_a_parameter_the_log_does_not_excite_is_reported_not_identifiable(tmp_pa
     out = tmp_path / "out"
     code = main(
         ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit",
-         "plant.motor.Dm,plant.friction.Fv", "--out", str(out), "--validation-segment", "0.1"]
+         "plant.motor.Dm,plant.friction.Fv", "--out", str(out), "--validation-segment", "0.1",
+         "--figure-format", "svg"]
     )  # fmt: skip
     assert code == 0, capsys.readouterr().err
+    # The figure in the format asked for, and no other.
+    assert (out / "validation.svg").read_bytes().startswith(b"<?xml")
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "identified.yaml", "parameters.csv", "summary.md", "validation.csv", "validation.svg"
+    ]  # fmt: skip
     rows = read_csv(out / "parameters.csv")
     assert len(rows) == 4
     for r in rows:
@@ -295,3 +303,16 @@ def test_an_interval_past_the_allowed_range_is_not_identifiable():
     rows = parameter_rows(fit)
     assert rows[0][3:6] == ["0.1", "0.08", "0.12"]
     assert rows[1][3:6] == ["not identifiable from this log", "", ""]
+
+
+def test_no_figures_writes_every_file_but_the_figure(tmp_path, capsys):
+    log = static_log(tmp_path / "static.csv", [0.3, -0.2], seconds=0.8)
+    out = tmp_path / "out"
+    code = main(
+        ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit",
+         "plant.payload_mass", "--out", str(out), "--validation-segment", "0.1", "--no-figures"]
+    )  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "identified.yaml", "parameters.csv", "summary.md", "validation.csv"
+    ]  # fmt: skip

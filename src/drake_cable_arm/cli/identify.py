@@ -1,6 +1,6 @@
 """``drake-cable-arm identify``: the arm's parameters from a log of it (docs/identify.md)."""
 
-from .arguments import jobs, positive
+from .arguments import add_figure_options, jobs, positive
 
 
 def add_parser(sub, name, common):
@@ -43,6 +43,8 @@ def add_parser(sub, name, common):
         metavar="FRACTION",
         help=f"the final part of the log held out for validation (default {DEFAULT_HOLDOUT:g})",
     )
+    p.add_argument("--no-figures", action="store_true", help="skip validation.png")
+    add_figure_options(p)
     return p
 
 
@@ -58,6 +60,9 @@ def run(args) -> int:
         segment_s=args.segment,
         holdout=args.holdout,
         validation_segment_s=args.validation_segment,
+        figures=not args.no_figures,
+        figure_format=args.figure_format,
+        dpi=args.dpi,
     )
     fit = out["fit"]
     for k, p in enumerate(fit.parameters):

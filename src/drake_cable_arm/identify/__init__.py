@@ -34,20 +34,28 @@ def run_identify(
     holdout=DEFAULT_HOLDOUT,
     validation_segment_s=DEFAULT_VALIDATION_SEGMENT_S,
     report=None,
+    figures=True,
+    figure_format="png",
+    dpi=None,
 ):
     """Identifies the fields ``fit`` (``PATH[,PATH...]``) of ``scenario_ref`` from the log at
     ``log_path`` and writes ``out_dir``; returns {"fit", "predictions", "condition", "paths"}.
-    Every input is checked before anything runs (ConfigError naming it)."""
+    ``figures``: draw ``validation.<figure_format>`` (png, svg or pdf; a png at ``dpi``,
+    None: 300). Every input is checked before anything runs (ConfigError naming it)."""
     # The fit's modules (SciPy's optimiser, signal and sparse: about 1 s to import) load here,
     # not when the command line is built (--help).
     from ..plant.arm_model import count_joints
+    from ..reporting.figure_style import DEFAULT_DPI, check_format
     from ..scenario import load_scenario
     from .fit import Engine, Model, Noise, Shooting
-    from .report import OUTPUTS, identified_yaml, summary_markdown, write_outputs
+    from .report import identified_yaml, output_names, summary_markdown, write_outputs
     from .shooting import ModelSpec
     from .validation import predict_held_out, tde_condition
 
     report = report or (lambda line: print(line, flush=True))
+    dpi = DEFAULT_DPI if dpi is None else dpi
+    if figures:
+        check_format(figure_format, dpi)
     scenario = load_scenario(scenario_ref)
     n = count_joints(scenario.plant.urdf)
     scenario.plant.motor.validated(n)  # list lengths against the arm, named
@@ -75,7 +83,7 @@ def run_identify(
             path="--log",
             file=log.path,
         )
-    check_outputs(out_dir, OUTPUTS, "--out")
+    check_outputs(out_dir, output_names(figures, figure_format), "--out")
     noise = Noise.of(scenario.sensor)
     spec = ModelSpec.of(
         scenario.plant, scenario.disturbance, scenario.simulator, scenario.plant.tau_max
@@ -128,9 +136,18 @@ def run_identify(
 
         flat = {k: _joined(p.t, p.predicted) for k, p in predictions.items()}
         t, measured = _joined(predictions["start"].t, predictions["start"].measured)
-        plot_validation(t, measured, {k: v[1] for k, v in flat.items()}, path)
+        plot_validation(t, measured, {k: v[1] for k, v in flat.items()}, path, dpi, figure_format)
 
-    paths = write_outputs(out_dir, yaml_text, result, predictions, condition, summary, figure)
+    paths = write_outputs(
+        out_dir,
+        yaml_text,
+        result,
+        predictions,
+        condition,
+        summary,
+        figure if figures else None,
+        figure_format,
+    )
     return dict(
         fit=result, predictions=predictions, condition=condition, paths=paths, timings=timings
     )

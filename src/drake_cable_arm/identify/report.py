@@ -15,6 +15,14 @@ from .parameters import fitted_fields
 
 NOT_IDENTIFIABLE = "not identifiable from this log"
 OUTPUTS = ("identified.yaml", "parameters.csv", "validation.csv", "validation.png", "summary.md")
+
+
+def output_names(figures=True, fmt="png"):
+    """The files an identify writes: OUTPUTS with the figure in ``fmt``, or without it."""
+    figure = [f"validation.{fmt}"] if figures else []
+    return [*OUTPUTS[:3], *figure, OUTPUTS[4]]
+
+
 INTERVAL_METHOD = (
     "95 % intervals from the Jacobian at the optimum: cov = s^2 (J^T J)^-1 with the residual "
     "variance s^2 = SSR / (m - P), the segments' initial states profiled out (Schur "
@@ -157,9 +165,10 @@ def summary_markdown(context, fit, predictions, condition, timings) -> str:
     return doc.text()
 
 
-def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figure):
-    """Writes every file of OUTPUTS into ``out_dir`` as a unit; ``figure(path_of_temporary)``
-    is given its own writer by ``reporting.identify_figure``."""
+def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figure, fmt="png"):
+    """Writes every file of OUTPUTS into ``out_dir`` as a unit, the figure as
+    ``validation.<fmt>`` by ``figure(path)`` (its own atomic writer:
+    ``reporting.identify_figure``); ``figure`` None: no figure. Returns the paths written."""
     params = _csv(
         ["parameter", "joint", "start", "estimate", "ci_low", "ci_high", "unit"],
         parameter_rows(fit),
@@ -167,8 +176,8 @@ def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figu
     validation = _csv(
         ["model", "joint", "rmse_deg", "nrmse", "segments"], validation_rows(predictions)
     )
-    paths = [os.path.join(out_dir, name) for name in OUTPUTS]
-    figure(paths[3])
+    if figure is not None:
+        figure(os.path.join(out_dir, f"validation.{fmt}"))
     names = [OUTPUTS[k] for k in (0, 1, 2, 4)]
     write_outputs_together(out_dir, zip(names, [yaml_text, params, validation, summary]))
-    return paths
+    return [os.path.join(out_dir, name) for name in output_names(figure is not None, fmt)]

@@ -11,9 +11,10 @@ MODELS = (
 )
 
 
-def plot_validation(t, measured, predicted, path, dpi=DEFAULT_DPI):
-    """Writes the figure to ``path`` (png): ``t`` (N,) s, ``measured`` (N, n) rad and
-    ``predicted`` {"start": (N, n), "identified": (N, n)} rad (NaN between segments)."""
+def plot_validation(t, measured, predicted, path, dpi=DEFAULT_DPI, fmt="png"):
+    """Writes the figure to ``path`` in ``fmt`` (png at ``dpi``, svg or pdf): ``t`` (N,) s,
+    ``measured`` (N, n) rad and ``predicted`` {"start": (N, n), "identified": (N, n)} rad
+    (NaN between segments)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -37,4 +38,4 @@ def plot_validation(t, measured, predicted, path, dpi=DEFAULT_DPI):
     axes[0][0].set_title("held-out log: open-loop segments", fontsize=9)
     axes[0][1].set_title("prediction error", fontsize=9)
     fig.tight_layout()
-    return save(fig, path, "png", dpi)
+    return save(fig, path, fmt, dpi)
