@@ -104,8 +104,9 @@ def test_tuning_lowers_the_objective_below_the_start(tuned):
     assert "Gain condition (21)-(22)" in page
 
 
-@pytest.mark.parametrize("fmt, magic", [("svg", b"<?xml"), ("pdf", b"%PDF")])
-def test_tune_figures_take_the_format_and_the_page_captions_them(tuned, tmp_path, fmt, magic):
+def test_tune_figures_take_the_format_and_the_page_captions_them(tuned, tmp_path):
+    # (pdf goes the same way: figure_style.save, tests/test_figures.py's formats)
+    fmt, magic = "svg", b"<?xml"
     from drake_cable_arm.reporting.study_pages import write_tune_page
     from drake_cable_arm.reporting.tune_figures import plot_tune
 
