@@ -6,18 +6,25 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test quick lint bench clean
 
+# The venv is made without pip (ensurepip takes 4-5 s); the system's pip puts uv into it (pip
+# --python), and uv installs the package editable (PEP 660) with its dependencies, and pip, in
+# about 2 s. Where that cannot be done (no pip >= 22.3 beside $(PYTHON), no uv), the venv gets
+# its own pip, which does the same install.
 $(BIN)/python:
-	$(PYTHON) -m venv $(VENV)
+	$(PYTHON) -m venv --without-pip $(VENV)
 
-# The package installs editable (PEP 660) with uv, put into the venv by its own pip: uv fetches
-# in parallel and byte-compiles what it installs on every core (pip does it on one: about half
-# of a pip install's 45 s). The bytecode must be there: where PYTHONDONTWRITEBYTECODE is set (as
-# on these machines) an installed package is otherwise compiled again by every interpreter that
-# imports it (pydrake, SciPy, pandas: 5-7 s a process instead of 2.2 s, measured). Where uv
-# cannot be had, the venv's pip does the same install.
+# Then the installed packages are byte-compiled on every core, but for their test suites and
+# the installers: where PYTHONDONTWRITEBYTECODE is set (as on these machines) an installed
+# package is otherwise compiled again by every interpreter that imports it (pydrake, SciPy,
+# pandas: 5-7 s a process instead of 2.2 s, measured). Measured on the 2-core machine: the
+# install 5 s, the compilation 6.5 s (13.5 s for everything, as uv --compile-bytecode does).
+NOCOMPILE := /(tests?|_vendor|pip|setuptools|fontTools|pygments)/
 $(STAMP): $(BIN)/python pyproject.toml
-	( $(BIN)/pip install --quiet uv && $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[test,lint]' ) \
-		|| $(BIN)/pip install --quiet -e '.[test,lint]'
+	( $(PYTHON) -m pip --python $(BIN)/python install --quiet uv \
+		&& $(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test,lint]' pip ) \
+		|| ( $(BIN)/python -m ensurepip --default-pip && $(BIN)/python -m pip install --quiet -e '.[test,lint]' )
+	$(BIN)/python -m compileall -q -j 0 -x '$(NOCOMPILE)' \
+		"$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null
 	touch $(STAMP)
 
 demo: $(STAMP)
