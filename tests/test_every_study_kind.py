@@ -92,7 +92,7 @@ class Work:
             return [kind, "--scenario", str(self.dir / "s.yaml"), "--controllers", self.plugin,
                     *out, "--jobs", "1", "--no-figures", *extra]  # fmt: skip
         spec = spec or str(self.dir / f"{kind}.yaml")
-        return [kind, spec, *out, "--workers", "1", *([] if kind == "tune" else ["--no-figures"])]
+        return [kind, spec, *out, "--workers", "1", "--no-figures"]
 
     def table(self, kind):
         return self.out(kind) / TABLE.get(kind, "runs.parquet")

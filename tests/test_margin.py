@@ -148,7 +148,8 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
         "parameter: delay_samples\nrange: [0, 2]\n"
     )
     out = tmp_path / "out"
-    done = run_subprocess("margin", path, "--out", out, "--workers", "2", cwd=tmp_path)
+    low = ["--dpi", 50]  # the figure is read for its name and caption
+    done = run_subprocess("margin", path, "--out", out, "--workers", "2", *low, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     with open(out / "margins.csv") as f:
         (row,) = list(csv.DictReader(f))
@@ -166,7 +167,7 @@ def test_margin_finds_the_simulation_studys_delay_boundary_and_resumes(tmp_path)
     assert '<img src="figures/margins.png"' in page and 'href="margins.csv"' in page
     assert "<figcaption>" in page and "| Controller 2" not in page
     assert "<td>Controller 2 (TDE + SM + STA)</td>" in page
-    again = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    again = run_in_process("margin", path, "--out", out, "--workers", "1", *low, cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert "3 runs (3 reused)" in again.stdout
     with open(out / "margins.csv") as f:

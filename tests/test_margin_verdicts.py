@@ -174,6 +174,10 @@ grid: {{plant.tau_max: [[10.0]]}}  # a grid point: the base arm's integrator che
 """
 
 
+# One worker, the figure at the lowest dpi (what is read is the CSV and the summary).
+FAST = ["--workers", "1", "--dpi", 50]
+
+
 @pytest.mark.slow
 def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_path):
     """10 s runs (the scenario's): the elbow's error envelope grows x3.5 over the last two
@@ -186,7 +190,7 @@ def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_p
     path = tmp_path / "m.yaml"
     path.write_text(SPEC_150.format(scenario=scenario))
     out = tmp_path / "out"
-    done = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    done = run_in_process("margin", path, "--out", out, *FAST, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     with open(out / "margins.csv") as f:
         (row,) = list(csv.DictReader(f))
@@ -197,7 +201,7 @@ def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_p
     summary = (out / "summary.md").read_text()
     assert "(`fail_on`: diverged, growing)" in summary
     path.write_text(SPEC_150.format(scenario=scenario) + "fail_on: [diverged]\n")
-    again = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    again = run_in_process("margin", path, "--out", out, *FAST, cwd=tmp_path)
     assert again.returncode == 0, again.stderr
     assert "2 runs (2 reused)" in again.stdout
     with open(out / "margins.csv") as f:
@@ -214,7 +218,7 @@ def test_the_default_margin_no_longer_calls_150_samples_under_10_nm_stable(tmp_p
         ),
         part,
     )
-    refused = run_in_process("margin", path, "--out", out, "--workers", "1", cwd=tmp_path)
+    refused = run_in_process("margin", path, "--out", out, *FAST, cwd=tmp_path)
     assert refused.returncode == 2
     assert refused.stderr.strip().splitlines() == [
         f"drake-cable-arm: error: --out {str(out)!r}: runs.parquet/{part.name} lacks the "

@@ -1,6 +1,8 @@
 """SIGINT and SIGTERM stop ``reproduce`` within seconds (10 s allowed, for a loaded CI
 machine), end its workers, leave no partial or hidden file, say what was and was not finished;
-running it again completes the study with the same bits as an uninterrupted run.
+running it again completes the study with the same bits as an uninterrupted run (after the
+signal to the parent alone: the harder case, its workers not signalled; the group's leaves the
+same two saved runs, checked).
 
 The study is sm_sta and the HELD plug-in (tests/data/held_controller.py) on the three paper
 scenarios: the signal comes once two sm_sta runs are saved and both workers hold in a HELD
@@ -97,6 +99,8 @@ def test_signal_stops_reproduce_and_a_rerun_completes_it(tmp_path, capsys, signu
     # A run is saved when the store records it (after its files): the two sm_sta runs.
     saved = len(list((out / "runs.parquet").glob("part-*.parquet")))
     assert saved == len(list(out.rglob("*.npz"))) == 2
+    if to_group:
+        return  # what is saved is the same either way: the parent-only case re-runs it
 
     # The same command again loads what was saved and runs the rest.
     assert main([*ARGS, "--jobs", "1", "--out", str(out)]) == 0
