@@ -60,6 +60,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/campaign.py --out benchmarks/results.json
 	$(BIN)/python benchmarks/startup.py --out benchmarks/results.json
 	$(BIN)/python benchmarks/figures.py --out benchmarks/results.json
+	$(BIN)/python benchmarks/loading.py --out benchmarks/results.json
 	$(BIN)/python benchmarks/bridge.py --out benchmarks/bridge.json
 	$(BIN)/python benchmarks/report.py benchmarks/results.json
 

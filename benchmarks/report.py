@@ -82,11 +82,18 @@ def print_figures(s):
     printer(s)
 
 
+def print_loading(s):
+    from loading import print_loading as printer
+
+    printer(s)
+
+
 PRINTERS = {
     "speed": print_speed,
     "campaign": print_campaign,
     "startup": print_startup,
     "figures": print_figures,
+    "loading": print_loading,
 }
 
 
