@@ -98,7 +98,7 @@ def test_reproduce_and_tune_check_a_new_setting_first(tmp_path, monkeypatch, cap
         "search: {k1: [0.5, 5.0]}\nbudget: 5\npopsize: 4\n"
     )
     assert (
-        main(["tune", str(spec), "--out", str(tmp_path / "t"), "--workers", "1", "--dpi", "50"])
+        main(["tune", str(spec), "--out", str(tmp_path / "t"), "--workers", "1", "--no-figures"])
         == 0
     )
     out = capsys.readouterr().out

@@ -157,7 +157,7 @@ def runs(tmp_path_factory):
                 cwd=work,
             ),
             "tune": run_in_process(
-                "tune", "tune.yaml", "--out", "tuned", "--workers", "1", "--dpi", "50", cwd=work
+                "tune", "tune.yaml", "--out", "tuned", "--workers", "1", "--no-figures", cwd=work
             ),
         }
         out[name] = work, done
