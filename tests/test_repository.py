@@ -257,7 +257,8 @@ def test_benchmarks_stay_small():
         if name.endswith(".py"):
             with open(os.path.join(folder, name), encoding="utf-8") as f:
                 lines += len(f.read().splitlines())
-    assert lines <= 1400  # one claim per module; 0.3 adds start-up, the bridge per side, figures
+    # one claim per module; 0.3 adds start-up, the bridge per side, figures and scenario loading
+    assert lines <= 1500
 
 
 def test_every_package_name_a_benchmark_imports_exists():
