@@ -4,12 +4,12 @@
 
     .venv/bin/python benchmarks/loading.py [--quick] [--out benchmarks/results.json]
 
-Studies, reports and the first-run integrator check load the same few scenarios many times
-in one process; the claim is that a load kept from before (``yaml_files.parse_text`` keeps
-what a text gave, ``scenario.loading`` a built-in scenario by its files' texts) costs at most a
-fifth of a first one. A first load is made by emptying both before it; the two kinds alternate,
-so that a change in the machine's load falls on both alike. The figures are medians, per
-scenario: each built-in one, and a user's file on a built-in base (``base:``, one key).
+Studies, reports and the first-run check load the same few scenarios many times in one
+process; the claim is that a kept load (``yaml_files.parse_text`` keeps what a text gave,
+``scenario.loading`` a built-in scenario by its files' texts) costs at most a fifth of a first
+one, for each built-in and for a user's file on a built-in base. A first load is made by
+emptying both; the two kinds alternate, so that a change in the machine's load falls on both
+alike. The figures are medians.
 """
 
 import os
@@ -23,51 +23,42 @@ from common import machine, run_benchmark
 RATIO = 5.0
 
 
-def _forget():
+def _first_and_again(load, repeats):
+    """Median ms of ``load()`` after the kept loads are emptied, and right after that."""
     from drake_cable_arm import yaml_files
     from drake_cable_arm.scenario import loading
 
-    yaml_files._PARSED.clear()
-    loading._BUILTIN_LOADED.clear()
-
-
-def _timed(load, ref):
-    start = time.perf_counter()
-    load(ref)
-    return time.perf_counter() - start
+    times = []
+    for _ in range(repeats):
+        yaml_files._PARSED.clear()
+        loading._BUILTIN_LOADED.clear()
+        pair = []
+        for _ in range(2):
+            start = time.perf_counter()
+            load()
+            pair.append(1e3 * (time.perf_counter() - start))
+        times.append(pair)
+    return {
+        k: statistics.median(t[i] for t in times) for i, k in enumerate(("first_ms", "again_ms"))
+    }
 
 
 def measure(repeats):
     from drake_cable_arm.loop.first_run import _builtin_keys
     from drake_cable_arm.scenario import BUILTIN, load_scenario
 
-    folder = tempfile.mkdtemp(prefix="loading-")
-    user = os.path.join(folder, "heavier.yaml")
+    user = os.path.join(tempfile.mkdtemp(prefix="loading-"), "heavier.yaml")
     with open(user, "w", encoding="utf-8") as f:
         f.write("base: paper-experiment-1\nplant: {payload_mass: 0.7}\n")
     cases = {name: name for name in BUILTIN} | {"a user's file on paper-experiment-1": user}
-    rows = {}
-    for label, ref in cases.items():
-        first, again = [], []
-        for _ in range(repeats):
-            _forget()
-            first.append(_timed(load_scenario, ref))
-            again.append(_timed(load_scenario, ref))
-        rows[label] = {"first_ms": 1e3 * statistics.median(first),
-                       "again_ms": 1e3 * statistics.median(again)}  # fmt: skip
-    first, again = [], []
-    for _ in range(repeats):  # what the first-run check of every study spent on the built-ins
-        _forget()
-        first.append(_timed(lambda _: _builtin_keys(), None))
-        again.append(_timed(lambda _: _builtin_keys(), None))
-    keys = {"first_ms": 1e3 * statistics.median(first), "again_ms": 1e3 * statistics.median(again)}
+    rows = {k: _first_and_again(lambda r=r: load_scenario(r), repeats) for k, r in cases.items()}
     worst = min(r["first_ms"] / r["again_ms"] for r in rows.values())
     return {
         "claim": f"a load kept from before costs at most 1/{RATIO:g} of a first one",
         "met": worst >= RATIO,
         "repeats": repeats,
         "scenarios": rows,
-        "builtin_settings_keys": keys,
+        "builtin_settings_keys": _first_and_again(_builtin_keys, repeats),  # every study's
         "worst_ratio": worst,
         "machine": machine(),
     }
