@@ -58,9 +58,10 @@ def identified(tmp_path_factory):
     log = root / "runs" / "changed-arm" / "cnftsm_sta.npz"
     out = root / "identified"
     argv = ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit", FIT]
-    # The figure at the lowest dpi (its size at a dpi: tests/test_figures.py).
-    low = ["--dpi", "50"]
-    assert main([*argv, "--holdout", "0.35", "--out", str(out), "--workers", "2", *low]) == 0
+    # The figure in svg (no-figures and the files written: the static-log test below; a png's
+    # size at a dpi: tests/test_figures.py).
+    svg = ["--figure-format", "svg"]
+    assert main([*argv, "--holdout", "0.35", "--out", str(out), "--workers", "2", *svg]) == 0
     return root, out
 
 
@@ -124,7 +125,8 @@ def test_summary_states_method_identifiability_and_the_tde_condition(identified)
     assert "Jacobian at the optimum" in text
     rows = [line for line in text.splitlines() if line.startswith("| cnftsm_sta |")]
     assert len(rows) == 2 and all("| yes |" in row for row in rows)
-    assert (out / "validation.png").stat().st_size > 0
+    assert (out / "validation.svg").read_bytes().startswith(b"<?xml")
+    assert not (out / "validation.png").exists()
 
 
 def static_log(path, q_true, seconds=1.2, h=1e-3, payload=0.0):
@@ -149,13 +151,12 @@ def test_a_parameter_the_log_does_not_excite_is_reported_not_identifiable(tmp_pa
     code = main(
         ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit",
          "plant.motor.Dm,plant.friction.Fv", "--out", str(out), "--validation-segment", "0.1",
-         "--figure-format", "svg"]
+         "--no-figures"]
     )  # fmt: skip
     assert code == 0, capsys.readouterr().err
-    # The figure in the format asked for, and no other.
-    assert (out / "validation.svg").read_bytes().startswith(b"<?xml")
+    # Every file but the figure (--no-figures).
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
-        "identified.yaml", "parameters.csv", "summary.md", "validation.csv", "validation.svg"
+        "identified.yaml", "parameters.csv", "summary.md", "validation.csv"
     ]  # fmt: skip
     rows = read_csv(out / "parameters.csv")
     assert len(rows) == 4
@@ -303,16 +304,3 @@ def test_an_interval_past_the_allowed_range_is_not_identifiable():
     rows = parameter_rows(fit)
     assert rows[0][3:6] == ["0.1", "0.08", "0.12"]
     assert rows[1][3:6] == ["not identifiable from this log", "", ""]
-
-
-def test_no_figures_writes_every_file_but_the_figure(tmp_path, capsys):
-    log = static_log(tmp_path / "static.csv", [0.3, -0.2], seconds=0.8)
-    out = tmp_path / "out"
-    code = main(
-        ["identify", "--log", str(log), "--scenario", "paper-experiment-1", "--fit",
-         "plant.payload_mass", "--out", str(out), "--validation-segment", "0.1", "--no-figures"]
-    )  # fmt: skip
-    assert code == 0, capsys.readouterr().err
-    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
-        "identified.yaml", "parameters.csv", "summary.md", "validation.csv"
-    ]  # fmt: skip

@@ -56,8 +56,8 @@ def tuned(tmp_path_factory):
     folder = tmp_path_factory.mktemp("tune")
     spec = write_spec(str(folder))
     out = str(folder / "out")
-    # Its figures at the lowest dpi (what is read is their names; a size: test_figures.py).
-    (result,) = run_tune_file(spec, out, workers=1, log=quiet, dpi=50)
+    # Its figures in svg (png: the other tunes' figures; a png's size: test_figures.py).
+    (result,) = run_tune_file(spec, out, workers=1, log=quiet, figure_format="svg")
     return spec, out, result
 
 
@@ -93,33 +93,19 @@ def test_tuning_lowers_the_objective_below_the_start(tuned):
     assert set(best) == set(result.best)
     assert_allclose(load_gains("cnftsm_sta", path).Mbar, result.best["Mbar"], rtol=0)
     assert main(["check-gains", "--gains", path, "--delta1", "0.01", "--delta2", "0.01"]) == 0
-    for name in ("summary.md", "comparison.parquet", "figures/objective.png", "figures/errors.png"):
+    for name in ("summary.md", "comparison.parquet"):
         assert os.path.getsize(os.path.join(out, name)) > 0
+    figures = sorted(os.listdir(os.path.join(out, "figures")))
+    assert figures == ["convergence.svg", "errors.svg", "objective.svg"]
+    for name in figures:
+        assert Path(out, "figures", name).read_bytes().startswith(b"<?xml")
     summary = Path(out, "summary.md").read_text()
     assert "Gain condition (21)-(22)" in summary and "FAILS" in summary  # the start's k4
     # The tune's page: its summary, both figures with captions, the best gains linked.
     page = Path(out, "index.html").read_text()
-    assert '<img src="figures/objective.png"' in page and '<img src="figures/errors.png"' in page
+    assert '<img src="figures/objective.svg"' in page and '<img src="figures/errors.svg"' in page
     assert page.count("<figcaption>") == 2 and 'href="best_gains.yaml"' in page
     assert "Gain condition (21)-(22)" in page
-
-
-def test_tune_figures_take_the_format_and_the_page_captions_them(tuned, tmp_path):
-    # (pdf goes the same way: figure_style.save, tests/test_figures.py's formats)
-    fmt, magic = "svg", b"<?xml"
-    from drake_cable_arm.reporting.study_pages import write_tune_page
-    from drake_cable_arm.reporting.tune_figures import plot_tune
-
-    _, out, result = tuned
-    folder = tmp_path / "figures"
-    paths = plot_tune(result, str(folder), fmt)
-    assert sorted(os.path.basename(p) for p in paths) == sorted(
-        f"{n}.{fmt}" for n in ("convergence", "errors", "objective")
-    )
-    for path in paths:
-        assert Path(path).read_bytes().startswith(magic)
-    page = Path(write_tune_page(str(tmp_path))).read_text()
-    assert f'<img src="figures/objective.{fmt}"' in page and page.count("<figcaption>") == 2
 
 
 def test_no_evaluated_candidate_violates_the_gain_condition(tuned):
