@@ -122,3 +122,18 @@ def test_a_margin_grid_is_bounded_as_a_campaigns(tmp_path, capsys):
     line = one_error_line(capsys)
     assert "grid has more than 10000 points (combinations of its values)" in line, line
     assert not (tmp_path / "out").exists()
+
+
+def test_the_parsed_texts_kept_are_bounded_in_number_and_size(monkeypatch):
+    """parse_text keeps at most MAX_KEPT texts (the oldest dropped first) and none longer than
+    MAX_KEPT_CHARS, so that a process reading many or large files does not grow for ever."""
+    from drake_cable_arm import yaml_files
+
+    monkeypatch.setattr(yaml_files, "_PARSED", {})
+    texts = [f"a: {i}\n" for i in range(yaml_files.MAX_KEPT + 10)]
+    for text in texts:
+        assert yaml_files.parse_text(text, "x")[0] == {"a": int(text[3:])}
+    assert list(yaml_files._PARSED) == texts[10:]
+    big = "b: [" + ", ".join(["1"] * (yaml_files.MAX_KEPT_CHARS // 3)) + "]\n"
+    assert len(yaml_files.parse_text(big, "x")[0]["b"]) == yaml_files.MAX_KEPT_CHARS // 3
+    assert big not in yaml_files._PARSED

@@ -17,6 +17,7 @@ Messages quote values through ``excerpt`` (at most ``EXCERPT_CHARS`` characters)
 
 import copy
 import re
+import threading
 
 import yaml
 
@@ -195,6 +196,7 @@ def read_text(path, what):
 MAX_KEPT = 256
 MAX_KEPT_CHARS = 65_536
 _PARSED = {}
+_PARSED_LOCK = threading.Lock()  # (a study's threads may read files at once)
 
 
 def parse_text(text, label, file=None):
@@ -206,9 +208,10 @@ def parse_text(text, label, file=None):
     if kept is None:
         kept = _parse_uncached(text, label, file)
         if len(text) <= MAX_KEPT_CHARS:
-            if len(_PARSED) >= MAX_KEPT:
-                del _PARSED[next(iter(_PARSED))]
-            _PARSED[text] = kept
+            with _PARSED_LOCK:
+                while len(_PARSED) >= MAX_KEPT:
+                    del _PARSED[next(iter(_PARSED))]
+                _PARSED[text] = kept
     data, root = kept
     return copy.deepcopy(data), root
 
