@@ -134,6 +134,6 @@ def test_the_parsed_texts_kept_are_bounded_in_number_and_size(monkeypatch):
     for text in texts:
         assert yaml_files.parse_text(text, "x")[0] == {"a": int(text[3:])}
     assert list(yaml_files._PARSED) == texts[10:]
-    big = "b: [" + ", ".join(["1"] * (yaml_files.MAX_KEPT_CHARS // 3)) + "]\n"
-    assert len(yaml_files.parse_text(big, "x")[0]["b"]) == yaml_files.MAX_KEPT_CHARS // 3
+    big = "b: '" + "x" * yaml_files.MAX_KEPT_CHARS + "'\n"
+    assert len(yaml_files.parse_text(big, "x")[0]["b"]) == yaml_files.MAX_KEPT_CHARS
     assert big not in yaml_files._PARSED
