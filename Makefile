@@ -15,10 +15,11 @@ $(BIN)/python:
 
 # Then the installed packages are byte-compiled on every core, but for their test suites, the
 # installers, what no command imports (pygments, MOSEK's Python API, which the drake wheel
-# brings) and fontTools (only an svg or pdf figure loads a few of its modules): where PYTHONDONTWRITEBYTECODE is set (as on these machines) an
-# installed package is otherwise compiled again by every interpreter that imports it (pydrake,
-# SciPy, pandas: 5-7 s a process instead of 2.2 s, measured). Measured on the 2-core machine:
-# the install 5 s, the compilation 6.2 s (13.5 s for everything, as uv --compile-bytecode does).
+# brings) and fontTools (only an svg or pdf figure loads a few of its modules): where
+# PYTHONDONTWRITEBYTECODE is set (as on these machines) an installed package is otherwise
+# compiled again by every interpreter that imports it (pydrake, SciPy, pandas: 5-7 s a process
+# instead of 2.2 s, measured). Measured on the 2-core machine: the install 5 s, the
+# compilation 6.2 s (13.5 s for everything, as uv --compile-bytecode does).
 NOCOMPILE := /(tests?|_vendor|pip|setuptools|pkg_resources|fontTools|pygments|mosek)/
 $(STAMP): $(BIN)/python pyproject.toml
 	( $(PYTHON) -m pip --python $(BIN)/python install --quiet uv \
