@@ -149,9 +149,9 @@ class Checkpoints:
 # A run whose integrator takes more than this many steps per controller period (an error-
 # controlled one, or a fixed step this much finer than the period) is watched step by step.
 WATCHED_STEPS_PER_PERIOD = 8
-# A watched run stops when a plant state passes this (far beyond ANGLE_BOUND and
-# VELOCITY_BOUND, which decide a failure as before, and far below where its derivatives
-# overflow).
+# A watched run stops when the plant's state, its entries' magnitudes summed, passes this (far
+# beyond ANGLE_BOUND and VELOCITY_BOUND, which decide a failure as before, and far below where
+# its derivatives overflow).
 OVERFLOW_GUARD = 1e9
 
 
@@ -182,15 +182,19 @@ def watch(simulator, loop, config):
             "its parameters are beyond what double precision holds",
         ).error()
 
-    arm = loop.arm
+    # Called after every step (tens of thousands in a tight re-simulation), so it does the
+    # least: the arm's context looked up once (the simulator's context is its root for the
+    # run), the state summed in plain floats (a sum of |x| passes the guard when any entry
+    # passes a share of it, and a NaN or inf makes it fail too), one status object.
+    state = loop.arm.GetMyContextFromRoot(context).get_continuous_state_vector()
+    nothing = EventStatus.DidNothing()
 
     def monitor(root):
-        x = arm.GetMyContextFromRoot(root).get_continuous_state_vector().CopyToVector()
-        if not np.abs(x).max(initial=0.0) <= OVERFLOW_GUARD:  # also nan
+        if not sum(map(abs, state.CopyToVector().tolist())) <= OVERFLOW_GUARD:  # also nan
             found = state_failure(loop, root)
             if found is not None:
                 raise found.error()
-        return EventStatus.DidNothing()
+        return nothing
 
     simulator.set_monitor(monitor)
 
