@@ -20,6 +20,7 @@ from PIL import Image
 from drake_cable_arm.controllers import CONTROLLERS
 from drake_cable_arm.reporting.figure_style import PLUGIN_PALETTE, controller_styles
 from drake_cable_arm.reporting.figures import draw_figure, figure_title, scenario_figures
+from drake_cable_arm.reporting.tune_figures import DPI as TUNE_DPI
 from drake_cable_arm.scenario import load_scenario
 
 
@@ -254,7 +255,7 @@ DRAWING = {
     "reproduce": ([], 300.0),
     "campaign": (["c.yaml", "--out", "o"], 300.0),
     "margin": (["m.yaml", "--out", "o"], 300.0),
-    "tune": (["t.yaml", "--out", "o"], 120.0),
+    "tune": (["t.yaml", "--out", "o"], float(TUNE_DPI)),  # the tune figures' own, at --help
     "identify": (["--log", "l.csv", "--scenario", "s", "--fit", "f", "--out", "o"], 300.0),
 }
 

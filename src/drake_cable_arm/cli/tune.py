@@ -29,7 +29,7 @@ def add_parser(sub, name, common):
     )
     add_engine_options(p)
     p.add_argument("--no-figures", action="store_true", help="skip each tune's figures/")
-    add_figure_options(p, default_dpi=120)
+    add_figure_options(p, default_dpi=120)  # reporting.tune_figures.DPI (not imported for --help)
     return p
 
 

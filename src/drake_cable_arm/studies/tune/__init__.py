@@ -42,7 +42,7 @@ def run_tune_file(
     different SPEC for the stored hash). ``first_run_check``: check the integrator on each
     tuned scenario first when its arm or simulator block is new (``loop.first_run``).
     ``figures``: draw each tune's figures/ (False: skipped, as by ``--no-figures``), in
-    ``figure_format`` (png, svg or pdf; a png at ``dpi``, None: 120). Returns the
+    ``figure_format`` (png, svg or pdf; a png at ``dpi``, None: ``tune_figures.DPI``). Returns the
     TuneResults."""
     from ...reporting.study_pages import write_tune_page
     from ..driver import claimed, make_store, run_study
@@ -54,8 +54,10 @@ def run_tune_file(
     start = time.perf_counter()
     if figures:
         from ...reporting.figure_style import check_format
+        from ...reporting.tune_figures import DPI
 
-        check_format(figure_format, 120 if dpi is None else dpi)
+        dpi = DPI if dpi is None else dpi
+        check_format(figure_format, dpi)
     spec = load_tune_file(spec_ref)
     study = isinstance(spec, StudySpec)
     tunes = spec.tunes if study else [spec]
