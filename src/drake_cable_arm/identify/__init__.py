@@ -45,7 +45,6 @@ def run_identify(
     # The fit's modules (SciPy's optimiser, signal and sparse: about 1 s to import) load here,
     # not when the command line is built (--help).
     from ..plant.arm_model import count_joints
-    from ..reporting.figure_style import DEFAULT_DPI, check_format
     from ..scenario import load_scenario
     from .fit import Engine, Model, Noise, Shooting
     from .report import identified_yaml, output_names, summary_markdown, write_outputs
@@ -53,8 +52,10 @@ def run_identify(
     from .validation import predict_held_out, tde_condition
 
     report = report or (lambda line: print(line, flush=True))
-    dpi = DEFAULT_DPI if dpi is None else dpi
-    if figures:
+    if figures:  # (matplotlib loads only for a figure)
+        from ..reporting.figure_style import DEFAULT_DPI, check_format
+
+        dpi = DEFAULT_DPI if dpi is None else dpi
         check_format(figure_format, dpi)
     scenario = load_scenario(scenario_ref)
     n = count_joints(scenario.plant.urdf)

@@ -14,13 +14,17 @@ from ..reporting.summary import write_outputs as write_outputs_together
 from .parameters import fitted_fields
 
 NOT_IDENTIFIABLE = "not identifiable from this log"
-OUTPUTS = ("identified.yaml", "parameters.csv", "validation.csv", "validation.png", "summary.md")
+TABLES = ("identified.yaml", "parameters.csv", "validation.csv")  # then the figure, the summary
+SUMMARY = "summary.md"
 
 
 def output_names(figures=True, fmt="png"):
-    """The files an identify writes: OUTPUTS with the figure in ``fmt``, or without it."""
-    figure = [f"validation.{fmt}"] if figures else []
-    return [*OUTPUTS[:3], *figure, OUTPUTS[4]]
+    """The files an identify writes, in order: the tables, ``validation.<fmt>`` (unless
+    ``figures`` is False), the summary."""
+    return [*TABLES, *([f"validation.{fmt}"] if figures else []), SUMMARY]
+
+
+OUTPUTS = tuple(output_names())  # with the default png figure
 
 
 INTERVAL_METHOD = (
@@ -166,7 +170,7 @@ def summary_markdown(context, fit, predictions, condition, timings) -> str:
 
 
 def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figure, fmt="png"):
-    """Writes every file of OUTPUTS into ``out_dir`` as a unit, the figure as
+    """Writes every file of ``output_names`` into ``out_dir`` as a unit, the figure as
     ``validation.<fmt>`` by ``figure(path)`` (its own atomic writer:
     ``reporting.identify_figure``); ``figure`` None: no figure. Returns the paths written."""
     params = _csv(
@@ -178,6 +182,6 @@ def write_outputs(out_dir, yaml_text, fit, predictions, condition, summary, figu
     )
     if figure is not None:
         figure(os.path.join(out_dir, f"validation.{fmt}"))
-    names = [OUTPUTS[k] for k in (0, 1, 2, 4)]
+    names = [*TABLES, SUMMARY]
     write_outputs_together(out_dir, zip(names, [yaml_text, params, validation, summary]))
     return [os.path.join(out_dir, name) for name in output_names(figure is not None, fmt)]
