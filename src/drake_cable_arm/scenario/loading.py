@@ -76,18 +76,24 @@ def load_unchecked(name_or_path) -> Scenario:
 def scenario_files(name_or_path):
     """The files the scenario ``name_or_path`` is read from: itself, then each ``base:`` in
     turn (absolute paths; a study's identity holds their content)."""
-    files, ref, relative_to = [], os.fspath(name_or_path), None
-    while len(files) <= MAX_BASE_DEPTH:
-        path, _ = _resolve(ref, relative_to)
+    return [path for path, _, _ in _chain(os.fspath(name_or_path))]
+
+
+def _chain(ref):
+    """(absolute path, is_builtin, text) of the scenario file ``ref`` and of each ``base:`` in
+    turn, to the first without one (or a repeated file, or MAX_BASE_DEPTH + 1 files)."""
+    seen, relative_to = [], None
+    while len(seen) <= MAX_BASE_DEPTH:
+        path, is_builtin = _resolve(ref, relative_to)
         path = os.path.abspath(path)
-        if path in files:
-            break
-        files.append(path)
-        data = _parse(read_text(path, "scenario"), path)
-        ref, relative_to = data.get("base"), path
+        if path in seen:
+            return
+        seen.append(path)
+        text = read_text(path, "scenario")
+        yield path, is_builtin, text
+        ref, relative_to = _parse(text, path).get("base"), path
         if not isinstance(ref, str):
-            break
-    return files
+            return
 
 
 def _resolve(ref, relative_to=None):
@@ -122,14 +128,8 @@ _BUILTIN_LOADED = {}
 def _builtin_texts(name):
     """The texts of the built-in ``name`` and of its bases in turn, or None when a base is not
     a built-in (then nothing is kept)."""
-    texts = []
-    while name is not None and len(texts) <= MAX_BASE_DEPTH:
-        if name not in BUILTIN:
-            return None
-        path = builtin_path(name)
-        texts.append(read_text(path, "scenario"))
-        name = _parse(texts[-1], path).get("base")
-    return tuple(texts)
+    chain = list(_chain(name))
+    return tuple(text for _, _, text in chain) if all(b for _, b, _ in chain) else None
 
 
 def _load(ref, chain, relative_to=None):
