@@ -507,9 +507,7 @@ def _lost_workers(processes, wait_s=1.0):
     while True:
         how = []  # (ended by SIGTERM, what)
         for p in processes:
-            with contextlib.suppress(Exception):
-                p.is_alive()  # reaps a dead worker, so that its exit status is known
-            code = p.exitcode
+            code = _exit_code(p)
             if code is not None and code < 0:
                 with contextlib.suppress(ValueError):
                     name = signal.Signals(-code).name
@@ -522,6 +520,20 @@ def _lost_workers(processes, wait_s=1.0):
         time.sleep(0.05)
     how.sort(key=lambda item: item[0])  # stable: the lost one first
     return how[0][1] if how else ""
+
+
+def _exit_code(p):
+    """The exit code of the worker process ``p``, or None while it is not known. A worker forked
+    by the forkserver has its status sent once, over a pipe that the executor's own thread
+    reads when it joins the workers; a second reader at that moment reads the pipe's end and
+    records 255 instead of the status (multiprocessing's popen_forkserver), so that status is
+    only looked at, never read. Another worker is reaped here (a second waitpid reads nothing)."""
+    popen = getattr(p, "_popen", None)
+    if popen is not None and type(popen).__module__.endswith("popen_forkserver"):
+        return popen.returncode
+    with contextlib.suppress(Exception):
+        p.is_alive()  # reaps a dead worker, so that its exit status is known
+    return p.exitcode
 
 
 def _ensure_forkserver(context):
